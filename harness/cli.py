@@ -1,0 +1,81 @@
+"""The ``rtbench`` command line: one verb per job; each verb's options and code live in ``harness.commands.<verb>``.
+
+Exit codes (every verb): 0 success, 1 a render/comparison failed (a ``fail`` or ``error`` result), 2 bad usage or
+bad input (the message names the file, the field and what was expected). No traceback reaches the user.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: verb → one-line help. The verb's module is ``harness.commands.<verb>`` (``-`` becomes ``_``).
+VERBS: dict[str, str] = {
+    "validate": "check scene files; print every error of the first bad file",
+    "render": "render one scene with one engine to a linear float32 EXR + sRGB PNG",
+    "compare": "run the comparison suite: every scene × engine against the reference tracer",
+    "report": "rebuild the HTML report from a results directory",
+    "doctor": "list the engines found, their versions, the Mitsuba variant chosen, and what is missing",
+    "sweep": "measure the speed–accuracy trade of every engine's quality settings",
+    "stability": "run the numerical-stability suite at extreme scales, distances and angles",
+    "bench": "run the intersection-throughput benchmarks (pytest-benchmark) and the CI gate",
+}
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse's default exit code is already 2; keep its message short
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="rtbench", description="Validation and benchmark harness for ray tracers.")
+    from harness import __version__
+
+    parser.add_argument("--version", action="version", version=f"rtbench {__version__}")
+    sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
+    for verb, help_text in VERBS.items():
+        module = _verb_module(verb)
+        p = sub.add_parser(verb, help=help_text, description=(module.__doc__ or help_text).strip(),
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        module.add_arguments(p)
+    return parser
+
+
+def _verb_module(verb: str):
+    return importlib.import_module(f"harness.commands.{verb.replace('-', '_')}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not args.verb:
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        return int(_verb_module(args.verb).run(args) or 0)
+    except KeyboardInterrupt:
+        print("rtbench: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as exc:  # the last line of defence: a message, never a traceback
+        from harness.errors import describe_exception
+
+        print(f"rtbench {args.verb}: {describe_exception(exc)}", file=sys.stderr)
+        return EXIT_USAGE if _is_input_error(exc) else EXIT_FAILED
+
+
+def _is_input_error(exc: Exception) -> bool:
+    from harness.scene import SceneError
+
+    return isinstance(exc, SceneError | FileNotFoundError | ValueError)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
