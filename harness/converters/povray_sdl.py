@@ -1,0 +1,428 @@
+"""Scene → POV-Ray 3.7 scene description language (SDL), plus the list of :class:`Deviation` s.
+
+The converter writes only numbers and identifiers it generates itself (``rtb_tex0``, ``rtb_int0``): no
+string from the scene file (name, description, material names) ever reaches the ``.pov`` text, so a scene
+cannot inject SDL (``#include``, ``#system``, ``#fopen``...). Every number goes through :func:`num`, which
+refuses non-finite values and writes ``repr`` (17 significant digits, POV-Ray parses doubles).
+
+It emits only what the scene uses: no ``interior`` without refraction, no ``reflection`` block where kr = 0 or
+max_depth = 1, no fade where a light has no attenuation. See :mod:`harness.adapters.povray` for the mapping
+table and the facts read from POV-Ray's source.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from harness.adapters.base import Deviation
+from harness.scene import Light, Material, Plane, Polygon, Scene, Sphere
+
+ENGINE = "povray"
+
+#: pigment transmit used for kt = 1: exactly representable in float32, so POV-Ray's opacity 1 − transmit is
+#: exactly 2⁻²⁰ and ka, kd can still be compensated (transmission is short by 2⁻²⁰ ≈ 1e-6 relative).
+KT_ONE = 1.0 - 2.0 ** -20
+#: POV-Ray treats |ior_ratio − 1| < 1e-10 as "no interface" and then does not count the transmitted ray as a
+#: new trace level (continued ray); ior = 1 is therefore written as 1 + 2⁻²⁰ (direction change ≈ 1e-6 rad).
+IOR_ONE = 1.0 + 2.0 ** -20
+#: fade_distance used for pure inverse-power attenuation, as a fraction of the nearest light–surface distance.
+TINY_FADE = 1e-6
+#: Relative tolerance under which an approximation counts as exact (float32 precision of POV-Ray's colours).
+EXACT_REL = 1e-6
+
+
+@dataclass(frozen=True)
+class SdlConversion:
+    text: str
+    deviations: list[Deviation]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# number formatting (the only way values enter the SDL)
+
+
+def num(x: float) -> str:
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"cannot write a non-finite number to POV-Ray SDL: {x!r}")
+    if x == 0.0:
+        return "0"
+    return repr(x)
+
+
+def vec(v: Sequence[float]) -> str:
+    return "<" + ", ".join(num(c) for c in v) + ">"
+
+
+def pov_point(p: Sequence[float]) -> tuple[float, float, float]:
+    """Right-handed scene coordinates → POV-Ray's left-handed ones: mirror z."""
+    return (float(p[0]), float(p[1]), -float(p[2]))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# small vector helpers
+
+
+def _sub(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _dot(a: Sequence[float], b: Sequence[float]) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _norm(a: Sequence[float]) -> float:
+    return math.sqrt(_dot(a, a))
+
+
+def _unit(a: Sequence[float]) -> tuple[float, float, float]:
+    n = _norm(a)
+    return (a[0] / n, a[1] / n, a[2] / n)
+
+
+def _scale(a: Sequence[float], s: float) -> tuple[float, float, float]:
+    return (a[0] * s, a[1] * s, a[2] * s)
+
+
+def _point_segment_distance(p, a, b) -> float:
+    ab = _sub(b, a)
+    t = max(0.0, min(1.0, _dot(_sub(p, a), ab) / _dot(ab, ab)))
+    return _norm(_sub(p, (a[0] + t * ab[0], a[1] + t * ab[1], a[2] + t * ab[2])))
+
+
+def _point_in_polygon(p, poly: Polygon) -> bool:
+    n = poly.normal
+    ax = max(range(3), key=lambda k: abs(n[k]))
+    i, j = [k for k in range(3) if k != ax]
+    inside = False
+    vs = poly.vertices
+    for k in range(len(vs)):
+        a, b = vs[k], vs[(k + 1) % len(vs)]
+        if (a[j] > p[j]) != (b[j] > p[j]):
+            xc = a[i] + (p[j] - a[j]) * (b[i] - a[i]) / (b[j] - a[j])
+            if xc > p[i]:
+                inside = not inside
+    return inside
+
+
+def min_distance(p: Sequence[float], obj: Sphere | Plane | Polygon) -> float:
+    """The distance from point ``p`` to the surface of ``obj`` (the nearest a lit point can be to a light)."""
+    if isinstance(obj, Sphere):
+        return abs(_norm(_sub(p, obj.center)) - obj.radius)
+    if isinstance(obj, Plane):
+        return abs(_dot(_sub(p, obj.point), obj.normal))
+    n = obj.normal
+    h = _dot(_sub(p, obj.vertices[0]), n)
+    foot = _sub(p, _scale(n, h))
+    if _point_in_polygon(foot, obj):
+        return abs(h)
+    vs = obj.vertices
+    return min(_point_segment_distance(p, vs[k], vs[(k + 1) % len(vs)]) for k in range(len(vs)))
+
+
+def max_distance(p: Sequence[float], scene: Scene) -> float:
+    """An upper bound for light–surface distances that matter: finite objects' far side, or a generous
+    multiple of the scene extent when an infinite plane is present."""
+    far = 0.0
+    for obj in scene.objects:
+        if isinstance(obj, Sphere):
+            far = max(far, _norm(_sub(p, obj.center)) + obj.radius)
+        elif isinstance(obj, Polygon):
+            far = max(far, max(_norm(_sub(p, v)) for v in obj.vertices))
+    if any(isinstance(o, Plane) for o in scene.objects):
+        far = max(far, 4.0 * (_norm(_sub(p, scene.camera.eye)) + _norm(_sub(scene.camera.look_at,
+                                                                             scene.camera.eye))))
+    return max(far, 1e-9)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# light attenuation
+
+
+@dataclass(frozen=True)
+class Fade:
+    """POV-Ray ``I·scale · 2/(1 + (d/fade_distance)^fade_power)`` (no fade when ``power`` is None)."""
+
+    scale: float
+    distance: float | None = None
+    power: float | None = None
+
+
+def convert_attenuation(light: Light, scene: Scene, index: int) -> tuple[Fade, Deviation | None]:
+    """Express ``min(1, 1/(c1 + c2 d + c3 d²))`` as a POV-Ray fade; a Deviation where it is not exact."""
+    c1, c2, c3 = (float(c) for c in light.attenuation)
+    p = light.position
+    d_min = min(min_distance(p, o) for o in scene.objects)
+    d_max = max_distance(p, scene)
+    where = f"light[{index}]"
+
+    def dev(why: str, effect: str) -> Deviation:
+        return Deviation(feature="attenuation", engine=ENGINE, why=f"{where}: {why}", expected_effect=effect,
+                         terms=("attenuation",))
+
+    if c2 == 0.0 and c3 == 0.0:
+        if c1 <= 0.0:
+            return Fade(1.0), dev("attenuation [0, 0, 0] (infinite 1/0) cannot be expressed",
+                                  "POV-Ray renders the light unattenuated (f_att = 1)")
+        return Fade(min(1.0, 1.0 / c1)), None
+    if c2 != 0.0 and c3 != 0.0:
+        return _fit_fade(c1, c2, c3, d_min, d_max, dev)
+    ck, k = (c2, 1.0) if c2 != 0.0 else (c3, 2.0)
+    # clamp min(1, ·) active where c1 + ck d^k < 1, i.e. d < d_clamp
+    d_clamp = ((1.0 - c1) / ck) ** (1.0 / k) if c1 < 1.0 else 0.0
+    if c1 > 0.0:
+        fade = Fade(scale=1.0 / (2.0 * c1), distance=(c1 / ck) ** (1.0 / k), power=k)
+    else:
+        fd = TINY_FADE * max(d_min, 1e-6)
+        fade = Fade(scale=1.0 / (2.0 * ck * fd ** k), distance=fd, power=k)
+    if d_clamp > d_min * (1.0 + EXACT_REL):
+        worst = 1.0 / (c1 + ck * d_min ** k) if d_min > 0 else math.inf
+        return fade, dev(
+            f"f_att = min(1, 1/({c1:g} + {ck:g}·d^{k:g})) clamps at 1 for d < {d_clamp:.4g}; POV-Ray's "
+            "fade 2/(1 + (d/fade_distance)^fade_power) has no clamp",
+            f"surfaces closer than {d_clamp:.4g} to the light (nearest {d_min:.4g}) are brighter in POV-Ray, "
+            f"by up to ×{worst:.4g} in that light's diffuse and specular terms")
+    return fade, None
+
+
+def _fit_fade(c1, c2, c3, d_min, d_max, dev) -> tuple[Fade, Deviation]:
+    """c1 + c2 d + c3 d² has two power terms: fit scale·2/(1 + (d/fd)^p) over [d_min, d_max] in log space."""
+    lo = max(d_min, 1e-6 * d_max, 1e-9)
+    ds = [lo * (d_max / lo) ** (i / 63.0) for i in range(64)]
+    target = [min(1.0, 1.0 / (c1 + c2 * d + c3 * d * d)) for d in ds]
+    best = None
+    for pi in range(0, 101):
+        p = 1.0 + pi / 100.0
+        for fi in range(-60, 61):
+            fd = math.sqrt(lo * d_max) * 10.0 ** (fi / 20.0)
+            g = [2.0 / (1.0 + (d / fd) ** p) for d in ds]
+            # best scale in log space: mean log ratio
+            logs = [math.log(t / x) for t, x in zip(target, g, strict=True)]
+            s = math.exp(sum(logs) / len(logs))
+            err = max(abs(math.log(s * x / t)) for t, x in zip(target, g, strict=True))
+            if best is None or err < best[0]:
+                best = (err, Fade(scale=s, distance=fd, power=p))
+    assert best is not None
+    err, fade = best
+    return fade, dev(
+        f"f_att = min(1, 1/({c1:g} + {c2:g}·d + {c3:g}·d²)) has two distance terms; POV-Ray's fade "
+        "2/(1 + (d/fade_distance)^fade_power) has one; fitted fade_power "
+        f"{fade.power:.3g}, fade_distance {fade.distance:.4g} over d ∈ [{lo:.3g}, {d_max:.3g}]",
+        f"that light's diffuse and specular terms differ by up to {100.0 * (math.exp(err) - 1.0):.3g} % "
+        "(relative) over the scene's distances")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# refraction: where POV-Ray's interior stack agrees with the lecture model's "against the normal" rule
+
+
+def _inside_sphere(p, s: Sphere) -> bool:
+    return _norm(_sub(p, s.center)) < s.radius
+
+
+def closed_solid(polys: Sequence[Polygon], eye: Sequence[float]) -> bool:
+    """True when ``polys`` bound one closed solid with outward (right-hand rule) normals and ``eye`` outside:
+    then POV-Ray's enter/leave alternation (one shared interior) equals the lecture's normal rule."""
+    edges: dict[tuple, int] = {}
+    for poly in polys:
+        vs = poly.vertices
+        for k in range(len(vs)):
+            a, b = tuple(vs[k]), tuple(vs[(k + 1) % len(vs)])
+            edges[(a, b)] = edges.get((a, b), 0) + 1
+    # every directed edge used once and its reverse once: closed and consistently oriented
+    if any(c != 1 or edges.get((b, a), 0) != 1 for (a, b), c in edges.items()):
+        return False
+    volume = sum(_dot(p.vertices[0], _newell(p.vertices)) for p in polys) / 6.0
+    if volume <= 0.0:
+        return False
+    # eye outside: parity of crossings along an arbitrary direction
+    d = _unit((0.5772156649, 0.7071067812, 0.4142135624))
+    crossings = 0
+    for poly in polys:
+        n = poly.normal
+        den = _dot(n, d)
+        if abs(den) < 1e-12:
+            continue
+        t = _dot(_sub(poly.vertices[0], eye), n) / den
+        if t > 0 and _point_in_polygon((eye[0] + t * d[0], eye[1] + t * d[1], eye[2] + t * d[2]), poly):
+            crossings += 1
+    return crossings % 2 == 0
+
+
+def _newell(vs: Sequence[Sequence[float]]) -> tuple[float, float, float]:
+    nx = ny = nz = 0.0
+    for i, a in enumerate(vs):
+        b = vs[(i + 1) % len(vs)]
+        nx += (a[1] - b[1]) * (a[2] + b[2])
+        ny += (a[2] - b[2]) * (a[0] + b[0])
+        nz += (a[0] - b[0]) * (a[1] + b[1])
+    return (nx, ny, nz)
+
+
+def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
+    """Where POV-Ray's interior stack (one interior per object; transmissive polygons of one material share
+    one, see :func:`convert`) disagrees with the lecture's "entering = against the geometric normal" rule."""
+    out: list[Deviation] = []
+    if depth <= 1 or not any(scene.materials[o.material].kt > 0 for o in scene.objects):
+        return out
+    trans = [o for o in scene.objects if scene.materials[o.material].kt > 0]
+    bending = [o for o in trans if scene.materials[o.material].ior != 1.0]
+    eye = scene.camera.eye
+    single_plane = len(trans) == 1 and isinstance(trans[0], Plane) and \
+        _dot(_sub(eye, trans[0].point), trans[0].normal) > 0
+    open_sets = []
+    closed_polys = False
+    if not single_plane:
+        for name in sorted({o.material for o in bending if not isinstance(o, Sphere)}):
+            group = [o for o in bending if o.material == name and not isinstance(o, Sphere)]
+            if all(isinstance(o, Polygon) for o in group) and closed_solid(group, eye):  # type: ignore[arg-type]
+                closed_polys = True
+            else:
+                open_sets.append(name)
+    if open_sets:
+        out.append(Deviation(
+            feature="refraction-interface", engine=ENGINE,
+            why="POV-Ray decides entering/leaving from its per-ray stack of interiors, not from the "
+                f"geometric normal; the transmissive planes/polygons of material(s) {', '.join(open_sets)} "
+                "do not bound one closed, outward-oriented solid with the camera outside, so the rules "
+                "differ",
+            expected_effect="refracted rays through those surfaces bend differently",
+            terms=("refraction",)))
+    spheres = [o for o in bending if isinstance(o, Sphere)]
+    if any(_norm(_sub(a.center, b.center)) < a.radius + b.radius
+           for i, a in enumerate(spheres) for b in spheres[i + 1:]):
+        out.append(Deviation(
+            feature="refraction-nested", engine=ENGINE,
+            why="overlapping or nested transmissive spheres: POV-Ray uses the ratio of the two interiors' "
+                "iors at an inner interface, the lecture model 1/ior or ior",
+            expected_effect="refraction inside the overlap differs", terms=("refraction",)))
+    # Total internal reflection: POV-Ray adds the TIR-reflected ray with weight 1 (unfiltered) and skips
+    # kr·I_r for that hit (trace.cpp ComputeLightedTexture: "If total internal reflection occured the
+    # transmitted light is not filtered"); the lecture convention weights it kt and keeps kr·I_r:
+    # (kr + kt)·I_r vs 1·I_r.
+    # In a lone sphere every chord meets the surface at equal angles, so TIR needs ior < 1, an eye inside a
+    # glass sphere, or non-sphere glass.
+    tir_possible = closed_polys or bool(open_sets) or any(
+        scene.materials[s.material].ior < 1.0
+        or (scene.materials[s.material].ior > 1.0 and _inside_sphere(eye, s)) for s in spheres)
+    if tir_possible and any(abs(scene.materials[o.material].kr + scene.materials[o.material].kt - 1.0) > 1e-12
+                            for o in bending):
+        out.append(Deviation(
+            feature="total-internal-reflection", engine=ENGINE,
+            why="on total internal reflection POV-Ray 3.7 adds the reflected ray with weight 1 and drops the "
+                "kr·I_r term (trace.cpp); the lecture convention weights it by kt and keeps kr·I_r",
+            expected_effect="pixels whose rays undergo TIR differ by (1 − kr − kt)·I_r per internal "
+                            "reflection",
+            terms=("refraction",)))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the conversion
+
+
+def _camera_block(scene: Scene) -> str:
+    cam = scene.camera
+    eye = cam.eye
+    w = _unit(_sub(cam.look_at, eye))
+    u = _unit(_cross(w, cam.up))
+    v = _cross(u, w)
+    th = math.tan(math.radians(cam.fov) / 2.0)
+    aspect = cam.width / cam.height
+    # POV-Ray: dir = direction + x0·right + y0·up with x0, y0 ∈ [−½, ½] at pixel centres (tracepixel.cpp).
+    # The lecture: w + x·u + y·v, x = 2·x0·tan·W/H, y = 2·y0·tan → right = 2·tan·(W/H)·u, up = 2·tan·v.
+    right = _scale(u, 2.0 * th * aspect)
+    up = _scale(v, 2.0 * th)
+    return ("camera {\n  perspective\n"
+            f"  location {vec(pov_point(eye))}\n"
+            f"  direction {vec(pov_point(w))}\n"
+            f"  right {vec(pov_point(right))}\n"
+            f"  up {vec(pov_point(up))}\n}}\n")
+
+
+def _texture(m: Material, with_reflection: bool) -> str:
+    kt = KT_ONE if m.kt >= 1.0 else m.kt
+    opacity = 1.0 - kt  # POV-Ray scales ambient and diffuse by 1 − filter − transmit
+    pigment = f"rgbt {vec((*m.color, kt))}" if m.kt > 0 else f"rgb {vec(m.color)}"
+    finish = [f"ambient {num(m.ka / opacity)}", f"diffuse {num(m.kd / opacity)}"]
+    if m.ks > 0:
+        rough = 1e12 if m.n <= 0 else 1.0 / m.n
+        finish.append(f"specular {num(m.ks)} roughness {num(rough)}")
+    else:
+        finish.append("specular 0")
+    finish.append("emission 0")
+    if with_reflection and m.kr > 0:
+        finish.append(f"reflection {{ {num(m.kr)} }}")
+    return f"texture {{ pigment {{ {pigment} }} finish {{ {' '.join(finish)} }} }}"
+
+
+def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> SdlConversion:
+    """Scene → POV-Ray SDL text and the deviations. ``max_depth`` overrides the scene's (max_trace_level);
+    ``extra_sdl`` is appended verbatim (tests only: it is code, never scene data)."""
+    depth = int(max_depth if max_depth is not None else scene.max_depth)
+    deviations: list[Deviation] = []
+    lines = ["// generated by rtbench (harness/converters/povray_sdl.py)", "#version 3.7;", ""]
+    lines.append("global_settings {\n  assumed_gamma 1.0\n"
+                 f"  max_trace_level {depth}\n  adc_bailout 0\n"
+                 f"  ambient_light rgb {vec(scene.ambient)}\n}}\n")
+    lines.append(f"background {{ rgb {vec(scene.background)} }}\n")
+    lines.append(_camera_block(scene))
+
+    for i, light in enumerate(scene.lights):
+        fade, dev = convert_attenuation(light, scene, i)
+        if dev is not None:
+            deviations.append(dev)
+        body = [f"  {vec(pov_point(light.position))}",
+                f"  color rgb {vec(_scale(light.intensity, fade.scale))}"]
+        if fade.power is not None:
+            body.append(f"  fade_distance {num(fade.distance)} fade_power {num(fade.power)}")
+        lines.append("light_source {\n" + "\n".join(body) + "\n}\n")
+
+    used = scene.used_materials()
+    ids = {m.name: k for k, m in enumerate(used)}
+    refr = depth > 1 and any(m.kt > 0 for m in used)
+    refl = depth > 1
+    for m in used:
+        k = ids[m.name]
+        lines.append(f"#declare rtb_tex{k} = {_texture(m, refl)};")
+        if refr and m.kt > 0:
+            ior = IOR_ONE if m.ior == 1.0 else m.ior
+            lines.append(f"#declare rtb_int{k} = interior {{ ior {num(ior)} }};")
+    lines.append("")
+
+    # Transmissive polygons of one material go into one union with one interior: POV-Ray's interior stack then
+    # sees a closed polygon solid as one object (enter at the first face, leave at the second).
+    grouped: dict[int, list[str]] = {}
+    for obj in scene.objects:
+        m = scene.materials[obj.material]
+        k = ids[m.name]
+        glass = refr and m.kt > 0
+        mods = f"texture {{ rtb_tex{k} }}" + (f" interior {{ rtb_int{k} }}" if glass else "")
+        if isinstance(obj, Sphere):
+            lines.append(f"sphere {{ {vec(pov_point(obj.center))}, {num(obj.radius)} {mods} }}")
+        elif isinstance(obj, Plane):
+            n = pov_point(obj.normal)
+            d = _dot(obj.normal, obj.point)
+            lines.append(f"plane {{ {vec(n)}, {num(d)} {mods} }}")
+        else:
+            # closed: the first point repeated
+            pts = [vec(pov_point(v)) for v in (*obj.vertices, obj.vertices[0])]
+            if glass:
+                grouped.setdefault(k, []).append(f"  polygon {{ {len(pts)}, " + ", ".join(pts) + " }")
+            else:
+                lines.append(f"polygon {{ {len(pts)}, " + ", ".join(pts) + f" {mods} }}")
+    for k, polys in grouped.items():
+        lines.append("union {\n" + "\n".join(polys)
+                     + f"\n  texture {{ rtb_tex{k} }} interior {{ rtb_int{k} }}\n}}")
+
+    deviations.extend(refraction_deviations(scene, depth))
+    if extra_sdl:
+        lines.append("")
+        lines.append(extra_sdl)
+    return SdlConversion(text="\n".join(lines) + "\n", deviations=deviations)

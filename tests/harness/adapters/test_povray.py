@@ -1,0 +1,233 @@
+"""PovRayAdapter against the real POV-Ray 3.7 binary (small images; no mocks)."""
+
+from __future__ import annotations
+
+import copy
+import importlib.util
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+from harness.adapters.base import EngineUnavailable, RenderError, RenderSettings
+from harness.adapters.povray import PovRayAdapter, parse_rays, parse_times
+from harness.scene import Scene, scene_from_dict
+
+pytestmark = [pytest.mark.povray,
+              pytest.mark.skipif(shutil.which("povray") is None, reason="povray not installed")]
+
+BASE = {
+    "scene": {"name": "x", "max_depth": 1, "ambient": [0.2, 0.2, 0.2], "background": [0.05, 0.1, 0.2]},
+    "camera": {"eye": [1.0, 2.0, 7.0], "look_at": [0.3, 0.6, 0.0], "up": [0.0, 1.0, 0.0], "fov": 38.0,
+               "width": 64, "height": 40, "samples": 1},
+    "light": [{"position": [4.0, 7.0, 5.0], "intensity": [1.0, 0.95, 0.9]}],
+    "material": {"red": {"color": [0.8, 0.15, 0.1], "ka": 0.2, "kd": 0.7, "ks": 0.0},
+                 "floor": {"color": [0.6, 0.65, 0.7], "ka": 0.1, "kd": 0.8, "ks": 0.0},
+                 "blue": {"color": [0.1, 0.2, 0.8], "ka": 0.3, "kd": 0.6, "ks": 0.0}},
+    "object": [{"type": "sphere", "center": [-1.2, 1.0, 0.0], "radius": 1.0, "material": "red"},
+               {"type": "sphere", "center": [1.4, 0.6, 0.8], "radius": 0.6, "material": "blue"},
+               {"type": "plane", "point": [0.0, 0.0, 0.0], "normal": [0.0, 1.0, 0.0], "material": "floor"}],
+}
+GLASS = {"color": [0.9, 0.95, 1.0], "ka": 0.05, "kd": 0.1, "ks": 0.5, "n": 60.0, "kr": 0.1, "kt": 0.8,
+         "ior": 1.5}
+
+
+def feature_scene(name: str) -> Scene:
+    """Small asymmetric, non-square scenes, one lecture feature each."""
+    d = copy.deepcopy(BASE)
+    d["scene"]["name"] = name
+    m, objs = d["material"], d["object"]
+    if name == "specular":
+        m["red"].update(ks=0.6, n=30.0, kr=0.0)
+        m["blue"].update(ks=0.3, n=8.0, kr=0.0)
+    elif name == "shadows":
+        d["light"].append({"position": [-5.0, 4.0, 2.0], "intensity": [0.4, 0.5, 0.6]})
+    elif name == "reflection":
+        d["scene"]["max_depth"] = 4
+        m["red"].update(kr=0.6, ks=0.3, n=40.0)
+        m["floor"].update(kr=0.3)
+    elif name == "refraction":
+        d["scene"]["max_depth"] = 6
+        m["glass"] = dict(GLASS)
+        objs[1] = {"type": "sphere", "center": [0.6, 0.9, 1.5], "radius": 0.9, "material": "glass"}
+    elif name == "transparent-shadow":
+        m["glass"] = dict(GLASS, ks=0.0, kd=0.3, kr=0.0, kt=0.5)
+        objs[1] = {"type": "sphere", "center": [0.8, 1.2, 1.0], "radius": 0.8, "material": "glass"}
+    elif name == "polygons":
+        objs[1] = {"type": "polygon", "material": "blue",  # concave L
+                   "vertices": [[0.2, 0.0, 1.5], [2.2, 0.0, 1.5], [2.2, 0.6, 1.5], [0.9, 0.6, 1.5],
+                                [0.9, 1.8, 1.5], [0.2, 1.8, 1.5]]}
+        objs.append({"type": "polygon", "material": "red",
+                     "vertices": [[-2.5, 0.01, 2.0], [-0.5, 0.01, 2.5], [-1.0, 0.01, 3.5]]})
+    elif name == "attenuation":
+        d["light"][0].update(attenuation=[1.0, 0.0, 0.02], intensity=[2.0, 2.0, 2.0])
+    elif name == "glass-kt1-ior1":
+        d["scene"]["max_depth"] = 2
+        m["glass"] = dict(GLASS, ka=0.05, kd=0.2, ks=0.2, n=20.0, kr=0.0, kt=1.0, ior=1.0)
+        objs[1] = {"type": "sphere", "center": [0.6, 0.9, 1.5], "radius": 0.9, "material": "glass"}
+    elif name == "supersampled":
+        d["camera"]["samples"] = 2
+    return scene_from_dict(d, name)
+
+
+FEATURES = ["ambient-diffuse", "specular", "shadows", "reflection", "refraction", "transparent-shadow",
+            "polygons", "attenuation", "glass-kt1-ior1", "supersampled"]
+
+
+def psnr(a: np.ndarray, b: np.ndarray) -> float:
+    mse = float(np.mean((np.asarray(a, np.float64) - np.asarray(b, np.float64)) ** 2))
+    return float("inf") if mse == 0 else 10.0 * np.log10(1.0 / mse)
+
+
+@pytest.fixture(scope="module")
+def pov() -> PovRayAdapter:
+    return PovRayAdapter()
+
+
+def test_probe(pov):
+    info = pov.probe()
+    assert info.available and info.version.startswith("3.7")
+    assert info.details["path"].endswith("povray")
+
+
+def test_missing_binary_by_path(tmp_path, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    ad = PovRayAdapter()
+    info = ad.probe()
+    assert not info.available and info.install_command == "apt-get install povray"
+    with pytest.raises(EngineUnavailable) as e:
+        ad.render(feature_scene("ambient-diffuse"), RenderSettings(threads=1))
+    assert "apt-get install povray" in e.value.install_command
+
+
+def test_render_output_contract(pov):
+    s = feature_scene("shadows")
+    out = pov.render(s, RenderSettings(threads=1))
+    assert out.image.shape == (40, 64, 3) and out.image.dtype == np.float32
+    assert set(out.timing) == {"render_s", "wall_s", "startup_s"}
+    assert out.timing["wall_s"] >= out.timing["render_s"] >= 0.0
+    assert out.rays is not None and out.rays["primary"] == 64 * 40 and out.rays["shadow"] > 0
+    assert "scene.pov" in out.engine_inputs and "light_source" in out.engine_inputs["scene.pov"]
+    assert out.deviations == []
+
+
+def test_orientation_asymmetric_non_square(pov):
+    """A bright red sphere left-top, a green one right-bottom, on black: catches mirrored/flipped images."""
+    d = copy.deepcopy(BASE)
+    d["scene"].update(name="orient", ambient=[1.0, 1.0, 1.0], background=[0.0, 0.0, 0.0])
+    d["camera"].update(eye=[0.0, 0.0, 5.0], look_at=[0.0, 0.0, 0.0], width=72, height=40)
+    d["light"] = []
+    d["material"] = {"r": {"color": [1.0, 0.0, 0.0], "ka": 1.0, "kd": 0.0},
+                     "g": {"color": [0.0, 1.0, 0.0], "ka": 1.0, "kd": 0.0}}
+    d["object"] = [{"type": "sphere", "center": [-1.8, 0.6, 0.0], "radius": 0.3, "material": "r"},
+                   {"type": "sphere", "center": [1.0, -0.5, 1.0], "radius": 0.25, "material": "g"}]
+    img = pov.render(scene_from_dict(d, "orient"), RenderSettings(threads=1)).image
+    ys, xs = np.nonzero(img[:, :, 0] > 0.5)
+    assert xs.mean() < 72 / 2 - 10 and ys.mean() < 40 / 2 - 3          # red: left, top
+    ys, xs = np.nonzero(img[:, :, 1] > 0.5)
+    assert xs.mean() > 72 / 2 + 3 and ys.mean() > 40 / 2 + 2           # green: right, bottom
+    # analytic projection of the red centre (pixel centre convention (px + ½))
+    t = np.tan(np.radians(38.0) / 2)
+    px = ((-1.8 / 5.0) / (t * 72 / 40) + 1) / 2 * 72 - 0.5
+    py = (1 - (0.6 / 5.0) / t) / 2 * 40 - 0.5
+    ys, xs = np.nonzero(img[:, :, 0] > 0.5)
+    assert abs(xs.mean() - px) < 0.6 and abs(ys.mean() - py) < 0.6
+
+
+def _reference():
+    if importlib.util.find_spec("harness.adapters.reference") is None:
+        pytest.skip("harness/adapters/reference.py not written yet")
+    from harness.adapters import get_adapter
+
+    ref = get_adapter("reference")
+    if not ref.probe().available:
+        pytest.skip("reference tracer unavailable")
+    return ref
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", FEATURES)
+def test_agreement_with_reference(pov, name):
+    ref = _reference()
+    s = feature_scene(name)
+    a = pov.render(s, RenderSettings(threads=1))
+    b = ref.render(s, RenderSettings(threads=1))
+    assert a.deviations == []
+    assert psnr(a.image, b.image) >= 75.0
+
+
+def test_supersampling_renders_n_times_larger(pov):
+    out = pov.render(feature_scene("supersampled"), RenderSettings(threads=1))
+    assert out.image.shape == (40, 64, 3)
+    assert out.rays["primary"] == 4 * 64 * 40
+    assert "+W128" in out.extra["command"] and "-A" in out.extra["command"]
+
+
+def test_antialias_knob(pov):
+    opts = {"antialias": 0.1, "antialias_method": 2, "antialias_depth": 2}
+    out = pov.render(feature_scene("ambient-diffuse"), RenderSettings(threads=1, options=opts))
+    assert out.image.shape == (40, 64, 3)
+    cmd = out.extra["command"]
+    assert "+A0.1000" in cmd and "+AM2" in cmd and "+R2" in cmd
+    assert {k.name for k in pov.quality_knobs()} == {"antialias", "antialias_method", "antialias_depth",
+                                                     "max_trace_level"}
+
+
+def test_max_trace_level_option(pov):
+    s = feature_scene("reflection")
+    conv = pov.convert(s, RenderSettings(options={"max_trace_level": 2}))
+    assert "max_trace_level 2" in conv.engine_inputs["scene.pov"]
+
+
+def test_deviation_for_clamped_linear_attenuation(pov):
+    d = copy.deepcopy(BASE)
+    d["scene"]["name"] = "att"
+    d["light"][0].update(attenuation=[0.2, 0.5, 0.0], position=[0.0, 1.5, 0.0])
+    conv = pov.convert(scene_from_dict(d, "att"), RenderSettings())
+    assert len(conv.deviations) == 1
+    dev = conv.deviations[0]
+    assert dev.terms == ("attenuation",) and "clamp" in dev.why and "brighter" in dev.expected_effect
+
+
+def test_parse_error_is_render_error_with_povray_message(pov):
+    with pytest.raises(RenderError) as e:
+        pov.render(feature_scene("ambient-diffuse"),
+                   RenderSettings(threads=1, options={"extra_sdl": "sphere { <0,0,0>, oops }"}))
+    assert "Parse Error" in e.value.message or "error" in e.value.message.lower()
+    assert "oops" in e.value.log or "oops" in e.value.message
+    assert not e.value.timed_out
+
+
+def test_file_io_is_restricted(pov):
+    """Even SDL that asks for it cannot read outside the render directory (povray.conf: restricted)."""
+    with pytest.raises(RenderError):
+        pov.render(feature_scene("ambient-diffuse"),
+                   RenderSettings(threads=1, options={"extra_sdl": '#include "/etc/passwd"'}))
+
+
+def test_timeout(pov):
+    with pytest.raises(RenderError) as e:
+        pov.render(feature_scene("ambient-diffuse"), RenderSettings(threads=1, timeout_s=0.01))
+    assert e.value.timed_out
+
+
+def test_temporary_directory_removed(pov, tmp_path, monkeypatch):
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    pov.render(feature_scene("ambient-diffuse"), RenderSettings(threads=1))
+    assert os.listdir(tmp_path) == []
+
+
+def test_statistics_parsing():
+    log = ("Pixels:             2560   Samples:               0   Smpls/Pxl: 0.00\n"
+           "Rays:               5872   Saved:                 0   Max Level: 6/6\n"
+           "Shadow Ray Tests:              4782   Succeeded:                  1254\n"
+           "Reflected Rays:                1656\nRefracted Rays:                1656\n"
+           "  Parse Time:       0 hours  0 minutes  0 seconds (0.001 seconds)\n"
+           "  Trace Time:       0 hours  0 minutes  1 seconds (1.250 seconds)\n")
+    assert parse_rays(log) == {"primary": 2560, "shadow": 4782, "reflected": 1656, "refracted": 1656,
+                               "total": 5872 + 4782}
+    assert parse_times(log) == {"parse_s": 0.001, "trace_s": 1.25}

@@ -1,0 +1,48 @@
+"""The Scene → Mitsuba converter: triangulation and the generated XML (no rendering)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from harness.adapters.base import RenderSettings
+from harness.converters.mitsuba_dict import physical_scene, triangulate
+from harness.scene import Polygon
+
+
+def _normal(v: list[tuple[float, float, float]], tri: tuple[int, int, int]) -> np.ndarray:
+    a, b, c = (np.array(v[i]) for i in tri)
+    return np.cross(b - a, c - a)
+
+
+def test_concave_polygon_ear_clipping_keeps_winding() -> None:
+    # an L shape in the plane z = 1, counter-clockwise seen from +z
+    v = [(0.0, 0.0, 1.0), (2.0, 0.0, 1.0), (2.0, 1.0, 1.0), (1.0, 1.0, 1.0), (1.0, 2.0, 1.0), (0.0, 2.0, 1.0)]
+    tris = triangulate(Polygon(vertices=tuple(v), material="m"))
+    assert len(tris) == 4
+    area = 0.0
+    for t in tris:
+        n = _normal(v, t)
+        assert n[2] > 0  # same orientation as the polygon (right-hand rule → +z)
+        area += np.linalg.norm(n) / 2
+    assert abs(area - 3.0) < 1e-12  # the triangles tile the L exactly (no triangle outside it)
+
+
+def test_reversed_polygon_flips_normals() -> None:
+    v = [(0.0, 0.0, 0.0), (0.0, 1.0, 0.0), (1.0, 1.0, 0.0), (1.0, 0.0, 0.0)]
+    for t in triangulate(Polygon(vertices=tuple(v), material="m")):
+        assert _normal(v, t)[2] < 0
+
+
+def test_physical_mapping() -> None:
+    from pathlib import Path
+
+    from harness.scene import load_scene
+
+    scenes = Path(__file__).resolve().parents[3] / "scenes"
+    ms = physical_scene(load_scene(scenes / "whitted-1980.toml"), RenderSettings())
+    xml = ms.xml()
+    assert 'type="path"' in xml and 'type="dielectric"' in xml and 'type="conductor"' in xml
+    assert 'type="point"' in xml and 'type="independent"' in xml and ms.spp == 64
+    features = {d.feature for d in ms.deviations}
+    assert "path-tracing" in features and "point-light-falloff" in features
+    assert physical_scene(load_scene(scenes / "whitted-1980.toml"), RenderSettings(spp=16)).spp == 16

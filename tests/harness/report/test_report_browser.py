@@ -1,0 +1,172 @@
+"""The report in a real browser: Debian's headless Chromium driven by Playwright, opened from file://.
+
+Checks every <img> loads, no console errors, the filters and the swap/wipe controls work, no horizontal
+overflow at 800 px; saves full-page screenshots to tests/artifacts/report/ (look at them). Skipped only when
+/usr/bin/chromium (Debian's chromium package) or the playwright package is absent.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest import EVIL, make_results_dir
+
+from harness.report import build_report
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts" / "report"
+ARGS = [
+    "--no-sandbox",
+    "--headless",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(
+        not CHROMIUM.exists(),
+        reason="Debian chromium not installed at /usr/bin/chromium "
+        "(apt-get install chromium); the browser check needs it",
+    ),
+]
+sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS, headless=True)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def report_url(tmp_path_factory: pytest.TempPathFactory) -> str:
+    d = make_results_dir(tmp_path_factory.mktemp("browser") / "results")
+    return build_report(d, strict=True).resolve().as_uri()
+
+
+class Page:
+    """A page plus everything it logged."""
+
+    def __init__(self, browser: Any, url: str, width: int) -> None:
+        self.errors: list[str] = []
+        self.requests: list[str] = []
+        self.dialogs: list[str] = []
+        self.page = browser.new_page(viewport={"width": width, "height": 900})
+        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        self.page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
+        self.page.on("request", lambda r: self.requests.append(r.url))
+        self.page.on("dialog", lambda d: (self.dialogs.append(d.message), d.dismiss()))
+        self.page.goto(url, wait_until="load")
+
+    def js(self, script: str, arg: Any = None) -> Any:
+        return self.page.evaluate(script, arg)
+
+    def click_filter(self, mode: str) -> None:
+        """Click a filter's label, as a user does (the radio itself is visually hidden)."""
+        self.page.locator(".filters .seg label", has_text=mode).click()
+        assert self.page.locator(f'input[name="rt-filter"][value="{mode}"]').is_checked()
+
+    def visible_rows(self) -> list[str]:
+        return self.js("""() => [...document.querySelectorAll('#rt-matrix tr[data-filter-row]')]
+                           .filter(r => r.offsetParent !== null).map(r => r.dataset.scene)""")
+
+
+def _check_loaded(p: Page) -> None:
+    p.page.wait_for_function("() => [...document.images].every(i => i.complete)")
+    broken = p.js(
+        "() => [...document.images].filter(i => !(i.naturalWidth > 0)).map(i => i.getAttribute('src'))"
+    )
+    assert broken == [], f"images that did not load: {broken}"
+    assert p.js("() => document.images.length") >= 20
+    assert p.errors == [], p.errors
+    assert all(u.startswith("file://") for u in p.requests), [
+        u for u in p.requests if not u.startswith("file:")
+    ]
+
+
+@pytest.mark.parametrize("width", [1280, 800])
+def test_renders_cleanly_and_fits(browser: Any, report_url: str, width: int) -> None:
+    p = Page(browser, report_url, width)
+    try:
+        _check_loaded(p)
+        overflow = p.js("""() => ({doc: document.documentElement.scrollWidth, body: document.body.scrollWidth,
+                                   view: document.documentElement.clientWidth})""")
+        assert overflow["doc"] <= overflow["view"] and overflow["body"] <= overflow["view"], overflow
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        p.js("() => document.querySelectorAll('details.wipe-box').forEach(d => d.open = true)")
+        p.page.screenshot(path=str(ARTIFACTS / f"report-{width}.png"), full_page=True)
+        assert p.errors == [], p.errors
+    finally:
+        p.page.close()
+
+
+def test_filters(browser: Any, report_url: str) -> None:
+    p = Page(browser, report_url, 1280)
+    try:
+        assert p.visible_rows() == ["hard-shadows", "mirror-spheres", "glass-sphere"]
+        p.click_filter("failures")
+        # failures = rows with a fail or error cell; hard-shadows (pass / expected-deviation only) is hidden
+        assert p.visible_rows() == ["mirror-spheres", "glass-sphere"]
+        assert p.js("() => document.getElementById('scene-hard-shadows').offsetParent === null")
+        assert "2 of 3" in p.page.inner_text("#rt-filter-count")
+        p.click_filter("deviations")
+        assert p.visible_rows() == ["hard-shadows", "glass-sphere"]
+        p.click_filter("all")
+        p.page.fill("#rt-scene-filter", "MIRROR")
+        assert p.visible_rows() == ["mirror-spheres"]
+        assert p.js("() => document.getElementById('scene-glass-sphere').offsetParent === null")
+        p.page.fill("#rt-scene-filter", "")
+        assert len(p.visible_rows()) == 3
+        assert p.errors == [], p.errors
+    finally:
+        p.page.close()
+
+
+def test_swap_and_wipe(browser: Any, report_url: str) -> None:
+    p = Page(browser, report_url, 1280)
+    try:
+        button = p.page.locator("#scene-hard-shadows button.swap").first
+        img = button.locator("img")
+        own = img.get_attribute("src")
+        ref = button.get_attribute("data-ref")
+        assert own and ref and own != ref
+        button.click()
+        assert img.get_attribute("src") == ref and button.get_attribute("aria-pressed") == "true"
+        p.page.wait_for_function("(el) => el.complete && el.naturalWidth > 0", arg=img.element_handle())
+        button.click()
+        assert img.get_attribute("src") == own and button.get_attribute("aria-pressed") == "false"
+
+        wipe = p.page.locator("#scene-hard-shadows details.wipe-box")
+        wipe.locator("summary").click()
+        wipe.locator("[data-wipe-range]").fill("20")
+        clip = wipe.locator("[data-wipe-img-b]").evaluate("el => el.style.clipPath")
+        assert "20%" in clip
+        wipe.locator("[data-wipe-b]").select_option(label="mitsuba")
+        assert wipe.locator("[data-wipe-img-b]").get_attribute("src") == "scenes/s0/mitsuba/render.png"
+        assert p.errors == [], p.errors
+    finally:
+        p.page.close()
+
+
+def test_hostile_scene_name_stays_text(browser: Any, tmp_path: Path) -> None:
+    d = make_results_dir(tmp_path / "evil", scene_names={"glass-sphere": EVIL})
+    p = Page(browser, build_report(d, strict=True).resolve().as_uri(), 1280)
+    try:
+        _check_loaded(p)
+        assert p.dialogs == []
+        assert EVIL in p.page.inner_text("#rt-matrix")
+        assert p.js("() => document.scripts.length") == 1
+    finally:
+        p.page.close()
+        shutil.rmtree(d, ignore_errors=True)
