@@ -2,7 +2,7 @@
 
 Convention: images in memory are ``(H, W, 3)`` **linear** RGB (Rec.709/sRGB primaries), row 0 at the top.
 On disk: linear float32 OpenEXR (OpenImageIO) for data, 8-bit sRGB-encoded PNG (IEC 61966-2-1 transfer curve,
-values clipped to [0, 1]) for viewing. Writes are atomic: a temporary file in the same directory, then rename.
+values clipped to [0, 1], encoded by OpenImageIO's colour conversion) for viewing. Writes are atomic: a temporary file in the same directory, then rename.
 """
 
 from __future__ import annotations
@@ -14,18 +14,26 @@ from pathlib import Path
 import numpy as np
 
 
-def srgb_encode(linear: np.ndarray) -> np.ndarray:
-    """Linear → sRGB-encoded values in [0, 1] (colour-science's IEC 61966-2-1 curve, input clipped to [0, 1])."""
-    import colour
+def _colorconvert(pixels: np.ndarray, src: str, dst: str) -> np.ndarray:
+    import OpenImageIO as oiio
 
-    return np.asarray(colour.cctf_encoding(np.clip(linear, 0.0, 1.0), function="sRGB"), dtype=np.float32)
+    buf = oiio.ImageBuf(np.ascontiguousarray(pixels, dtype=np.float32))
+    out = oiio.ImageBufAlgo.colorconvert(buf, src, dst)
+    if out.has_error:
+        raise ValueError(f"OpenImageIO colour conversion {src} → {dst} failed: {out.geterror()}")
+    return np.asarray(out.get_pixels(oiio.FLOAT), dtype=np.float32).reshape(pixels.shape)
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """Linear → sRGB-encoded values in [0, 1]: the IEC 61966-2-1 curve (OpenImageIO's built-in colour config),
+    input clipped to [0, 1]. (OpenImageIO rather than colour-science here: importing colour costs seconds and
+    every ``rtbench render`` writes a PNG; the two agree to 5e-6.)"""
+    return np.clip(_colorconvert(np.clip(linear, 0.0, 1.0), "linear", "sRGB"), 0.0, 1.0)
 
 
 def srgb_decode(encoded: np.ndarray) -> np.ndarray:
-    """sRGB-encoded values in [0, 1] → linear."""
-    import colour
-
-    return np.asarray(colour.cctf_decoding(np.clip(encoded, 0.0, 1.0), function="sRGB"), dtype=np.float32)
+    """sRGB-encoded values in [0, 1] → linear (the inverse IEC 61966-2-1 curve)."""
+    return np.clip(_colorconvert(np.clip(encoded, 0.0, 1.0), "sRGB", "linear"), 0.0, 1.0)
 
 
 def to_srgb8(linear: np.ndarray) -> np.ndarray:

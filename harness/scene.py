@@ -38,14 +38,15 @@ from typing import Any
 
 Vec3 = tuple[float, float, float]
 
-SCENE_NAME_RE = re.compile(r"^[a-z0-9-]+$")
-MATERIAL_NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
+# Used with fullmatch: re.match with "$" would accept a trailing newline ("abc\n").
+SCENE_NAME_RE = re.compile(r"[a-z0-9-]+")
+MATERIAL_NAME_RE = re.compile(r"[A-Za-z0-9_-]+")
 
 MAX_IMAGE_SIDE = 16384
 MAX_SAMPLES = 64
 MAX_DEPTH = 32
 #: Relative tolerance of the planarity test: every vertex lies within PLANAR_TOL·(polygon extent) of the plane.
-PLANAR_TOL = 1e-9
+PLANAR_TOL = 1e-6
 #: Two vertices closer than COINCIDENT_TOL·(polygon extent) are coincident.
 COINCIDENT_TOL = 1e-12
 
@@ -386,7 +387,7 @@ class _Validator:
     def table(self, data: Mapping[str, Any], key: str, required: bool) -> Mapping[str, Any] | None:
         if key not in data:
             if required:
-                self.err(f"[{key}]", "missing table")
+                self.err(key, f"missing; expected a [{key}] table")
             return None
         value = data[key]
         if not isinstance(value, dict):
@@ -410,7 +411,7 @@ class _Validator:
         name = self.string(s, "name", "scene", default=default_name)
         if name is None:
             self.err("scene.name", "missing (and no file stem to default to); expected [a-z0-9-]+")
-        elif not SCENE_NAME_RE.match(name):
+        elif not SCENE_NAME_RE.fullmatch(name):
             self.err("scene.name", f"expected lower-case letters, digits and '-' ([a-z0-9-]+), got {name!r}")
         description = self.string(s, "description", "scene", default="") or ""
         max_depth = self.integer(s, "max_depth", "scene", 4, 1, MAX_DEPTH)
@@ -488,7 +489,7 @@ class _Validator:
         keys = ["color", "ka", "kd", "ks", "n", "kr", "kt", "ior"]
         for name, m in table.items():
             w = f"material.{name}"
-            if not MATERIAL_NAME_RE.match(name):
+            if not MATERIAL_NAME_RE.fullmatch(name):
                 self.err(w, "material names are letters, digits, '_' and '-'")
                 continue
             if not isinstance(m, dict):
@@ -527,8 +528,9 @@ class _Validator:
                 continue
             kind = self.string(o, "type", w, required=True)
             mat = self.string(o, "material", w, required=True)
+            reported = f"material.{mat}"  # a material that failed validation is not "unknown" as well
             if mat is not None and mat not in materials and not any(
-                    e.field.startswith(f"material.{mat}") for e in self.errors):
+                    e.field == reported or e.field.startswith(reported + ".") for e in self.errors):
                 known = ", ".join(sorted(materials)) or "none defined"
                 self.err(f"{w}.material", f"unknown material {mat!r}; expected one of: {known}")
                 mat = None
@@ -574,11 +576,11 @@ class _Validator:
                 return None
             verts.append(p)
         extent = max(_norm(_sub(a, b)) for a in verts for b in verts)
-        for j in range(len(verts)):
-            k = (j + 1) % len(verts)
-            if _norm(_sub(verts[j], verts[k])) <= COINCIDENT_TOL * extent:
-                self.err(path, f"vertices {j} and {k} coincide; expected distinct consecutive vertices")
-                return None
+        for j in range(len(verts)):  # every pair: a repeated vertex anywhere makes the polygon non-simple
+            for k in range(j + 1, len(verts)):
+                if _norm(_sub(verts[j], verts[k])) <= COINCIDENT_TOL * extent:
+                    self.err(path, f"vertices {j} and {k} coincide; expected distinct vertices")
+                    return None
         nrm = _newell_normal(verts)
         area2 = _norm(nrm)
         if extent == 0.0 or area2 <= 1e-12 * extent * extent:
@@ -591,6 +593,12 @@ class _Validator:
                 self.err(path, f"non-planar polygon: vertex {j} is {dist:.3g} off the plane of the others; "
                                "expected all vertices in one plane")
                 return None
+        crossing = _crossing_edges(verts, unit_n, extent)
+        if crossing is not None:
+            (a0, a1), (b0, b1) = crossing
+            self.err(path, f"self-intersecting polygon: edges {a0}–{a1} and {b0}–{b1} cross or touch; "
+                           "expected a simple polygon (edges meet only at their shared vertices)")
+            return None
         return tuple(verts)
 
     def thresholds(self, value: Any) -> dict[str, dict[str, float]]:
@@ -642,7 +650,7 @@ def dict_to_toml(d: Mapping[str, Any]) -> str:
 
 
 def _toml_key(k: str) -> str:
-    return k if re.match(r"^[A-Za-z0-9_-]+$", k) else json.dumps(k)
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
 
 
 def _toml_value(v: Any) -> str:
@@ -696,6 +704,43 @@ def _norm(a: Vec3) -> float:
 def _unit(a: Vec3) -> Vec3:
     n = _norm(a)
     return (a[0] / n, a[1] / n, a[2] / n)
+
+
+def _crossing_edges(verts: list[Vec3], unit_n: Vec3,
+                    extent: float) -> tuple[tuple[int, int], tuple[int, int]] | None:
+    """The first pair of non-adjacent edges of a planar polygon that cross or touch (None: it is simple).
+
+    Works in the 2-D projection that drops the normal's dominant axis; orientations within a relative
+    tolerance of zero count as touching (a collinear overlap is a crossing)."""
+    n = len(verts)
+    if n < 4:
+        return None
+    drop = max(range(3), key=lambda i: abs(unit_n[i]))
+    keep = [i for i in range(3) if i != drop]
+    o = verts[0]
+    pts = [((v[keep[0]] - o[keep[0]]) / extent, (v[keep[1]] - o[keep[1]]) / extent) for v in verts]
+    eps = 1e-12
+
+    def orient(a: tuple[float, float], b: tuple[float, float], c: tuple[float, float]) -> int:
+        d = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+        return 0 if abs(d) <= eps else (1 if d > 0 else -1)
+
+    def on_segment(a: tuple[float, float], b: tuple[float, float], c: tuple[float, float]) -> bool:
+        return (min(a[0], b[0]) - eps <= c[0] <= max(a[0], b[0]) + eps
+                and min(a[1], b[1]) - eps <= c[1] <= max(a[1], b[1]) + eps)
+
+    for i in range(n):
+        p, q = pts[i], pts[(i + 1) % n]
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue  # adjacent through vertex 0
+            r, s = pts[j], pts[(j + 1) % n]
+            o1, o2, o3, o4 = orient(p, q, r), orient(p, q, s), orient(r, s, p), orient(r, s, q)
+            if (o1 * o2 < 0 and o3 * o4 < 0) or (o1 == 0 and on_segment(p, q, r)) or (
+                    o2 == 0 and on_segment(p, q, s)) or (o3 == 0 and on_segment(r, s, p)) or (
+                    o4 == 0 and on_segment(r, s, q)):
+                return (i, (i + 1) % n), (j, (j + 1) % n)
+    return None
 
 
 def _newell_normal(verts: Iterable[Vec3]) -> Vec3:

@@ -1,0 +1,64 @@
+"""rtbench validate — check scene files against the scene schema.
+
+Prints ``ok NAME (FILE)`` for every good file. At the first bad file, prints every error of that file as
+``FILE: FIELD: what was expected`` and exits 2 (later files are not checked). A directory stands for its
+``*.toml`` files (sorted, not recursive).
+
+Examples:
+  rtbench validate scenes
+  rtbench validate scenes/cornell-box.toml my-scene.toml
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXIT_OK = 0
+EXIT_USAGE = 2
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``validate`` options: one or more scene files or directories."""
+    parser.add_argument("paths", nargs="+", metavar="FILE", type=Path,
+                        help="scene TOML files, or directories of them (their *.toml files)")
+    parser.add_argument("-q", "--quiet", action="store_true", help="print only errors")
+
+
+def expand_paths(paths: list[Path]) -> tuple[list[Path], list[str]]:
+    """The scene files named by ``paths`` (a directory → its sorted ``*.toml``) and problems found."""
+    files: list[Path] = []
+    problems: list[str] = []
+    for p in paths:
+        if p.is_dir():
+            found = sorted(q for q in p.glob("*.toml") if q.is_file())
+            if not found:
+                problems.append(f"{p}: no *.toml scene files in this directory")
+            files.extend(found)
+        else:
+            files.append(p)  # a missing file is reported by load_scene as "file not found"
+    return files, problems
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate every file in order; stop at the first bad one (exit 2)."""
+    from harness.scene import SceneError, load_scene
+
+    files, problems = expand_paths(list(args.paths))
+    if problems:
+        for line in problems:
+            print(line, file=sys.stderr)
+        return EXIT_USAGE
+    for f in files:
+        try:
+            scene = load_scene(f)
+        except SceneError as exc:
+            for e in exc.errors:
+                print(str(e), file=sys.stderr)
+            n = len(exc.errors)
+            print(f"rtbench validate: {f}: {n} error{'s' if n != 1 else ''}", file=sys.stderr)
+            return EXIT_USAGE
+        if not args.quiet:
+            print(f"ok {scene.name} ({f})")
+    return EXIT_OK

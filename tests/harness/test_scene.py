@@ -1,0 +1,615 @@
+"""Scene model and validation: every error class names the file, the field and what was expected."""
+
+from __future__ import annotations
+
+import copy
+import math
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from harness.scene import (
+    FieldError,
+    Light,
+    Polygon,
+    Scene,
+    SceneError,
+    dict_to_toml,
+    load_scene,
+    parse_scene,
+    scene_from_dict,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENES = sorted((ROOT / "scenes").glob("*.toml"))
+LABEL = "test.toml"
+
+REQUIRED_SCENES = {"ambient-diffuse", "blinn-phong-exponents", "hard-shadows", "coloured-lights",
+                   "attenuation", "facing-mirrors", "glass-sphere", "transparent-shadow",
+                   "total-internal-reflection", "polygons", "cornell-box", "whitted-1980"}
+
+
+def base() -> dict[str, Any]:
+    """A small valid scene with one object of every type."""
+    return {
+        "scene": {"name": "t", "description": "d", "max_depth": 3, "ambient": [0.1, 0.1, 0.1],
+                  "background": [0.0, 0.0, 0.0]},
+        "camera": {"eye": [0.0, 1.0, 5.0], "look_at": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
+                   "width": 32, "height": 24, "samples": 1},
+        "light": [{"position": [2.0, 5.0, 3.0], "intensity": [1.0, 1.0, 1.0],
+                   "attenuation": [1.0, 0.0, 0.0]}],
+        "material": {"m": {"color": [0.5, 0.5, 0.5], "ka": 0.1, "kd": 0.7, "ks": 0.2, "n": 20.0, "kr": 0.0,
+                           "kt": 0.0, "ior": 1.0}},
+        "object": [
+            {"type": "sphere", "center": [0.0, 1.0, 0.0], "radius": 1.0, "material": "m"},
+            {"type": "plane", "point": [0.0, 0.0, 0.0], "normal": [0.0, 1.0, 0.0], "material": "m"},
+            {"type": "polygon", "material": "m",
+             "vertices": [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]},
+        ],
+    }
+
+
+def errors_of(d: dict[str, Any]) -> list[FieldError]:
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d, LABEL)
+    return info.value.errors
+
+
+def errors_of_text(text: str) -> list[FieldError]:
+    with pytest.raises(SceneError) as info:
+        parse_scene(text, LABEL)
+    return info.value.errors
+
+
+def set_path(d: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
+    """Copy of ``d`` with ``a.b[2].c`` set (value ``DELETE`` removes the key)."""
+    d = copy.deepcopy(d)
+    parts: list[Any] = []
+    for part in path.split("."):
+        if "[" in part:
+            name, idx = part[:-1].split("[")
+            parts += [name, int(idx)]
+        else:
+            parts.append(part)
+    node: Any = d
+    for p in parts[:-1]:
+        node = node[p]
+    if value is DELETE:
+        del node[parts[-1]]
+    else:
+        node[parts[-1]] = value
+    return d
+
+
+DELETE = object()
+
+
+def assert_one_error(errors: list[FieldError], field: str, *words: str) -> FieldError:
+    """Exactly the expected field is reported; the message says what was expected."""
+    matching = [e for e in errors if e.field == field]
+    assert matching, f"no error for {field!r}; got {[str(e) for e in errors]}"
+    e = matching[0]
+    assert e.file == LABEL
+    assert str(e).startswith(f"{LABEL}: {field}: ")
+    assert any(w in e.message for w in ("expected", "must")), e.message
+    for w in words:
+        assert w in e.message, (w, e.message)
+    return e
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Valid scenes
+
+
+def test_base_scene_is_valid() -> None:
+    s = scene_from_dict(base(), LABEL)
+    assert s.name == "t" and len(s.objects) == 3 and s.camera.width == 32
+    assert isinstance(s.objects[2], Polygon) and s.objects[2].normal == pytest.approx((0.0, 0.0, 1.0))
+
+
+def test_scene_without_lights_is_valid() -> None:
+    d = base()
+    del d["light"]
+    s = scene_from_dict(d, LABEL)
+    assert s.lights == () and not s.uses_transparent_shadows
+    d["light"] = []
+    assert scene_from_dict(d, LABEL).lights == ()
+
+
+def test_defaults_kr_is_ks_and_name_from_file_stem(tmp_path: Path) -> None:
+    d = base()
+    del d["material"]["m"]["kr"]
+    del d["scene"]["name"]
+    p = tmp_path / "from-stem.toml"
+    p.write_text(dict_to_toml(_fill(d)), encoding="utf-8")
+    s = load_scene(p)
+    assert s.name == "from-stem" and s.materials["m"].kr == 0.2 and s.source == p
+
+
+def _fill(d: dict[str, Any]) -> dict[str, Any]:
+    d = copy.deepcopy(d)
+    d.setdefault("scene", {})
+    return d
+
+
+def test_concave_polygon_is_valid() -> None:
+    arrow = [[0, 0, 0], [2, 0, 0], [2, 2, 0], [1, 1, 0], [0, 2, 0]]
+    d = set_path(base(), "object[2].vertices", arrow)
+    assert isinstance(scene_from_dict(d, LABEL).objects[2], Polygon)
+
+
+def test_f_att_clamps_at_one() -> None:
+    li = Light(position=(0, 0, 0), intensity=(1, 1, 1), attenuation=(0.25, 0.25, 0.0))
+    assert li.f_att(1.0) == 1.0  # denominator 0.5 < 1: min(1, 2) = 1
+    assert li.f_att(7.0) == pytest.approx(0.5)
+
+
+def test_plane_normal_is_normalised() -> None:
+    d = set_path(base(), "object[1].normal", [0.0, 3.0, 0.0])
+    assert scene_from_dict(d, LABEL).objects[1].normal == (0.0, 1.0, 0.0)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Unknown keys
+
+
+@pytest.mark.parametrize("path", ["bogus", "scene.bogus", "camera.bogus", "light[0].bogus",
+                                  "material.m.bogus", "object[0].bogus", "object[1].radius",
+                                  "object[2].center", "thresholds.povray.bogus"])
+def test_unknown_keys(path: str) -> None:
+    d = base()
+    d["thresholds"] = {"povray": {"psnr": 40.0}}
+    e = assert_one_error(errors_of(set_path(d, path, 1.0)), path, "unknown key", "expected one of")
+    assert e.message
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Wrong types
+
+
+@pytest.mark.parametrize("path, value, field", [
+    ("camera.fov", "40", "camera.fov"),
+    ("camera.fov", True, "camera.fov"),
+    ("camera.width", 32.0, "camera.width"),
+    ("camera.samples", "2", "camera.samples"),
+    ("camera.eye", [0.0, 1.0], "camera.eye"),
+    ("camera.eye", "origin", "camera.eye"),
+    ("camera.eye", [0.0, "1", 5.0], "camera.eye[1]"),
+    ("camera.up", [0.0, True, 0.0], "camera.up[1]"),
+    ("scene.max_depth", 3.5, "scene.max_depth"),
+    ("scene.name", 7, "scene.name"),
+    ("scene.description", ["x"], "scene.description"),
+    ("scene.ambient", 0.1, "scene.ambient"),
+    ("material.m.kd", "0.7", "material.m.kd"),
+    ("material.m.color", [1, 1, 1, 1], "material.m.color"),
+    ("material.m", 3, "material.m"),
+    ("light[0].position", [1, 2, 3, 4], "light[0].position"),
+    ("light[0]", "lamp", "light[0]"),
+    ("light", {"position": [1, 2, 3]}, "light"),
+    ("object", {"type": "sphere"}, "object"),
+    ("object[0]", 5, "object[0]"),
+    ("object[0].type", "cube", "object[0].type"),
+    ("object[0].type", 1, "object[0].type"),
+    ("object[0].radius", "1", "object[0].radius"),
+    ("object[0].material", 1, "object[0].material"),
+    ("object[2].vertices", [[0, 0, 0], [1, 0, 0]], "object[2].vertices"),
+    ("object[2].vertices", [[0, 0, 0], [1, 0, 0], [1, 1]], "object[2].vertices[2]"),
+    ("object[2].vertices", "square", "object[2].vertices"),
+    ("camera", [1, 2], "camera"),
+    ("thresholds", 3, "thresholds"),
+    ("thresholds", {"povray": {"psnr": "high"}}, "thresholds.povray.psnr"),
+])
+def test_wrong_types(path: str, value: Any, field: str) -> None:
+    assert_one_error(errors_of(set_path(base(), path, value)), field, "expected")
+
+
+def test_unknown_material() -> None:
+    e = assert_one_error(errors_of(set_path(base(), "object[0].material", "gold")), "object[0].material",
+                         "unknown material 'gold'", "m")
+    assert "expected one of" in e.message
+
+
+def test_bad_material_is_not_also_reported_unknown() -> None:
+    d = set_path(base(), "material.m.kd", -1.0)
+    fields = [e.field for e in errors_of(d)]
+    assert fields == ["material.m.kd"]
+
+
+def test_similar_material_name_error_does_not_hide_unknown_material() -> None:
+    d = base()
+    d["material"]["mm"] = {"color": [1, 1, 1], "kd": -1.0}
+    d = set_path(d, "object[0].material", "m2")  # undefined; "material.mm.kd" must not mask it
+    d["material"]["m2x"] = {"color": [1, 1, 1]}
+    fields = [e.field for e in errors_of(d)]
+    assert "object[0].material" in fields
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Non-finite numbers (TOML spells nan, inf; 1e400 overflows to inf in tomllib)
+
+
+@pytest.mark.parametrize("literal", ["nan", "inf", "-inf", "+inf", "1e400", "-1e400"])
+@pytest.mark.parametrize("where", ["fov", "eye"])
+def test_non_finite_numbers(literal: str, where: str) -> None:
+    text = dict_to_toml(base())
+    if where == "fov":
+        text = text.replace("fov = 40.0", f"fov = {literal}")
+        field = "camera.fov"
+    else:
+        text = text.replace("eye = [0.0, 1.0, 5.0]", f"eye = [0.0, {literal}, 5.0]")
+        field = "camera.eye[1]"
+    assert_one_error(errors_of_text(text), field, "finite")
+
+
+@pytest.mark.parametrize("key", ["ka", "kd", "ks", "n", "kr", "kt", "ior"])
+def test_non_finite_material_coefficients(key: str) -> None:
+    text = dict_to_toml(set_path(base(), f"material.m.{key}", 0.123456789))
+    assert text.count("0.123456789") == 1
+    errors = errors_of_text(text.replace("0.123456789", "nan"))
+    assert [e.field for e in errors] == [f"material.m.{key}"]
+    assert_one_error(errors, f"material.m.{key}", "finite")
+
+
+def test_non_finite_threshold() -> None:
+    d = base()
+    d["thresholds"] = {"povray": {"psnr": math.inf}}
+    assert_one_error(errors_of(d), "thresholds.povray.psnr", "finite")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Geometry
+
+
+@pytest.mark.parametrize("radius", [0.0, -1.0, 0])
+def test_radius_must_be_positive(radius: float) -> None:
+    assert_one_error(errors_of(set_path(base(), "object[0].radius", radius)), "object[0].radius", "> 0")
+
+
+def test_zero_normal() -> None:
+    d = set_path(base(), "object[1].normal", [0, 0, 0])
+    assert_one_error(errors_of(d), "object[1].normal", "non-zero")
+
+
+def test_non_planar_polygon() -> None:
+    verts = [[0, 0, 0], [1, 0, 0], [1, 1, 0.1], [0, 1, 0]]
+    assert_one_error(errors_of(set_path(base(), "object[2].vertices", verts)), "object[2].vertices",
+                     "non-planar")
+
+
+@pytest.mark.parametrize("verts", [
+    [[0, 0, 0], [1, 1, 1], [2, 2, 2]],  # collinear
+    [[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]],  # collinear quad
+    [[0, 0, 0], [1, 0, 0], [0.5, 1e-14, 0]],  # zero area up to rounding
+])
+def test_degenerate_polygon(verts: list[list[float]]) -> None:
+    assert_one_error(errors_of(set_path(base(), "object[2].vertices", verts)), "object[2].vertices",
+                     "degenerate", "zero area")
+
+
+@pytest.mark.parametrize("verts", [
+    [[0, 0, 0], [0, 0, 0], [1, 0, 0], [1, 1, 0]],  # consecutive
+    [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 0]],  # first == last (closed by hand)
+    [[0, 0, 0], [2, 0, 0], [1, 1, 0], [2, 2, 0], [0, 2, 0], [1, 1, 0]],  # non-consecutive repeat
+    [[1, 1, 1], [1, 1, 1], [1, 1, 1]],  # all the same point
+])
+def test_coincident_vertices(verts: list[list[float]]) -> None:
+    assert_one_error(errors_of(set_path(base(), "object[2].vertices", verts)), "object[2].vertices",
+                     "coincide")
+
+
+def test_self_intersecting_polygon() -> None:
+    bow_tie = [[0, 0, 0], [3, 0, 0], [0, 1, 0], [1, 2, 0]]  # edges 1–2 and 3–0 cross; Newell area 1
+    assert_one_error(errors_of(set_path(base(), "object[2].vertices", bow_tie)), "object[2].vertices",
+                     "self-intersecting")
+
+
+def test_polygon_vertex_errors_name_the_vertex() -> None:
+    verts = [[0, 0, 0], [1, 0, 0], [1, math.nan, 0]]
+    assert_one_error(errors_of(set_path(base(), "object[2].vertices", verts)), "object[2].vertices[2][1]",
+                     "finite")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Camera
+
+
+def test_zero_length_up() -> None:
+    assert_one_error(errors_of(set_path(base(), "camera.up", [0, 0, 0])), "camera.up", "non-zero")
+
+
+@pytest.mark.parametrize("up", [[0.0, -1.0, -5.0], [0.0, 2.0, 10.0]])
+def test_up_parallel_to_view(up: list[float]) -> None:
+    assert_one_error(errors_of(set_path(base(), "camera.up", up)), "camera.up", "parallel")
+
+
+def test_eye_equals_look_at() -> None:
+    assert_one_error(errors_of(set_path(base(), "camera.look_at", [0.0, 1.0, 5.0])), "camera.look_at",
+                     "camera.eye")
+
+
+@pytest.mark.parametrize("fov", [0.0, 180.0, -10.0, 200.0])
+def test_fov_range(fov: float) -> None:
+    assert_one_error(errors_of(set_path(base(), "camera.fov", fov)), "camera.fov", "0 < fov < 180")
+
+
+@pytest.mark.parametrize("path, value", [
+    ("camera.width", 0), ("camera.width", -5), ("camera.width", 16385), ("camera.height", 0),
+    ("camera.height", 100000), ("camera.samples", 0), ("camera.samples", 65), ("scene.max_depth", 0),
+    ("scene.max_depth", 33),
+])
+def test_integer_ranges(path: str, value: int) -> None:
+    assert_one_error(errors_of(set_path(base(), path, value)), path, "integer in [")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Coefficients
+
+
+@pytest.mark.parametrize("path, field", [
+    ("material.m.ka", "material.m.ka"), ("material.m.kd", "material.m.kd"),
+    ("material.m.ks", "material.m.ks"), ("material.m.kr", "material.m.kr"),
+    ("material.m.kt", "material.m.kt"),
+    ("material.m.n", "material.m.n"), ("material.m.ior", "material.m.ior"),
+])
+def test_negative_coefficients(path: str, field: str) -> None:
+    assert_one_error(errors_of(set_path(base(), path, -0.5)), field, "expected a number")
+
+
+@pytest.mark.parametrize("path, field", [
+    ("material.m.color", "material.m.color[1]"), ("light[0].intensity", "light[0].intensity[1]"),
+    ("light[0].attenuation", "light[0].attenuation[1]"), ("scene.ambient", "scene.ambient[1]"),
+    ("scene.background", "scene.background[1]"),
+])
+def test_negative_colours_and_attenuation(path: str, field: str) -> None:
+    assert_one_error(errors_of(set_path(base(), path, [0.5, -0.1, 0.5])), field, "≥ 0")
+
+
+@pytest.mark.parametrize("key", ["n", "ior"])
+def test_n_and_ior_must_be_positive(key: str) -> None:
+    assert_one_error(errors_of(set_path(base(), f"material.m.{key}", 0.0)), f"material.m.{key}", "> 0")
+
+
+def test_kt_at_most_one() -> None:
+    assert_one_error(errors_of(set_path(base(), "material.m.kt", 1.5)), "material.m.kt", "kt ≤ 1")
+
+
+def test_all_zero_attenuation() -> None:
+    assert_one_error(errors_of(set_path(base(), "light[0].attenuation", [0, 0, 0])), "light[0].attenuation",
+                     "not all zero")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Names
+
+
+@pytest.mark.parametrize("name", ["Hard-Shadows", "hard shadows", "hard_shadows", "", "abc\n", "ünï"])
+def test_bad_scene_name(name: str) -> None:
+    assert_one_error(errors_of(set_path(base(), "scene.name", name)), "scene.name", "[a-z0-9-]+")
+
+
+@pytest.mark.parametrize("name", ["a b", "red\n", "x.y"])
+def test_bad_material_name(name: str) -> None:
+    d = base()
+    d["material"][name] = d["material"]["m"]
+    errors = errors_of(d)
+    assert any(e.field == f"material.{name}" and "letters" in e.message for e in errors)
+
+
+def test_missing_name_without_stem() -> None:
+    d = set_path(base(), "scene.name", DELETE)
+    assert_one_error(errors_of(d), "scene.name", "missing")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Missing required fields
+
+
+@pytest.mark.parametrize("path, field", [
+    ("camera", "camera"), ("camera.eye", "camera.eye"), ("camera.look_at", "camera.look_at"),
+    ("camera.fov", "camera.fov"), ("camera.width", "camera.width"), ("camera.height", "camera.height"),
+    ("material", "material"), ("material.m.color", "material.m.color"), ("object", "object"),
+    ("object[0].type", "object[0].type"), ("object[0].material", "object[0].material"),
+    ("object[0].center", "object[0].center"), ("object[0].radius", "object[0].radius"),
+    ("object[1].point", "object[1].point"), ("object[1].normal", "object[1].normal"),
+    ("object[2].vertices", "object[2].vertices"), ("light[0].position", "light[0].position"),
+])
+def test_missing_required(path: str, field: str) -> None:
+    e = assert_one_error(errors_of(set_path(base(), path, DELETE)), field)
+    assert "missing" in e.message
+
+
+def test_empty_object_list() -> None:
+    assert_one_error(errors_of(set_path(base(), "object", [])), "object", "at least one")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Files, collection of errors
+
+
+def test_every_error_of_a_file_is_reported() -> None:
+    d = base()
+    d = set_path(d, "camera.fov", -1.0)
+    d = set_path(d, "object[0].radius", 0.0)
+    d = set_path(d, "material.m.ka", -1.0)
+    d = set_path(d, "scene.bogus", 1)
+    fields = {e.field for e in errors_of(d)}
+    assert {"camera.fov", "object[0].radius", "material.m.ka", "scene.bogus"} <= fields
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d, LABEL)
+    assert str(info.value).count(f"{LABEL}: ") == len(info.value.errors)
+    assert info.value.file == LABEL
+
+
+def test_file_not_found(tmp_path: Path) -> None:
+    with pytest.raises(SceneError) as info:
+        load_scene(tmp_path / "nope.toml")
+    assert "file not found" in str(info.value) and "nope.toml" in info.value.file
+
+
+def test_invalid_toml(tmp_path: Path) -> None:
+    p = tmp_path / "bad.toml"
+    p.write_text("[scene\nname = 1", encoding="utf-8")
+    with pytest.raises(SceneError) as info:
+        load_scene(p)
+    assert str(p) in str(info.value) and "not valid TOML" in str(info.value)
+
+
+def test_not_utf8(tmp_path: Path) -> None:
+    p = tmp_path / "latin1.toml"
+    p.write_bytes(b"[scene]\ndescription = \"caf\xe9\"\n")
+    with pytest.raises(SceneError) as info:
+        load_scene(p)
+    assert "cannot read" in str(info.value)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Serialisation
+
+
+def _strip(s: Scene) -> Scene:
+    return replace(s, source=None)
+
+
+def test_to_toml_round_trip_base() -> None:
+    d = base()
+    d["thresholds"] = {"povray": {"psnr": 40.0, "flip_mean": 0.02}}
+    d["scene"]["description"] = 'quotes " and \\ backslash, tab\t, ünïcode'
+    s = scene_from_dict(d, LABEL)
+    again = parse_scene(s.to_toml(), "again")
+    assert _strip(again) == _strip(s)
+    assert again.content_hash() == s.content_hash()
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_to_toml_round_trip_canonical(path: Path) -> None:
+    s = load_scene(path)
+    again = parse_scene(s.to_toml(), "again")
+    assert _strip(again) == _strip(s)
+    assert again.to_dict() == s.to_dict()
+
+
+def test_content_hash_stable_under_reformatting() -> None:
+    a = parse_scene(dict_to_toml(base()), "a")
+    # the same content: reordered tables and keys, comments, inline tables, other number spellings
+    text = """
+# a comment
+[[object]]
+material = "m"
+type = "sphere"
+radius = 1         # integer spelling
+center = [0, 1.0, 0e0]
+
+[[object]]
+type = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+material = "m"
+
+[[object]]
+type = "polygon"
+material = "m"
+vertices = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]
+
+[material.m]
+ior = 1.0
+kt = 0.0
+kr = 0.0
+n = 2e1
+ks = 0.2
+kd = 0.7
+ka = 0.1
+color = [0.5, 0.5, 0.5]
+
+[camera]
+samples = 1
+height = 24
+width = 32
+fov = 40
+up = [0, 1, 0]
+look_at = [0, 0, 0]
+eye = [0, 1, 5]
+
+[[light]]
+position = [2, 5, 3]
+intensity = [1, 1, 1]
+
+[scene]
+background = [0.0, 0.0, 0.0]
+ambient = [1e-1, 0.1, 0.1]
+max_depth = 3
+description = "d"
+name = "t"
+
+[thresholds.povray]
+psnr = 30.0
+"""
+    b = parse_scene(text, "b")
+    assert b.content_hash() == a.content_hash()  # thresholds are not content
+
+
+@pytest.mark.parametrize("path, value", [
+    ("object[0].radius", 1.0000001), ("material.m.kd", 0.71), ("camera.width", 33), ("light[0].position",
+                                                                                    [2.0, 5.0, 3.5]),
+    ("scene.description", "other"), ("scene.max_depth", 4),
+])
+def test_content_hash_changes_with_content(path: str, value: Any) -> None:
+    a = scene_from_dict(base(), LABEL).content_hash()
+    b = scene_from_dict(set_path(base(), path, value), LABEL).content_hash()
+    assert a != b and len(a) == 64
+
+
+def test_content_hash_changes_with_object_order() -> None:
+    d = base()
+    d["object"] = list(reversed(d["object"]))
+    assert scene_from_dict(d, LABEL).content_hash() != scene_from_dict(base(), LABEL).content_hash()
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The canonical scenes
+
+
+def test_canonical_scene_set() -> None:
+    names = {p.stem for p in SCENES}
+    assert len(SCENES) >= 12
+    assert REQUIRED_SCENES <= names
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_canonical_scene_validates(path: Path) -> None:
+    s = load_scene(path)
+    assert s.name == path.stem
+    assert s.description and "\n" not in s.description
+    assert (s.camera.width, s.camera.height) == (320, 240)
+    assert s.max_depth <= 5 or s.name == "facing-mirrors"
+    assert len(s.objects) <= 80  # the checkerboards stay ≤ 64 quads
+    for m in s.materials.values():  # kr never falls back to ks silently: every file writes kr
+        assert "kr" in path.read_text(encoding="utf-8")
+        assert m.kt <= 1
+
+
+def test_canonical_scenes_exercise_their_features() -> None:
+    by = {p.stem: load_scene(p) for p in SCENES}
+    assert by["attenuation"].uses_attenuation
+    clamps = [li for li in by["attenuation"].lights if li.attenuation[0] < 1.0]
+    assert clamps, "some light must have c1 + c2 d + c3 d² < 1 near it (the min(1, ·) clamp)"
+    assert by["transparent-shadow"].uses_transparent_shadows and by["transparent-shadow"].max_depth == 1
+    assert by["facing-mirrors"].uses_reflection and by["facing-mirrors"].max_depth >= 8
+    for name in ("glass-sphere", "cornell-box", "whitted-1980", "total-internal-reflection"):
+        assert by[name].uses_refraction, name
+    amb = by["ambient-diffuse"]
+    assert all(m.ks == 0 and m.kr == 0 and m.kt == 0 for m in amb.used_materials())
+    assert sorted(m.n for m in by["blinn-phong-exponents"].used_materials()) == [5, 20, 50, 150, 500]
+    assert len(by["coloured-lights"].lights) == 2
+    whitted_quads = [o for o in by["whitted-1980"].objects if isinstance(o, Polygon)]
+    assert 0 < len(whitted_quads) <= 64
+
+
+def test_make_scenes_reproduces_the_files() -> None:
+    proc = subprocess.run([sys.executable, str(ROOT / "tools" / "make_scenes.py"), "--check"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == 0, proc.stderr
