@@ -2,7 +2,8 @@
 
 Convention: images in memory are ``(H, W, 3)`` **linear** RGB (Rec.709/sRGB primaries), row 0 at the top.
 On disk: linear float32 OpenEXR (OpenImageIO) for data, 8-bit sRGB-encoded PNG (IEC 61966-2-1 transfer curve,
-values clipped to [0, 1], encoded by OpenImageIO's colour conversion) for viewing. Writes are atomic: a temporary file in the same directory, then rename.
+values clipped to [0, 1], encoded by OpenImageIO's colour conversion) for viewing.
+Writes are atomic: a temporary file in the same directory, then rename.
 """
 
 from __future__ import annotations
