@@ -1,7 +1,8 @@
 """rtbench render — render one scene with one engine.
 
 Writes OUT.exr (linear float32 RGB) and OUT.png (8-bit sRGB) beside it, plus the engine's generated
-inputs beside the image (OUT.scene.pov, OUT.scene.xml, ... named after the engine's own file names) and
+inputs in a folder beside the image (OUT.inputs/scene.pov, OUT.inputs/scene.xml + its .ply meshes, ... with
+the engine's own file names, so the folder can be rendered by the engine directly) and
 OUT.log when the engine printed anything. Prints the timings (render_s, wall_s, startup_s, compile_s), the
 rays by kind and the deviations from the lecture model the engine declares for this scene.
 
@@ -186,10 +187,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def write_engine_inputs(out: Path, engine_inputs: dict[str, str]) -> list[Path]:
-    """Write each generated engine input as ``<OUT stem>.<its file name>`` beside ``out``."""
+    """Write each generated engine input under its own file name into ``<OUT stem>.inputs/`` beside ``out``
+    (engine files refer to each other by name: Mitsuba's scene.xml loads its polygons_*.ply)."""
     paths = []
+    folder = out.with_name(f"{out.stem}.inputs")
     for name, text in engine_inputs.items():
-        path = out.with_name(f"{out.stem}.{Path(name).name}")
+        path = folder / Path(name).name
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text, encoding="utf-8")
         paths.append(path)
@@ -197,8 +200,8 @@ def write_engine_inputs(out: Path, engine_inputs: dict[str, str]) -> list[Path]:
 
 
 def out_glob(path: Path) -> str:
-    """``<stem>.*`` of an output file: where the rest of the engine inputs are."""
-    return str(path.with_name(path.name.split(".", 1)[0] + ".*"))
+    """The folder holding the rest of the engine inputs."""
+    return str(path.parent) + "/"
 
 
 def print_summary(scene: Any, renderer: str, result: Any, image: Any, exr: Path, png: Path,

@@ -1,0 +1,272 @@
+"""The lecture-model Whitted integrator, written in Python on Mitsuba 3's API (``rtbench_whitted``).
+
+Import this module only **after** ``mi.set_variant(...)``: Mitsuba's Python plugin base classes
+(``mi.SamplingIntegrator``, ``mi.BSDF``) exist only once a variant is set. :func:`register` registers two
+plugins under *distinct* names (an integrator and a BSDF registered under one name silently overwrite each
+other):
+
+==========================  ===================================================================================
+plugin                      role
+==========================  ===================================================================================
+``rtbench_whitted``         integrator: properties ``max_depth``, ``ambient`` (I_a), ``background``,
+                            ``light_count`` and per light ``light_<i>_position`` / ``_intensity`` /
+                            ``_attenuation`` (c1, c2, c3)
+``rtbench_lecture_material``  BSDF that only *carries* a lecture material (``color`` O_d, ``ka``, ``kd``,
+                            ``ks``, ``n``, ``kr``, ``kt``, ``ior``); the integrator reads them per hit with
+                            ``si.bsdf().eval_attribute_3/1`` (a virtual call, so they follow the hit shape)
+==========================  ===================================================================================
+
+The model (docs/TEAM.md), per hit with geometric normal ``n_g`` (``si.n``: Mitsuba's geometric normal, outward
+for spheres, right-hand rule for meshes; shading normals are never used):
+
+    I = I_a ka O_d + Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks max(N·H_i, 0)^n] + kr I_r + kt I_t
+
+* ``N = n_g`` flipped to face ``V = -d``; a light with ``N·L ≤ 0`` adds nothing; ``H = normalize(L + V)``;
+* ``f_att = min(1, 1/(c1 + c2 d + c3 d²))``;
+* ``S_i`` = product of ``kt`` of every surface crossing on the straight segment to the light (a loop of
+  ``ray_intersect`` calls that steps past each crossing);
+* reflection ``r = d - 2(d·N)N``, untinted, weight ``kr``; refraction by Snell with ``eta = 1/ior`` entering
+  (``d·n_g < 0``) and ``eta = ior`` leaving, weight ``kt``; on total internal reflection the transmitted ray is
+  the mirror ray, still weighted by ``kt``; secondary rays only while generation < ``max_depth``;
+* a ray that misses returns ``background``.
+
+The ray tree is evaluated depth-first with an explicit stack of ``max_depth + 2`` slots (loop-state variables
+indexed by select chains in JIT variants, a Python list in scalar variants) inside one loop, so any
+``max_depth`` compiles to one loop body (no 2^L unrolling). Every
+I_r/I_t contribution is accumulated as (product of kr/kt weights) × local shading, which equals the recursive
+sum. New rays start at the hit point moved ``eps = RAY_EPS·(1 + max|p|)`` *along the new ray* (Mitsuba's
+``spawn_ray`` offsets along the normal, which shifts grazing refracted rays visibly).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import drjit as dr
+import mitsuba as mi
+
+INTEGRATOR_NAME = "rtbench_whitted"
+BSDF_NAME = "rtbench_lecture_material"
+
+#: Relative origin offset of secondary and shadow rays (along the new ray), × (1 + max|p|).
+RAY_EPS = 1e-4
+
+_MATERIAL_KEYS = ("ka", "kd", "ks", "n", "kr", "kt", "ior")
+
+
+def _prop_vec(props: mi.Properties, key: str, default: tuple[float, float, float]) -> tuple[float, ...]:
+    if not props.has_property(key):
+        return default
+    v = props[key]
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+class LectureMaterial(mi.BSDF):
+    """Carries one lecture material; scatters nothing (the integrator does all the shading)."""
+
+    def __init__(self, props: mi.Properties):
+        super().__init__(props)
+        self.color = mi.Color3f(*_prop_vec(props, "color", (1.0, 1.0, 1.0)))
+        self.values = {k: float(props.get(k, 1.0 if k in ("n", "ior") else 0.0)) for k in _MATERIAL_KEYS}
+        self.m_flags = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide
+        self.m_components = [self.m_flags]
+
+    def has_attribute(self, name: str, active: Any = True) -> bool:
+        return name == "color" or name in self.values
+
+    def eval_attribute_3(self, name: str, si: mi.SurfaceInteraction3f, active: Any = True) -> mi.Color3f:
+        if name == "ka_kd_ks":
+            return mi.Color3f(self.values["ka"], self.values["kd"], self.values["ks"])
+        if name == "n_kr_kt":
+            return mi.Color3f(self.values["n"], self.values["kr"], self.values["kt"])
+        return mi.Color3f(self.color)
+
+    def eval_attribute_1(self, name: str, si: mi.SurfaceInteraction3f, active: Any = True) -> mi.Float:
+        return mi.Float(self.values.get(name, 0.0))
+
+    def sample(self, ctx, si, sample1, sample2, active=True):  # noqa: ANN001 - Mitsuba's signature
+        return mi.BSDFSample3f(), mi.Color3f(0.0)
+
+    def eval(self, ctx, si, wo, active=True):  # noqa: ANN001
+        return mi.Color3f(0.0)
+
+    def pdf(self, ctx, si, wo, active=True):  # noqa: ANN001
+        return mi.Float(0.0)
+
+    def to_string(self) -> str:
+        return f"LectureMaterial[color={self.color}, {self.values}]"
+
+
+def _read(slots: list[Any], idx: Any, jit: bool) -> Any:
+    """``slots[idx]`` for a per-lane index (a select chain in JIT variants: plain loop state)."""
+    if not jit:
+        return slots[int(idx)]
+    out = slots[0]
+    for k in range(1, len(slots)):
+        out = dr.select(idx == k, slots[k], out)
+    return out
+
+
+def _write(slots: list[Any], idx: Any, value: Any, jit: bool) -> list[Any]:
+    """A copy of ``slots`` with ``slots[idx] = value`` (per lane)."""
+    if not jit:
+        new = list(slots)
+        new[int(idx)] = value
+        return new
+    return [dr.select(idx == k, value, old) for k, old in enumerate(slots)]
+
+
+class WhittedIntegrator(mi.SamplingIntegrator):
+    """Whitted ray tracing of the lecture model (see the module docstring)."""
+
+    def __init__(self, props: mi.Properties):
+        super().__init__(props)
+        self.max_depth = int(props.get("max_depth", 4))
+        self.ambient = mi.Color3f(*_prop_vec(props, "ambient", (0.0, 0.0, 0.0)))
+        self.background = mi.Color3f(*_prop_vec(props, "background", (0.0, 0.0, 0.0)))
+        self.lights = []
+        for i in range(int(props.get("light_count", 0))):
+            pos = _prop_vec(props, f"light_{i}_position", (0.0, 0.0, 0.0))
+            inten = _prop_vec(props, f"light_{i}_intensity", (1.0, 1.0, 1.0))
+            att = _prop_vec(props, f"light_{i}_attenuation", (1.0, 0.0, 0.0))
+            self.lights.append((pos, inten, att))
+        self.jit = dr.is_jit_v(mi.Float)
+
+    # -- helpers ---------------------------------------------------------------------------------------
+    def _attr3(self, si: mi.SurfaceInteraction3f, name: str, hit: mi.Bool) -> mi.Color3f:
+        """A material triple of the hit shape (0 on a miss; scalar variants have no null-safe calls)."""
+        if self.jit:
+            return si.bsdf().eval_attribute_3(name, si, hit)
+        return si.bsdf().eval_attribute_3(name, si, hit) if hit else mi.Color3f(0.0)
+
+    def _attr1(self, si: mi.SurfaceInteraction3f, name: str, hit: mi.Bool) -> mi.Float:
+        if self.jit:
+            return si.bsdf().eval_attribute_1(name, si, hit)
+        return si.bsdf().eval_attribute_1(name, si, hit) if hit else mi.Float(0.0)
+
+    def _eps(self, p: mi.Point3f) -> mi.Float:
+        return RAY_EPS * (1.0 + dr.max(dr.abs(p)))
+
+    @dr.syntax
+    def _transmission(self, scene: mi.Scene, p: mi.Point3f, ldir: mi.Vector3f, dist: mi.Float,
+                      active: mi.Bool) -> mi.Float:
+        """S_i: the product of kt over the surface crossings between ``p`` and the light."""
+        trans = mi.Float(1.0)
+        eps = self._eps(p)
+        o = mi.Point3f(p + ldir * eps)
+        remaining = mi.Float(dist - eps)
+        searching = mi.Bool(active)
+        while searching:
+            si = scene.ray_intersect(mi.Ray3f(mi.Ray3f(o, ldir), remaining), searching)  # (o, d, maxt)
+            hit = searching & si.is_valid()
+            kt = self._attr1(si, "kt", hit)
+            trans = dr.select(hit, trans * kt, trans)
+            p_hit = o + ldir * si.t
+            eps_hit = self._eps(p_hit)
+            o = dr.select(hit, p_hit + ldir * eps_hit, o)
+            remaining = dr.select(hit, remaining - si.t - eps_hit, remaining)
+            searching = hit & (trans > 0.0) & (remaining > 0.0)
+        return dr.select(active, trans, 0.0)
+
+    def _local(self, scene: mi.Scene, p: mi.Point3f, d: mi.Vector3f, nrm: mi.Normal3f,
+               color: mi.Color3f, ka_kd_ks: mi.Color3f, n_kr_kt: mi.Color3f, hit: mi.Bool) -> mi.Color3f:
+        """Ambient + Σ lights of the lecture model at a hit (N already faces the ray)."""
+        ka, kd, ks = ka_kd_ks.x, ka_kd_ks.y, ka_kd_ks.z
+        shininess = n_kr_kt.x
+        result = self.ambient * ka * color
+        view = -d
+        for pos, inten, att in self.lights:
+            lvec = mi.Point3f(*pos) - p
+            dist = dr.norm(lvec)
+            ldir = lvec / dist
+            n_dot_l = dr.dot(nrm, ldir)
+            lit = hit & (n_dot_l > 0.0)
+            s = self._transmission(scene, p, ldir, dist, lit)
+            c1, c2, c3 = att
+            f_att = dr.minimum(1.0, 1.0 / (c1 + c2 * dist + c3 * dist * dist))
+            h = dr.normalize(ldir + view)
+            n_dot_h = dr.maximum(dr.dot(nrm, h), 0.0)
+            spec = ks * dr.power(n_dot_h, shininess) if self.jit else ks * (n_dot_h ** shininess)
+            term = (kd * color * n_dot_l + spec) * mi.Color3f(*inten) * (s * f_att)
+            result = result + dr.select(lit, term, 0.0)
+        return result
+
+    # -- the ray tree --------------------------------------------------------------------------------
+    @dr.syntax
+    def sample(self, scene: mi.Scene, sampler: mi.Sampler, ray: mi.RayDifferential3f,
+               medium: mi.Medium = None, active: mi.Bool = True) -> tuple[mi.Color3f, mi.Bool, list]:
+        # The stack of pending rays (origin, direction, weight, generation) is a fixed set of slots held in
+        # the loop state. (dr.alloc_local would be the natural choice, but in Mitsuba kernels its contents
+        # were corrupted across scene.ray_intersect calls with drjit 1.5/LLVM 19.)
+        size = self.max_depth + 2
+        jit = self.jit
+        st_o = [mi.Point3f(ray.o)] + [mi.Point3f(0.0) for _ in range(size - 1)]
+        st_d = [mi.Vector3f(ray.d)] + [mi.Vector3f(0.0) for _ in range(size - 1)]
+        st_w = [mi.Float(1.0)] + [mi.Float(0.0) for _ in range(size - 1)]
+        st_g = [mi.UInt32(1)] + [mi.UInt32(0) for _ in range(size - 1)]
+        top = dr.select(active, mi.UInt32(1), mi.UInt32(0))
+        radiance = mi.Color3f(0.0)
+        max_depth = mi.UInt32(self.max_depth)
+
+        while top > 0:
+            top = top - 1
+            o = _read(st_o, top, jit)
+            d = _read(st_d, top, jit)
+            w = _read(st_w, top, jit)
+            g = _read(st_g, top, jit)
+            si = scene.ray_intersect(mi.Ray3f(o, d))
+            hit = si.is_valid()
+            p = o + d * si.t  # not si.p: the rectangle rebuilds si.p from its uv (too coarse when huge)
+            color = self._attr3(si, "color", hit)
+            ka_kd_ks = self._attr3(si, "ka_kd_ks", hit)
+            n_kr_kt = self._attr3(si, "n_kr_kt", hit)
+            ior = dr.select(hit, self._attr1(si, "ior", hit), 1.0)
+            ng = mi.Normal3f(si.n)
+            entering = dr.dot(d, ng) < 0.0
+            nrm = dr.select(entering, ng, -ng)
+            local = self._local(scene, p, d, nrm, color, ka_kd_ks, n_kr_kt, hit)
+            radiance = radiance + w * dr.select(hit, local, self.background)
+
+            kr, kt = n_kr_kt.y, n_kr_kt.z
+            can_branch = hit & (g < max_depth)
+            eps = self._eps(p)
+            cos_i = -dr.dot(d, nrm)
+            refl = dr.normalize(d + 2.0 * cos_i * nrm)
+            # transmitted ray (Snell; TIR → the mirror ray, still weighted by kt)
+            eta = dr.select(entering, 1.0 / ior, ior)
+            k = 1.0 - eta * eta * (1.0 - cos_i * cos_i)
+            refr = dr.normalize(eta * d + (eta * cos_i - dr.sqrt(dr.maximum(k, 0.0))) * nrm)
+            trans_dir = dr.select(k < 0.0, refl, refr)
+            push_t = can_branch & (kt > 0.0)
+            push_r = can_branch & (kr > 0.0)
+            # Unconditional writes, conditional pushes: the slot at ``top`` is free either way.
+            st_o = _write(st_o, top, p + trans_dir * eps, jit)
+            st_d = _write(st_d, top, trans_dir, jit)
+            st_w = _write(st_w, top, w * kt, jit)
+            st_g = _write(st_g, top, g + 1, jit)
+            top = dr.select(push_t, top + 1, top)
+            st_o = _write(st_o, top, p + refl * eps, jit)
+            st_d = _write(st_d, top, refl, jit)
+            st_w = _write(st_w, top, w * kr, jit)
+            st_g = _write(st_g, top, g + 1, jit)
+            top = dr.select(push_r, top + 1, top)
+        return radiance, mi.Bool(True), []
+
+    def aov_names(self) -> list[str]:
+        return []
+
+    def to_string(self) -> str:
+        return f"WhittedIntegrator[max_depth={self.max_depth}, lights={len(self.lights)}]"
+
+
+_registered = False
+
+
+def register() -> None:
+    """Register ``rtbench_whitted`` and ``rtbench_lecture_material`` (once per process, after set_variant)."""
+    global _registered
+    if _registered:
+        return
+    mi.register_bsdf(BSDF_NAME, lambda props: LectureMaterial(props))
+    mi.register_integrator(INTEGRATOR_NAME, lambda props: WhittedIntegrator(props))
+    _registered = True

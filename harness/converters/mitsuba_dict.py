@@ -1,0 +1,512 @@
+"""Scene → Mitsuba 3 scene description, for the two Mitsuba modes, with the deviations of each mapping.
+
+The output is a small tree of :class:`Node` s (a Mitsuba scene dict in XML shape) that is written as a readable
+Mitsuba XML file (``scene.xml``) plus one ASCII PLY file of triangles per polygon material
+(``polygons_<material>.ply``): exactly the files
+the worker process loads, so what the user reads is what was rendered. Only what the scene uses is emitted:
+no ambient/background/attenuation property at its default, no emitter in lecture mode, no refraction
+parameters for an opaque material.
+
+Shared geometry mapping
+=======================
+
+=================  ===================================================================================
+lecture            Mitsuba
+=================  ===================================================================================
+camera             ``perspective`` sensor, ``fov_axis="y"``, ``to_world = lookat(eye, look_at, up)``
+                   (Mitsuba's camera x axis is ``w × up``: the TEAM.md formula, not mirrored)
+pixel centres      ``stratified`` sampler, ``sample_count=1``, ``jitter=false`` + ``box`` rfilter
+samples = n        the film is n·W × n·H; the adapter box-filters n×n blocks back (images.box_downsample)
+sphere             ``sphere`` (center, radius)
+plane              ``rectangle`` scaled to ``PLANE_SCALE`` × the scene's extent (finite: a Deviation)
+polygon            ear-clipped triangles in a ``ply`` mesh, ``face_normals=true``, winding kept so the
+                   normal follows the vertex order (right-hand rule)
+=================  ===================================================================================
+
+Lecture mode (``mitsuba``): the ``rtbench_whitted`` integrator and ``rtbench_lecture_material`` BSDFs of
+:mod:`harness.adapters.mitsuba_whitted` (see there for the model). Physical mode (``mitsuba-physical``):
+built-in plugins, see :func:`physical_scene` for the table.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from harness.adapters.base import Deviation, RenderSettings
+from harness.scene import Material, Plane, Polygon, Scene, Sphere
+
+#: A plane becomes a square rectangle of half-size PLANE_SCALE × (scene extent), centred on the camera's foot.
+PLANE_SCALE = 1e4
+ENGINE_LECTURE = "mitsuba"
+ENGINE_PHYSICAL = "mitsuba-physical"
+
+Vec = tuple[float, float, float]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# A tiny XML tree
+
+
+@dataclass
+class Node:
+    """One Mitsuba XML element: ``<tag name=... value=.../>`` or an object ``<tag type=... id=...>``."""
+
+    tag: str
+    attrs: dict[str, str] = field(default_factory=dict)
+    children: list[Node] = field(default_factory=list)
+    comment: str = ""
+
+    def add(self, *nodes: Node) -> Node:
+        self.children.extend(nodes)
+        return self
+
+    def to_xml(self, indent: int = 0) -> str:
+        pad = "    " * indent
+        out = []
+        if self.comment:
+            out.append(f"{pad}<!-- {self.comment} -->")
+        attrs = "".join(f' {k}="{_xml_escape(v)}"' for k, v in self.attrs.items())
+        if not self.children:
+            out.append(f"{pad}<{self.tag}{attrs}/>")
+        else:
+            out.append(f"{pad}<{self.tag}{attrs}>")
+            out.extend(c.to_xml(indent + 1) for c in self.children)
+            out.append(f"{pad}</{self.tag}>")
+        return "\n".join(out)
+
+
+def _xml_escape(s: str) -> str:
+    return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+
+
+def _num(x: float) -> str:
+    x = float(x)
+    if x.is_integer() and abs(x) < 1e15:
+        return str(int(x))
+    short = f"{x:.12g}"  # 0.7 × 0.75 prints 0.525, not 0.5249999999999999 (float32 renders either way)
+    return short if abs(float(short) - x) <= 1e-12 * abs(x) else repr(x)
+
+
+def _vec(v: Any) -> str:
+    return ", ".join(_num(x) for x in v)
+
+
+def f(name: str, x: float) -> Node:
+    return Node("float", {"name": name, "value": _num(x)})
+
+
+def i(name: str, x: int) -> Node:
+    return Node("integer", {"name": name, "value": str(int(x))})
+
+
+def b(name: str, x: bool) -> Node:
+    return Node("boolean", {"name": name, "value": "true" if x else "false"})
+
+
+def s(name: str, x: str) -> Node:
+    return Node("string", {"name": name, "value": x})
+
+
+def vector(name: str, v: Any) -> Node:
+    return Node("vector", {"name": name, "value": _vec(v)})
+
+
+def point(name: str, v: Any) -> Node:
+    return Node("point", {"name": name, "value": _vec(v)})
+
+
+def rgb(name: str, v: Any) -> Node:
+    return Node("rgb", {"name": name, "value": _vec(v)})
+
+
+def obj(tag: str, type_: str, *children: Node, id: str | None = None, comment: str = "") -> Node:
+    attrs = {"type": type_}
+    if id is not None:
+        attrs["id"] = id
+    return Node(tag, attrs, list(children), comment)
+
+
+def ref(id_: str) -> Node:
+    return Node("ref", {"id": id_})
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The converted scene
+
+
+@dataclass
+class MitsubaScene:
+    """A converted scene: the XML tree, extra files (PLY meshes), deviations and the render parameters."""
+
+    root: Node
+    files: dict[str, str]
+    deviations: list[Deviation]
+    mode: str
+    max_depth: int
+    samples: int = 1  # lecture: n (film is n·W × n·H)
+    spp: int = 1  # physical: samples per pixel
+    width: int = 0
+    height: int = 0
+
+    def xml(self) -> str:
+        return '<?xml version="1.0" encoding="utf-8"?>\n' + self.root.to_xml() + "\n"
+
+    def engine_inputs(self) -> dict[str, str]:
+        return {"scene.xml": self.xml(), **self.files}
+
+
+def effective_max_depth(scene: Scene, settings: RenderSettings) -> int:
+    return int(settings.max_depth if settings.max_depth is not None else scene.max_depth)
+
+
+def scene_extent(scene: Scene) -> tuple[Vec, float]:
+    """(centre, diagonal) of the bounding box of the objects' defining points, the eye and the lights."""
+    pts: list[Vec] = [scene.camera.eye, scene.camera.look_at]
+    pts += [li.position for li in scene.lights]
+    for o in scene.objects:
+        if isinstance(o, Sphere):
+            r = o.radius
+            pts += [tuple(c - r for c in o.center), tuple(c + r for c in o.center)]  # type: ignore[misc]
+        elif isinstance(o, Plane):
+            pts.append(o.point)
+        else:
+            pts += list(o.vertices)
+    lo = [min(p[k] for p in pts) for k in range(3)]
+    hi = [max(p[k] for p in pts) for k in range(3)]
+    centre = tuple((a + b_) / 2 for a, b_ in zip(lo, hi, strict=True))
+    diag = math.sqrt(sum((b_ - a) ** 2 for a, b_ in zip(lo, hi, strict=True)))
+    return centre, max(diag, 1e-6)  # type: ignore[return-value]
+
+
+def _sensor(scene: Scene, film_w: int, film_h: int, sampler: Node, extent: float) -> Node:
+    cam = scene.camera
+    return obj(
+        "sensor", "perspective",
+        f("fov", cam.fov), s("fov_axis", "y"),
+        f("near_clip", 1e-6 * extent), f("far_clip", 1e8 * extent),
+        Node("transform", {"name": "to_world"}, [Node("lookat", {
+            "origin": _vec(cam.eye), "target": _vec(cam.look_at), "up": _vec(cam.up)})]),
+        obj("film", "hdrfilm", i("width", film_w), i("height", film_h), s("pixel_format", "rgb"),
+            s("component_format", "float32"), obj("rfilter", "box")),
+        sampler,
+    )
+
+
+def _plane_rectangle(plane: Plane, centre: Vec, extent: float, bsdf: Node) -> Node:
+    """A square ``rectangle`` in the plane, centred on the projection of the scene centre."""
+    n = plane.normal
+    t = _unit(_cross((0.0, 1.0, 0.0) if abs(n[1]) < 0.9 else (1.0, 0.0, 0.0), n))
+    bt = _cross(n, t)  # (t, bt, n) right-handed: the rectangle's +z normal maps to n
+    dist = sum((centre[k] - plane.point[k]) * n[k] for k in range(3))
+    origin = tuple(centre[k] - dist * n[k] for k in range(3))
+    half = PLANE_SCALE * extent
+    rows = [[half * t[r], half * bt[r], n[r], origin[r]] for r in range(3)] + [[0.0, 0.0, 0.0, 1.0]]
+    matrix = " ".join(_num(x) for row in rows for x in row)
+    return obj("shape", "rectangle", Node("transform", {"name": "to_world"}, [Node("matrix", {"value": matrix})]),
+               bsdf, comment=f"plane point={_vec(plane.point)} normal={_vec(n)}")
+
+
+def _polygons_ply(polys: list[Polygon]) -> str:
+    """One ASCII PLY holding the ear-clipped triangles of ``polys`` (vertices not shared between polygons)."""
+    verts: list[Any] = []
+    faces: list[tuple[int, int, int]] = []
+    for poly in polys:
+        base = len(verts)
+        faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]
+        verts += list(poly.vertices)
+    lines = ["ply", "format ascii 1.0", f"element vertex {len(verts)}",
+             "property float x", "property float y", "property float z",
+             f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"]
+    lines += [" ".join(repr(float(c)) for c in v) for v in verts]
+    lines += [f"3 {a} {b_} {c}" for a, b_, c in faces]
+    return "\n".join(lines) + "\n"
+
+
+def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict[str, str], list[Deviation]]:
+    centre, extent = scene_extent(scene)
+    shapes: list[Node] = []
+    files: dict[str, str] = {}
+    devs: list[Deviation] = []
+    groups: dict[str, list[tuple[int, Polygon]]] = {}
+    for k, o in enumerate(scene.objects):
+        bsdf = bsdf_ref[o.material]
+        if isinstance(o, Sphere):
+            shapes.append(obj("shape", "sphere", point("center", o.center), f("radius", o.radius), bsdf))
+        elif isinstance(o, Plane):
+            shapes.append(_plane_rectangle(o, centre, extent, bsdf))
+        else:
+            groups.setdefault(o.material, []).append((k, o))
+    for mat, items in groups.items():  # one mesh per material (Mitsuba merges them anyway)
+        name = f"polygons_{_material_id(mat)[4:]}.ply"
+        files[name] = _polygons_ply([o for _, o in items])
+        which = ", ".join(str(k) for k, _ in items)
+        shapes.append(obj("shape", "ply", s("filename", name), b("face_normals", True), bsdf_ref[mat],
+                          comment=f"object[{which}]: polygons of material {mat}, ear-clipped"))
+    if any(isinstance(o, Plane) for o in scene.objects):
+        devs.append(Deviation(
+            feature="finite-plane", engine="",
+            why=f"Mitsuba has no infinite plane; each plane is a rectangle of half-size {PLANE_SCALE:g} × the "
+                f"scene extent ({extent:.3g})",
+            expected_effect="identical except rays that would hit the plane farther than the rectangle's edge "
+                            "(at most a pixel row at the horizon sees background instead)",
+            terms=("geometry",)))
+    return shapes, files, devs
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Lecture mode
+
+
+def lecture_scene(scene: Scene, settings: RenderSettings) -> MitsubaScene:
+    """The lecture-model scene for ``rtbench_whitted``: exact apart from float32 and the finite plane."""
+    samples = int(settings.samples if settings.samples is not None else scene.camera.samples)
+    depth = effective_max_depth(scene, settings)
+    _, extent = scene_extent(scene)
+    root = Node("scene", {"version": "3.0.0"})
+
+    integ = obj("integrator", "rtbench_whitted", i("max_depth", depth),
+                comment="the lecture model (harness/adapters/mitsuba_whitted.py)")
+    if any(scene.ambient):
+        integ.add(vector("ambient", scene.ambient))
+    if any(scene.background):
+        integ.add(vector("background", scene.background))
+    integ.add(i("light_count", len(scene.lights)))
+    for k, li in enumerate(scene.lights):
+        integ.add(point(f"light_{k}_position", li.position), vector(f"light_{k}_intensity", li.intensity))
+        if tuple(li.attenuation) != (1.0, 0.0, 0.0):
+            integ.add(vector(f"light_{k}_attenuation", li.attenuation))
+    root.add(integ)
+
+    sampler = obj("sampler", "stratified", i("sample_count", 1), b("jitter", False))
+    cam = scene.camera
+    root.add(_sensor(scene, cam.width * samples, cam.height * samples, sampler, extent))
+
+    refs: dict[str, Node] = {}
+    for m in scene.used_materials():
+        mid = _material_id(m)
+        root.add(_lecture_bsdf(m, mid))
+        refs[m.name] = ref(mid)
+    shapes, files, devs = _geometry(scene, refs)
+    root.add(*shapes)
+    devs = [Deviation(d.feature, ENGINE_LECTURE, d.why, d.expected_effect, d.terms) for d in devs]
+    devs.append(Deviation(
+        feature="float32", engine=ENGINE_LECTURE,
+        why="Mitsuba's llvm/scalar rgb variants trace and shade in float32 (the reference tracer uses float64)",
+        expected_effect="relative errors ~1e-6 (PSNR > 100 dB); a pixel centre within ~1e-6 of a silhouette, "
+                        "shadow or terminator edge can flip",
+        terms=("geometry", "shadow")))
+    return MitsubaScene(root, files, devs, "lecture", depth, samples=samples, width=cam.width,
+                        height=cam.height)
+
+
+def _material_id(m: Material | str) -> str:
+    name = m if isinstance(m, str) else m.name
+    return "mat_" + "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in name)
+
+
+def _lecture_bsdf(m: Material, mid: str) -> Node:
+    node = obj("bsdf", "rtbench_lecture_material", vector("color", m.color), f("ka", m.ka), f("kd", m.kd),
+               id=mid, comment=f"material {m.name}")
+    if m.ks > 0:
+        node.add(f("ks", m.ks), f("n", m.n))
+    if m.kr > 0:
+        node.add(f("kr", m.kr))
+    if m.kt > 0:
+        node.add(f("kt", m.kt), f("ior", m.ior))
+    return node
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Physical mode
+
+#: Default samples per pixel of the physical mode.
+DEFAULT_SPP = 64
+
+
+def blinn_phong_alpha(n: float) -> float:
+    """Beckmann roughness with the same peak width as Blinn-Phong exponent ``n`` (Walter et al. 2007)."""
+    return math.sqrt(2.0 / (n + 2.0))
+
+
+def physical_scene(scene: Scene, settings: RenderSettings, spp: int | None = None) -> MitsubaScene:
+    """The same scene on physically based plugins.
+
+    ==================================  ============================================================
+    lecture                             Mitsuba physical mode
+    ==================================  ============================================================
+    Whitted, max_depth generations      ``path`` integrator, ``max_depth = max_depth + 1`` (Mitsuba
+                                        counts the emitter segment)
+    point light I_p                     ``point`` emitter, ``intensity = I_p·π·d_ref²`` (1/d² falloff;
+                                        d_ref = |light − camera.look_at|: physical and lecture diffuse
+                                        radiance agree at the look-at distance, so the images are
+                                        comparable in brightness)
+    kt > 0 (glass)                      ``dielectric``, ``int_ior = ior`` (Fresnel-weighted)
+    kr > 0, kr ≥ kd (mirror)            ``conductor``, ``material="none"``, ``specular_reflectance=kr``
+    kr > 0, kr < kd                     ``plastic`` (smooth coating), ``diffuse_reflectance = kd O_d``
+    ks > 0                              ``roughplastic``, Beckmann ``alpha = sqrt(2/(n+2))``,
+                                        ``diffuse_reflectance = kd O_d``
+    otherwise                           ``diffuse``, ``reflectance = kd O_d``
+    ambient, background                 not emitted (no physical counterpart)
+    pixel                               ``independent`` sampler, ``spp``, seed per render, box filter
+    ==================================  ============================================================
+    """
+    spp = int(spp if spp is not None else (settings.spp if settings.spp is not None else DEFAULT_SPP))
+    depth = effective_max_depth(scene, settings)
+    _, extent = scene_extent(scene)
+    E = ENGINE_PHYSICAL
+    devs: list[Deviation] = [
+        Deviation("path-tracing", E, "physical mode solves the rendering equation (path integrator) instead of "
+                  "the Whitted lecture model",
+                  "indirect diffuse light, caustics and glossy inter-reflection appear; Monte Carlo noise "
+                  "(reported as noise)", ("diffuse", "specular", "reflection", "refraction", "sampling")),
+    ]
+    root = Node("scene", {"version": "3.0.0"})
+    root.add(obj("integrator", "path", i("max_depth", depth + 1),
+                 comment=f"lecture max_depth {depth} → {depth + 1} (Mitsuba counts the emitter segment)"))
+    sampler = obj("sampler", "independent", i("sample_count", spp), i("seed", settings.seed))
+    root.add(_sensor(scene, scene.camera.width, scene.camera.height, sampler, extent))
+    for k, li in enumerate(scene.lights):
+        d_ref2 = sum((a - b) ** 2 for a, b in zip(li.position, scene.camera.look_at, strict=True))
+        scale = math.pi * d_ref2
+        root.add(obj("emitter", "point", point("position", li.position),
+                     rgb("intensity", tuple(c * scale for c in li.intensity)),
+                     comment=f"light[{k}]: I_p × π·d_ref² = I_p × {scale:.6g} (d_ref = |light − look_at|)"))
+    if scene.lights:
+        devs.append(Deviation("point-light-falloff", E, "a physical point light of radiant intensity I_p falls "
+                              "off as 1/d² and the diffuse BRDF is kd·O_d/π; the lecture model has f_att and "
+                              "no 1/π; the emitter is scaled by π·d_ref² (d_ref = |light − look_at|) so both "
+                              "agree at the look-at distance",
+                              "diffuse and specular terms scaled by (d_ref/d)²/f_att: brighter nearer the light, "
+                              "darker further from it",
+                              ("diffuse", "specular", "attenuation")))
+    if any(scene.ambient):
+        devs.append(Deviation("ambient", E, "the ambient term I_a ka O_d has no physical counterpart",
+                              "darker unlit regions (no ambient floor); indirect light partly replaces it",
+                              ("ambient",)))
+    if any(scene.background):
+        devs.append(Deviation("background", E, "the lecture background is a non-emitting colour for missed "
+                              "rays; an environment emitter would light the scene", "missed rays are black",
+                              ("reflection", "refraction")))
+    refs: dict[str, Node] = {}
+    for m in scene.used_materials():
+        mid = _material_id(m)
+        node, dev = _physical_bsdf(m, mid)
+        root.add(node)
+        devs.append(dev)
+        refs[m.name] = ref(mid)
+    shapes, files, gdevs = _geometry(scene, refs)
+    root.add(*shapes)
+    devs += [Deviation(d.feature, E, d.why, d.expected_effect, d.terms) for d in gdevs]
+    return MitsubaScene(root, files, devs, "physical", depth, spp=spp, width=scene.camera.width,
+                        height=scene.camera.height)
+
+
+def _clip_rgb(v: Any) -> tuple[float, ...]:
+    return tuple(min(max(float(x), 0.0), 1.0) for x in v)
+
+
+def _physical_bsdf(m: Material, mid: str) -> tuple[Node, Deviation]:
+    E = ENGINE_PHYSICAL
+    diffuse = _clip_rgb(tuple(m.kd * c for c in m.color))
+    if m.kt > 0:
+        ior = m.ior if abs(m.ior - 1.0) > 1e-6 else 1.0 + 1e-6
+        node = obj("bsdf", "dielectric", f("int_ior", ior), f("ext_ior", 1.0), id=mid,
+                   comment=f"material {m.name}: kt={_num(m.kt)} kr={_num(m.kr)} ior={_num(m.ior)}")
+        dev = Deviation(f"material-{m.name}-dielectric", E,
+                        "glass is a smooth dielectric: Fresnel decides reflection vs transmission instead of "
+                        "fixed kr and kt; its diffuse/ambient/Phong terms are dropped; shadows through it are "
+                        "caustics, not kt-weighted straight rays",
+                        "different reflection/refraction weights, no diffuse tint on glass, "
+                        "focused caustic light instead of kt² shadows",
+                        ("refraction", "reflection", "shadow", "diffuse"))
+    elif m.kr > 0 and m.kr >= m.kd:
+        node = obj("bsdf", "conductor", s("material", "none"), rgb("specular_reflectance", _clip_rgb((m.kr,) * 3)),
+                   id=mid, comment=f"material {m.name}: mirror kr={_num(m.kr)}")
+        dev = Deviation(f"material-{m.name}-conductor", E,
+                        "a mostly-mirror material is a perfect conductor with reflectance kr; its diffuse and "
+                        "Phong terms are dropped", "no diffuse colour or highlight on the mirror",
+                        ("reflection", "diffuse", "specular"))
+    elif m.kr > 0:
+        node = obj("bsdf", "plastic", rgb("diffuse_reflectance", diffuse), id=mid,
+                   comment=f"material {m.name}: kd={_num(m.kd)} kr={_num(m.kr)}")
+        dev = Deviation(f"material-{m.name}-plastic", E,
+                        "diffuse + weak mirror is a smooth plastic: the mirror weight comes from Fresnel "
+                        "(ior 1.49), not kr", "weaker reflection at normal incidence, stronger at grazing",
+                        ("reflection", "diffuse"))
+    elif m.ks > 0:
+        alpha = blinn_phong_alpha(m.n)
+        node = obj("bsdf", "roughplastic", s("distribution", "beckmann"), f("alpha", alpha),
+                   rgb("diffuse_reflectance", diffuse), id=mid,
+                   comment=f"material {m.name}: kd={_num(m.kd)} ks={_num(m.ks)} n={_num(m.n)}")
+        dev = Deviation(f"material-{m.name}-roughplastic", E,
+                        f"Blinn-Phong ks (N·H)^n is a Beckmann microfacet coating, alpha = sqrt(2/(n+2)) = "
+                        f"{alpha:.3g}; its strength comes from Fresnel, not ks",
+                        "highlight of similar width but different strength; energy-conserving diffuse",
+                        ("specular", "diffuse"))
+    else:
+        node = obj("bsdf", "diffuse", rgb("reflectance", diffuse), id=mid,
+                   comment=f"material {m.name}: kd={_num(m.kd)}")
+        dev = Deviation(f"material-{m.name}-diffuse", E, "Lambert kd·O_d is a diffuse BRDF kd·O_d/π",
+                        "diffuse scaled by 1/π (and the light's 1/d²)", ("diffuse",))
+    return node, dev
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Polygon triangulation (ear clipping, winding preserved)
+
+
+def triangulate(poly: Polygon) -> list[tuple[int, int, int]]:
+    """Ear-clip a planar simple polygon; every triangle keeps the polygon's winding (its normal)."""
+    verts = poly.vertices
+    n = _unit(poly.normal)
+    t = _unit(_sub(verts[1], verts[0]))
+    bt = _cross(n, t)
+    pts = [(_dot(_sub(v, verts[0]), t), _dot(_sub(v, verts[0]), bt)) for v in verts]  # CCW around n
+    idx = list(range(len(verts)))
+    tris: list[tuple[int, int, int]] = []
+
+    def area2(a: int, b_: int, c: int) -> float:
+        (ax, ay), (bx, by), (cx, cy) = pts[a], pts[b_], pts[c]
+        return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+    def inside(p: int, a: int, b_: int, c: int) -> bool:
+        return area2(a, b_, p) >= 0 and area2(b_, c, p) >= 0 and area2(c, a, p) >= 0
+
+    guard = 0
+    while len(idx) > 3 and guard < 10 * len(verts) ** 2:
+        guard += 1
+        m = len(idx)
+        for k in range(m):
+            a, b_, c = idx[(k - 1) % m], idx[k], idx[(k + 1) % m]
+            if area2(a, b_, c) <= 0:
+                continue  # reflex or degenerate corner
+            if any(inside(p, a, b_, c) for p in idx if p not in (a, b_, c) and pts[p] not in
+                   (pts[a], pts[b_], pts[c])):
+                continue
+            tris.append((a, b_, c))
+            idx.pop(k)
+            break
+        else:  # numerically stuck: fall back to a fan of what is left
+            break
+    for k in range(1, len(idx) - 1):
+        tris.append((idx[0], idx[k], idx[k + 1]))
+    return tris
+
+
+def _sub(a: Any, b_: Any) -> Vec:
+    return (a[0] - b_[0], a[1] - b_[1], a[2] - b_[2])
+
+
+def _dot(a: Any, b_: Any) -> float:
+    return a[0] * b_[0] + a[1] * b_[1] + a[2] * b_[2]
+
+
+def _cross(a: Any, b_: Any) -> Vec:
+    return (a[1] * b_[2] - a[2] * b_[1], a[2] * b_[0] - a[0] * b_[2], a[0] * b_[1] - a[1] * b_[0])
+
+
+def _unit(a: Any) -> Vec:
+    norm = math.sqrt(_dot(a, a))
+    return (a[0] / norm, a[1] / norm, a[2] / norm)

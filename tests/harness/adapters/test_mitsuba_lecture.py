@@ -1,0 +1,127 @@
+"""MitsubaLectureAdapter against the reference tracer (real Mitsuba 3 in a worker process, small images)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.adapters.base import RenderError, RenderSettings
+from harness.adapters.mitsuba_lecture import MitsubaLectureAdapter
+from harness.adapters.mitsuba_runner import run_job
+from harness.converters.mitsuba_dict import lecture_scene
+from harness.metrics import psnr
+from harness.scene import Scene, load_scene, scene_from_dict
+
+pytestmark = [pytest.mark.mitsuba, pytest.mark.slow,
+              pytest.mark.skipif(importlib.util.find_spec("mitsuba") is None, reason="mitsuba not installed")]
+
+SCENES = Path(__file__).resolve().parents[3] / "scenes"
+#: feature scene → the lecture feature it exercises
+FEATURES = {
+    "hard-shadows": "diffuse + specular + shadow",
+    "transparent-shadow": "transparent shadows (kt products)",
+    "polygons": "polygons (concave, ear-clipped)",
+    "facing-mirrors": "reflection, max_depth 8",
+    "glass-sphere": "refraction",
+    "total-internal-reflection": "TIR convention",
+    "whitted-1980": "reflection + refraction branching, background",
+    "attenuation": "f_att",
+}
+W, H = 48, 36
+
+
+def reference_image(scene: Scene, samples: int | None = None) -> np.ndarray:
+    rt = pytest.importorskip("reference_tracer")
+    return np.asarray(rt.render(scene.to_dict(), samples=samples, threads=1).image, dtype=np.float64)
+
+
+@pytest.fixture(scope="module")
+def adapter() -> MitsubaLectureAdapter:
+    a = MitsubaLectureAdapter()
+    info = a.probe()
+    if not info.available:
+        pytest.skip(f"mitsuba unusable: {info.reason}")
+    return a
+
+
+@pytest.mark.parametrize("name", list(FEATURES))
+def test_lecture_mode_matches_reference(adapter: MitsubaLectureAdapter, name: str) -> None:
+    scene = load_scene(SCENES / f"{name}.toml").with_camera(width=W, height=H)
+    out = adapter.render(scene, RenderSettings())
+    assert out.image.shape == (H, W, 3) and out.image.dtype == np.float32
+    value = psnr(reference_image(scene), out.image)
+    assert value >= 100.0, f"{name} ({FEATURES[name]}): {value:.1f} dB"
+    assert set(out.timing) >= {"render_s", "wall_s", "startup_s", "compile_s"}
+    assert out.timing["wall_s"] >= out.timing["render_s"] >= 0.0
+    assert "scene.xml" in out.engine_inputs
+
+
+ASYM = {
+    "scene": {"name": "asym", "max_depth": 1, "ambient": [0.1, 0.1, 0.1], "background": [0.0, 0.0, 0.3]},
+    "camera": {"eye": [0.0, 0.0, 5.0], "look_at": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
+               "width": 40, "height": 24, "samples": 1},
+    "light": [{"position": [2.0, 3.0, 6.0], "intensity": [1.0, 1.0, 1.0]}],
+    "material": {"red": {"color": [1.0, 0.0, 0.0], "ka": 0.2, "kd": 0.8, "ks": 0.0},
+                 "green": {"color": [0.0, 1.0, 0.0], "ka": 0.2, "kd": 0.8, "ks": 0.0}},
+    "object": [{"type": "sphere", "center": [-1.5, 0.6, 0.0], "radius": 0.5, "material": "red"},
+               {"type": "polygon", "vertices": [[0.8, -1.2, 0.0], [1.8, -1.2, 0.0], [1.8, -0.2, 0.0]],
+                "material": "green"}],
+}
+
+
+def test_orientation_not_mirrored(adapter: MitsubaLectureAdapter) -> None:
+    """Red sphere upper left, green triangle lower right, on a non-square image; row 0 is the top."""
+    scene = scene_from_dict(ASYM)
+    img = adapter.render(scene, RenderSettings()).image
+    h, w = img.shape[:2]
+    red = img[..., 0] > 0.15
+    green = img[..., 1] > 0.15
+    ry, rx = np.argwhere(red).mean(axis=0)
+    gy, gx = np.argwhere(green).mean(axis=0)
+    assert rx < w / 2 and ry < h / 2, "the red sphere must be in the upper left"
+    assert gx > w / 2 and gy > h / 2, "the green triangle must be in the lower right"
+    assert psnr(reference_image(scene), img) >= 100.0
+
+
+def test_samples_supersample_and_box_filter(adapter: MitsubaLectureAdapter) -> None:
+    scene = scene_from_dict(ASYM).with_camera(width=24, height=16)
+    out = adapter.render(scene, RenderSettings(samples=2))
+    assert out.image.shape == (16, 24, 3)
+    assert out.extra["film"] == [48, 32]
+    assert psnr(reference_image(scene, samples=2), out.image) >= 100.0
+
+
+def test_convert_emits_only_what_the_scene_uses() -> None:
+    scene = load_scene(SCENES / "hard-shadows.toml")
+    xml = lecture_scene(scene, RenderSettings()).xml()
+    assert 'type="rtbench_whitted"' in xml and '<integer name="max_depth" value="1"/>' in xml
+    assert "<emitter" not in xml and "attenuation" not in xml and "background" not in xml
+    assert 'name="kt"' not in xml  # opaque materials carry no refraction parameters
+    assert '<rfilter type="box"/>' in xml and '<boolean name="jitter" value="false"/>' in xml
+    deep = lecture_scene(scene, RenderSettings(max_depth=6)).xml()
+    assert '<integer name="max_depth" value="6"/>' in deep
+    att = lecture_scene(load_scene(SCENES / "attenuation.toml"), RenderSettings()).xml()
+    assert "light_1_attenuation" in att
+
+
+def test_deviations_listed(adapter: MitsubaLectureAdapter) -> None:
+    conv = adapter.convert(load_scene(SCENES / "hard-shadows.toml"), RenderSettings())
+    features = {d.feature for d in conv.deviations}
+    assert {"float32", "finite-plane"} <= features
+    assert all(d.engine == "mitsuba" and d.why and d.expected_effect for d in conv.deviations)
+
+
+def test_worker_crash_is_a_render_error() -> None:
+    with pytest.raises(RenderError) as info:
+        run_job({"scene.xml": "<scene version='3.0.0'><shape type='nonexistent_plugin'/></scene>"},
+                "lecture", [{"seed": 0, "spp": 1}], timeout_s=120)
+    assert "nonexistent_plugin" in info.value.log
+
+
+def test_quality_knobs() -> None:
+    knobs = {k.name: k for k in MitsubaLectureAdapter().quality_knobs()}
+    assert knobs["samples"].values == (1, 2, 4)
+    assert "max_depth" in knobs

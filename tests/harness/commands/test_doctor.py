@@ -1,0 +1,29 @@
+"""rtbench doctor: what it finds on this machine (real probes; Mitsuba's probe is cached on disk)."""
+
+from __future__ import annotations
+
+import json
+
+from harness.cli import main
+
+
+def test_doctor_json(capsys) -> None:
+    code = main(["doctor", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    names = [i["name"] for i in data["items"]]
+    assert names == ["reference", "povray", "mitsuba", "mitsuba-physical", "chromium"]
+    assert code == (0 if data["ok"] else 1)
+    for item in data["items"]:
+        assert item["found"] or item["install"], f"{item['name']}: missing without an install command"
+    m = next(i for i in data["items"] if i["name"] == "mitsuba")
+    if m["found"]:
+        assert m["version"] and m["engine"]["variant"] in ("llvm_ad_rgb", "scalar_rgb")
+        assert m["engine"]["details"]["variant_reason"]
+
+
+def test_doctor_text(capsys) -> None:
+    code = main(["doctor"])
+    out = capsys.readouterr().out
+    assert "mitsuba" in out and "chromium" in out and "variant" in out
+    assert code in (0, 1)
+    assert ("everything found" in out) == (code == 0)
