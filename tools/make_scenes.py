@@ -337,8 +337,9 @@ def total_internal_reflection() -> dict[str, Any]:
     backdrop = quad(v(-6.0, 0.0, 9.0), v(-6.0, 5.0, 9.0), v(6.0, 5.0, 9.0), v(6.0, 0.0, 9.0), "backdrop")
     return scene(
         "total-internal-reflection",
-        "A right-angle glass prism (ior 1.5) shows its hypotenuse: rays meet the legs at ~45° > 41.8°; "
-        "two total internal reflections (weighted kt) show the orange wall behind the camera.",
+        "A right-angle glass prism (ior 1.5) shows its hypotenuse: in the middle band rays meet both legs "
+        "beyond the 41.8° critical angle, and two total internal reflections (each one mirror ray of weight 1) "
+        "show the orange wall behind the camera; nearer the sides they refract out through a leg.",
         max_depth=5, ambient=[0.2, 0.2, 0.2], background=[0.35, 0.45, 0.6],
         eye=[0.3, 1.25, 6.0], look_at=[0.0, 1.2, 0.0], fov=32.0,
         lights=[light([3.0, 8.0, 6.0], [0.9, 0.9, 0.9])],
@@ -392,7 +393,11 @@ def cornell_box() -> dict[str, Any]:
         "cornell-box",
         "A Cornell box of quads (red left, green right wall) with a mirror sphere and a glass sphere.",
         max_depth=5, ambient=[0.15, 0.15, 0.15], background=[0.0, 0.0, 0.0],
-        eye=[0.0, 2.0, 7.6], look_at=[0.0, 2.0, 0.0], fov=38.0,
+        # The eye is shifted off the box's axis by a small irrational-ish amount (view direction unchanged): on
+        # the axis the box's edges project onto the image diagonals through the centre, so at every even
+        # W×H pixel centres fall exactly on edges shared by two quads and the result is a tie-break between
+        # engines (POV-Ray misses both quads there and sees the black background).
+        eye=[0.0137, 2.0089, 7.6], look_at=[0.0137, 2.0089, 0.0], fov=38.0,
         lights=[light([0.0, 3.6, 0.5], [0.9, 0.9, 0.9])],
         materials={
             "white": mat([0.75, 0.75, 0.75], ka=0.3, kd=0.7),

@@ -26,8 +26,9 @@ for spheres, right-hand rule for meshes; shading normals are never used):
 * ``S_i`` = product of ``kt`` of every surface crossing on the straight segment to the light (a loop of
   ``ray_intersect`` calls that steps past each crossing);
 * reflection ``r = d - 2(d·N)N``, untinted, weight ``kr``; refraction by Snell with ``eta = 1/ior`` entering
-  (``d·n_g < 0``) and ``eta = ior`` leaving, weight ``kt``; on total internal reflection the transmitted ray is
-  the mirror ray, still weighted by ``kt``; secondary rays only while generation < ``max_depth``;
+  (``d·n_g < 0``) and ``eta = ior`` leaving, weight ``kt``; on total internal reflection (POV-Ray 3.7's rule,
+  the team convention) the surface reflects everything: ``kr I_r + kt I_t`` becomes one mirror ray of weight 1;
+  secondary rays only while generation < ``max_depth``;
 * a ray that misses returns ``background``.
 
 The ray tree is evaluated depth-first with an explicit stack of ``max_depth + 2`` slots (loop-state variables
@@ -232,17 +233,20 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             eps = self._eps(p)
             cos_i = -dr.dot(d, nrm)
             refl = dr.normalize(d + 2.0 * cos_i * nrm)
-            # transmitted ray (Snell; TIR → the mirror ray, still weighted by kt)
+            # transmitted ray (Snell); on TIR the mirror ray of weight 1 replaces both kr·I_r and kt·I_t
             eta = dr.select(entering, 1.0 / ior, ior)
             k = 1.0 - eta * eta * (1.0 - cos_i * cos_i)
             refr = dr.normalize(eta * d + (eta * cos_i - dr.sqrt(dr.maximum(k, 0.0))) * nrm)
-            trans_dir = dr.select(k < 0.0, refl, refr)
+            tir = (k < 0.0) & (kt > 0.0)
+            no_tir = (k >= 0.0) | (kt <= 0.0)  # not ~tir: in scalar variants these are Python bools
+            trans_dir = dr.select(tir, refl, refr)
+            trans_w = dr.select(tir, w, w * kt)
             push_t = can_branch & (kt > 0.0)
-            push_r = can_branch & (kr > 0.0)
+            push_r = can_branch & (kr > 0.0) & no_tir
             # Unconditional writes, conditional pushes: the slot at ``top`` is free either way.
             st_o = _write(st_o, top, p + trans_dir * eps, jit)
             st_d = _write(st_d, top, trans_dir, jit)
-            st_w = _write(st_w, top, w * kt, jit)
+            st_w = _write(st_w, top, trans_w, jit)
             st_g = _write(st_g, top, g + 1, jit)
             top = dr.select(push_t, top + 1, top)
             st_o = _write(st_o, top, p + refl * eps, jit)

@@ -8,6 +8,10 @@ lecture                         POV-Ray 3.7 SDL
 ==============================  ==============================================================================
 right-handed world              left-handed: every point/vector has z negated (a mirror); the camera's
                                 right/up vectors are the mirrored u, v, so the image is not mirrored
+world scale                     without infinite planes every length (points, radii, fade distances) is × 2^k
+                                (extent ≈ 1e4; exact in binary): POV ignores hits nearer than 1e-4 units
+                                (MIN_ISECT_DEPTH), e.g. a mirror ray leaving 1e-5 above a mirror/floor corner;
+                                with planes 1 (POV also ignores hits farther than 1e7: the plane's horizon)
 camera eye, look_at, up, fov    ``camera { perspective location E direction w right 2·tan(fov/2)·(W/H)·u
                                 up 2·tan(fov/2)·v }`` (explicit vectors: POV's ray is direction + x0·right +
                                 y0·up, x0, y0 ∈ [−½, ½] at pixel centres (px+½)/W, tracepixel.cpp)
@@ -33,9 +37,15 @@ kr                              ``reflection { kr }`` (one value: min = max, unt
 kt I_t, ior                     ``interior { ior }`` only where kt > 0 and max_depth > 1; ior = 1 is written
                                 1 + 2⁻²⁰ (POV treats |ior − 1| < 1e-10 as a "continued" ray that does not
                                 count as a trace level)
+total internal reflection       no SDL needed: POV replaces kr·I_r + kt·I_t at that hit by one unfiltered
+                                mirror ray of weight 1 (trace.cpp), the team's TIR rule
 S_i (shadow)                    POV's shadow rays are straight and × (filter·O_d + transmit) = kt per crossing
 sphere / plane / polygon        ``sphere { c, r }`` / ``plane { n, n·p }`` / ``polygon { N+1, v0 … v0 }``
                                 (even–odd test in the polygon's plane: concave polygons work)
+transmissive polygons           one ``union`` per material with ONE interior: POV's refraction enters/leaves by
+                                a per-ray stack of interior pointers (trace.cpp ComputeRefraction), not by an
+                                inside test, so a closed, outward-oriented polygon solid (camera outside)
+                                enters at the first face and leaves at the next, as the normal rule does
 ==============================  ==============================================================================
 
 Known deviations (reported by ``convert`` only when the scene needs them)
@@ -43,9 +53,6 @@ Known deviations (reported by ``convert`` only when the scene needs them)
 
 * attenuation with both c2 and c3, or where the ``min(1, ·)`` clamp is active at the scene's distances
   (POV's fade has one power term and no clamp) — ``terms=("attenuation",)``;
-* total internal reflection: POV-Ray adds the TIR-reflected ray with weight 1 and drops kr·I_r at that hit
-  (the lecture convention: kt·I_r + kr·I_r); it can only happen for spheres with ior < 1, a camera inside a
-  glass sphere, or non-sphere glass — ``terms=("refraction",)``;
 * transmissive planes/polygons and overlapping transmissive spheres (POV tracks inside/outside with a stack of
   interiors, not with the geometric normal) — ``terms=("refraction",)``;
 * ``+FE`` writes half floats: an agreement floor of ≈ 8e-5 RMSE (≈ 81 dB) against a float64 reference.
@@ -101,7 +108,9 @@ _STAT_RES = {
     "rays": re.compile(r"^Rays:\s+(\d+)", re.M),
     "shadow": re.compile(r"^Shadow Ray Tests:\s+(\d+)", re.M),
     "reflected": re.compile(r"^Reflected Rays:\s+(\d+)", re.M),
-    "internal_reflected": re.compile(r"^Internal Reflected Rays:\s+(\d+)", re.M),
+    # POV-Ray 3.7 prints "Reflected Rays: N   Total Internal: M"; N already counts the M total internal
+    # reflections (trace.cpp ComputeReflection counts every mirror ray), so M is informational only
+    "internal_reflected": re.compile(r"^Reflected Rays:\s+\d+\s+Total Internal:\s+(\d+)", re.M),
     "refracted": re.compile(r"^Refracted Rays:\s+(\d+)", re.M),
     "transmitted": re.compile(r"^Transmitted Rays:\s+(\d+)", re.M),
 }
@@ -140,7 +149,7 @@ def parse_rays(log: str) -> dict[str, int] | None:
     rays = {
         "primary": get("pixels") + get("pixels", 2),
         "shadow": get("shadow"),
-        "reflected": get("reflected") + get("internal_reflected"),
+        "reflected": get("reflected"),
         "refracted": get("refracted") + get("transmitted"),
     }
     rays["total"] = get("rays") + rays["shadow"]

@@ -16,6 +16,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from harness.adapters.base import Deviation
 from harness.scene import Light, Material, Plane, Polygon, Scene, Sphere
 
@@ -29,6 +31,13 @@ KT_ONE = 1.0 - 2.0 ** -20
 IOR_ONE = 1.0 + 2.0 ** -20
 #: fade_distance used for pure inverse-power attenuation, as a fraction of the nearest light–surface distance.
 TINY_FADE = 1e-6
+#: POV-Ray ignores every intersection nearer than MIN_ISECT_DEPTH = 1e-4 scene units (core/configcore.h), which
+#: drops real hits, e.g. a ray reflected 1e-5 above a mirror/floor corner that meets the floor 4e-5 later. The
+#: whole world (points, radii, plane offsets, fade distances) is therefore written scaled by a power of two
+#: (exact in binary floating point; the lecture model is scale-invariant once fade distances scale too), so that
+#: the world's extent is about WORLD_EXTENT, well inside POV's MAX_DISTANCE 1e7 (not with infinite planes).
+WORLD_EXTENT = 1.0e4
+MAX_WORLD_SCALE_LOG2 = 10
 #: Relative tolerance under which an approximation counts as exact (float32 precision of POV-Ray's colours).
 EXACT_REL = 1e-6
 
@@ -59,6 +68,28 @@ def vec(v: Sequence[float]) -> str:
 def pov_point(p: Sequence[float]) -> tuple[float, float, float]:
     """Right-handed scene coordinates → POV-Ray's left-handed ones: mirror z."""
     return (float(p[0]), float(p[1]), -float(p[2]))
+
+
+def world_scale(scene: Scene) -> float:
+    """2^k (0 ≤ k ≤ 10) bringing the scene's finite extent (eye, look_at, lights, objects) near WORLD_EXTENT;
+    1 when an infinite plane is present: POV-Ray also ignores hits farther than MAX_DISTANCE = 1e7, and scaling
+    would move that cut-off towards the horizon of the plane (seen at an angle of ~height/1e7 unscaled)."""
+    if any(isinstance(o, Plane) for o in scene.objects):
+        return 1.0
+    pts = [scene.camera.eye, scene.camera.look_at, *(li.position for li in scene.lights)]
+    extent = 0.0
+    for obj in scene.objects:
+        if isinstance(obj, Sphere):
+            extent = max(extent, max(abs(c) for c in obj.center) + obj.radius)
+        elif isinstance(obj, Plane):
+            pts.append(obj.point)
+        else:
+            pts.extend(obj.vertices)
+    extent = max([extent, *(abs(float(c)) for p in pts for c in p)])
+    if extent <= 0.0:
+        return 1.0
+    k = math.floor(math.log2(WORLD_EXTENT / extent))
+    return 2.0 ** max(0, min(MAX_WORLD_SCALE_LOG2, k))
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -194,21 +225,17 @@ def convert_attenuation(light: Light, scene: Scene, index: int) -> tuple[Fade, D
 def _fit_fade(c1, c2, c3, d_min, d_max, dev) -> tuple[Fade, Deviation]:
     """c1 + c2 d + c3 d² has two power terms: fit scale·2/(1 + (d/fd)^p) over [d_min, d_max] in log space."""
     lo = max(d_min, 1e-6 * d_max, 1e-9)
-    ds = [lo * (d_max / lo) ** (i / 63.0) for i in range(64)]
-    target = [min(1.0, 1.0 / (c1 + c2 * d + c3 * d * d)) for d in ds]
-    best = None
-    for pi in range(0, 101):
-        p = 1.0 + pi / 100.0
-        for fi in range(-60, 61):
-            fd = math.sqrt(lo * d_max) * 10.0 ** (fi / 20.0)
-            g = [2.0 / (1.0 + (d / fd) ** p) for d in ds]
-            # best scale in log space: mean log ratio
-            logs = [math.log(t / x) for t, x in zip(target, g, strict=True)]
-            s = math.exp(sum(logs) / len(logs))
-            err = max(abs(math.log(s * x / t)) for t, x in zip(target, g, strict=True))
-            if best is None or err < best[0]:
-                best = (err, Fade(scale=s, distance=fd, power=p))
-    assert best is not None
+    ds = lo * (d_max / lo) ** (np.arange(64) / 63.0)
+    log_t = np.log(np.minimum(1.0, 1.0 / (c1 + c2 * ds + c3 * ds * ds)))
+    powers = 1.0 + np.arange(101) / 100.0
+    dists = math.sqrt(lo * d_max) * 10.0 ** (np.arange(-60, 61) / 20.0)
+    # log g for every (fade_power, fade_distance, d): g = 2/(1 + (d/fd)^p)
+    log_g = np.log(2.0 / (1.0 + (ds[None, None, :] / dists[None, :, None]) ** powers[:, None, None]))
+    log_s = (log_t - log_g).mean(axis=-1)  # best scale in log space: mean log ratio
+    errs = np.abs(log_s[..., None] + log_g - log_t).max(axis=-1)
+    pi, fi = np.unravel_index(int(np.argmin(errs)), errs.shape)  # first minimum, as the old loops
+    best = (float(errs[pi, fi]), Fade(scale=math.exp(float(log_s[pi, fi])), distance=float(dists[fi]),
+                                      power=float(powers[pi])))
     err, fade = best
     return fade, dev(
         f"f_att = min(1, 1/({c1:g} + {c2:g}·d + {c3:g}·d²)) has two distance terms; POV-Ray's fade "
@@ -267,7 +294,11 @@ def _newell(vs: Sequence[Sequence[float]]) -> tuple[float, float, float]:
 
 def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
     """Where POV-Ray's interior stack (one interior per object; transmissive polygons of one material share
-    one, see :func:`convert`) disagrees with the lecture's "entering = against the geometric normal" rule."""
+    one, see :func:`convert`) disagrees with the lecture's "entering = against the geometric normal" rule.
+
+    Total internal reflection needs no deviation: POV-Ray 3.7 (trace.cpp ``ComputeLightedTexture`` /
+    ``TraceRefractionRay``) replaces the transmitted ray by the mirror ray, adds it unfiltered (weight 1) and
+    skips the finish's ``reflection`` at that hit, which is exactly the team's TIR rule (docs/TEAM.md)."""
     out: list[Deviation] = []
     if depth <= 1 or not any(scene.materials[o.material].kt > 0 for o in scene.objects):
         return out
@@ -277,13 +308,10 @@ def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
     single_plane = len(trans) == 1 and isinstance(trans[0], Plane) and \
         _dot(_sub(eye, trans[0].point), trans[0].normal) > 0
     open_sets = []
-    closed_polys = False
     if not single_plane:
         for name in sorted({o.material for o in bending if not isinstance(o, Sphere)}):
             group = [o for o in bending if o.material == name and not isinstance(o, Sphere)]
-            if all(isinstance(o, Polygon) for o in group) and closed_solid(group, eye):  # type: ignore[arg-type]
-                closed_polys = True
-            else:
+            if not (all(isinstance(o, Polygon) for o in group) and closed_solid(group, eye)):  # type: ignore[arg-type]
                 open_sets.append(name)
     if open_sets:
         out.append(Deviation(
@@ -302,24 +330,6 @@ def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
             why="overlapping or nested transmissive spheres: POV-Ray uses the ratio of the two interiors' "
                 "iors at an inner interface, the lecture model 1/ior or ior",
             expected_effect="refraction inside the overlap differs", terms=("refraction",)))
-    # Total internal reflection: POV-Ray adds the TIR-reflected ray with weight 1 (unfiltered) and skips
-    # kr·I_r for that hit (trace.cpp ComputeLightedTexture: "If total internal reflection occured the
-    # transmitted light is not filtered"); the lecture convention weights it kt and keeps kr·I_r:
-    # (kr + kt)·I_r vs 1·I_r.
-    # In a lone sphere every chord meets the surface at equal angles, so TIR needs ior < 1, an eye inside a
-    # glass sphere, or non-sphere glass.
-    tir_possible = closed_polys or bool(open_sets) or any(
-        scene.materials[s.material].ior < 1.0
-        or (scene.materials[s.material].ior > 1.0 and _inside_sphere(eye, s)) for s in spheres)
-    if tir_possible and any(abs(scene.materials[o.material].kr + scene.materials[o.material].kt - 1.0) > 1e-12
-                            for o in bending):
-        out.append(Deviation(
-            feature="total-internal-reflection", engine=ENGINE,
-            why="on total internal reflection POV-Ray 3.7 adds the reflected ray with weight 1 and drops the "
-                "kr·I_r term (trace.cpp); the lecture convention weights it by kt and keeps kr·I_r",
-            expected_effect="pixels whose rays undergo TIR differ by (1 − kr − kt)·I_r per internal "
-                            "reflection",
-            terms=("refraction",)))
     return out
 
 
@@ -327,7 +337,7 @@ def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
 # the conversion
 
 
-def _camera_block(scene: Scene) -> str:
+def _camera_block(scene: Scene, ws: float = 1.0) -> str:
     cam = scene.camera
     eye = cam.eye
     w = _unit(_sub(cam.look_at, eye))
@@ -340,7 +350,7 @@ def _camera_block(scene: Scene) -> str:
     right = _scale(u, 2.0 * th * aspect)
     up = _scale(v, 2.0 * th)
     return ("camera {\n  perspective\n"
-            f"  location {vec(pov_point(eye))}\n"
+            f"  location {vec(_scale(pov_point(eye), ws))}\n"
             f"  direction {vec(pov_point(w))}\n"
             f"  right {vec(pov_point(right))}\n"
             f"  up {vec(pov_point(up))}\n}}\n")
@@ -372,16 +382,18 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
                  f"  max_trace_level {depth}\n  adc_bailout 0\n"
                  f"  ambient_light rgb {vec(scene.ambient)}\n}}\n")
     lines.append(f"background {{ rgb {vec(scene.background)} }}\n")
-    lines.append(_camera_block(scene))
+    ws = world_scale(scene)
+    lines.append(f"// world scaled by {num(ws)} (POV-Ray ignores hits nearer than 1e-4)")
+    lines.append(_camera_block(scene, ws))
 
     for i, light in enumerate(scene.lights):
         fade, dev = convert_attenuation(light, scene, i)
         if dev is not None:
             deviations.append(dev)
-        body = [f"  {vec(pov_point(light.position))}",
+        body = [f"  {vec(_scale(pov_point(light.position), ws))}",
                 f"  color rgb {vec(_scale(light.intensity, fade.scale))}"]
         if fade.power is not None:
-            body.append(f"  fade_distance {num(fade.distance)} fade_power {num(fade.power)}")
+            body.append(f"  fade_distance {num(fade.distance * ws)} fade_power {num(fade.power)}")
         lines.append("light_source {\n" + "\n".join(body) + "\n}\n")
 
     used = scene.used_materials()
@@ -405,14 +417,14 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
         glass = refr and m.kt > 0
         mods = f"texture {{ rtb_tex{k} }}" + (f" interior {{ rtb_int{k} }}" if glass else "")
         if isinstance(obj, Sphere):
-            lines.append(f"sphere {{ {vec(pov_point(obj.center))}, {num(obj.radius)} {mods} }}")
+            lines.append(f"sphere {{ {vec(_scale(pov_point(obj.center), ws))}, {num(obj.radius * ws)} {mods} }}")
         elif isinstance(obj, Plane):
             n = pov_point(obj.normal)
             d = _dot(obj.normal, obj.point)
-            lines.append(f"plane {{ {vec(n)}, {num(d)} {mods} }}")
+            lines.append(f"plane {{ {vec(n)}, {num(d * ws)} {mods} }}")
         else:
             # closed: the first point repeated
-            pts = [vec(pov_point(v)) for v in (*obj.vertices, obj.vertices[0])]
+            pts = [vec(_scale(pov_point(v), ws)) for v in (*obj.vertices, obj.vertices[0])]
             if glass:
                 grouped.setdefault(k, []).append(f"  polygon {{ {len(pts)}, " + ", ".join(pts) + " }")
             else:

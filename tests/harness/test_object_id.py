@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import importlib.util
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from harness.adapters.base import RenderSettings
 from harness.object_id import compare_masks, id_colours, object_id_masks, object_id_scene, silhouette
-from harness.scene import Plane, Polygon, Scene, Sphere, scene_from_dict
+from harness.scene import Plane, Polygon, Scene, Sphere, load_scene, scene_from_dict
+
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+CANONICAL = sorted(p.stem for p in SCENES.glob("*.toml"))
 
 SCENE = {
     "scene": {"name": "id-check", "max_depth": 3, "ambient": [0.1, 0.1, 0.1]},
@@ -117,7 +121,7 @@ def test_masks_round_trip_and_silhouettes():
     assert compare_masks(mask, other) == 1
 
 
-def _render_mask(renderer: str, scene: Scene) -> np.ndarray:
+def _render_mask(renderer: str, scene: Scene, threads: int = 1) -> np.ndarray:
     from harness.adapters import get_adapter
 
     ad = get_adapter(renderer)
@@ -125,7 +129,7 @@ def _render_mask(renderer: str, scene: Scene) -> np.ndarray:
     if not info.available:
         pytest.skip(f"{renderer}: {info.reason}")
     ids = object_id_scene(scene)
-    return object_id_masks(ad.render(ids, RenderSettings(threads=1)).image, ids)
+    return object_id_masks(ad.render(ids, RenderSettings(threads=threads)).image, ids)
 
 
 @pytest.mark.povray
@@ -147,3 +151,20 @@ def test_engines_agree_with_povray_mask(other):
         pytest.skip("povray not installed")
     s = make_scene()
     assert compare_masks(_render_mask("povray", s), _render_mask(other, s)) == 0
+
+
+@pytest.mark.povray
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CANONICAL)
+def test_canonical_scene_masks_reference_vs_povray(name):
+    """The object-ID check on every canonical scene (reduced, non-square 64×48): POV-Ray's conversion sees the
+    same object at every non-silhouette pixel as the reference tracer."""
+    if importlib.util.find_spec("harness.adapters.reference") is None:
+        pytest.skip("harness/adapters/reference.py not written yet")
+    if shutil.which("povray") is None:
+        pytest.skip("povray not installed")
+    s = load_scene(SCENES / f"{name}.toml").with_camera(width=64, height=48)
+    pov = _render_mask("povray", s, threads=2)
+    ref = _render_mask("reference", s, threads=2)
+    assert compare_masks(pov, ref) == 0
+    assert (pov == ref).mean() > 0.95

@@ -5,14 +5,18 @@ from __future__ import annotations
 import copy
 import importlib.util
 import os
+import re
 import shutil
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from harness.adapters.base import EngineUnavailable, RenderError, RenderSettings
 from harness.adapters.povray import PovRayAdapter, parse_rays, parse_times
-from harness.scene import Scene, scene_from_dict
+from harness.converters import povray_sdl
+from harness.scene import Scene, load_scene, scene_from_dict
 
 pytestmark = [pytest.mark.povray,
               pytest.mark.skipif(shutil.which("povray") is None, reason="povray not installed")]
@@ -155,6 +159,99 @@ def test_agreement_with_reference(pov, name):
     b = ref.render(s, RenderSettings(threads=1))
     assert a.deviations == []
     assert psnr(a.image, b.image) >= 75.0
+
+
+SCENES = Path(__file__).resolve().parents[3] / "scenes"
+CANONICAL = sorted(p.stem for p in SCENES.glob("*.toml"))
+#: canonical scenes are checked at a reduced, still non-square size (POV-Ray's start-up dominates the cost)
+AGREE_W, AGREE_H = 64, 48
+AGREE_DB = 75.0
+
+
+def canonical_scene(name: str) -> Scene:
+    return load_scene(SCENES / f"{name}.toml").with_camera(width=AGREE_W, height=AGREE_H)
+
+
+def neutralise(scene: Scene, deviations) -> Scene:
+    """The scene with every declared deviation's cause removed, so that what remains is exactly expressible.
+    A deviation feature without a neutraliser here fails the agreement test: each one must be explained."""
+    lights = list(scene.lights)
+    for dev in deviations:
+        if dev.feature != "attenuation":
+            raise AssertionError(f"no neutraliser for deviation {dev.feature!r}: explain it in this test")
+        i = int(re.match(r"light\[(\d+)\]", dev.why).group(1))
+        c1, c2, c3 = lights[i].attenuation
+        # c1 >= 1 switches the min(1, ·) clamp off; one distance term is what a fade can express
+        lights[i] = replace(lights[i], attenuation=(max(c1, 1.0), c2, 0.0) if c2 else (max(c1, 1.0), 0.0, c3))
+    return replace(scene, lights=tuple(lights))
+
+
+def reference_tir_weight(ref) -> float:
+    """The weight the reference gives the mirror ray on total internal reflection, from one pixel: the camera
+    inside a glass sphere (ior 1.5, kt 0.75, kr 0) looks at its wall with sin θ·ior = 1.35 > 1 (TEAM.md: 1)."""
+    d = {"scene": {"name": "tir-probe", "max_depth": 2, "ambient": [0.5, 0.5, 0.5], "background": [0.9, 0.1, 0.3]},
+         "camera": {"eye": [0.0, 0.0, 9.0], "look_at": [1.0, 0.0, 9.0], "up": [0.0, 1.0, 0.0], "fov": 10.0,
+                    "width": 1, "height": 1, "samples": 1},
+         "light": [],
+         "material": {"glass": {"color": [0.4, 0.6, 0.8], "ka": 1.0, "kd": 0.0, "ks": 0.0, "kr": 0.0,
+                                "kt": 0.75, "ior": 1.5}},
+         "object": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 10.0, "material": "glass"}]}
+    img = ref.render(scene_from_dict(d, "tir-probe"), RenderSettings(threads=1)).image
+    local = 0.5 * 0.8
+    return float(img[0, 0, 2]) / local - 1.0
+
+
+def without_tir_weight_difference(scene: Scene) -> Scene:
+    """Transmissive bending materials as kt = 1, kr = 0: then 'TIR mirror ray weighted kt' (the old convention)
+    and 'weight 1' (TEAM.md, POV-Ray) give the same image."""
+    mats = {k: (replace(m, kt=1.0, kr=0.0) if m.kt > 0 and m.ior != 1.0 else m) for k, m in scene.materials.items()}
+    return replace(scene, materials=mats)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", CANONICAL)
+def test_canonical_scene_agreement(pov, name):
+    """Every canonical scene: ≥ 75 dB against the reference where POV-Ray expresses it exactly; otherwise the
+    declared deviations must explain the whole gap (removing their cause gives ≥ 75 dB) and its sign."""
+    ref = _reference()
+    s = canonical_scene(name)
+    settings = RenderSettings(threads=2)
+    a = pov.render(s, settings)
+    b = ref.render(s, settings)
+    value = psnr(a.image, b.image)
+    if not a.deviations:
+        if value < AGREE_DB and abs(reference_tir_weight(ref) - 1.0) > 1e-4:  # image is float32
+            # The reference still weights the TIR mirror ray by kt (and keeps kr·I_r): a reference bug, not a
+            # converter one. Show that it explains the whole gap, then report the known failure.
+            n = without_tir_weight_difference(s)
+            value_n = psnr(pov.render(n, settings).image, ref.render(n, settings).image)
+            assert value_n >= AGREE_DB, f"{name}: {value_n:.2f} dB even with the TIR weights made equal"
+            pytest.xfail(f"{name}: {value:.2f} dB: the reference tracer weights the TIR mirror ray by kt, "
+                         f"TEAM.md (and POV-Ray) by 1; {value_n:.2f} dB when that cannot matter")
+        assert value >= AGREE_DB, f"{name}: {value:.2f} dB with no declared deviation"
+        return
+    if value >= AGREE_DB:
+        return
+    if all(d.feature == "attenuation" and "brighter" in d.expected_effect for d in a.deviations):
+        # only the clamp min(1, ·) is missing in POV-Ray: it can only be brighter
+        assert (a.image - b.image).min() > -1e-3, f"{name}: darker than the reference, not explained"
+    n = neutralise(s, a.deviations)
+    assert povray_sdl.convert(n).deviations == []
+    value_n = psnr(pov.render(n, settings).image, ref.render(n, settings).image)
+    assert value_n >= AGREE_DB, f"{name}: {value_n:.2f} dB with the deviations' causes removed"
+
+
+def test_closed_glass_prism_totally_internally_reflects(pov):
+    """The canonical prism (five glass polygons → one union, one interior) shows the orange wall behind the
+    camera by two total internal reflections in POV-Ray, with no deviation declared."""
+    s = load_scene(SCENES / "total-internal-reflection.toml").with_camera(width=32, height=24)
+    out = pov.render(s, RenderSettings(threads=2))
+    assert out.deviations == []
+    m = re.search(r"^Reflected Rays:\s+(\d+)\s+Total Internal:\s+(\d+)", out.log, re.M)
+    assert m and int(m.group(2)) > 0 and int(m.group(1)) == int(m.group(2))  # kr = 0: every mirror ray is TIR
+    assert out.rays["reflected"] == int(m.group(1))
+    r, g, b = out.image[12, 16]
+    assert r > 1.5 * g > 3.0 * b  # the orange backdrop (0.95, 0.55, 0.1), not the blue-grey background
 
 
 def test_supersampling_renders_n_times_larger(pov):

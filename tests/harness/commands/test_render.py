@@ -81,7 +81,7 @@ def test_render_writes_exr_png_inputs(fake: type[FakeAdapter], tmp_path: Path,
     assert float(img[0, -1, 0]) == pytest.approx(1.0)  # linear values survive (not sRGB-encoded)
     png = read_image(out.with_suffix(".png"))
     assert png.shape == (12, 16, 3)
-    assert (tmp_path / "sub" / "hs.scene.fake").read_text() == "input text"
+    assert (tmp_path / "sub" / "hs.inputs" / "scene.fake").read_text() == "input text"
     assert "hello" in (tmp_path / "sub" / "hs.log").read_text()
     s: RenderSettings = fake.last["settings"]
     assert (s.precision, s.samples, s.max_depth, s.threads, s.timeout_s) == ("float32", 2, 3, 1, 30.0)
@@ -110,7 +110,7 @@ def test_default_output_path(fake: type[FakeAdapter], tmp_path: Path,
     assert main(["render", str(SCENE), "-r", "povray", "--scale", "0.05"]) == 0
     assert (tmp_path / "reports/render/hard-shadows-povray.exr").is_file()
     assert (tmp_path / "reports/render/hard-shadows-povray.png").is_file()
-    assert (tmp_path / "reports/render/hard-shadows-povray.scene.fake").is_file()
+    assert (tmp_path / "reports/render/hard-shadows-povray.inputs/scene.fake").is_file()
 
 
 def test_engine_unavailable(fake: type[FakeAdapter], tmp_path: Path, capsys: Cap) -> None:
@@ -184,7 +184,7 @@ def test_subprocess_render_povray(tmp_path: Path) -> None:
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert read_image(out).shape == (24, 32, 3) and out.with_suffix(".png").is_file()
-    assert list(tmp_path.glob("p.*.pov")), "the generated POV-Ray scene is kept beside the image"
+    assert (tmp_path / "p.inputs" / "scene.pov").is_file(), "the generated POV-Ray scene is kept beside the image"
     assert "render_s=" in proc.stdout
 
 

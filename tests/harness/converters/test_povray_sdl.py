@@ -10,7 +10,7 @@ from dataclasses import replace
 import pytest
 
 from harness.converters import povray_sdl
-from harness.converters.povray_sdl import IOR_ONE, KT_ONE, convert, convert_attenuation, num
+from harness.converters.povray_sdl import IOR_ONE, KT_ONE, convert, convert_attenuation, num, world_scale
 from harness.scene import Material, scene_from_dict
 
 BASE = {
@@ -86,9 +86,23 @@ def test_left_handed_mirror_and_camera():
 
 def test_polygon_is_closed():
     s = scene(object=[{"type": "polygon", "material": "red",
-                       "vertices": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0.5, 0.3, 0], [0, 1, 0]]}])
+                       "vertices": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0.5, 0.3, 0], [0, 1, 0]]},
+                      BASE["object"][1]])  # the plane keeps the world unscaled
     text = convert(s).text
     assert "polygon { 6, <0, 0, 0>, <1.0, 0, 0>, <1.0, 1.0, 0>, <0.5, 0.3, 0>, <0, 1.0, 0>, <0, 0, 0>" in text
+
+
+def test_world_scaled_by_a_power_of_two_without_planes():
+    """POV-Ray drops hits nearer than 1e-4: a plane-free world is written ×2^k (extent ≈ 1e4, exact)."""
+    assert world_scale(scene()) == 1.0  # an infinite plane: POV's far cut-off 1e7 must not move
+    s = scene(object=[BASE["object"][0]],
+              light=[{"position": [4.0, 7.0, 5.0], "intensity": [1.0, 1.0, 1.0], "attenuation": [1.0, 0.5, 0.0]}])
+    ws = world_scale(s)
+    assert ws == 2.0 ** 10  # extent 7 → 1e4/7 ≈ 1428 → 2^10
+    text = convert(s).text
+    assert f"location <{num(ws)}, {num(2 * ws)}, {num(-7 * ws)}>" in text
+    assert f"sphere {{ <{num(-1.2 * ws)}, {num(ws)}, 0>, {num(ws)}" in text
+    assert f"fade_distance {num(2.0 * ws)} fade_power 1.0" in text  # (c1/c2)·ws
 
 
 @pytest.mark.parametrize("att", [(1.0, 0.1, 0.0), (1.0, 0.0, 0.05), (2.0, 0.3, 0.0), (0.0, 0.0, 0.5),
@@ -113,14 +127,15 @@ def test_inexact_attenuation_deviations():
     assert "clamps" in convert(s).deviations[0].why
 
 
-def test_tir_deviation_only_where_tir_can_happen():
+def test_total_internal_reflection_is_no_deviation():
+    """POV-Ray's TIR (one unfiltered mirror ray of weight 1, no kr·I_r at that hit) is the team's rule."""
     glass = {"color": [1, 1, 1], "ka": 0.0, "kd": 0.0, "ks": 0.0, "kt": 0.9, "ior": 1.5}
     lone = scene(scene={"max_depth": 5}, material={"glass": glass},
                  object=[{"type": "sphere", "center": [0, 1, 0], "radius": 1.0, "material": "glass"}])
     assert convert(lone).deviations == []
     bubble = scene(scene={"max_depth": 5}, material={"glass": dict(glass, ior=0.7)},
                    object=[{"type": "sphere", "center": [0, 1, 0], "radius": 1.0, "material": "glass"}])
-    assert [d.feature for d in convert(bubble).deviations] == ["total-internal-reflection"]
+    assert convert(bubble).deviations == []  # ior < 1: TIR inside the bubble, expressed exactly
     pane = scene(scene={"max_depth": 5}, material={"glass": glass},
                  object=[{"type": "polygon", "material": "glass",
                           "vertices": [[0, 0, 1], [1, 0, 1], [1, 1, 1]]}])
@@ -135,7 +150,7 @@ def test_closed_glass_polygons_share_one_interior():
               object=[{"type": "polygon", "material": "glass", "vertices": f} for f in faces])
     c = convert(s)
     assert c.text.count("union {") == 1 and c.text.count("interior {") == 2  # one #declare, one use
-    assert [d.feature for d in c.deviations] == ["total-internal-reflection"]
+    assert c.deviations == []
     inward = scene(scene={"max_depth": 5}, material={"glass": glass},
                    object=[{"type": "polygon", "material": "glass", "vertices": f[::-1]} for f in faces])
     assert "refraction-interface" in [d.feature for d in convert(inward).deviations]
