@@ -129,6 +129,7 @@ def normalize_record(raw: Any) -> dict[str, Any]:
         "engine_inputs": {str(k): v for k, v in _dict(r.get("engine_inputs")).items() if isinstance(v, str)},
         "engine": {"version": str(engine.get("version") or ""), "variant": str(engine.get("variant") or "")},
         "host": str(r.get("host") or ""),
+        "worker": str(r.get("worker") or ""),
         "settings": _dict(r.get("settings")),
         "cache": {"key": str(_dict(r.get("cache")).get("key") or ""),
                   "reused": bool(_dict(r.get("cache")).get("reused"))},
@@ -278,10 +279,14 @@ def scene_ids(results: dict[str, Any]) -> dict[str, str]:
 
 
 def records_by_host(records: list[dict[str, Any]]) -> list[tuple[str, list[dict[str, Any]]]]:
-    """Records grouped by ``host`` (first-seen order): timings from different hosts are never compared."""
+    """Records grouped by ``host`` (first-seen order): timings from different hosts are never compared.
+
+    A record run on a Dask worker (``worker`` = its address) is grouped by host *and* worker, labelled
+    ``"host (tcp://…)"``: two workers on one machine are not compared either."""
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in records:
-        groups.setdefault(r["host"], []).append(r)
+        host, worker = r.get("host") or "", r.get("worker") or ""
+        groups.setdefault(f"{host} ({worker})" if worker else host, []).append(r)
     return list(groups.items())
 
 

@@ -17,6 +17,6 @@ from __future__ import annotations
 
 from types import ModuleType
 
-from harness.report.sections import plots, provenance, scenes, summary
+from harness.report.sections import plots, provenance, scenes, stability, summary, sweep
 
-SECTIONS: list[ModuleType] = [summary, plots, scenes, provenance]
+SECTIONS: list[ModuleType] = [summary, plots, scenes, sweep, stability, provenance]

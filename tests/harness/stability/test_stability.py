@@ -1,0 +1,336 @@
+"""Tests of harness.stability: generators, analytic expectations, measurements, mechanisms, envelope, runner."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from concurrent.futures import Executor, Future
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.scene import SceneError, load_scene, parse_scene
+from harness.stability import analytic as A
+from harness.stability import cases as C
+from harness.stability import generators as G
+from harness.stability.envelope import contiguous
+from harness.stability.runner import Variant, register_in_results, run_stability
+
+sys.path.insert(0, str(Path(__file__).parent))
+from fake_engines import FakeStabilityEngine, analytic_image  # noqa: E402
+
+
+class SyncExecutor(Executor):
+    """Runs each task at submit time, in this process (so monkeypatched adapters are seen)."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        f: Future = Future()
+        try:
+            f.set_result(fn(*args, **kwargs))
+        except Exception as exc:  # noqa: BLE001
+            f.set_exception(exc)
+        return f
+
+
+# ---------------------------------------------------------------------------------------------------------
+# generators
+
+
+@pytest.mark.parametrize("case", C.all_cases(), ids=lambda c: c.id)
+def test_every_case_scene_is_a_valid_scene_file(case, tmp_path):
+    scene = case.build()
+    path = G.write_scene(scene, tmp_path)
+    again = load_scene(path)
+    assert again.content_hash() == scene.content_hash()
+
+
+def test_scale_scales_every_length():
+    a, b = G.shadow_scene(1.0), G.shadow_scene(1e-3)
+    assert b.objects[0].radius == pytest.approx(1e-3 * a.objects[0].radius)
+    assert np.allclose(b.camera.eye, np.multiply(a.camera.eye, 1e-3))
+    assert np.allclose(b.lights[0].position, np.multiply(a.lights[0].position, 1e-3))
+    assert b.lights[0].intensity == a.lights[0].intensity  # f_att ≡ 1: no rescaling
+    assert G.shadow_scene(1e-3, physical_falloff=True).lights[0].intensity[0] == pytest.approx(1e-6)
+
+
+def test_translation_moves_everything():
+    s = G.shadow_scene(translation=1e6)
+    assert np.linalg.norm(np.subtract(s.objects[0].center, G.SHADOW_SPHERE_CENTER)) == pytest.approx(1e6)
+
+
+def test_coverage_geometry_gives_the_requested_disc():
+    for r, D in ((1e-8, 1.0), (1.0, 1e8), (0.01, 1.0)):
+        scene, g = G.coverage_scene(r, D)
+        e = A.coverage_expectation(scene)
+        assert e.extra["radius_px"] == pytest.approx(G.COVERAGE_RADIUS_PX, rel=1e-9)
+        assert e.extra["analytic_count"] == 332
+        assert abs(e.extra["analytic_count"] - e.extra["disc_area_px"]) / e.extra["disc_area_px"] < 1e-3
+        assert e.extra["min_margin_px"] > 0.1
+
+
+@pytest.mark.parametrize("bad", G.degenerate_inputs(), ids=lambda d: d.name)
+def test_degenerate_input_is_rejected_naming_the_field(bad):
+    with pytest.raises(SceneError) as info:
+        parse_scene(bad.text, bad.name)
+    assert bad.field in [e.field for e in info.value.errors]
+
+
+def test_check_degenerate_all_pass():
+    rows = C.check_degenerate()
+    assert rows and all(r["status"] == "pass" for r in rows)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# analytic
+
+
+def test_shadow_expectation_is_scale_and_translation_invariant():
+    e1 = A.shadow_expectation(G.shadow_scene(1.0))
+    for s in (1e-6, 1e6):
+        es = A.shadow_expectation(G.shadow_scene(s))
+        assert np.array_equal(es.classes, e1.classes)
+        assert np.allclose(es.expected, e1.expected, rtol=1e-9, atol=1e-12)
+    et = A.shadow_expectation(G.shadow_scene(translation=1e6))
+    assert np.array_equal(et.classes, e1.classes)
+    assert np.allclose(et.expected, e1.expected, atol=1e-8)
+    assert (e1.classes == 3).sum() > 50 and (e1.classes == 1).sum() > 50
+
+
+def test_shadow_lambert_value_by_hand():
+    """The plane pixel right below the camera axis: kd O_d (n·L̂) from first principles."""
+    scene = G.shadow_scene(1.0)
+    e = A.shadow_expectation(scene)
+    py, px = 40, 60
+    assert e.classes[py, px] == 2
+    d = A.primary_dirs(scene.camera)[py, px]
+    eye = np.asarray(scene.camera.eye)
+    t = -eye[1] / d[1]
+    p = eye + t * d
+    to_l = np.asarray(G.SHADOW_LIGHT) - p
+    ndl = to_l[1] / np.linalg.norm(to_l)
+    assert e.expected[py, px] == pytest.approx(0.8 * np.array([0.8, 0.8, 0.8]) * ndl)
+
+
+def test_shadow_mp_certification_agrees_with_float64():
+    c, r = (0.0, 1.0, 0.0), 0.5
+    assert A.segment_blocked_mp((0.0, 0.0, 0.0), (0.0, 5.0, 0.0), c, r)
+    assert not A.segment_blocked_mp((0.0, 0.0, 0.0), (5.0, 0.0, 0.0), c, r)
+    assert not A.segment_blocked_mp((0.0, 0.0, 0.0), (0.0, 0.4, 0.0), c, r)  # light below the sphere
+
+
+def test_tir_expectation_switches_at_the_critical_angle():
+    e = A.tir_expectation(G.tir_scene(), C.TIR_BAND_RAD)
+    row, dt = e.classes[4], e.extra["theta_minus_critical"][4]
+    assert (row[dt < -1e-7] == 0).all() and (row[dt > 1e-7] == 1).all()
+    assert (row == A.EXCLUDED).sum() >= 4
+
+
+def test_exact_sphere_root():
+    t = A.ray_sphere_exact([0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 0.0, -10.0], 1.0)
+    assert float(t) == 9.0
+    assert A.ray_sphere_exact([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -10.0], 1.0) is None
+
+
+# ---------------------------------------------------------------------------------------------------------
+# measurements
+
+
+def test_measure_shadow_counts_leak_and_acne():
+    scene = G.shadow_scene(1.0)
+    e = A.shadow_expectation(scene)
+    img = analytic_image(scene, e)
+    ok = C.measure_shadow(img, e, None)
+    assert ok.passed and ok.metrics["leak_pixels"] == 0 and ok.metrics["acne_pixels"] == 0
+    leaky = img.copy()
+    leaky[e.classes == 3] = e.extra["unshadowed"][e.classes == 3]
+    m = C.measure_shadow(leaky, e, img)
+    assert not m.passed and m.metrics["leak_pixels"] == (e.classes == 3).sum() and m.metrics["change"] > 0.1
+    acne = img.copy()
+    acne[e.classes == 2] *= 0.5
+    m = C.measure_shadow(acne, e, None)
+    assert m.metrics["acne_pixels"] >= (e.classes == 2).sum()
+    nan = img.copy()
+    nan[0, 0] = np.nan
+    assert C.measure_shadow(nan, e, None).metrics["nan_pixels"] == 1
+
+
+def test_measure_coverage_within_one_percent():
+    scene, _ = G.coverage_scene(1e-3, 1.0)
+    e = A.coverage_expectation(scene)
+    img = analytic_image(scene, e)
+    assert C.measure_coverage(img, e, None).passed
+    ys, xs = np.nonzero(e.classes == 1)
+    for k in range(5):  # 5 px of 332: 1.5 % > 1 %
+        img[ys[k], xs[k]] = scene.background
+    m = C.measure_coverage(img, e, None)
+    assert not m.passed and m.metrics["covered_pixels"] == 327
+
+
+def test_classify_rejects_garbage_and_nan():
+    pal = {0: (0.0, 0.0, 1.0), 1: (1.0, 0.0, 0.0)}
+    img = np.array([[[0, 0, 1], [1, 0, 0], [0.5, 0.5, 0], [np.nan, 0, 0]]], dtype=np.float32)
+    assert C.classify(img, pal).tolist() == [[0, 1, C.OTHER, C.NAN]]
+
+
+def test_eye_in_plane_accepts_either_but_not_mixed_rows():
+    scene = G.plane_view_scene(0.0)
+    e = A.plane_view_expectation(scene)
+    img = np.zeros((scene.camera.height, scene.camera.width, 3), dtype=np.float32)
+    img[:] = scene.background
+    assert C.measure_plane_view(img, e, None).passed
+    img[3, 5] = G.FLAT_PLANE
+    assert not C.measure_plane_view(img, e, None).passed
+
+
+# ---------------------------------------------------------------------------------------------------------
+# envelope
+
+
+def test_contiguous_run_around_the_pivot():
+    st = {1e-6: "fail", 1e-4: "pass", 1.0: "pass", 1e4: "pass", 1e6: "fail"}
+    run = contiguous(st, 1.0)
+    assert (run["lo"], run["hi"], run["fail_below"], run["fail_above"]) == (1e-4, 1e4, 1e-6, 1e6)
+    assert contiguous({1.0: "fail"}, 1.0) is None
+
+
+# ---------------------------------------------------------------------------------------------------------
+# runner + mechanisms with fake engines
+
+
+@pytest.fixture
+def fake_adapters(monkeypatch):
+    import harness.adapters as adapters
+
+    defects = {"povray": "thc2", "mitsuba": "clipper", "mitsuba-physical": "leaky", "reference": "perfect"}
+
+    def get_adapter(name):
+        return FakeStabilityEngine(name, defects[name])
+
+    monkeypatch.setattr(adapters, "get_adapter", get_adapter)
+    return defects
+
+
+def _mech(doc, engine):
+    return {m["mechanism"]: m for m in doc["mechanisms"] if m["engine"] == engine}
+
+
+def test_runner_finds_each_fake_defect_and_its_mechanism(fake_adapters, tmp_path):
+    doc = run_stability(
+        tmp_path,
+        ["reference", "povray", "mitsuba", "mitsuba-physical"],
+        quick=False,
+        executor=SyncExecutor(),
+        variants=[Variant(e) for e in fake_adapters],
+        write_images=False,
+    )
+    data = json.loads((tmp_path / "stability.json").read_text())
+    assert data["schema"] == "rtbench.stability" and data["schema_version"] == 1
+    assert (tmp_path / data["scenes"]["scale-1e-06"]).is_file()
+    res = {(r["engine"], r["case"]): r for r in data["results"]}
+    assert all(r["status"] == "pass" for (e, _), r in res.items() if e == "reference")
+
+    clip = _mech(doc, "mitsuba")
+    assert set(clip) == {"clip distance"}
+    assert "(1e+03, 10000]" in clip["clip distance"]["figure"]
+    env = {e["engine"]: e for e in doc["envelope"]}
+    assert env["mitsuba"]["coverage_far"]["min_ratio"] == pytest.approx(1e-3)
+    assert env["mitsuba"]["coverage_tiny"]["min_ratio"] == pytest.approx(1e-8)
+
+    thc = _mech(doc, "povray")
+    assert set(thc) == {"absolute thc² threshold"}
+    assert "1e-10" in thc["absolute thc² threshold"]["figure"]
+    assert env["povray"]["coverage_tiny"]["min_ratio"] == pytest.approx(1e-4)
+
+    leak = _mech(doc, "mitsuba-physical")
+    assert set(leak) == {"fixed epsilon"}
+    assert "100 % of the cast shadow leaks" in leak["fixed epsilon"]["figure"]
+    assert env["mitsuba-physical"]["scale"]["lo"] == pytest.approx(1e-3)
+    assert env["mitsuba-physical"]["scale"]["fail_below"] == pytest.approx(1e-4)
+    assert env["reference"]["scale"]["lo"] == 1e-6 and env["reference"]["scale"]["hi"] == 1e6
+    assert env["reference"]["translation"]["hi"] == 1e6
+
+
+def test_runner_marks_an_unavailable_engine_skipped(monkeypatch, tmp_path):
+    import harness.adapters as adapters
+    from harness.adapters.base import EngineInfo
+
+    class Missing(FakeStabilityEngine):
+        def probe(self):
+            return EngineInfo(name=self.name, available=False, reason="not installed", install_command="apt")
+
+    monkeypatch.setattr(adapters, "get_adapter", lambda name: Missing(name))
+    doc = run_stability(tmp_path, ["povray"], quick=True, executor=SyncExecutor(), write_images=False)
+    assert {r["status"] for r in doc["results"]} == {"skipped"}
+    assert doc["results"][0]["reason"] == "not installed"
+
+
+def test_register_in_results(tmp_path):
+    assert not register_in_results(tmp_path)
+    (tmp_path / "results.json").write_text(json.dumps({"schema": "rtbench.results", "sections": {"x": "y"}}))
+    assert register_in_results(tmp_path)
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert data["sections"] == {"x": "y", "stability": "stability.json"}
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the real reference tracer
+
+
+def test_reference_float64_passes_every_case(tmp_path):
+    """The contract: float64 (robust, scale-aware) passes every case from 1e-6 to 1e6, coverage to r/D = 1e-8,
+    zero acne, zero leak, no NaN."""
+    pytest.importorskip("reference_tracer")
+    v = Variant("reference", "float64/robust/scale-aware", "float64", "robust", "scale-aware")
+    doc = run_stability(tmp_path, ["reference"], executor=SyncExecutor(), variants=[v], write_images=False)
+    bad = [f"{r['case']}: {r['summary'] or r['reason']}" for r in doc["results"] if r["status"] != "pass"]
+    assert not bad, "\n".join(bad)
+    for r in doc["results"]:
+        m = r["metrics"]
+        assert m.get("nan_pixels", 0) == 0
+        assert m.get("leak_pixels", 0) == 0 and m.get("acne_pixels", 0) == 0
+    assert len(doc["results"]) == len(C.all_cases())
+
+
+def test_reference_float32_envelope_is_measured_not_hidden(tmp_path):
+    """float32 runs and its failures are reported (translation 1e6 is beyond float32 for a 0.5-unit gap)."""
+    pytest.importorskip("reference_tracer")
+    v = Variant("reference", "float32/robust/scale-aware", "float32", "robust", "scale-aware")
+    doc = run_stability(tmp_path, ["reference"], quick=True, executor=SyncExecutor(), variants=[v], write_images=False)
+    res = {r["case"]: r for r in doc["results"]}
+    assert res["scale-1e+00"]["status"] == "pass"
+    assert res["translation-1e+06"]["status"] == "fail"
+    assert res["translation-1e+06"]["mechanism"]["name"]
+    assert math.isfinite(doc["envelope"][0]["translation"]["hi"])
+
+
+@pytest.mark.slow
+def test_command_quick_writes_json_and_registers(tmp_path):
+    pytest.importorskip("reference_tracer")
+    from harness.cli import main
+
+    (tmp_path / "results.json").write_text(
+        json.dumps(
+            {
+                "schema": "rtbench.results",
+                "schema_version": 1,
+                "provenance": {},
+                "scenes": {},
+                "renderers": [],
+                "records": [],
+            }
+        )
+    )
+    code = main(["stability", "--quick", "--renderers", "reference", "--output", str(tmp_path), "--jobs", "1"])
+    assert code == 0
+    data = json.loads((tmp_path / "stability.json").read_text())
+    assert data["provenance"]["quick"] is True
+    assert json.loads((tmp_path / "results.json").read_text())["sections"]["stability"] == "stability.json"
+
+
+def test_command_rejects_unknown_renderer(tmp_path, capsys):
+    from harness.cli import main
+
+    assert main(["stability", "--renderers", "nope", "--output", str(tmp_path)]) == 2
+    assert "unknown renderer 'nope'" in capsys.readouterr().err
