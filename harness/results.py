@@ -1,0 +1,203 @@
+"""The results document (``results.json``, schema ``rtbench.results`` version 1) and its flat CSV twin.
+
+Layout (docs/TEAM.md is the contract; every path is relative to the results directory)::
+
+    {"schema": "rtbench.results", "schema_version": 1,
+     "provenance": {rtbench_version, rtbench_commit|null, date (ISO 8601 UTC), cpu, threads (logical CPUs),
+                    render_threads, jobs, executor, command, python, platform, client_host, hosts,
+                    engines: {renderer: EngineInfo dict}},
+     "scenes": {name: {file, hash (content hash), file_sha256, description, width, height}},
+     "renderers": [column order], "records": [record, ...], "scene_errors": [{file, field, message}],
+     "suite": {"started", "finished"|null, "complete": bool, "wall_s"}}
+
+A record: ``scene, renderer, status, reason, metrics|null, thresholds|null, timing, rays|null, deviations,
+matched_deviations, noise|null, diagnosis|null, images, engine_inputs, engine, host, settings, cache``.
+
+Writes are atomic (a temporary file in the same directory, fsync, ``os.replace``): a run killed at any moment
+leaves either the previous complete file or the new complete file, never a torn one.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import platform
+import socket
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterable, Mapping
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+SCHEMA = "rtbench.results"
+SCHEMA_VERSION = 1
+STATUSES = ("pass", "warn", "fail", "expected-deviation", "error", "skipped")
+#: Statuses that make ``rtbench compare`` exit with 1.
+FAILING_STATUSES = frozenset({"fail", "error"})
+
+
+def jsonable(x: Any) -> Any:
+    """A JSON-safe copy: numpy scalars → Python numbers, arrays → lists, tuples → lists, non-finite → None."""
+    if isinstance(x, Mapping):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple | set | frozenset):
+        return [jsonable(v) for v in x]
+    if hasattr(x, "tolist") and not isinstance(x, str | bytes):  # numpy array or scalar
+        return jsonable(x.tolist())
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, bool | int | str) or x is None:
+        return x
+    if isinstance(x, Path):
+        return str(x)
+    return str(x)
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (temporary file in the same directory, fsync, ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_json(path: str | Path, doc: Any, pretty: bool = True) -> None:
+    """Atomic, strict JSON (``allow_nan=False`` after :func:`jsonable`); ``pretty=False`` writes it compact
+    (the C encoder: several times faster, used for the per-cell rewrites of a running suite)."""
+    text = json.dumps(jsonable(doc), indent=1 if pretty else None, allow_nan=False)
+    atomic_write_text(path, text + "\n")
+
+
+def git_commit(repo: str | Path | None = None) -> str | None:
+    """``git rev-parse HEAD`` of the rtbench checkout, or None (no git, no commit yet, not a checkout)."""
+    repo = Path(repo) if repo else Path(__file__).resolve().parent.parent
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True,
+                             timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    commit = out.stdout.strip()
+    return commit if out.returncode == 0 and commit else None
+
+
+def cpu_model() -> str:
+    """The CPU model name (``/proc/cpuinfo``; ``platform.processor()`` elsewhere)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def provenance(command: Iterable[str], jobs: int, render_threads: int, executor: str) -> dict[str, Any]:
+    """The run's provenance block (engines and hosts are filled in by the suite as renders finish)."""
+    from harness import __version__
+
+    return {"rtbench_version": __version__, "rtbench_commit": git_commit(),
+            "date": datetime.now(UTC).isoformat(timespec="seconds"), "cpu": cpu_model(),
+            "threads": os.cpu_count(), "render_threads": render_threads, "jobs": jobs, "executor": executor,
+            "command": " ".join(command), "python": sys.version.split()[0], "platform": platform.platform(),
+            "client_host": socket.gethostname(), "hosts": [], "engines": {}}
+
+
+def new_document(prov: Mapping[str, Any], renderers: list[str]) -> dict[str, Any]:
+    return {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "provenance": dict(prov), "scenes": {},
+            "renderers": list(renderers), "records": [], "scene_errors": [],
+            "suite": {"started": datetime.now(UTC).isoformat(timespec="seconds"), "finished": None,
+                      "complete": False, "wall_s": None}}
+
+
+def sort_records(doc: dict[str, Any]) -> None:
+    """Order records by scene (as listed in ``scenes``) then renderer (as in ``renderers``)."""
+    scene_order = {name: i for i, name in enumerate(doc["scenes"])}
+    renderer_order = {name: i for i, name in enumerate(doc["renderers"])}
+    doc["records"].sort(key=lambda r: (scene_order.get(r["scene"], len(scene_order)), r["scene"],
+                                       renderer_order.get(r["renderer"], len(renderer_order))))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# CSV: one row per record, nested fields flattened with dots
+
+CSV_COLUMNS = [
+    "scene", "renderer", "status", "reason",
+    "metrics.rmse", "metrics.psnr", "metrics.identical", "metrics.ssim", "metrics.flip_mean",
+    "metrics.hdr_flip_mean", "metrics.delta_e2000_mean", "metrics.delta_e2000_p99", "metrics.max_abs",
+    "metrics.max_abs_x", "metrics.max_abs_y", "metrics.fail_fraction", "metrics.pixel_threshold",
+    "timing.render_s.median", "timing.render_s.min", "timing.render_s.max",
+    "timing.wall_s.median", "timing.wall_s.min", "timing.wall_s.max",
+    "timing.startup_s.median", "timing.compile_s.median", "timing.warm_runs", "timing.cold_only",
+    "rays.total", "noise.rmse", "matched_deviations", "deviations", "diagnosis.carrier",
+    "engine.version", "engine.variant", "host", "settings.threads", "cache.key", "cache.reused",
+    "images.exr", "images.png", "images.flip_map", "images.diff_map", "images.diff_scale",
+]
+
+
+def _get(d: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        if not isinstance(d, Mapping):
+            return None
+        d = d.get(part)
+    return d
+
+
+def flatten_record(rec: Mapping[str, Any]) -> dict[str, Any]:
+    """One CSV row: :data:`CSV_COLUMNS` → value ('' for missing; lists joined with ';')."""
+    row: dict[str, Any] = {}
+    for col in CSV_COLUMNS:
+        if col == "metrics.max_abs_x" or col == "metrics.max_abs_y":
+            pix = _get(rec, "metrics.max_abs_pixel")
+            v: Any = pix[0 if col.endswith("_x") else 1] if pix else None
+        elif col == "deviations":
+            v = ";".join(d.get("feature", "") for d in rec.get("deviations") or [])
+        elif col == "matched_deviations":
+            v = ";".join(rec.get("matched_deviations") or [])
+        elif col == "diagnosis.carrier":
+            diag = rec.get("diagnosis") or []
+            worst = [d for d in diag if d.get("carrier")]
+            v = worst[0]["term"] if worst else None
+        else:
+            v = _get(rec, col)
+        row[col] = "" if v is None else v
+    return row
+
+
+def to_csv(doc: Mapping[str, Any]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for rec in doc["records"]:
+        w.writerow(flatten_record(rec))
+    return buf.getvalue()
+
+
+def write_results(outdir: str | Path, doc: dict[str, Any], pretty: bool = True) -> None:
+    """Write ``results.json`` and ``results.csv`` atomically (each its own replace; JSON last)."""
+    outdir = Path(outdir)
+    sort_records(doc)
+    safe = jsonable(doc)
+    atomic_write_text(outdir / "results.csv", to_csv(safe))
+    write_json(outdir / "results.json", safe, pretty=pretty)
+
+
+def load_results(path: str | Path) -> dict[str, Any]:
+    """Read a results.json, checking the schema name and version."""
+    doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    if doc.get("schema") != SCHEMA or doc.get("schema_version") != SCHEMA_VERSION:
+        raise ValueError(f"{path}: not an {SCHEMA} v{SCHEMA_VERSION} document")
+    return doc

@@ -1,0 +1,745 @@
+"""The comparison suite: every scene × renderer rendered through an executor, compared with the reference.
+
+Work split (so a cell can run on another machine with no shared filesystem):
+
+* **worker side** — :func:`render_cell`, a top-level picklable function: scene TOML text + renderer name +
+  settings in, :class:`CellResult` (image, timings, engine info, deviations, rays, engine inputs, host) out.
+  It never raises for engine problems: ``EngineUnavailable`` → ``skipped``, ``RenderError`` and anything
+  else → ``error`` with the message;
+* **client side** — :class:`Suite`: cache look-ups, submission (reference renders of a scene first), files,
+  metrics, thresholds, per-term diagnosis, and ``results.json`` rewritten atomically after every finished
+  cell.
+
+Timing conventions (per cell, ``repeat`` = N renders in one worker): run 1 is *cold* (it pays JIT
+compilation, first-touch file caches); ``compile_s`` comes only from run 1;
+``render_s``/``wall_s``/``startup_s`` statistics (median, min, max, values) are over the *warm* runs 2..N.
+With N = 1 there is no warm run: the statistics are of the cold run and ``timing.cold_only`` is true.
+``timing.cold`` keeps run 1's own figures.
+``wall_s`` is the adapter's whole-process/call time (our own ``perf_counter`` around ``render()`` when the
+adapter reports none). An adapter may offer ``render_many(scene, settings, n) -> list[RenderOutput]`` to make
+all N renders in one engine process (the cold one first); the suite then uses it instead of N ``render()``
+calls.
+
+Robustness: a worker that dies (``BrokenProcessPool``) breaks every cell in flight; those cells are re-run one
+at a time on a fresh executor and the one that breaks it alone is ``error`` ("worker process died"). A cell
+running longer than ``repeat·(timeout + 10 s) + 30 s`` is stopped by the client watchdog (the adapters enforce
+``timeout_s`` themselves; inside a worker's main thread a SIGALRM backstop fires 0.5 s after ``timeout_s``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import statistics
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from harness import results as res
+from harness.cache import Cache, copy_atomic, pair_key, render_key
+from harness.scene import FieldError, Scene, SceneError, load_scene, parse_scene, scene_from_dict
+
+REFERENCE = "reference"
+DEFAULT_RENDERERS = ("reference", "povray", "mitsuba", "mitsuba-physical")
+
+# ---------------------------------------------------------------------------------------------------------
+# Worker side
+
+
+@dataclass(frozen=True)
+class CellJob:
+    """Everything one render needs, as plain data. ``adapter`` = ``"module:Class"`` overrides the registry."""
+
+    key: str
+    scene_toml: str
+    scene_label: str
+    renderer: str
+    settings: dict[str, Any]
+    repeat: int = 3
+    adapter: str | None = None
+
+
+@dataclass
+class CellResult:
+    """What a worker sends back. ``outcome``: ``ok`` | ``skipped`` | ``error``."""
+
+    key: str
+    renderer: str
+    outcome: str
+    message: str = ""
+    install_command: str = ""
+    image: Any = None
+    timing: dict[str, Any] = field(default_factory=dict)
+    engine: dict[str, Any] = field(default_factory=dict)
+    deviations: list[dict[str, Any]] = field(default_factory=list)
+    rays: dict[str, int] | None = None
+    engine_inputs: dict[str, str] = field(default_factory=dict)
+    log: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+    host: str = ""
+    timed_out: bool = False
+    #: the Dask worker address (filled by harness.executors_dask.run_tagged; empty for local runs)
+    worker: str = ""
+
+
+def stats(values: list[float]) -> dict[str, Any] | None:
+    """``{"median", "min", "max", "values"}`` of a list of seconds, or None for an empty list."""
+    vals = [float(v) for v in values if v is not None and math.isfinite(float(v))]
+    if not vals:
+        return None
+    return {"median": statistics.median(vals), "min": min(vals), "max": max(vals), "values": vals}
+
+
+def summarize_timing(runs: list[dict[str, float]]) -> dict[str, Any]:
+    """Timing block of a record from each run's timing dict (run 0 cold, runs 1.. warm; see module doc)."""
+    cold, warm = runs[0], runs[1:]
+    pool = warm or [cold]
+
+    def col(name: str) -> dict[str, Any] | None:
+        return stats([r[name] for r in pool if name in r])
+
+    compile_s = stats([cold["compile_s"]]) if "compile_s" in cold else None
+    return {"render_s": col("render_s"), "wall_s": col("wall_s"), "startup_s": col("startup_s"),
+            "compile_s": compile_s, "warm_runs": len(warm), "cold_only": not warm, "cold": dict(cold)}
+
+
+class _Alarm(Exception):
+    pass
+
+
+def _with_alarm(seconds: float, fn: Callable[[], Any]) -> Any:
+    """Run ``fn`` with a SIGALRM backstop after ``seconds`` (only possible in a process's main thread)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
+        return fn()
+
+    def on_alarm(_sig: int, _frame: Any) -> None:
+        raise _Alarm()
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, max(seconds, 1e-3))
+    try:
+        return fn()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def _load_adapter(renderer: str, override: str | None) -> Any:
+    if override:
+        import importlib
+
+        module, cls = override.split(":")
+        return getattr(importlib.import_module(module), cls)()
+    from harness.adapters import get_adapter
+
+    return get_adapter(renderer)
+
+
+def render_cell(job: CellJob) -> CellResult:
+    """Render ``job`` ``repeat`` times in this process; never raises for engine problems (see module doc)."""
+    from harness.adapters.base import EngineUnavailable, RenderError, RenderSettings
+
+    host = socket.gethostname()
+    out = CellResult(key=job.key, renderer=job.renderer, outcome="error", host=host)
+    try:
+        scene = parse_scene(job.scene_toml, job.scene_label)
+        settings = RenderSettings(**job.settings)
+        adapter = _load_adapter(job.renderer, job.adapter)
+        runs: list[dict[str, float]] = []
+        outputs: list[Any] = []
+        many = getattr(adapter, "render_many", None)
+        n = max(1, job.repeat)
+        if callable(many) and n > 1:  # optional: all repeats in one engine process (cold run first)
+            t0 = time.perf_counter()
+            try:
+                outputs = list(_with_alarm(n * settings.timeout_s + 0.5, lambda: many(scene, settings, n)))
+            except _Alarm:
+                raise RenderError(f"timed out after {n} × {settings.timeout_s:g} s", timed_out=True) from None
+            share = (time.perf_counter() - t0) / max(1, len(outputs))
+            walls = [share] * len(outputs)
+        else:
+            walls = []
+            for _ in range(n):
+                t0 = time.perf_counter()
+                try:
+                    outputs.append(_with_alarm(settings.timeout_s + 0.5, lambda: adapter.render(scene, settings)))
+                except _Alarm:
+                    raise RenderError(f"timed out after {settings.timeout_s:g} s", timed_out=True) from None
+                walls.append(time.perf_counter() - t0)
+        for ro, wall in zip(outputs, walls, strict=True):
+            timing = {k: float(v) for k, v in (ro.timing or {}).items() if v is not None}
+            timing.setdefault("wall_s", wall)
+            timing.setdefault("render_s", wall)
+            runs.append(timing)
+        first = outputs[0]
+        import numpy as np
+
+        img = np.ascontiguousarray(first.image, dtype=np.float32)
+        if img.shape != (scene.camera.height, scene.camera.width, 3):
+            raise RenderError(f"engine returned an image of shape {img.shape}, expected "
+                              f"{(scene.camera.height, scene.camera.width, 3)}")
+        out.outcome = "ok"
+        out.image = img
+        out.timing = summarize_timing(runs)
+        out.engine = first.engine.to_dict()
+        out.deviations = [d.to_dict() for d in first.deviations]
+        out.rays = dict(first.rays) if first.rays else None
+        out.engine_inputs = dict(first.engine_inputs)
+        out.log = first.log[-20000:]
+        out.extra = res.jsonable(first.extra)
+    except EngineUnavailable as exc:
+        out.outcome, out.message, out.install_command = "skipped", exc.reason, exc.install_command
+    except RenderError as exc:
+        out.message, out.log, out.timed_out = exc.message, exc.log[-20000:], exc.timed_out
+    except SceneError as exc:
+        out.message = str(exc)
+    except Exception as exc:  # noqa: BLE001 - an adapter bug must become this cell's error, not the suite's
+        out.message = f"{type(exc).__name__}: {exc}"
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Client side
+
+
+@dataclass
+class SuiteOptions:
+    outdir: Path
+    renderers: list[str] = field(default_factory=lambda: list(DEFAULT_RENDERERS))
+    repeat: int = 3
+    jobs: int = 1
+    force: bool = False
+    diagnose_all: bool = False
+    timeout_s: float = 600.0
+    executor: str = "local"
+    size_scale: float = 1.0
+    command: list[str] = field(default_factory=list)
+    #: renderer → "module:Class", overriding harness.adapters (tests use fake engines)
+    adapters: dict[str, str] = field(default_factory=dict)
+    #: renderer → RenderSettings.options (engine quality knobs; e.g. POV-Ray's test-only ``extra_sdl``)
+    render_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    executor_factory: Callable[[str, int], Executor] | None = None
+
+
+@dataclass
+class RenderInfo:
+    """A finished render known to the client: from this run or from the cache (``reused``)."""
+
+    key: str
+    outcome: str
+    message: str = ""
+    install_command: str = ""
+    meta: dict[str, Any] = field(default_factory=dict)
+    reused: bool = False
+    timed_out: bool = False
+
+    @property
+    def dir(self) -> Path:
+        return Path(self.meta["dir"])
+
+
+@dataclass
+class _Cell:
+    scene: Scene
+    renderer: str
+    ref: RenderInfo | None = None
+    test: RenderInfo | None = None
+    pair: dict[str, Any] | None = None
+    thresholds: dict[str, float] | None = None
+    diag_terms: dict[str, dict[str, Any] | None] = field(default_factory=dict)
+    diag_errors: dict[str, str] = field(default_factory=dict)
+    diag_expected: int = 0
+    done: bool = False
+
+
+def scale_scene(scene: Scene, factor: float) -> Scene:
+    """The scene with its image size multiplied by ``factor`` (each side at least 1 pixel)."""
+    if factor == 1.0:
+        return scene
+    return scene.with_camera(width=max(1, round(scene.camera.width * factor)),
+                             height=max(1, round(scene.camera.height * factor)))
+
+
+def collect_scene_files(paths: Iterable[str | Path]) -> list[Path]:
+    """Scene files named directly or found (``*.toml``, sorted) in named directories."""
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            out.extend(sorted(p.glob("*.toml")))
+        else:
+            out.append(p)
+    return out
+
+
+class Suite:
+    """One ``rtbench compare`` run. ``progress(event, **info)`` is told about every finished record."""
+
+    def __init__(self, options: SuiteOptions, progress: Callable[..., None] | None = None):
+        self.o = options
+        self.outdir = Path(options.outdir)
+        self.cache = Cache(self.outdir / ".cache")
+        self.progress = progress or (lambda *a, **k: None)
+        cpus = os.cpu_count() or 1
+        self.render_threads = max(1, cpus // max(1, options.jobs))
+        self.renderers = [REFERENCE] + [r for r in options.renderers if r != REFERENCE]
+        self.doc = res.new_document(res.provenance(options.command, options.jobs, self.render_threads,
+                                                   options.executor), self.renderers)
+        self.settings = {"precision": "float64", "samples": None, "max_depth": None, "spp": None, "seed": 0,
+                         "threads": self.render_threads, "timeout_s": float(options.timeout_s), "options": {}}
+        self.renders: dict[str, RenderInfo] = {}
+        self.waiters: dict[str, list[Callable[[RenderInfo], None]]] = {}
+        self.jobs: dict[str, CellJob] = {}
+        self.forced: set[str] = set()
+        self.executor: Executor | None = None
+        self.pending: dict[Future, CellJob] = {}
+        self.running_since: dict[Future, float] = {}
+        self.queue: list[CellJob] = []
+        self.suspects: list[CellJob] = []
+        self.cells: list[_Cell] = []
+        self.records_expected = 0
+        self.t0 = time.perf_counter()
+        self.stats = {"rendered": 0, "reused": 0, "metrics_computed": 0, "metrics_reused": 0}
+
+    # -- scenes -------------------------------------------------------------------------------------------
+    def load(self, files: list[Path]) -> list[Scene]:
+        scenes: list[Scene] = []
+        seen: dict[str, Path] = {}
+        for f in files:
+            try:
+                scene = scale_scene(load_scene(f), self.o.size_scale)
+                if scene.name in seen:
+                    raise SceneError([FieldError(str(f), "scene.name", f"duplicate scene name {scene.name!r} "
+                                                                        f"(also in {seen[scene.name]})")])
+            except SceneError as exc:
+                self._scene_error(f, exc)
+                continue
+            seen[scene.name] = f
+            scenes.append(scene)
+            raw = f.read_bytes()
+            import hashlib
+
+            self.doc["scenes"][scene.name] = {
+                "file": str(f), "hash": scene.content_hash(), "file_sha256": hashlib.sha256(raw).hexdigest(),
+                "description": scene.description, "width": scene.camera.width, "height": scene.camera.height,
+                "samples": scene.camera.samples, "size_scale": self.o.size_scale}
+        return scenes
+
+    def _scene_error(self, f: Path, exc: SceneError) -> None:
+        errs = [{"file": e.file, "field": e.field, "message": e.message} for e in exc.errors]
+        self.doc["scene_errors"].extend(errs)
+        name = f.stem
+        if name in self.doc["scenes"]:
+            name = f"{name} ({f})"
+        self.doc["scenes"][name] = {"file": str(f), "hash": None, "file_sha256": None, "description": "",
+                                    "width": None, "height": None, "error": str(exc)}
+        for r in self.renderers:
+            self.doc["records"].append(self._base_record(name, r, "error", f"invalid scene file: {exc}"))
+        self.progress("scene-error", file=str(f), message=str(exc))
+
+    # -- render requests ----------------------------------------------------------------------------------
+    def settings_for(self, renderer: str) -> dict[str, Any]:
+        """The RenderSettings (as a dict) of ``renderer``'s renders in this run."""
+        return {**self.settings, "options": dict(self.o.render_options.get(renderer, {}))}
+
+    def _job(self, scene: Scene, renderer: str, repeat: int) -> CellJob:
+        settings = self.settings_for(renderer)
+        key = render_key(scene.content_hash(), renderer, settings, repeat)
+        return CellJob(key=key, scene_toml=scene.to_toml(), scene_label=str(scene.source or scene.name),
+                       renderer=renderer, settings=settings, repeat=repeat,
+                       adapter=self.o.adapters.get(renderer))
+
+    def request(self, scene: Scene, renderer: str, callback: Callable[[RenderInfo], None],
+                repeat: int | None = None) -> str:
+        """Get a render (from this run, the cache, or a new job); ``repeat`` defaults to ``--repeat``
+        (diagnosis variants use 1: only their image matters)."""
+        job = self._job(scene, renderer, self.o.repeat if repeat is None else repeat)
+        key = job.key
+        if key in self.renders:
+            callback(self.renders[key])
+            return key
+        if key in self.waiters:
+            self.waiters[key].append(callback)
+            return key
+        if not self.o.force or key in self.forced:
+            meta = self.cache.load_render(key)
+            if meta is not None:
+                info = RenderInfo(key=key, outcome="ok", meta=meta, reused=True)
+                self.renders[key] = info
+                self.stats["reused"] += 1
+                callback(info)
+                return key
+        self.forced.add(key)
+        self.waiters[key] = [callback]
+        self.jobs[key] = job
+        self.queue.append(job)
+        return key
+
+    def _finished(self, result: CellResult) -> None:
+        key = result.key
+        if key in self.renders:  # a cell delivered twice (e.g. a retried task): count and store it once
+            return
+        if result.outcome == "ok":
+            meta = {"scene_label": self.jobs[key].scene_label, "renderer": result.renderer,
+                    "timing": result.timing, "engine": result.engine, "deviations": result.deviations,
+                    "rays": result.rays, "extra": result.extra, "host": result.host, "log": result.log,
+                    "settings": self.jobs[key].settings, "repeat": self.jobs[key].repeat,
+                    "worker": result.worker}
+            meta = self.cache.store_render(key, result.image, meta, result.engine_inputs)
+            info = RenderInfo(key=key, outcome="ok", meta=meta)
+            self.stats["rendered"] += 1
+        else:
+            info = RenderInfo(key=key, outcome=result.outcome, message=result.message,
+                              install_command=result.install_command, timed_out=result.timed_out,
+                              meta={"host": result.host, "engine": result.engine, "log": result.log,
+                                    "worker": result.worker})
+        self.renders[key] = info
+        for cb in self.waiters.pop(key, []):
+            cb(info)
+
+    def _fail_job(self, job: CellJob, message: str) -> None:
+        self._finished(CellResult(key=job.key, renderer=job.renderer, outcome="error", message=message))
+
+    # -- executor loop ------------------------------------------------------------------------------------
+    def _new_executor(self) -> Executor:
+        from harness.executors import make_executor
+
+        factory = self.o.executor_factory or make_executor
+        return factory(self.o.executor, self.o.jobs)
+
+    def _submit_ready(self) -> None:
+        if self.executor is None:
+            self.executor = self._new_executor()
+        if self.suspects:
+            if not self.pending:  # isolation: one suspect at a time, nothing else in flight
+                job = self.suspects.pop(0)
+                self.pending[self.executor.submit(render_cell, job)] = job
+            return
+        # reference renders first (they are queued first per scene; keep that order across scenes too)
+        self.queue.sort(key=lambda j: j.renderer != REFERENCE)
+        while self.queue:
+            job = self.queue.pop(0)
+            self.pending[self.executor.submit(render_cell, job)] = job
+
+    def _watchdog_limit(self) -> float:
+        return self.o.repeat * (self.o.timeout_s + 10.0) + 30.0
+
+    def _loop(self) -> None:
+        from harness.executors import is_broken, shutdown_now
+
+        while self.queue or self.pending or self.suspects:
+            self._submit_ready()
+            done, _ = wait(list(self.pending), timeout=1.0, return_when=FIRST_COMPLETED)
+            now = time.perf_counter()
+            for f in self.pending:
+                if f not in self.running_since and f.running():
+                    self.running_since[f] = now
+            broken: list[CellJob] = []
+            for f in done:
+                job = self.pending.pop(f)
+                self.running_since.pop(f, None)
+                try:
+                    result = f.result()
+                except BaseException as exc:  # noqa: BLE001
+                    if is_broken(exc) or isinstance(exc, Exception) and "terminated abruptly" in str(exc):
+                        broken.append(job)
+                        continue
+                    self._fail_job(job, f"executor error: {type(exc).__name__}: {exc}")
+                    continue
+                self._finished(result)
+            overdue = [f for f, t in self.running_since.items() if now - t > self._watchdog_limit()]
+            if broken or overdue:
+                alone = len(broken) + len(self.pending) == 1 and not overdue
+                victims = [self.pending[f] for f in self.pending if f not in overdue]
+                for f in overdue:
+                    self._fail_job(self.pending[f], f"timed out (watchdog: no result after "
+                                                    f"{self._watchdog_limit():.0f} s)")
+                shutdown_now(self.executor)  # type: ignore[arg-type]
+                self.executor = None
+                self.pending.clear()
+                self.running_since.clear()
+                if alone and broken:
+                    self._fail_job(broken[0], "worker process died while rendering (crash or killed); "
+                                              "the pool was recreated")
+                elif overdue:
+                    self.queue = victims + broken + self.queue
+                else:
+                    self.suspects.extend(broken + victims)
+
+    # -- pairs and records --------------------------------------------------------------------------------
+    def _pair(self, ref: RenderInfo, test: RenderInfo, c: _Cell) -> dict[str, Any]:
+        """Metrics of ``test`` against ``ref`` (cached), plus the pair's cache dir."""
+        from harness.metrics import METRICS_VERSION
+
+        thr = float((c.thresholds or {}).get("pixel_threshold", pixel_threshold_for(c.renderer)))
+        key = pair_key(ref.key, test.key, METRICS_VERSION, thr)
+        cached = None if (self.o.force and key not in self.forced) else self.cache.load_pair(key)
+        if cached is not None:
+            self.stats["metrics_reused"] += 1
+            cached["reused"] = True
+            return cached
+        self.forced.add(key)
+        import numpy as np
+
+        from harness.images import read_image, write_exr, write_png8
+        from harness.metrics import compute_metrics, error_maps
+
+        r = read_image(ref.dir / "image.exr")
+        t = read_image(test.dir / "image.exr")
+        metrics, fmap = compute_metrics(r, t, pixel_threshold=thr)
+        flip8, diff8, delta, k = error_maps(r, t, fmap)
+        data = {"metrics": metrics.to_json(), "diff_scale": k}
+        maps = {"flip.png": lambda p: write_png8(p, flip8), "diff.png": lambda p: write_png8(p, diff8),
+                "diff.exr": lambda p: write_exr(p, np.asarray(delta, dtype=np.float32))}
+        self.stats["metrics_computed"] += 1
+        out = self.cache.store_pair(key, data, maps)
+        out["reused"] = False
+        return out
+
+    def _base_record(self, scene: str, renderer: str, status: str, reason: str) -> dict[str, Any]:
+        return {"scene": scene, "renderer": renderer, "status": status, "reason": reason, "metrics": None,
+                "thresholds": None, "timing": None, "rays": None, "deviations": [], "matched_deviations": [],
+                "noise": None, "noise_vs_error": None, "diagnosis": None, "diagnosis_summary": None,
+                "images": {"exr": None, "png": None, "flip_map": None, "diff_map": None, "diff_exr": None,
+                           "diff_scale": None},
+                "engine_inputs": {}, "engine": {"version": None, "variant": None}, "host": None,
+                "worker": None,
+                "settings": {**self.settings_for(renderer), "repeat": self.o.repeat},
+                "cache": {"key": None, "reused": False}}
+
+    def _render_fields(self, rec: dict[str, Any], info: RenderInfo) -> None:
+        """Copy a render's files into the output dir and fill the record's render fields."""
+        scene, renderer = rec["scene"], rec["renderer"]
+        rec["cache"] = {"key": info.key, "reused": info.reused}
+        rec["host"] = info.meta.get("host")
+        rec["worker"] = info.meta.get("worker") or None
+        eng = info.meta.get("engine") or {}
+        rec["engine"] = {"version": eng.get("version"), "variant": eng.get("variant")}
+        if eng:
+            self.doc["provenance"]["engines"].setdefault(renderer, eng)
+        elif info.outcome == "skipped":
+            self.doc["provenance"]["engines"].setdefault(renderer, {
+                "name": renderer, "available": False, "version": "", "variant": "", "reason": info.message,
+                "install_command": info.install_command, "details": {}})
+        if rec["host"] and rec["host"] not in self.doc["provenance"]["hosts"]:
+            self.doc["provenance"]["hosts"].append(rec["host"])
+        if info.outcome != "ok":
+            return
+        meta = info.meta
+        rec["timing"] = meta.get("timing")
+        rec["rays"] = meta.get("rays")
+        rec["deviations"] = meta.get("deviations") or []
+        noise = (meta.get("extra") or {}).get("noise")
+        rec["noise"] = noise
+        rel = Path("images") / scene
+        for name, src in (("exr", "image.exr"), ("png", "image.png")):
+            dst = rel / f"{renderer}{Path(src).suffix}"
+            copy_atomic(info.dir / src, self.outdir / dst)
+            rec["images"][name] = str(dst)
+        for fname in meta.get("engine_inputs") or []:
+            dst = Path("inputs") / scene / renderer / fname
+            copy_atomic(info.dir / "inputs" / fname, self.outdir / dst)
+            rec["engine_inputs"][fname] = str(dst)
+
+    def _emit(self, rec: dict[str, Any]) -> None:
+        self.doc["records"].append(rec)
+        self.write()
+        self.progress("record", record=rec)
+
+    def write(self, complete: bool = False) -> None:
+        suite = self.doc["suite"]
+        suite["wall_s"] = time.perf_counter() - self.t0
+        suite["complete"] = complete
+        suite["stats"] = dict(self.stats)
+        if complete:
+            from datetime import UTC, datetime
+
+            suite["finished"] = datetime.now(UTC).isoformat(timespec="seconds")
+        res.write_results(self.outdir, self.doc, pretty=complete)
+
+    def _start_scene(self, scene: Scene) -> None:
+        from harness.thresholds import thresholds_for
+
+        ref_cell = _Cell(scene, REFERENCE)
+        self.cells.append(ref_cell)
+        self.records_expected += len(self.renderers)
+        engine_cells = [_Cell(scene, r, thresholds=thresholds_for(r, scene.thresholds))
+                        for r in self.renderers if r != REFERENCE]
+        self.cells.extend(engine_cells)
+
+        def on_ref(info: RenderInfo) -> None:
+            rec = self._base_record(scene.name, REFERENCE, "pass", "reference")
+            if info.outcome != "ok":
+                rec["status"] = "error" if info.outcome == "error" else "skipped"
+                rec["reason"] = f"reference render failed: {info.message}"
+            self._render_fields(rec, info)
+            self._emit(rec)
+            for c in engine_cells:
+                c.ref = info
+                self._maybe_compare(c)
+
+        self.request(scene, REFERENCE, on_ref)
+        for c in engine_cells:
+            def on_test(info: RenderInfo, c: _Cell = c) -> None:
+                c.test = info
+                self._maybe_compare(c)
+
+            self.request(scene, c.renderer, on_test)
+
+    def _maybe_compare(self, c: _Cell) -> None:
+        if c.ref is None or c.test is None or c.done:
+            return
+        from harness.thresholds import classify, evaluate
+
+        rec = self._base_record(c.scene.name, c.renderer, "error", "")
+        self._render_fields(rec, c.test)
+        rec["thresholds"] = c.thresholds
+        if c.test.outcome == "skipped":
+            rec["status"] = "skipped"
+            rec["reason"] = c.test.message + (f" (install: {c.test.install_command})"
+                                              if c.test.install_command else "")
+            return self._finish(c, rec)
+        if c.test.outcome != "ok":
+            rec["reason"] = c.test.message or "render failed"
+            return self._finish(c, rec)
+        if c.ref.outcome != "ok":
+            rec["reason"] = f"no reference image: {c.ref.message}"
+            return self._finish(c, rec)
+        c.pair = self._pair(c.ref, c.test, c)
+        metrics = c.pair["metrics"]
+        rec["metrics"] = metrics
+        rec["noise_vs_error"] = noise_vs_error(metrics, rec["noise"])
+        rec["cache"]["metrics_reused"] = c.pair["reused"]
+        self._pair_files(rec, c.pair)
+        verdict = evaluate(metrics, c.thresholds) if c.thresholds else None
+        prelim = classify(verdict, rec["deviations"], None)
+        rec["status"], rec["reason"], rec["matched_deviations"] = (prelim.status, prelim.reason,
+                                                                   prelim.matched_deviations)
+        c.done = True
+        if self.o.diagnose_all or prelim.status != "pass":
+            self._start_diagnosis(c, rec, verdict)
+        else:
+            self._finish(c, rec)
+
+    def _pair_files(self, rec: dict[str, Any], pair: dict[str, Any]) -> None:
+        rel = Path("images") / rec["scene"]
+        d = Path(pair["dir"])
+        for field_name, src, suffix in (("flip_map", "flip.png", ".flip.png"),
+                                        ("diff_map", "diff.png", ".diff.png"),
+                                        ("diff_exr", "diff.exr", ".diff.exr")):
+            dst = rel / f"{rec['renderer']}{suffix}"
+            copy_atomic(d / src, self.outdir / dst)
+            rec["images"][field_name] = str(dst)
+        rec["images"]["diff_scale"] = pair.get("diff_scale")
+
+    def _finish(self, c: _Cell, rec: dict[str, Any]) -> None:
+        c.done = True
+        self._emit(rec)
+
+    # -- diagnosis ----------------------------------------------------------------------------------------
+    def _start_diagnosis(self, c: _Cell, rec: dict[str, Any], verdict: Any) -> None:
+        from harness.diagnose import variant_scenes
+
+        try:
+            variants = variant_scenes(c.scene)
+        except SceneError as exc:  # a variant the validator rejects: say so, keep the undiagnosed status
+            rec["diagnosis_summary"] = f"diagnosis impossible: {exc}"
+            return self._finish(c, rec)
+        if not variants:
+            rec["diagnosis"] = []
+            rec["diagnosis_summary"] = "no term variants (the scene exercises none)"
+            return self._finish(c, rec)
+        c.diag_expected = len(variants)
+        self.progress("diagnosis", scene=c.scene.name, renderer=c.renderer, terms=list(variants))
+        for term, vscene in variants.items():
+            slot: dict[str, RenderInfo] = {}
+
+            def on_render(info: RenderInfo, which: str, term: str = term, slot: dict = slot) -> None:
+                slot[which] = info
+                if len(slot) < 2:
+                    return
+                ref, test = slot["ref"], slot["test"]
+                if ref.outcome == "ok" and test.outcome == "ok":
+                    c.diag_terms[term] = self._pair(ref, test, c)["metrics"]
+                else:
+                    bad = ref if ref.outcome != "ok" else test
+                    c.diag_terms[term] = None
+                    c.diag_errors[term] = bad.message
+                if len(c.diag_terms) == c.diag_expected:
+                    self._finish_diagnosis(c, rec, verdict)
+
+            self.request(vscene, REFERENCE, lambda i, f=on_render: f(i, "ref"), repeat=1)
+            self.request(vscene, c.renderer, lambda i, f=on_render: f(i, "test"), repeat=1)
+
+    def _finish_diagnosis(self, c: _Cell, rec: dict[str, Any], verdict: Any) -> None:
+        from harness.diagnose import summarize
+        from harness.thresholds import classify
+
+        entries, failing, summary = summarize(c.diag_terms, c.thresholds, c.diag_errors)
+        rec["diagnosis"] = entries
+        rec["diagnosis_summary"] = summary
+        if verdict is not None and verdict.failing:
+            cl = classify(verdict, rec["deviations"], failing)
+            rec["status"], rec["reason"] = cl.status, cl.reason
+            rec["matched_deviations"] = cl.matched_deviations
+        self._finish(c, rec)
+
+    # -- the run ------------------------------------------------------------------------------------------
+    def run(self, files: list[Path]) -> dict[str, Any]:
+        """Run the suite over scene files; returns the results document (also written to ``outdir``)."""
+        from harness.executors import shutdown_now
+
+        self.outdir.mkdir(parents=True, exist_ok=True)
+        self.cache.sweep_temporaries()
+        scenes = self.load(files)
+        self.records_expected = len(self.doc["records"])
+        self.progress("start", total=len(self.doc["records"]) + len(scenes) * len(self.renderers))
+        self.write()
+        try:
+            for scene in scenes:
+                self._start_scene(scene)
+            self._loop()
+        finally:
+            if self.executor is not None:
+                shutdown_now(self.executor) if self.pending else self.executor.shutdown(wait=True)
+                self.executor = None
+        self.write(complete=True)
+        return self.doc
+
+
+def noise_vs_error(metrics: dict[str, Any], noise: dict[str, Any] | None) -> dict[str, Any] | None:
+    """Split a Monte Carlo engine's error into noise and bias: with per-pixel noise σ (``noise["sigma"]``,
+    from two independent seeds) and ``RMSE² ≈ bias² + σ²``: ``bias_rmse = sqrt(max(0, RMSE² − σ²))`` and
+    ``noise_share = σ² / RMSE²``. None when the engine reports no σ."""
+    sigma = (noise or {}).get("sigma")
+    rmse_v = metrics.get("rmse")
+    if not isinstance(sigma, int | float) or not isinstance(rmse_v, int | float):
+        return None
+    share = (sigma * sigma) / (rmse_v * rmse_v) if rmse_v > 0 else None
+    return {"sigma": float(sigma), "rmse": float(rmse_v),
+            "bias_rmse": math.sqrt(max(0.0, rmse_v * rmse_v - sigma * sigma)), "noise_share": share}
+
+
+def pixel_threshold_for(renderer: str) -> float:
+    """The ``pixel_threshold`` of ``fail_fraction`` for a renderer (its default thresholds, else 0.01)."""
+    from harness.thresholds import DEFAULT_PIXEL_THRESHOLD, DEFAULTS
+
+    return DEFAULTS.get(renderer, {}).get("pixel_threshold", DEFAULT_PIXEL_THRESHOLD)
+
+
+def exit_code(doc: dict[str, Any]) -> int:
+    """2 when a scene file was invalid (bad input wins: the rest of the suite still ran), else 1 when any
+    record is ``fail`` or ``error``, else 0."""
+    if doc.get("scene_errors"):
+        return 2
+    return 1 if any(r["status"] in res.FAILING_STATUSES for r in doc["records"]) else 0
+
+
+__all__ = ["CellJob", "CellResult", "Suite", "SuiteOptions", "collect_scene_files", "exit_code",
+           "render_cell", "scale_scene", "scene_from_dict", "stats", "summarize_timing"]

@@ -1,0 +1,134 @@
+"""Fake engines for the suite tests: cheap, deterministic images that depend on the lecture coefficients.
+
+Used through ``SuiteOptions.adapters`` (``"fake_adapters:FakeReference"``, with tests/harness on sys.path),
+so the spawned worker processes import them like a real adapter. The image of a scene is
+``gradient(x, y) · Σ_materials (ka·I_a + kd/2 + ks/5 + kr/10 + kt/10)·O_d`` — it changes with every
+coefficient, which the diagnosis tests need.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+
+import numpy as np
+
+from harness.adapters.base import (
+    Conversion,
+    Deviation,
+    EngineInfo,
+    EngineUnavailable,
+    RenderError,
+    RenderOutput,
+    RenderSettings,
+)
+from harness.scene import Scene
+
+
+def fake_image(scene: Scene, specular_bias: float = 0.0) -> np.ndarray:
+    w, h = scene.camera.width, scene.camera.height
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    grad = 0.5 + 0.5 * (xx / max(w - 1, 1)) * (1 - yy / max(h - 1, 1))
+    col = np.zeros(3)
+    amb = np.asarray(scene.ambient)
+    for m in scene.used_materials():
+        k = m.ka * amb.mean() + m.kd / 2 + m.ks * (1 + specular_bias) / 5 + m.kr / 10 + m.kt / 10
+        col += k * np.asarray(m.color)
+    img = grad[..., None] * col[None, None, :] / max(1, len(scene.used_materials()))
+    return img.astype(np.float32)
+
+
+class _Base:
+    name = "fake"
+    lecture_model = True
+    deterministic = True
+    bias = 0.0
+    deviations: list[Deviation] = []
+
+    def probe(self) -> EngineInfo:
+        return EngineInfo(name=self.name, available=True, version="1.0-fake", variant="numpy")
+
+    def convert(self, scene: Scene, settings: RenderSettings) -> Conversion:
+        return Conversion(engine_inputs={"scene.fake": scene.to_toml()}, deviations=list(self.deviations))
+
+    def quality_knobs(self) -> list:
+        return []
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        img = fake_image(scene, self.bias)
+        return RenderOutput(image=img, timing={"render_s": 0.001, "wall_s": 0.002, "compile_s": 0.01},
+                            engine=self.probe(), deviations=list(self.deviations),
+                            rays={"primary": scene.camera.width * scene.camera.height},
+                            engine_inputs={"scene.fake": scene.to_toml()},
+                            extra={"pid": os.getpid(), "host": socket.gethostname()})
+
+
+class FakeReference(_Base):
+    name = "reference"
+
+
+class FakeExact(_Base):
+    """Renders exactly the reference image: every metric at its identical limit."""
+
+    name = "povray"
+
+
+class FakeSpecularBias(_Base):
+    """Gets the specular term 20 % too bright: the diagnosis must name ``specular``."""
+
+    name = "povray"
+    bias = 0.2
+
+
+class FakeSpecularBiasDeclared(FakeSpecularBias):
+    deviations = [Deviation(feature="fake-highlight", engine="povray", why="test", expected_effect="brighter",
+                            terms=("specular",))]
+
+
+class FakeSpecularBiasWrongDeclared(FakeSpecularBias):
+    deviations = [Deviation(feature="fake-refraction", engine="povray", why="test", expected_effect="x",
+                            terms=("refraction",))]
+
+
+class FakeNoisy(_Base):
+    """A Monte Carlo stand-in: small noise, reports ``extra["noise"]``."""
+
+    name = "mitsuba-physical"
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        out = super().render(scene, settings)
+        rng = np.random.default_rng(settings.seed)
+        out.image = (out.image + rng.normal(0, 0.01, out.image.shape)).clip(0).astype(np.float32)
+        out.extra["noise"] = {"rmse": 0.01 * np.sqrt(2), "seeds": [1, 2]}
+        return out
+
+
+class FakeUnavailable(_Base):
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        raise EngineUnavailable("fake engine not installed", "apt-get install fake-engine")
+
+
+class FakeError(_Base):
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        raise RenderError("fake parse error at line 3", log="line 3: syntax error")
+
+
+class FakeCrash(_Base):
+    """Kills its worker process (a segfaulting engine)."""
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        os._exit(3)
+
+
+class FakeSlow(_Base):
+    """Sleeps in Python (the SIGALRM backstop interrupts it)."""
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        time.sleep(30)
+        return super().render(scene, settings)
+
+
+class FakeBug(_Base):
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        raise ZeroDivisionError("adapter bug")
