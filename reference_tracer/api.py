@@ -1,0 +1,149 @@
+"""The public entry points: :func:`render` a scene dict, :func:`compile_kernels` ahead of time."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+import numba
+import numpy as np
+
+from reference_tracer.camera import camera_array
+from reference_tracer.offset import OFFSET_MODES
+from reference_tracer.pack import BVH_THRESHOLD, pack_scene
+from reference_tracer.precision import dtype_of
+from reference_tracer.whitted import (
+    N_RAY_KINDS,
+    RAY_PRIMARY,
+    RAY_REFLECTED,
+    RAY_REFRACTED,
+    RAY_SHADOW,
+    render_kernel,
+    scratch,
+)
+
+QUADRATICS = ("robust", "textbook")
+#: Rows handed to a thread at a time (dynamic scheduling: rows differ a lot in cost).
+ROW_CHUNK = 1
+
+_compiled: dict[str, float] = {}
+
+
+@dataclass
+class TraceResult:
+    """One render: ``image`` (H, W, 3) linear RGB in the working precision, row 0 at the top;
+    ``rays`` counts by kind (primary, shadow, reflected, refracted, total); ``timing`` in seconds:
+    ``render_s`` (kernel only), ``compile_s`` (JIT compile or on-disk cache load in this call, 0 if already
+    loaded in this process), ``pack_s`` (scene → arrays, BVH build)."""
+
+    image: np.ndarray
+    rays: dict[str, int]
+    timing: dict[str, float]
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def _warmup_scene() -> dict[str, Any]:
+    """A 2×2 scene that reaches every code path (all primitive types, glass, mirror, BVH and brute force)."""
+    return {
+        "scene": {"max_depth": 3, "ambient": [0.1, 0.1, 0.1], "background": [0.0, 0.0, 0.0]},
+        "camera": {"eye": [0.0, 0.0, 5.0], "look_at": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
+                   "width": 2, "height": 2, "samples": 1},
+        "light": [{"position": [2.0, 4.0, 4.0], "intensity": [1.0, 1.0, 1.0], "attenuation": [1.0, 0.0, 0.0]}],
+        "material": {"glass": {"color": [1.0, 1.0, 1.0], "ks": 0.5, "kr": 0.5, "kt": 0.5, "ior": 1.5}},
+        "object": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "glass"},
+                   {"type": "plane", "point": [0.0, -1.0, 0.0], "normal": [0.0, 1.0, 0.0], "material": "glass"},
+                   {"type": "polygon", "vertices": [[-1.0, 1.0, -2.0], [1.0, 1.0, -2.0], [0.0, 2.0, -2.0]],
+                    "material": "glass"}],
+    }
+
+
+@contextmanager
+def _threads(threads: int | None) -> Iterator[int]:
+    """Run with ``threads`` numba threads (None/0 = all), restoring the previous setting afterwards."""
+    previous = numba.get_num_threads()
+    n = numba.config.NUMBA_NUM_THREADS if not threads else max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(n)
+    try:
+        yield n
+    finally:
+        numba.set_num_threads(previous)
+
+
+def compile_kernels(precision: str = "float64", *, batch: bool = False) -> float:
+    """JIT-compile (or load from numba's on-disk cache) the render kernel for ``precision``; with ``batch``
+    also the batch kernels of :mod:`reference_tracer.batch`. Returns the seconds spent (0.0 when this process
+    has already done it), so that compile time is reported apart from render time."""
+    key = f"{precision}:{'batch' if batch else 'render'}"
+    if key in _compiled:
+        return 0.0
+    t0 = time.perf_counter()
+    if f"{precision}:render" not in _compiled:
+        scene = _warmup_scene()
+        for accel in ("none", "bvh"):
+            _render(scene, precision=precision, quadratic="robust", offset="scale-aware", fixed_epsilon=1e-4,
+                    samples=1, max_depth=None, accel=accel)
+        _compiled[f"{precision}:render"] = time.perf_counter() - t0
+    if batch:
+        from reference_tracer import batch as b
+
+        b.warm_up(precision)
+        _compiled[key] = time.perf_counter() - t0
+    return time.perf_counter() - t0
+
+
+def _render(scene: Mapping[str, Any], *, precision: str, quadratic: str, offset: str, fixed_epsilon: float,
+            samples: int | None, max_depth: int | None, accel: str,
+            bvh_threshold: int = BVH_THRESHOLD) -> TraceResult:
+    dt = dtype_of(precision)
+    if quadratic not in QUADRATICS:
+        raise ValueError(f"quadratic must be one of {QUADRATICS}, got {quadratic!r}")
+    if offset not in OFFSET_MODES:
+        raise ValueError(f"offset must be one of {OFFSET_MODES}, got {offset!r}")
+    t0 = time.perf_counter()
+    ps = pack_scene(scene, precision, accel=accel, bvh_threshold=bvh_threshold)
+    cam_d = scene["camera"]
+    cam = camera_array(cam_d, dt)
+    width = int(cam_d["width"])
+    height = int(cam_d["height"])
+    n = int(samples if samples is not None else cam_d.get("samples", 1))
+    depth = int(max_depth if max_depth is not None else scene.get("scene", {}).get("max_depth", 4))
+    if n < 1 or depth < 1:
+        raise ValueError(f"samples and max_depth must be ≥ 1, got samples={n}, max_depth={depth}")
+    image = np.zeros((height, width, 3), dt)
+    counts = np.zeros((height, N_RAY_KINDS), np.int64)
+    rows = scratch(height, depth, dt)
+    pack_s = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    with numba.parallel_chunksize(ROW_CHUNK):
+        render_kernel(ps, cam, width, height, n, depth, offset == "fixed", dt(fixed_epsilon),
+                      quadratic == "textbook", image, counts, *rows)
+    render_s = time.perf_counter() - t1
+    c = counts.sum(axis=0)
+    rays = {"primary": int(c[RAY_PRIMARY]), "shadow": int(c[RAY_SHADOW]), "reflected": int(c[RAY_REFLECTED]),
+            "refracted": int(c[RAY_REFRACTED])}
+    rays["total"] = sum(rays.values())
+    return TraceResult(image=image, rays=rays, timing={"render_s": render_s, "compile_s": 0.0, "pack_s": pack_s},
+                       info={"bvh": ps.use_bvh, "bvh_nodes": int(ps.node_child.shape[0]),
+                             "transparent_shadows": ps.transparent, "samples": n, "max_depth": depth})
+
+
+def render(scene: Mapping[str, Any], *, precision: str = "float64", quadratic: str = "robust",
+           offset: str = "scale-aware", fixed_epsilon: float = 1e-4, samples: int | None = None,
+           max_depth: int | None = None, threads: int | None = None, accel: str = "auto",
+           bvh_threshold: int = BVH_THRESHOLD) -> TraceResult:
+    """Render the canonical scene dict with the lecture model (see the package docstring).
+
+    ``samples``/``max_depth`` override the scene's values; ``threads`` None or 0 = all numba threads;
+    ``accel`` ``"auto"`` (BVH above ``bvh_threshold`` spheres+polygons) | ``"bvh"`` | ``"none"``.
+    """
+    with _threads(threads) as n_threads:
+        compile_s = compile_kernels(precision)
+        result = _render(scene, precision=precision, quadratic=quadratic, offset=offset,
+                         fixed_epsilon=fixed_epsilon, samples=samples, max_depth=max_depth, accel=accel,
+                         bvh_threshold=bvh_threshold)
+    result.timing["compile_s"] = compile_s
+    result.info["threads"] = n_threads
+    return result

@@ -1,0 +1,227 @@
+"""Batch kernels for benchmarks and the stability suite: many rays, one call, parallel over rays.
+
+Rays are AoS ``(N, 3)`` C-contiguous arrays (``origins``, ``dirs``) of float32 or float64; every other float
+argument is cast to their dtype, so a float32 batch runs in float32 throughout. Per-ray scalar code in
+``prange``; no allocation inside the kernels (traversal stacks per chunk of :data:`CHUNK` rays come from the wrappers).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+
+from reference_tracer.bvh import STACK_SIZE, WIDTH
+from reference_tracer.geometry import ray_triangle_t
+from reference_tracer.pack import PackedScene, pack_scene
+from reference_tracer.precision import KERNEL_OPTIONS, dtype_of, lit
+from reference_tracer.scene_query import any_hit, closest_hit
+
+CHUNK = 4096
+
+
+def _rays(origins: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    origins = np.ascontiguousarray(origins)
+    if origins.dtype not in (np.float32, np.float64):
+        origins = origins.astype(np.float64)
+    dirs = np.ascontiguousarray(dirs, origins.dtype)
+    if origins.ndim != 2 or origins.shape[1] != 3 or dirs.shape != origins.shape:
+        raise ValueError(f"origins and dirs must both be (N, 3), got {origins.shape} and {dirs.shape}")
+    return origins, dirs
+
+
+@njit(parallel=True, **KERNEL_OPTIONS)
+def _sphere_kernel(origins: np.ndarray, dirs: np.ndarray, center: np.ndarray, radius: float,
+                   out_t: np.ndarray, textbook: bool) -> None:
+    """The arithmetic of :func:`~.geometry.ray_sphere_t` / ``ray_sphere_t_textbook`` (same operations in the
+    same order, so bit-identical results), written with selects instead of branches so that LLVM vectorises
+    the loop."""
+    cx = center[0]
+    cy = center[1]
+    cz = center[2]
+    rr = radius * radius
+    zero = lit(0.0, radius)
+    two = lit(2.0, radius)
+    four = lit(4.0, radius)
+    inf = lit(np.inf, radius)
+    n = origins.shape[0]
+    if textbook:
+        for i in prange(n):
+            fx = origins[i, 0] - cx
+            fy = origins[i, 1] - cy
+            fz = origins[i, 2] - cz
+            dx = dirs[i, 0]
+            dy = dirs[i, 1]
+            dz = dirs[i, 2]
+            aa = dx * dx + dy * dy + dz * dz
+            bb = two * (fx * dx + fy * dy + fz * dz)
+            cc = (fx * fx + fy * fy + fz * fz) - rr
+            disc = bb * bb - four * aa * cc
+            root = math.sqrt(max(disc, zero))
+            two_a = two * aa
+            t0 = (-bb - root) / two_a
+            t1 = (-bb + root) / two_a
+            t = t0 if zero < t0 < inf else (t1 if zero < t1 < inf else inf)
+            out_t[i] = t if disc >= zero else inf
+    else:
+        for i in prange(n):
+            fx = origins[i, 0] - cx
+            fy = origins[i, 1] - cy
+            fz = origins[i, 2] - cz
+            dx = dirs[i, 0]
+            dy = dirs[i, 1]
+            dz = dirs[i, 2]
+            a = dx * dx + dy * dy + dz * dz
+            b = fx * dx + fy * dy + fz * dz
+            k = b / a
+            gx = fx - k * dx
+            gy = fy - k * dy
+            gz = fz - k * dz
+            disc = a * (rr - (gx * gx + gy * gy + gz * gz))
+            cc = (fx * fx + fy * fy + fz * fz) - rr
+            root = math.sqrt(max(disc, zero))
+            q = -b - root if b >= zero else -b + root
+            ta = cc / q
+            tb = q / a
+            t0 = min(ta, tb)
+            t1 = max(ta, tb)
+            t = t0 if zero < t0 < inf else (t1 if zero < t1 < inf else inf)
+            out_t[i] = t if (disc >= zero and q != zero) else inf
+
+
+def intersect_sphere_batch(origins: np.ndarray, dirs: np.ndarray, center: Any, radius: float,
+                           out_t: np.ndarray | None = None, textbook: bool = False) -> np.ndarray:
+    """Nearest ``t > 0`` of each ray with one sphere (+inf on a miss), into ``out_t`` (N,) of the rays' dtype
+    (allocated when None). ``textbook`` selects the At²+Bt+C quadratic instead of the robust one."""
+    origins, dirs = _rays(origins, dirs)
+    dt = origins.dtype.type
+    if out_t is None:
+        out_t = np.empty(origins.shape[0], dt)
+    if out_t.dtype != origins.dtype or out_t.shape != (origins.shape[0],):
+        raise ValueError("out_t must be (N,) of the rays' dtype")
+    _sphere_kernel(origins, dirs, np.asarray(center, dt), dt(radius), out_t, bool(textbook))
+    return out_t
+
+
+@njit(parallel=True, **KERNEL_OPTIONS)
+def _triangle_kernel(origins: np.ndarray, dirs: np.ndarray, tri: np.ndarray, out_t: np.ndarray) -> None:
+    a = (tri[0, 0], tri[0, 1], tri[0, 2])
+    b = (tri[1, 0], tri[1, 1], tri[1, 2])
+    c = (tri[2, 0], tri[2, 1], tri[2, 2])
+    zero = lit(0.0, tri)
+    inf = lit(np.inf, tri)
+    for i in prange(origins.shape[0]):
+        o = (origins[i, 0], origins[i, 1], origins[i, 2])
+        d = (dirs[i, 0], dirs[i, 1], dirs[i, 2])
+        out_t[i] = ray_triangle_t(o, d, a, b, c, zero, inf)
+
+
+def intersect_triangle_batch(origins: np.ndarray, dirs: np.ndarray, a: Any, b: Any, c: Any,
+                             out_t: np.ndarray | None = None) -> np.ndarray:
+    """Nearest ``t > 0`` of each ray with the triangle ``(a, b, c)`` by the watertight Woop test (+inf on a
+    miss), into ``out_t`` (N,) of the rays' dtype (allocated when None)."""
+    origins, dirs = _rays(origins, dirs)
+    dt = origins.dtype.type
+    if out_t is None:
+        out_t = np.empty(origins.shape[0], dt)
+    _triangle_kernel(origins, dirs, np.ascontiguousarray([a, b, c], dt), out_t)
+    return out_t
+
+
+@njit(parallel=True, **KERNEL_OPTIONS)
+def _closest_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
+                    textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, stacks: np.ndarray,
+                    tbufs: np.ndarray) -> None:
+    n = origins.shape[0]
+    n_chunks = (n + CHUNK - 1) // CHUNK
+    for ch in prange(n_chunks):
+        stack = stacks[ch]
+        tbuf = tbufs[ch]
+        for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
+            o = (origins[i, 0], origins[i, 1], origins[i, 2])
+            d = (dirs[i, 0], dirs[i, 1], dirs[i, 2])
+            t, obj = closest_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook, stack, tbuf)
+            out_obj[i] = obj
+            out_t[i] = t if obj >= 0 else lit(np.inf, t)
+
+
+@njit(parallel=True, **KERNEL_OPTIONS)
+def _any_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
+                textbook: bool, out: np.ndarray, stacks: np.ndarray, tbufs: np.ndarray) -> None:
+    n = origins.shape[0]
+    n_chunks = (n + CHUNK - 1) // CHUNK
+    for ch in prange(n_chunks):
+        stack = stacks[ch]
+        tbuf = tbufs[ch]
+        for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
+            o = (origins[i, 0], origins[i, 1], origins[i, 2])
+            d = (dirs[i, 0], dirs[i, 1], dirs[i, 2])
+            out[i] = any_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook, stack, tbuf)
+
+
+def _scratch(n: int, dt: type[np.floating]) -> tuple[np.ndarray, np.ndarray]:
+    """Traversal stack and slab buffer per chunk of CHUNK rays (the kernels allocate nothing)."""
+    n_chunks = max(1, (n + CHUNK - 1) // CHUNK)
+    return np.empty((n_chunks, STACK_SIZE), np.int32), np.empty((n_chunks, WIDTH), dt)
+
+
+def _interval(x: Any, n: int, dt: type[np.floating]) -> np.ndarray:
+    a = np.asarray(x, dt)
+    return np.ascontiguousarray(np.broadcast_to(a, (n,)), dt)
+
+
+def _packed(scene: PackedScene | dict[str, Any], dt: np.dtype) -> PackedScene:
+    if isinstance(scene, PackedScene):
+        if scene.spheres.dtype != dt:
+            raise ValueError(f"packed scene is {scene.spheres.dtype}, rays are {dt}; pack with that precision")
+        return scene
+    return pack_scene(scene, np.dtype(dt).name)
+
+
+def closest_hit_batch(scene: PackedScene | dict[str, Any], origins: np.ndarray, dirs: np.ndarray,
+                      tmin: Any = 0.0, tmax: Any = np.inf,
+                      quadratic: str = "robust") -> tuple[np.ndarray, np.ndarray]:
+    """Closest hit of each ray with ``tmin < t < tmax`` (scalars or (N,) arrays): returns ``(t, obj)``, ``t``
+    (N,) in the rays' dtype (+inf on a miss) and ``obj`` (N,) int32 object index in scene order (−1 on a miss).
+    ``scene`` is a :class:`PackedScene` of the rays' precision or a scene dict (packed on the fly)."""
+    origins, dirs = _rays(origins, dirs)
+    dt = origins.dtype.type
+    ps = _packed(scene, origins.dtype)
+    n = origins.shape[0]
+    out_t = np.empty(n, dt)
+    out_obj = np.empty(n, np.int32)
+    _closest_kernel(ps, origins, dirs, _interval(tmin, n, dt), _interval(tmax, n, dt), quadratic == "textbook",
+                    out_t, out_obj, *_scratch(n, dt))
+    return out_t, out_obj
+
+
+def any_hit_batch(scene: PackedScene | dict[str, Any], origins: np.ndarray, dirs: np.ndarray,
+                  tmax: Any = np.inf, tmin: Any = 0.0, quadratic: str = "robust") -> np.ndarray:
+    """Is anything hit with ``tmin < t < tmax`` (scalars or (N,) arrays)? Returns (N,) bool (occlusion)."""
+    origins, dirs = _rays(origins, dirs)
+    dt = origins.dtype.type
+    ps = _packed(scene, origins.dtype)
+    n = origins.shape[0]
+    out = np.empty(n, np.bool_)
+    _any_kernel(ps, origins, dirs, _interval(tmin, n, dt), _interval(tmax, n, dt), quadratic == "textbook", out,
+                *_scratch(n, dt))
+    return out
+
+
+def warm_up(precision: str = "float64") -> None:
+    """Compile (or load from cache) every batch kernel for ``precision`` on a few rays."""
+    dt = dtype_of(precision)
+    o = np.zeros((2, 3), dt)
+    d = np.tile(np.array([0.0, 0.0, -1.0], dt), (2, 1))
+    o[:, 2] = 5.0
+    for tb in (False, True):
+        intersect_sphere_batch(o, d, (0.0, 0.0, 0.0), 1.0, textbook=tb)
+    intersect_triangle_batch(o, d, (-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (0.0, 1.0, 0.0))
+    from reference_tracer.api import _warmup_scene
+
+    for accel in ("none", "bvh"):
+        ps = pack_scene(_warmup_scene(), precision, accel=accel)
+        closest_hit_batch(ps, o, d)
+        any_hit_batch(ps, o, d, 10.0)

@@ -1,0 +1,100 @@
+"""Working precision: typed constants for kernels compiled for float32 *and* float64.
+
+Numba types a Python float literal as float64, so ``x * 0.5`` with a float32 ``x`` silently promotes to
+float64. Every constant in a kernel is therefore written ``lit(0.5, x)``: the value cast to the float type of
+``x`` (a scalar or an array). The same source then compiles to pure float32 or pure float64 code.
+
+Floating-point error bounds follow pbrt-v4 (Pharr, Jakob & Humphreys, §6.8):
+``ε = half an ulp of 1`` (2⁻²⁴ for float32, 2⁻⁵³ for float64) and ``γ(n) = nε / (1 − nε)`` bounds the relative
+error of ``n`` successive rounded operations.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit, types
+from numba.extending import overload
+
+#: Decorator options shared by every scalar kernel: cached on disk, IEEE semantics (no fastmath: the watertight
+#: and error-bound arguments need exact rounding), numpy error model (x/0 gives inf, no ZeroDivisionError
+#: checks), and no reference counting (``_nrt=False``): these functions never allocate, and numba's atomic
+#: incref/decref of every array read from the packed scene otherwise costs ~10× the intersection arithmetic.
+JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+#: The per-ray query functions that receive the whole packed scene are inlined at numba-IR level into their
+#: (few) callers: a call that passes the packed scene by value (≈ 20 arrays, 160 machine words) costs ~80 ns.
+INLINE_OPTIONS: dict[str, Any] = {**JIT_OPTIONS, "inline": "always"}
+#: The top-level parallel kernels: no reference counting either (all scratch memory is allocated by their
+#: Python wrappers), so nothing inlined into them does atomic refcount traffic.
+KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+#: Pack-time builders that allocate (BVH): reference counting on.
+BUILD_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
+
+DTYPES: dict[str, type[np.floating]] = {"float32": np.float32, "float64": np.float64}
+
+
+def dtype_of(precision: str) -> type[np.floating]:
+    """The numpy dtype of a precision name ("float32" | "float64")."""
+    try:
+        return DTYPES[precision]
+    except KeyError:
+        raise ValueError(f"precision must be 'float32' or 'float64', got {precision!r}") from None
+
+
+def _float_type(x: Any) -> Any:
+    return x.dtype if isinstance(x, types.Array) else x
+
+
+def lit(v: float, x: Any) -> Any:
+    """``v`` as a constant of the float type of ``x`` (scalar or array). Pure-Python fallback."""
+    return np.asarray(x).dtype.type(v)
+
+
+@overload(lit, inline="always")
+def _lit(v, x):
+    nb = _float_type(x)
+
+    def impl(v, x):
+        return nb(v)
+
+    return impl
+
+
+def half_ulp(x: Any) -> Any:
+    """ε = half an ulp of 1 in the float type of ``x``: 2⁻²⁴ (float32) or 2⁻⁵³ (float64)."""
+    return np.asarray(x).dtype.type(np.finfo(np.asarray(x).dtype).eps / 2)
+
+
+@overload(half_ulp, inline="always")
+def _half_ulp(x):
+    nb = _float_type(x)
+    value = 2.0**-24 if nb == types.float32 else 2.0**-53
+
+    def impl(x):
+        return nb(value)
+
+    return impl
+
+
+def largest(x: Any) -> Any:
+    """The largest finite number of the float type of ``x``."""
+    return np.asarray(x).dtype.type(np.finfo(np.asarray(x).dtype).max)
+
+
+@overload(largest, inline="always")
+def _largest(x):
+    nb = _float_type(x)
+    value = float(np.finfo(np.float32).max) if nb == types.float32 else float(np.finfo(np.float64).max)
+
+    def impl(x):
+        return nb(value)
+
+    return impl
+
+
+@njit(**JIT_OPTIONS)
+def gamma(n: int, x: float) -> float:
+    """pbrt's γ(n) = nε/(1 − nε) in the float type of ``x``: the relative error bound of n rounded operations."""
+    ne = lit(n, x) * half_ulp(x)
+    return ne / (lit(1.0, x) - ne)

@@ -1,0 +1,366 @@
+"""Scene queries for one ray: closest hit, any (opaque) hit, and the shadow transmittance of a segment.
+
+All take the :class:`~reference_tracer.pack.PackedScene`, the ray ``o + t·d``, the open interval
+``(tmin, tmax)``, the primitive the ray leaves (``self_obj``, −1 for none; ``self_inward``: it leaves a sphere
+towards its inside, see :mod:`.offset`), the sphere quadratic (``textbook``) and a caller-owned traversal
+``stack`` (int32, :data:`~reference_tracer.bvh.STACK_SIZE` entries) and slab-test buffer ``tbuf`` (working
+float, :data:`~reference_tracer.bvh.WIDTH` entries), allocated once per image row or batch chunk, never per
+ray. Planes are always tested by brute force; spheres and polygons through the wide BVH when the scene has
+one (``ps.use_bvh``), else by brute force.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from reference_tracer.bvh import WIDTH
+from reference_tracer.geometry import (
+    RaySpace,
+    nearest_root,
+    ray_plane_t,
+    ray_polygon_t_rs,
+    ray_space,
+    sphere_roots,
+    sphere_roots_textbook,
+)
+from reference_tracer.pack import M_KT, PLANE, SPHERE, PackedScene
+from reference_tracer.precision import INLINE_OPTIONS, JIT_OPTIONS, gamma, largest, lit
+from reference_tracer.vecmath import Vec
+
+
+@njit(**JIT_OPTIONS)
+def sphere_hit(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tmax: float, textbook: bool,
+               is_self: bool, self_inward: bool) -> float:
+    """Nearest ``t ∈ (tmin, tmax)`` on sphere row ``idx`` of ``sph`` (+inf on a miss). The sphere the ray leaves
+    (``is_self``) offers only its far root when left inward and nothing when left outward."""
+    c = (sph[idx, 0], sph[idx, 1], sph[idx, 2])
+    if textbook:
+        hit, t0, t1 = sphere_roots_textbook(o, d, c, sph[idx, 3])
+    else:
+        hit, t0, t1 = sphere_roots(o, d, c, sph[idx, 3])
+    if is_self:
+        if self_inward and hit and tmin < t1 < tmax:
+            return t1
+        return lit(np.inf, tmax)
+    return nearest_root(hit, t0, t1, tmin, tmax)
+
+
+@njit(**JIT_OPTIONS)
+def sphere_crossings(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tmax: float, textbook: bool,
+                     is_self: bool, self_inward: bool) -> int:
+    """How many roots of sphere row ``idx`` lie in ``(tmin, tmax)`` (same self rule as :func:`sphere_hit`)."""
+    c = (sph[idx, 0], sph[idx, 1], sph[idx, 2])
+    if textbook:
+        hit, t0, t1 = sphere_roots_textbook(o, d, c, sph[idx, 3])
+    else:
+        hit, t0, t1 = sphere_roots(o, d, c, sph[idx, 3])
+    if not hit:
+        return 0
+    if is_self:
+        return 1 if (self_inward and tmin < t1 < tmax) else 0
+    return (1 if tmin < t0 < tmax else 0) + (1 if tmin < t1 < tmax else 0)
+
+
+@njit(**JIT_OPTIONS)
+def flat_hit(kind: int, idx: int, planes: np.ndarray, poly_start: np.ndarray, poly_verts: np.ndarray,
+             poly_normal: np.ndarray, o: Vec, d: Vec, rs: RaySpace, tmin: float, tmax: float) -> float:
+    """Nearest ``t ∈ (tmin, tmax)`` on plane or polygon row ``idx`` (+inf on a miss)."""
+    if kind == PLANE:
+        q = (planes[idx, 0], planes[idx, 1], planes[idx, 2])
+        n = (planes[idx, 3], planes[idx, 4], planes[idx, 5])
+        return ray_plane_t(o, d, q, n, tmin, tmax)
+    n = (poly_normal[idx, 0], poly_normal[idx, 1], poly_normal[idx, 2])
+    return ray_polygon_t_rs(o, d, rs, poly_verts, poly_start[idx], poly_start[idx + 1], n, tmin, tmax)
+
+
+@njit(**JIT_OPTIONS)
+def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: float, tmax: float,
+               self_obj: int, self_inward: bool, textbook: bool) -> float:
+    """``t ∈ (tmin, tmax)`` of the nearest hit of object ``obj`` or +inf.
+
+    The object the ray leaves is excluded exactly: a plane or polygon is skipped (a ray cannot re-hit the flat
+    surface it leaves), a sphere left outward is skipped, a sphere left inward only offers its far root.
+    (The traversal loops inline the same logic with only the arrays each primitive needs: passing the whole
+    packed scene per primitive costs more than the intersection.)"""
+    kind = ps.obj_type[obj]
+    idx = ps.obj_index[obj]
+    if kind == SPHERE:
+        return sphere_hit(ps.spheres, idx, o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+    if obj == self_obj:
+        return lit(np.inf, tmax)
+    return flat_hit(kind, idx, ps.planes, ps.poly_start, ps.poly_verts, ps.poly_normal, o, d, rs, tmin, tmax)
+
+
+@njit(**JIT_OPTIONS)
+def crossings(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: float, tmax: float,
+              self_obj: int, self_inward: bool, textbook: bool) -> int:
+    """How many times the segment ``(tmin, tmax)`` crosses object ``obj`` (0, 1 or 2), with the same exact
+    exclusion of the object the ray leaves as :func:`hit_object`."""
+    kind = ps.obj_type[obj]
+    idx = ps.obj_index[obj]
+    if kind == SPHERE:
+        return sphere_crossings(ps.spheres, idx, o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+    if obj == self_obj:
+        return 0
+    t = flat_hit(kind, idx, ps.planes, ps.poly_start, ps.poly_verts, ps.poly_normal, o, d, rs, tmin, tmax)
+    return 1 if t < lit(np.inf, t) else 0
+
+
+@njit(**INLINE_OPTIONS)
+def scene_ray_space(ps: PackedScene, d: Vec) -> RaySpace:
+    """:func:`~.geometry.ray_space` of ``d`` when the scene has polygons (else a dummy: skips 3 divisions)."""
+    if ps.poly_start.shape[0] > 1:
+        return ray_space(d)
+    zero = lit(0.0, d[0])
+    return 0, 1, 2, zero, zero, zero
+
+
+@njit(**JIT_OPTIONS)
+def inverse_direction(d: Vec) -> Vec:
+    """``1/d`` per component, with ``±largest`` for a zero component (keeps the slab test free of 0·∞)."""
+    big = largest(d[0])
+    zero = lit(0.0, d[0])
+    one = lit(1.0, d[0])
+    ix = one / d[0] if d[0] != zero else big
+    iy = one / d[1] if d[1] != zero else big
+    iz = one / d[2] if d[2] != zero else big
+    return (ix, iy, iz)
+
+
+@njit(**JIT_OPTIONS)
+def far_scale(x: float) -> float:
+    """``1 + 2γ(3)``: the conservative factor on slab far distances (Ize 2013, pbrt-v4 §6.8.2)."""
+    return lit(1.0, x) + lit(2.0, x) * gamma(3, x)
+
+
+@njit(**JIT_OPTIONS)
+def child_entries(nb: np.ndarray, node: int, o: Vec, inv: Vec, tmin: float, tmax: float, fscale: float,
+                  tbuf: np.ndarray) -> None:
+    """Slab tests of all WIDTH child boxes of wide node ``node`` into ``tbuf``: the entry distance into each box
+    within ``[tmin, tmax]``, or +inf when it is missed (branch-free, independent per child).
+
+    Per axis ``t_a = (lo − o)·inv``, ``t_b = (hi − o)·inv``; entry ``max(tmin, min(t_a, t_b))``, exit
+    ``min(tmax, max(t_a, t_b)·fscale)`` with the conservative ``fscale = 1 + 2γ(3)`` (:func:`far_scale`).
+    Empty slots must be skipped by the caller (their count is −1)."""
+    inf = lit(np.inf, tmin)
+    for c in range(WIDTH):
+        a = (nb[node, 0, c] - o[0]) * inv[0]
+        b = (nb[node, 3, c] - o[0]) * inv[0]
+        t0 = max(tmin, min(a, b))
+        t1 = min(tmax, max(a, b) * fscale)
+        a = (nb[node, 1, c] - o[1]) * inv[1]
+        b = (nb[node, 4, c] - o[1]) * inv[1]
+        t0 = max(t0, min(a, b))
+        t1 = min(t1, max(a, b) * fscale)
+        a = (nb[node, 2, c] - o[2]) * inv[2]
+        b = (nb[node, 5, c] - o[2]) * inv[2]
+        t0 = max(t0, min(a, b))
+        t1 = min(t1, max(a, b) * fscale)
+        tbuf[c] = t0 if t0 <= t1 else inf
+
+
+@njit(**INLINE_OPTIONS)
+def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
+                textbook: bool, stack: np.ndarray, tbuf: np.ndarray) -> tuple[float, int]:
+    """The nearest hit ``(t, obj)`` with ``tmin < t < tmax``; ``(tmax, −1)`` when nothing is hit.
+
+    Wide-BVH traversal: pop a node, slab-test its WIDTH children at once (:func:`child_entries`), intersect
+    the primitives of hit leaf children at once (shrinking ``best``), push hit interior children."""
+    rs = scene_ray_space(ps, d)
+    otype = ps.obj_type
+    oidx = ps.obj_index
+    sph = ps.spheres
+    planes = ps.planes
+    pstart = ps.poly_start
+    pverts = ps.poly_verts
+    pnorm = ps.poly_normal
+    inf = lit(np.inf, tmax)
+    best = tmax
+    best_obj = -1
+    for k in range(ps.unbounded.shape[0]):
+        obj = ps.unbounded[k]
+        if obj != self_obj:
+            t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
+            if t < best:
+                best = t
+                best_obj = obj
+    if not ps.use_bvh:
+        prims = ps.bounded
+        for k in range(prims.shape[0]):
+            obj = prims[k]
+            if otype[obj] == SPHERE:
+                t = sphere_hit(sph, oidx[obj], o, d, tmin, best, textbook, obj == self_obj, self_inward)
+            elif obj != self_obj:
+                t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
+            else:
+                t = inf
+            if t < best:
+                best = t
+                best_obj = obj
+        return best, best_obj
+    prims = ps.bvh_prims
+    inv = inverse_direction(d)
+    fs = far_scale(tmin)
+    nb = ps.node_bounds
+    child = ps.node_child
+    count = ps.node_count
+    stack[0] = 0
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        node = stack[sp]
+        child_entries(nb, node, o, inv, tmin, best, fs, tbuf)
+        for c in range(WIDTH):
+            n = count[node, c]
+            if n < 0:
+                break
+            if tbuf[c] < best:
+                first = child[node, c]
+                if n == 0:
+                    stack[sp] = first
+                    sp += 1
+                    continue
+                for k in range(first, first + n):
+                    obj = prims[k]
+                    if otype[obj] == SPHERE:
+                        t = sphere_hit(sph, oidx[obj], o, d, tmin, best, textbook, obj == self_obj, self_inward)
+                    elif obj != self_obj:
+                        t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
+                    else:
+                        t = inf
+                    if t < best:
+                        best = t
+                        best_obj = obj
+    return best, best_obj
+
+
+@njit(**INLINE_OPTIONS)
+def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
+            textbook: bool, stack: np.ndarray, tbuf: np.ndarray) -> bool:
+    """Is anything hit with ``tmin < t < tmax``? (Opaque shadow test; stops at the first hit.)"""
+    rs = scene_ray_space(ps, d)
+    otype = ps.obj_type
+    oidx = ps.obj_index
+    sph = ps.spheres
+    planes = ps.planes
+    pstart = ps.poly_start
+    pverts = ps.poly_verts
+    pnorm = ps.poly_normal
+    inf = lit(np.inf, tmax)
+    for k in range(ps.unbounded.shape[0]):
+        obj = ps.unbounded[k]
+        if obj != self_obj:
+            if flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax) < inf:
+                return True
+    if not ps.use_bvh:
+        prims = ps.bounded
+        for k in range(prims.shape[0]):
+            obj = prims[k]
+            if otype[obj] == SPHERE:
+                t = sphere_hit(sph, oidx[obj], o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+            elif obj != self_obj:
+                t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
+            else:
+                t = inf
+            if t < inf:
+                return True
+        return False
+    prims = ps.bvh_prims
+    inv = inverse_direction(d)
+    fs = far_scale(tmin)
+    nb = ps.node_bounds
+    child = ps.node_child
+    count = ps.node_count
+    stack[0] = 0
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        node = stack[sp]
+        child_entries(nb, node, o, inv, tmin, tmax, fs, tbuf)
+        for c in range(WIDTH):
+            n = count[node, c]
+            if n < 0:
+                break
+            if tbuf[c] < inf:
+                first = child[node, c]
+                if n == 0:
+                    stack[sp] = first
+                    sp += 1
+                    continue
+                for k in range(first, first + n):
+                    obj = prims[k]
+                    if otype[obj] == SPHERE:
+                        t = sphere_hit(sph, oidx[obj], o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+                    elif obj != self_obj:
+                        t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
+                    else:
+                        t = inf
+                    if t < inf:
+                        return True
+    return False
+
+
+@njit(**JIT_OPTIONS)
+def _kt_power(ps: PackedScene, obj: int, n: int) -> float:
+    kt = ps.materials[ps.obj_mat[obj], M_KT]
+    s = lit(1.0, kt)
+    for _ in range(n):
+        s = s * kt
+    return s
+
+
+@njit(**INLINE_OPTIONS)
+def transmittance(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
+                  textbook: bool, stack: np.ndarray, tbuf: np.ndarray) -> float:
+    """Shadow factor ``S = Π kt`` over every surface crossing of the straight segment ``(tmin, tmax)``
+    (the product is order-independent, so no sorting); an opaque crossing (``kt = 0``) returns 0 at once."""
+    rs = scene_ray_space(ps, d)
+    zero = lit(0.0, tmax)
+    inf = lit(np.inf, tmax)
+    s = lit(1.0, tmax)
+    for k in range(ps.unbounded.shape[0]):
+        obj = ps.unbounded[k]
+        n = crossings(ps, obj, o, d, rs, tmin, tmax, self_obj, self_inward, textbook)
+        if n > 0:
+            s = s * _kt_power(ps, obj, n)
+            if s == zero:
+                return s
+    if not ps.use_bvh:
+        for k in range(ps.bounded.shape[0]):
+            obj = ps.bounded[k]
+            n = crossings(ps, obj, o, d, rs, tmin, tmax, self_obj, self_inward, textbook)
+            if n > 0:
+                s = s * _kt_power(ps, obj, n)
+                if s == zero:
+                    return s
+        return s
+    inv = inverse_direction(d)
+    fs = far_scale(tmin)
+    nb = ps.node_bounds
+    child = ps.node_child
+    count = ps.node_count
+    stack[0] = 0
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        node = stack[sp]
+        child_entries(nb, node, o, inv, tmin, tmax, fs, tbuf)
+        for c in range(WIDTH):
+            m = count[node, c]
+            if m < 0:
+                break
+            if tbuf[c] < inf:
+                first = child[node, c]
+                if m == 0:
+                    stack[sp] = first
+                    sp += 1
+                    continue
+                for k in range(first, first + m):
+                    obj = ps.bvh_prims[k]
+                    n = crossings(ps, obj, o, d, rs, tmin, tmax, self_obj, self_inward, textbook)
+                    if n > 0:
+                        s = s * _kt_power(ps, obj, n)
+                        if s == zero:
+                            return s
+    return s

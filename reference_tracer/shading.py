@@ -1,0 +1,81 @@
+"""The local terms of the lecture model and the Whitted ray directions.
+
+    I = I_a ka O_d + Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n] + kr I_r + kt I_t
+
+* ``N`` is the shading normal, flipped to face the incoming ray (``N·V > 0`` with ``V = −d``);
+* ``H_i = normalize(L_i + V)``; a light with ``N·L_i ≤ 0`` adds nothing; ``N·H`` is clamped at 0;
+* ``f_att = min(1, 1/(c1 + c2 d + c3 d²))`` with ``d`` the distance to the light;
+* the reflected direction is the mirror ``R = d − 2(d·N)N``, untinted;
+* the refracted direction follows Snell's law with ``ior``: entering when the ray travels against the geometric
+  normal (``η = 1/ior``), leaving otherwise (``η = ior``); under total internal reflection the transmitted ray
+  is replaced by the mirror-reflected one (still weighted by ``kt``; the POV-Ray 3.7 convention).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from reference_tracer.precision import JIT_OPTIONS, lit
+from reference_tracer.vecmath import Vec, dot, neg, normalize
+
+
+@njit(**JIT_OPTIONS)
+def f_att(c1: float, c2: float, c3: float, dist: float) -> float:
+    """Light attenuation ``min(1, 1/(c1 + c2·d + c3·d²))``."""
+    one = lit(1.0, dist)
+    denom = c1 + c2 * dist + c3 * dist * dist
+    if denom <= one:
+        return one
+    return one / denom
+
+
+@njit(**JIT_OPTIONS)
+def facing_normal(n_geo: Vec, d: Vec) -> Vec:
+    """The shading normal: the geometric normal flipped to face the incoming ray (``N·(−d) > 0``)."""
+    if dot(n_geo, d) > lit(0.0, d[0]):
+        return neg(n_geo)
+    return n_geo
+
+
+@njit(**JIT_OPTIONS)
+def specular_term(n: Vec, l_dir: Vec, v: Vec, shininess: float) -> float:
+    """Blinn–Phong highlight ``(N·H)^n`` with ``H = normalize(L + V)`` and ``N·H`` clamped at 0."""
+    h = normalize((l_dir[0] + v[0], l_dir[1] + v[1], l_dir[2] + v[2]))
+    ndh = dot(n, h)
+    if ndh <= lit(0.0, ndh):
+        return lit(0.0, ndh)
+    return ndh**shininess
+
+
+@njit(**JIT_OPTIONS)
+def reflect(d: Vec, n: Vec) -> Vec:
+    """Mirror direction ``R = d − 2(d·n)·n`` (unit ``d``, ``n``; renormalised)."""
+    k = lit(2.0, d[0]) * dot(d, n)
+    return normalize((d[0] - k * n[0], d[1] - k * n[1], d[2] - k * n[2]))
+
+
+@njit(**JIT_OPTIONS)
+def refract(d: Vec, n_geo: Vec, ior: float) -> tuple[Vec, bool]:
+    """Snell refraction of unit ``d`` at a surface with geometric normal ``n_geo`` and index ``ior``.
+
+    Entering (``d·n_geo < 0``): ``η = 1/ior``, ``N = n_geo``; leaving: ``η = ior``, ``N = −n_geo``.
+    With ``cos θ_i = −d·N`` and ``k = 1 − η²(1 − cos² θ_i)``: ``T = η d + (η cos θ_i − √k) N``.
+    ``k < 0`` is total internal reflection: returns ``(reflect(d, N), True)``.
+    """
+    one = lit(1.0, ior)
+    c = dot(d, n_geo)
+    if c < lit(0.0, c):
+        eta = one / ior
+        n = n_geo
+        cosi = -c
+    else:
+        eta = ior
+        n = neg(n_geo)
+        cosi = c
+    k = one - eta * eta * (one - cosi * cosi)
+    if k < lit(0.0, k):
+        return reflect(d, n), True
+    a = eta * cosi - math.sqrt(k)
+    return normalize((eta * d[0] + a * n[0], eta * d[1] + a * n[1], eta * d[2] + a * n[2])), False

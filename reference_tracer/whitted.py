@@ -1,0 +1,265 @@
+"""The Whitted integrator of the lecture model, one numba kernel parallel over image rows.
+
+Numba has no practical recursion, and the model is linear in the child radiances, so the ray tree is walked
+depth-first with an explicit per-pixel stack of ``(origin, direction, weight, tmin, depth, self_obj,
+self_inward)``: a ray of weight ``w`` adds ``w·(local terms)`` to the pixel and pushes its children with
+weights ``w·kr`` (mirror) and ``w·kt`` (refraction, or the mirror direction under total internal reflection).
+
+    I = I_a ka O_d + Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n] + kr I_r + kt I_t
+
+Only what the scene needs is traced: a reflection ray only where ``kr > 0``, a refraction ray only where
+``kt > 0``, children only while ``depth < max_depth`` (the primary ray is generation 1), a shadow ray only for
+a light with ``N·L > 0`` on a surface with ``kd > 0`` or ``ks > 0``; shadow rays are an any-hit query unless
+some object in the scene has ``kt > 0``, when they walk the segment's transmittance ``S = Π kt``.
+Rays that miss everything return the background colour.
+
+Ray counters (per image row, summed by the caller): ``RAY_PRIMARY``, ``RAY_SHADOW`` (one per light test, also
+when it walks several transparent crossings), ``RAY_REFLECTED``, ``RAY_REFRACTED`` (including TIR-replaced
+transmitted rays).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from reference_tracer.bvh import STACK_SIZE, WIDTH
+from reference_tracer.camera import primary_direction
+from reference_tracer.offset import (
+    offset_ray_origin,
+    point_error,
+    reproject_plane,
+    reproject_sphere,
+    shadow_tmax,
+)
+from reference_tracer.pack import (
+    M_IOR,
+    M_KA,
+    M_KD,
+    M_KR,
+    M_KS,
+    M_KT,
+    M_N,
+    PLANE,
+    SPHERE,
+    PackedScene,
+)
+from reference_tracer.precision import INLINE_OPTIONS, JIT_OPTIONS, KERNEL_OPTIONS, lit
+from reference_tracer.scene_query import any_hit, closest_hit, transmittance
+from reference_tracer.shading import f_att, facing_normal, reflect, refract, specular_term
+from reference_tracer.vecmath import Vec, dot, length, madd, neg, normalize, scale, sub
+
+RAY_PRIMARY, RAY_SHADOW, RAY_REFLECTED, RAY_REFRACTED = 0, 1, 2, 3
+N_RAY_KINDS = 4
+
+
+@njit(**INLINE_OPTIONS)
+def surface_point(ps: PackedScene, obj: int, o: Vec, d: Vec, t: float, reproject: bool) -> tuple[Vec, Vec, float]:
+    """Hit point, unit geometric normal and the point's error bound (:func:`~.offset.point_error`).
+
+    With ``reproject`` the point ``o + t d`` is projected back onto the surface (scale-aware mode), which makes
+    its error independent of ``t``."""
+    p = madd(o, d, t)
+    kind = ps.obj_type[obj]
+    idx = ps.obj_index[obj]
+    if kind == SPHERE:
+        c = (ps.spheres[idx, 0], ps.spheres[idx, 1], ps.spheres[idx, 2])
+        r = ps.spheres[idx, 3]
+        if reproject:
+            p = reproject_sphere(p, c, r)
+        n = normalize(sub(p, c))
+    elif kind == PLANE:
+        q = (ps.planes[idx, 0], ps.planes[idx, 1], ps.planes[idx, 2])
+        n = (ps.planes[idx, 3], ps.planes[idx, 4], ps.planes[idx, 5])
+        if reproject:
+            p = reproject_plane(p, q, n)
+    else:
+        s = ps.poly_start[idx]
+        q = (ps.poly_verts[s, 0], ps.poly_verts[s, 1], ps.poly_verts[s, 2])
+        n = (ps.poly_normal[idx, 0], ps.poly_normal[idx, 1], ps.poly_normal[idx, 2])
+        if reproject:
+            p = reproject_plane(p, q, n)
+    return p, n, point_error(p, ps.obj_scale[obj])
+
+
+@njit(**INLINE_OPTIONS)
+def direct_light(ps: PackedScene, obj: int, p: Vec, err: float, n_geo: Vec, n: Vec, v: Vec, fixed: bool,
+                 eps: float, textbook: bool, stack: np.ndarray, tbuf: np.ndarray, counts: np.ndarray) -> Vec:
+    """``Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n]`` at ``p`` (shading normal ``n``, ``v = −d``)."""
+    m = ps.obj_mat[obj]
+    mat = ps.materials
+    kd = mat[m, M_KD]
+    ks = mat[m, M_KS]
+    zero = lit(0.0, err)
+    r = zero
+    g = zero
+    b = zero
+    if kd == zero and ks == zero:
+        return (r, g, b)
+    for li in range(ps.lights.shape[0]):
+        lp = (ps.lights[li, 0], ps.lights[li, 1], ps.lights[li, 2])
+        ipr = ps.lights[li, 3]
+        ipg = ps.lights[li, 4]
+        ipb = ps.lights[li, 5]
+        if ipr == zero and ipg == zero and ipb == zero:
+            continue
+        to_light = sub(lp, p)
+        dist = length(to_light)
+        l_dir = scale(to_light, lit(1.0, dist) / dist)
+        ndl = dot(n, l_dir)
+        if ndl <= zero:
+            continue
+        counts[RAY_SHADOW] += 1
+        if fixed:
+            so = p
+            sd = l_dir
+            tmin = eps
+            tmax = dist
+            self_obj = -1
+        else:
+            so = offset_ray_origin(p, err, n_geo, l_dir)
+            sv = sub(lp, so)
+            sdist = length(sv)
+            sd = scale(sv, lit(1.0, sdist) / sdist)
+            tmin = zero
+            tmax = shadow_tmax(sdist)
+            self_obj = obj
+        inward = dot(sd, n_geo) < zero
+        if ps.transparent:
+            s = transmittance(ps, so, sd, tmin, tmax, self_obj, inward, textbook, stack, tbuf)
+            if s == zero:
+                continue
+        else:
+            if any_hit(ps, so, sd, tmin, tmax, self_obj, inward, textbook, stack, tbuf):
+                continue
+            s = lit(1.0, dist)
+        fa = f_att(ps.lights[li, 6], ps.lights[li, 7], ps.lights[li, 8], dist)
+        spec = zero
+        if ks > zero:
+            spec = ks * specular_term(n, l_dir, v, mat[m, M_N])
+        dif = kd * ndl
+        k = s * fa
+        r += k * ipr * (dif * mat[m, 0] + spec)
+        g += k * ipg * (dif * mat[m, 1] + spec)
+        b += k * ipb * (dif * mat[m, 2] + spec)
+    return (r, g, b)
+
+
+@njit(**JIT_OPTIONS)
+def _push(sf: np.ndarray, si: np.ndarray, sp: int, o: Vec, d: Vec, w: float, tmin: float, depth: int,
+          self_obj: int, inward: bool) -> int:
+    sf[sp, 0] = o[0]
+    sf[sp, 1] = o[1]
+    sf[sp, 2] = o[2]
+    sf[sp, 3] = d[0]
+    sf[sp, 4] = d[1]
+    sf[sp, 5] = d[2]
+    sf[sp, 6] = w
+    sf[sp, 7] = tmin
+    si[sp, 0] = depth
+    si[sp, 1] = self_obj
+    si[sp, 2] = 1 if inward else 0
+    return sp + 1
+
+
+@njit(**INLINE_OPTIONS)
+def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps: float, textbook: bool,
+              sf: np.ndarray, si: np.ndarray, stack: np.ndarray, tbuf: np.ndarray, counts: np.ndarray) -> Vec:
+    """Radiance along the primary ray ``o + t d`` (unit ``d``): the whole Whitted tree, depth-first.
+
+    ``sf`` (≥ max_depth + 1, 8) and ``si`` (≥ max_depth + 1, 3) are the caller's ray stack, ``stack``/``tbuf``
+    the BVH traversal scratch, ``counts`` this row's ray counters (reflected/refracted are counted here)."""
+    zero = lit(0.0, eps)
+    one = lit(1.0, eps)
+    inf = lit(np.inf, eps)
+    mat = ps.materials
+    ar = zero
+    ag = zero
+    ab = zero
+    sp = _push(sf, si, 0, o, d, one, zero, 1, -1, False)
+    while sp > 0:
+        sp -= 1
+        ro = (sf[sp, 0], sf[sp, 1], sf[sp, 2])
+        rd = (sf[sp, 3], sf[sp, 4], sf[sp, 5])
+        w = sf[sp, 6]
+        tmin = sf[sp, 7]
+        depth = si[sp, 0]
+        t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook, stack, tbuf)
+        if obj < 0:
+            ar += w * ps.background[0]
+            ag += w * ps.background[1]
+            ab += w * ps.background[2]
+            continue
+        p, n_geo, err = surface_point(ps, obj, ro, rd, t, not fixed)
+        m = ps.obj_mat[obj]
+        n = facing_normal(n_geo, rd)
+        v = neg(rd)
+        ka = mat[m, M_KA]
+        lr, lg, lb = direct_light(ps, obj, p, err, n_geo, n, v, fixed, eps, textbook, stack, tbuf, counts)
+        ar += w * (ps.ambient[0] * ka * mat[m, 0] + lr)
+        ag += w * (ps.ambient[1] * ka * mat[m, 1] + lg)
+        ab += w * (ps.ambient[2] * ka * mat[m, 2] + lb)
+        if depth >= max_depth:
+            continue
+        child_tmin = eps if fixed else zero
+        kt = mat[m, M_KT]
+        if kt > zero:
+            td, _tir = refract(rd, n_geo, mat[m, M_IOR])
+            to = p if fixed else offset_ray_origin(p, err, n_geo, td)
+            counts[RAY_REFRACTED] += 1
+            sp = _push(sf, si, sp, to, td, w * kt, child_tmin, depth + 1, -1 if fixed else obj,
+                       dot(td, n_geo) < zero)
+        kr = mat[m, M_KR]
+        if kr > zero:
+            rdir = reflect(rd, n)
+            ro2 = p if fixed else offset_ray_origin(p, err, n_geo, rdir)
+            counts[RAY_REFLECTED] += 1
+            sp = _push(sf, si, sp, ro2, rdir, w * kr, child_tmin, depth + 1, -1 if fixed else obj,
+                       dot(rdir, n_geo) < zero)
+    return (ar, ag, ab)
+
+
+@njit(parallel=True, **KERNEL_OPTIONS)
+def render_kernel(ps: PackedScene, cam: np.ndarray, width: int, height: int, samples: int, max_depth: int,
+                  fixed: bool, eps: float, textbook: bool, image: np.ndarray, counts: np.ndarray,
+                  ray_f: np.ndarray, ray_i: np.ndarray, stacks: np.ndarray, tbufs: np.ndarray) -> None:
+    """Render into ``image`` (H, W, 3) and ``counts`` (H, N_RAY_KINDS) int64, parallel over rows.
+
+    Each pixel averages its ``samples × samples`` grid of sub-pixel centres ``((i + ½)/n, (j + ½)/n)``
+    inside the kernel, so memory is bounded by the image, not by the sample count. Per-row scratch (no
+    allocation in the kernel): ray stacks ``ray_f`` (H, max_depth + 2, 8) float and ``ray_i`` (H, ·, 3) int64,
+    BVH ``stacks`` (H, STACK_SIZE) int32 and ``tbufs`` (H, WIDTH) float (see :func:`scratch`)."""
+    half = lit(0.5, eps)
+    inv_ns = lit(1.0, eps) / lit(samples, eps)
+    inv_n2 = inv_ns * inv_ns
+    for py in prange(height):
+        sf = ray_f[py]
+        si = ray_i[py]
+        stack = stacks[py]
+        tbuf = tbufs[py]
+        crow = counts[py]
+        eye = (cam[0], cam[1], cam[2])
+        for px in range(width):
+            ar = lit(0.0, eps)
+            ag = lit(0.0, eps)
+            ab = lit(0.0, eps)
+            for j in range(samples):
+                fy = lit(py, eps) + (lit(j, eps) + half) * inv_ns
+                for i in range(samples):
+                    fx = lit(px, eps) + (lit(i, eps) + half) * inv_ns
+                    d = primary_direction(cam, width, height, fx, fy)
+                    crow[RAY_PRIMARY] += 1
+                    r, g, b = trace_ray(ps, eye, d, max_depth, fixed, eps, textbook, sf, si, stack, tbuf, crow)
+                    ar += r
+                    ag += g
+                    ab += b
+            image[py, px, 0] = ar * inv_n2
+            image[py, px, 1] = ag * inv_n2
+            image[py, px, 2] = ab * inv_n2
+
+
+def scratch(height: int, max_depth: int, dtype: type[np.floating]) -> tuple[np.ndarray, ...]:
+    """The per-row scratch arrays of :func:`render_kernel` (a few KB per row)."""
+    n_stack = max_depth + 2
+    return (np.empty((height, n_stack, 8), dtype), np.empty((height, n_stack, 3), np.int64),
+            np.empty((height, STACK_SIZE), np.int32), np.empty((height, WIDTH), dtype))
