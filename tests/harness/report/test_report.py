@@ -268,30 +268,31 @@ def test_rebuild_is_deterministic(results_dir: Path) -> None:
 
 
 def test_new_section_plugs_in(results_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The documented plug-in path: a module with name/title/context + a template; None = absent."""
+    """The documented plug-in path: a module with name/title/context + a template; None = absent. (Named
+    "demo": the real sweep section owns the template name ``section_sweep.html.j2``.)"""
     tdir = tmp_path / "templates"
     tdir.mkdir()
-    (tdir / "section_sweep.html.j2").write_text(
+    (tdir / "section_demo.html.j2").write_text(
         '{% import "macros.html.j2" as m %}'
-        '<p class="sweep">{{ fronts | length }} fronts {{ m.badge("pass") }} {{ fmt_seconds(0.25) }}</p>'
+        '<p class="demo">{{ fronts | length }} fronts {{ m.badge("pass") }} {{ fmt_seconds(0.25) }}</p>'
     )
-    (results_dir / "sweep.json").write_text(json.dumps({"fronts": [1, 2, 3]}))
+    (results_dir / "demo.json").write_text(json.dumps({"fronts": [1, 2, 3]}))
     raw = json.loads((results_dir / "results.json").read_text())
-    raw["sections"] = {"sweep": "sweep.json"}
+    raw["sections"] = {"demo": "demo.json"}
     (results_dir / "results.json").write_text(json.dumps(raw))
 
     def context(d: Path, results: dict) -> dict | None:
-        data = load_section_json(d, results, "sweep")
+        data = load_section_json(d, results, "demo")
         return None if data is None else {"fronts": data["fronts"]}
 
-    sweep = types.SimpleNamespace(name="sweep", title="Speed–accuracy", context=context)
+    demo = types.SimpleNamespace(name="demo", title="Demo section", context=context)
     absent = types.SimpleNamespace(name="stability", title="Stability", context=lambda d, r: None)
     monkeypatch.setattr(report, "EXTRA_TEMPLATE_DIRS", [tdir])
-    monkeypatch.setattr("harness.report.sections.SECTIONS", [*SECTIONS[:2], sweep, absent, *SECTIONS[2:]])
+    monkeypatch.setattr("harness.report.sections.SECTIONS", [*SECTIONS[:2], demo, absent, *SECTIONS[2:]])
     html = build_report(results_dir, strict=True).read_text()
-    assert '<p class="sweep">3 fronts <span class="badge s-pass">pass</span> 250 ms</p>' in html
-    assert html.index('id="sec-plots"') < html.index('id="sec-sweep"') < html.index('id="sec-scenes"')
-    assert 'href="#sec-sweep"' in html and "sec-stability" not in html
+    assert '<p class="demo">3 fronts <span class="badge s-pass">pass</span> 250 ms</p>' in html
+    assert html.index('id="sec-plots"') < html.index('id="sec-demo"') < html.index('id="sec-scenes"')
+    assert 'href="#sec-demo"' in html and "sec-stability" not in html
 
 
 def test_timing_is_grouped_by_host(tmp_path: Path) -> None:
