@@ -2,8 +2,16 @@
 
 The shading is the Python Whitted integrator ``rtbench_whitted`` (:mod:`harness.adapters.mitsuba_whitted`);
 the scene is written by :mod:`harness.converters.mitsuba_dict` as ``scene.xml`` (+ ``polygons_<material>.ply``) and
-rendered in a child process (:mod:`harness.adapters.mitsuba_runner`) with the variant chosen by
+rendered in this process's persistent Mitsuba worker process (:mod:`harness.adapters.mitsuba_runner`: Mitsuba
+is imported and its variant set once per process, not per render) with the variant chosen by
 :mod:`harness.mitsuba_variant` (``llvm_ad_rgb`` with a working libLLVM, else ``scalar_rgb``).
+
+Timing per render (seconds): ``startup_s`` = the worker's one-time start-up (interpreter + ``import mitsuba``
++ ``set_variant`` + plugin registration), reported on every render as the process's cost; ``wall_s`` = the
+job as the parent sees it (inputs written, scene load, render, image back): ``startup_s + load + render`` for
+the render that started the worker (``extra["worker"]["fresh"]``), ``load + render`` for every later one (a
+warm engine); ``compile_s`` = JIT compilation, only on the first render of a :meth:`render_many` batch (later
+ones reuse its kernels); ``render_s`` = ``mi.render`` minus ``compile_s``; ``load_s`` = ``mi.load_file``.
 
 Mapping (lecture term → Mitsuba 3)
 ==================================
@@ -19,11 +27,13 @@ sphere / plane / polygon        ``sphere`` / huge ``rectangle`` / ear-clipped ``
 material O_d, ka … ior          ``rtbench_lecture_material`` BSDF (parameter carrier, read per hit)
 I_a, background, lights         ``rtbench_whitted`` properties (no Mitsuba emitters)
 every lecture term, max_depth   ``rtbench_whitted`` (depth-first ray tree in one loop, any max_depth)
-secondary/shadow ray origin     hit point + 1e-4·(1 + max|p|) along the new ray (not ``spawn_ray``)
+secondary/shadow ray origin     hit point moved clear of its surface by a float32 error bound, along the new
+                                ray by at most 2× that bound, the rest along the normal (not ``spawn_ray``)
 ==============================  =================================================================================
 
-Known deviations: float32 arithmetic (relative error ~1e-6: > 100 dB PSNR against the reference tracer); planes
-are finite rectangles of 1e4 × the scene extent.
+Known deviations: float32 arithmetic (relative error ~1e-6: > 130 dB PSNR against the reference tracer on
+every canonical scene at 320×240, so it is declared with no lecture terms); planes are finite rectangles of
+1e4 × the scene extent.
 """
 
 from __future__ import annotations
@@ -35,7 +45,7 @@ from harness.adapters.base import (
     RenderOutput,
     RenderSettings,
 )
-from harness.adapters.mitsuba_runner import engine_info, run_job
+from harness.adapters.mitsuba_runner import engine_info, run_job, worker_extra
 from harness.converters.mitsuba_dict import ENGINE_LECTURE, lecture_scene
 from harness.images import box_downsample
 from harness.scene import Scene
@@ -56,21 +66,35 @@ class MitsubaLectureAdapter:
         return Conversion(ms.engine_inputs(), ms.deviations)
 
     def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        return self.render_many(scene, settings, 1)[0]
+
+    def render_many(self, scene: Scene, settings: RenderSettings, n: int) -> list[RenderOutput]:
+        """``n`` renders of ``scene`` in this process's persistent Mitsuba worker (one scene load each).
+
+        Only the first carries ``compile_s`` (the later ones reuse its kernels: they are warm); every one
+        carries the worker's ``startup_s`` (see :mod:`harness.adapters.mitsuba_runner` for the timing rules).
+        """
         ms = lecture_scene(scene, settings)
         inputs = ms.engine_inputs()
-        result = run_job(inputs, "lecture", [{"seed": settings.seed, "spp": 1}], settings.threads,
-                         settings.timeout_s)
-        image = box_downsample(result.images[0], ms.samples).astype("float32")
-        r = result.report["renders"][0]
-        timing = {"render_s": r["render_s"], "compile_s": r["compile_s"], "wall_s": result.wall_s,
-                  "startup_s": result.report["startup_s"]}
-        choice = result.variant
-        info = engine_info(self.name, choice)
-        extra = {"variant": result.report["variant"], "llvm_path": choice.llvm_path if choice else None,
-                 "variant_reason": choice.reason if choice else "", "kernels": r["kernels"],
-                 "kernel_cache_hits": r["cache_hits"], "film": [ms.width * ms.samples, ms.height * ms.samples]}
-        return RenderOutput(image=image, timing=timing, engine=info, deviations=ms.deviations,
-                            engine_inputs=inputs, log=result.log, extra=extra)
+        outs = []
+        for k in range(max(1, n)):
+            result = run_job(inputs, "lecture", [{"seed": settings.seed, "spp": 1}], settings.threads,
+                             settings.timeout_s)
+            image = box_downsample(result.images[0], ms.samples).astype("float32")
+            rep = result.report
+            r = rep["renders"][0]
+            timing = {"render_s": r["render_s"], "wall_s": result.wall_s, "startup_s": rep["startup_s"],
+                      "load_s": rep["load_s"]}
+            if k == 0:
+                timing["compile_s"] = r["compile_s"]
+            choice = result.variant
+            extra = {"variant": rep["variant"], "llvm_path": choice.llvm_path if choice else None,
+                     "variant_reason": choice.reason if choice else "", "kernels": r["kernels"],
+                     "kernel_cache_hits": r["cache_hits"], "film": [ms.width * ms.samples, ms.height * ms.samples],
+                     "worker": worker_extra(rep)}
+            outs.append(RenderOutput(image=image, timing=timing, engine=engine_info(self.name, choice),
+                                     deviations=ms.deviations, engine_inputs=inputs, log=result.log, extra=extra))
+        return outs
 
     def quality_knobs(self) -> list[QualityKnob]:
         return [

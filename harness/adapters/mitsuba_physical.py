@@ -10,7 +10,8 @@ Mapping (lecture term → Mitsuba 3)
 lecture                         Mitsuba 3
 ==============================  =================================================================================
 Whitted, max_depth              ``path`` integrator, ``max_depth = max_depth + 1``
-point light I_p                 ``point`` emitter, ``intensity = I_p`` (physical 1/d², no f_att)
+point light I_p                 ``point`` emitter, ``intensity = I_p·π·d_ref²``, d_ref = |light − look_at|
+                                (physical 1/d², no f_att; see ``point-light-falloff``)
 kd O_d (Lambert)                ``diffuse`` (kd O_d / π)
 ks (N·H)^n                      ``roughplastic``, Beckmann alpha = sqrt(2/(n+2))
 kr (mirror, kr ≥ kd)            ``conductor`` ``material="none"``, specular_reflectance kr
@@ -27,6 +28,11 @@ of one half, E[(A − B)²] = 2σ²_h, so ``sigma_half = rmse(A − B)/√2`` es
 ``sigma = rmse(A − B)/2`` the noise (standard deviation per pixel and channel, RMS over the image) of the
 returned image. For spp = 1 the two renders have 1 spp each, the image is A and ``sigma = sigma_half``.
 Noise ∝ 1/√spp: it falls by ~2× for 4× the spp.
+
+Timing: as lecture mode (:mod:`harness.adapters.mitsuba_lecture`, :mod:`harness.adapters.mitsuba_runner`):
+this process's persistent Mitsuba worker; ``startup_s`` its one-time start-up on every render, ``wall_s``
+includes it only for the render that started the worker; both halves are one job (one scene load), so
+``render_s`` and ``compile_s`` are sums over the two halves, ``compile_s`` only on a batch's first render.
 """
 
 from __future__ import annotations
@@ -42,7 +48,7 @@ from harness.adapters.base import (
     RenderOutput,
     RenderSettings,
 )
-from harness.adapters.mitsuba_runner import engine_info, run_job
+from harness.adapters.mitsuba_runner import engine_info, run_job, worker_extra
 from harness.converters.mitsuba_dict import DEFAULT_SPP, ENGINE_PHYSICAL, physical_scene
 from harness.scene import Scene
 
@@ -75,32 +81,43 @@ class MitsubaPhysicalAdapter:
         return Conversion(ms.engine_inputs(), ms.deviations)
 
     def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        return self.render_many(scene, settings, 1)[0]
+
+    def render_many(self, scene: Scene, settings: RenderSettings, n: int) -> list[RenderOutput]:
+        """``n`` renders (each = two seed halves, one scene load) in this process's persistent Mitsuba worker.
+
+        Only the first carries ``compile_s``; every one carries the worker's ``startup_s`` (see
+        :mod:`harness.adapters.mitsuba_runner`). Every repeat uses the same seeds, as ``render()`` would.
+        """
         ms = physical_scene(scene, settings)
         inputs = ms.engine_inputs()
         spp = ms.spp
-        if spp <= 1:
-            halves = [1, 1]
-        else:
-            halves = [spp // 2, spp - spp // 2]
+        halves = [1, 1] if spp <= 1 else [spp // 2, spp - spp // 2]
         renders = [{"seed": settings.seed, "spp": halves[0]}, {"seed": settings.seed + 1, "spp": halves[1]}]
-        result = run_job(inputs, "physical", renders, settings.threads, settings.timeout_s)
-        a, b = result.images
-        if spp <= 1:
-            image = a
-        else:
-            image = ((a.astype(np.float64) * halves[0] + b.astype(np.float64) * halves[1]) / spp)
-        noise = noise_from_halves(a, b, halves[0], halves[1])
-        rs = result.report["renders"]
-        timing = {"render_s": sum(r["render_s"] for r in rs if r) if spp > 1 else rs[0]["render_s"],
-                  "compile_s": sum(r["compile_s"] for r in rs), "wall_s": result.wall_s,
-                  "startup_s": result.report["startup_s"]}
-        choice = result.variant
-        extra = {"noise": noise, "spp": spp, "variant": result.report["variant"],
-                 "llvm_path": choice.llvm_path if choice else None, "seeds": [r["seed"] for r in renders],
-                 "kernels": sum(r["kernels"] for r in rs), "kernel_cache_hits": sum(r["cache_hits"] for r in rs)}
-        return RenderOutput(image=np.asarray(image, dtype=np.float32), timing=timing,
-                            engine=engine_info(self.name, choice), deviations=ms.deviations,
-                            engine_inputs=inputs, log=result.log, extra=extra)
+        outs = []
+        for k in range(max(1, n)):
+            result = run_job(inputs, "physical", renders, settings.threads, settings.timeout_s)
+            a, b = result.images
+            if spp <= 1:
+                image = a
+            else:
+                image = (a.astype(np.float64) * halves[0] + b.astype(np.float64) * halves[1]) / spp
+            noise = noise_from_halves(a, b, halves[0], halves[1])
+            rep = result.report
+            rs = rep["renders"]
+            timing = {"render_s": sum(r["render_s"] for r in rs) if spp > 1 else rs[0]["render_s"],
+                      "wall_s": result.wall_s, "startup_s": rep["startup_s"], "load_s": rep["load_s"]}
+            if k == 0:
+                timing["compile_s"] = sum(r["compile_s"] for r in rs)
+            choice = result.variant
+            extra = {"noise": noise, "spp": spp, "variant": rep["variant"],
+                     "llvm_path": choice.llvm_path if choice else None, "seeds": [r["seed"] for r in renders],
+                     "kernels": sum(r["kernels"] for r in rs), "kernel_cache_hits": sum(r["cache_hits"] for r in rs),
+                     "worker": worker_extra(rep)}
+            outs.append(RenderOutput(image=np.asarray(image, dtype=np.float32), timing=timing,
+                                     engine=engine_info(self.name, choice), deviations=ms.deviations,
+                                     engine_inputs=inputs, log=result.log, extra=extra))
+        return outs
 
     def quality_knobs(self) -> list[QualityKnob]:
         return [

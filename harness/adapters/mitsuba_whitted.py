@@ -35,8 +35,13 @@ The ray tree is evaluated depth-first with an explicit stack of ``max_depth + 2`
 indexed by select chains in JIT variants, a Python list in scalar variants) inside one loop, so any
 ``max_depth`` compiles to one loop body (no 2^L unrolling). Every
 I_r/I_t contribution is accumulated as (product of kr/kt weights) × local shading, which equals the recursive
-sum. New rays start at the hit point moved ``eps = RAY_EPS·(1 + max|p|)`` *along the new ray* (Mitsuba's
-``spawn_ray`` offsets along the normal, which shifts grazing refracted rays visibly).
+sum. New rays (secondary and shadow) start at the hit point ``p = o + t·d`` pushed along the geometric normal
+to the side the new ray leaves towards, by ``δ = OFFSET_REL·(‖p‖∞ + ‖o‖∞ + t)`` (a float32 error bound of
+``p``, pbrt's ``OffsetRayOrigin`` idea; the reference tracer does the same in float64). Not along the new ray:
+an offset along the ray of a fixed 1e-4·(1 + ‖p‖∞) jumped over surfaces closer than that along the ray — at a
+wall's foot a shadow ray started beyond the wall and the light leaked through it (the ``attenuation`` and
+``facing-mirrors`` scenes at 320×240). Not Mitsuba's ``spawn_ray``: its offset (~1e-4·(1 + ‖p‖∞) along the
+normal) visibly shifts grazing refracted rays.
 """
 
 from __future__ import annotations
@@ -49,8 +54,11 @@ import mitsuba as mi
 INTEGRATOR_NAME = "rtbench_whitted"
 BSDF_NAME = "rtbench_lecture_material"
 
-#: Relative origin offset of secondary and shadow rays (along the new ray), × (1 + max|p|).
-RAY_EPS = 1e-4
+#: Clearance of secondary and shadow ray origins from the surface they leave, × (‖p‖∞ + ‖o‖∞ + t): 16 float32
+#: ulps (2⁻²⁴ each) of the magnitudes that make up ``p = o + t·d``.
+OFFSET_REL = 16 * 2.0**-24
+#: At most this × the clearance is travelled along the new ray; the rest (grazing rays) along the normal.
+ALONG_MAX = 2.0
 
 _MATERIAL_KEYS = ("ka", "kd", "ks", "n", "kr", "kt", "ior")
 
@@ -145,17 +153,29 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             return si.bsdf().eval_attribute_1(name, si, hit)
         return si.bsdf().eval_attribute_1(name, si, hit) if hit else mi.Float(0.0)
 
-    def _eps(self, p: mi.Point3f) -> mi.Float:
-        return RAY_EPS * (1.0 + dr.max(dr.abs(p)))
+    @staticmethod
+    def _delta(p: mi.Point3f, o: mi.Point3f, t: mi.Float) -> mi.Float:
+        """The error bound of the hit point ``p = o + t·d`` (see the module docstring)."""
+        return OFFSET_REL * (dr.max(dr.abs(p)) + dr.max(dr.abs(o)) + t)
+
+    @staticmethod
+    def _spawn(p: mi.Point3f, ng: mi.Normal3f, delta: mi.Float, w: mi.Vector3f) -> mi.Point3f:
+        """The origin of a new ray of unit direction ``w`` from ``p``: ``delta`` clear of the surface (unit
+        geometric normal ``ng``) on the side ``w`` leaves to. Along ``w`` (the ray's line stays exact) by at
+        most ``ALONG_MAX·delta``; what that leaves of the clearance (grazing ``w``) along the normal."""
+        c = dr.abs(dr.dot(w, ng))
+        t_along = delta * dr.minimum(ALONG_MAX, 1.0 / dr.maximum(c, 1e-30))
+        rest = dr.maximum(delta - t_along * c, 0.0)
+        return p + w * t_along + ng * dr.select(dr.dot(w, ng) >= 0.0, rest, -rest)
 
     @dr.syntax
-    def _transmission(self, scene: mi.Scene, p: mi.Point3f, ldir: mi.Vector3f, dist: mi.Float,
-                      active: mi.Bool) -> mi.Float:
-        """S_i: the product of kt over the surface crossings between ``p`` and the light."""
+    def _transmission(self, scene: mi.Scene, p: mi.Point3f, ng: mi.Normal3f, delta: mi.Float,
+                      light: mi.Point3f, ldir: mi.Vector3f, active: mi.Bool) -> mi.Float:
+        """S_i: the product of kt over the surface crossings between ``p`` and the light (straight segment
+        along ``ldir``; after each crossing the search restarts just beyond that surface)."""
         trans = mi.Float(1.0)
-        eps = self._eps(p)
-        o = mi.Point3f(p + ldir * eps)
-        remaining = mi.Float(dist - eps)
+        o = self._spawn(p, ng, delta, ldir)
+        remaining = dr.dot(light - o, ldir) * (1.0 - 1e-6)
         searching = mi.Bool(active)
         while searching:
             si = scene.ray_intersect(mi.Ray3f(mi.Ray3f(o, ldir), remaining), searching)  # (o, d, maxt)
@@ -163,26 +183,29 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             kt = self._attr1(si, "kt", hit)
             trans = dr.select(hit, trans * kt, trans)
             p_hit = o + ldir * si.t
-            eps_hit = self._eps(p_hit)
-            o = dr.select(hit, p_hit + ldir * eps_hit, o)
-            remaining = dr.select(hit, remaining - si.t - eps_hit, remaining)
+            o_next = self._spawn(p_hit, mi.Normal3f(si.n), self._delta(p_hit, o, si.t), ldir)
+            o = dr.select(hit, o_next, o)
+            remaining = dr.select(hit, dr.dot(light - o, ldir) * (1.0 - 1e-6), remaining)
             searching = hit & (trans > 0.0) & (remaining > 0.0)
         return dr.select(active, trans, 0.0)
 
-    def _local(self, scene: mi.Scene, p: mi.Point3f, d: mi.Vector3f, nrm: mi.Normal3f,
-               color: mi.Color3f, ka_kd_ks: mi.Color3f, n_kr_kt: mi.Color3f, hit: mi.Bool) -> mi.Color3f:
-        """Ambient + Σ lights of the lecture model at a hit (N already faces the ray)."""
+    def _local(self, scene: mi.Scene, p: mi.Point3f, d: mi.Vector3f, nrm: mi.Normal3f, ng: mi.Normal3f,
+               delta: mi.Float, color: mi.Color3f, ka_kd_ks: mi.Color3f, n_kr_kt: mi.Color3f,
+               hit: mi.Bool) -> mi.Color3f:
+        """Ambient + Σ lights of the lecture model at a hit (N already faces the ray; ``ng``, ``delta``: the
+        geometric normal and the error bound for spawning the shadow rays)."""
         ka, kd, ks = ka_kd_ks.x, ka_kd_ks.y, ka_kd_ks.z
         shininess = n_kr_kt.x
         result = self.ambient * ka * color
         view = -d
         for pos, inten, att in self.lights:
-            lvec = mi.Point3f(*pos) - p
+            light = mi.Point3f(*pos)
+            lvec = light - p
             dist = dr.norm(lvec)
             ldir = lvec / dist
             n_dot_l = dr.dot(nrm, ldir)
             lit = hit & (n_dot_l > 0.0)
-            s = self._transmission(scene, p, ldir, dist, lit)
+            s = self._transmission(scene, p, ng, delta, light, ldir, lit)
             c1, c2, c3 = att
             f_att = dr.minimum(1.0, 1.0 / (c1 + c2 * dist + c3 * dist * dist))
             h = dr.normalize(ldir + view)
@@ -225,12 +248,12 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             ng = mi.Normal3f(si.n)
             entering = dr.dot(d, ng) < 0.0
             nrm = dr.select(entering, ng, -ng)
-            local = self._local(scene, p, d, nrm, color, ka_kd_ks, n_kr_kt, hit)
+            delta = self._delta(p, o, si.t)
+            local = self._local(scene, p, d, nrm, ng, delta, color, ka_kd_ks, n_kr_kt, hit)
             radiance = radiance + w * dr.select(hit, local, self.background)
 
             kr, kt = n_kr_kt.y, n_kr_kt.z
             can_branch = hit & (g < max_depth)
-            eps = self._eps(p)
             cos_i = -dr.dot(d, nrm)
             refl = dr.normalize(d + 2.0 * cos_i * nrm)
             # transmitted ray (Snell); on TIR the mirror ray of weight 1 replaces both kr·I_r and kt·I_t
@@ -244,12 +267,12 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             push_t = can_branch & (kt > 0.0)
             push_r = can_branch & (kr > 0.0) & no_tir
             # Unconditional writes, conditional pushes: the slot at ``top`` is free either way.
-            st_o = _write(st_o, top, p + trans_dir * eps, jit)
+            st_o = _write(st_o, top, self._spawn(p, ng, delta, trans_dir), jit)
             st_d = _write(st_d, top, trans_dir, jit)
             st_w = _write(st_w, top, trans_w, jit)
             st_g = _write(st_g, top, g + 1, jit)
             top = dr.select(push_t, top + 1, top)
-            st_o = _write(st_o, top, p + refl * eps, jit)
+            st_o = _write(st_o, top, self._spawn(p, ng, delta, refl), jit)
             st_d = _write(st_d, top, refl, jit)
             st_w = _write(st_w, top, w * kr, jit)
             st_g = _write(st_g, top, g + 1, jit)

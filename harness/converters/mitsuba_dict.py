@@ -291,12 +291,16 @@ def lecture_scene(scene: Scene, settings: RenderSettings) -> MitsubaScene:
     shapes, files, devs = _geometry(scene, refs)
     root.add(*shapes)
     devs = [Deviation(d.feature, ENGINE_LECTURE, d.why, d.expected_effect, d.terms) for d in devs]
+    # float32 is a note, not an excuse (terms=()): every canonical scene agrees with the float64 reference to
+    # > 130 dB at 320×240 (the reference's own float32 mode differs from float64 by the same order), so no
+    # scene needs a "float32-precision" deviation naming lecture terms. Declare one (with the terms whose
+    # pixels flip) only for a scene where float32 is shown to matter.
     devs.append(Deviation(
         feature="float32", engine=ENGINE_LECTURE,
         why="Mitsuba's llvm/scalar rgb variants trace and shade in float32 (the reference tracer uses float64)",
-        expected_effect="relative errors ~1e-6 (PSNR > 100 dB); a pixel centre within ~1e-6 of a silhouette, "
-                        "shadow or terminator edge can flip",
-        terms=("geometry", "shadow")))
+        expected_effect="relative errors ~1e-6: > 130 dB PSNR on every canonical scene at 320×240; excuses no "
+                        "failing term",
+        terms=()))
     return MitsubaScene(root, files, devs, "lecture", depth, samples=samples, width=cam.width,
                         height=cam.height)
 
@@ -374,12 +378,15 @@ def physical_scene(scene: Scene, settings: RenderSettings, spp: int | None = Non
                      rgb("intensity", tuple(c * scale for c in li.intensity)),
                      comment=f"light[{k}]: I_p × π·d_ref² = I_p × {scale:.6g} (d_ref = |light − look_at|)"))
     if scene.lights:
-        devs.append(Deviation("point-light-falloff", E, "a physical point light of radiant intensity I_p falls "
+        devs.append(Deviation("point-light-falloff", E, "a physical point light of radiant intensity I falls "
                               "off as 1/d² and the diffuse BRDF is kd·O_d/π; the lecture model has f_att and "
-                              "no 1/π; the emitter is scaled by π·d_ref² (d_ref = |light − look_at|) so both "
-                              "agree at the look-at distance",
-                              "diffuse and specular terms scaled by (d_ref/d)²/f_att: brighter nearer the light, "
-                              "darker further from it",
+                              "no 1/π; the emitter is scaled to I = I_p·π·d_ref² (d_ref = |light − look_at|, "
+                              "per light) so that the diffuse terms agree at distance d_ref from the light "
+                              "when f_att = 1 there",
+                              "direct diffuse light × (d_ref/d)²/f_att(d) relative to the lecture model: "
+                              "brighter nearer the light than d_ref, darker further away, and 1/f_att brighter "
+                              "where the scene attenuates (f_att < 1); the highlight differs anyway "
+                              "(microfacet coating)",
                               ("diffuse", "specular", "attenuation")))
     if any(scene.ambient):
         devs.append(Deviation("ambient", E, "the ambient term I_a ka O_d has no physical counterpart",

@@ -10,7 +10,7 @@ import pytest
 
 from harness.adapters.base import RenderError, RenderSettings
 from harness.adapters.mitsuba_lecture import MitsubaLectureAdapter
-from harness.adapters.mitsuba_runner import run_job
+from harness.adapters.mitsuba_runner import get_worker, run_job
 from harness.converters.mitsuba_dict import lecture_scene
 from harness.metrics import psnr
 from harness.scene import Scene, load_scene, scene_from_dict
@@ -111,6 +111,8 @@ def test_deviations_listed(adapter: MitsubaLectureAdapter) -> None:
     conv = adapter.convert(load_scene(SCENES / "hard-shadows.toml"), RenderSettings())
     features = {d.feature for d in conv.deviations}
     assert {"float32", "finite-plane"} <= features
+    # float32 excuses nothing: every canonical scene agrees to > 130 dB (a deviation naming terms would hide bugs)
+    assert next(d for d in conv.deviations if d.feature == "float32").terms == ()
     assert all(d.engine == "mitsuba" and d.why and d.expected_effect for d in conv.deviations)
 
 
@@ -125,3 +127,70 @@ def test_quality_knobs() -> None:
     knobs = {k.name: k for k in MitsubaLectureAdapter().quality_knobs()}
     assert knobs["samples"].values == (1, 2, 4)
     assert "max_depth" in knobs
+
+
+# A wall standing on the edge of a floor, the light behind the wall: floor points within ~1e-4 of the wall's
+# foot are in its shadow. The former origin offset (1e-4·(1 + max|p|) *along* the shadow ray) started those
+# shadow rays beyond the wall, so light leaked through it (attenuation 72 dB and facing-mirrors 56 dB at
+# 320×240). Pixels (136, 77) and (183, 77) of the canonical attenuation scene hit the floor 5e-5 from a wall; this
+# test renders the whole scene (Mitsuba ~0.3 s) and checks those pixels.
+def test_no_light_leak_at_a_walls_foot(adapter: MitsubaLectureAdapter) -> None:
+    scene = load_scene(SCENES / "attenuation.toml")
+    assert (scene.camera.width, scene.camera.height) == (320, 240)
+    out = adapter.render(scene, RenderSettings())  # full size: the leak needs these exact pixel centres
+    ref = reference_image(scene)
+    assert abs(float(out.image[77, 136, 0]) - float(ref[77, 136, 0])) < 1e-5, "light leaks through the wall"
+    assert abs(float(out.image[77, 183, 0]) - float(ref[77, 183, 0])) < 1e-5
+    assert psnr(ref, out.image) >= 120.0
+
+
+def test_render_many_one_worker_cold_then_warm(adapter: MitsubaLectureAdapter) -> None:
+    scene = load_scene(SCENES / "hard-shadows.toml").with_camera(width=24, height=18)
+    outs = adapter.render_many(scene, RenderSettings(), 3)
+    assert len(outs) == 3
+    assert "compile_s" in outs[0].timing and all("compile_s" not in o.timing for o in outs[1:])
+    pids = {o.extra["worker"]["pid"] for o in outs}
+    assert len(pids) == 1, "all repeats in one worker process"
+    startup = {o.timing["startup_s"] for o in outs}
+    assert len(startup) == 1 and startup.pop() > 0  # the process's one-time cost, on every record
+    for o in outs[1:]:
+        assert not o.extra["worker"]["fresh"]
+        assert o.timing["wall_s"] < o.timing["startup_s"]  # a warm render does not pay the start-up again
+        assert np.array_equal(o.image, outs[0].image)
+    # the next scene reuses the same worker (Mitsuba imported once per process)
+    other = adapter.render(load_scene(SCENES / "polygons.toml").with_camera(width=24, height=18), RenderSettings())
+    assert other.extra["worker"]["pid"] in pids and not other.extra["worker"]["fresh"]
+
+
+def test_dead_worker_is_restarted(adapter: MitsubaLectureAdapter) -> None:
+    import os
+    import signal
+
+    scene = scene_from_dict(ASYM).with_camera(width=16, height=12)
+    first = adapter.render(scene, RenderSettings())
+    os.kill(first.extra["worker"]["pid"], signal.SIGKILL)
+    from harness.mitsuba_variant import choose_variant
+
+    worker = get_worker(choose_variant())
+    assert worker.proc is not None
+    worker.proc.wait(timeout=30)  # dead before the next job: it must start a new worker, not fail
+    again = adapter.render(scene, RenderSettings())
+    assert again.extra["worker"]["fresh"] and again.extra["worker"]["pid"] != first.extra["worker"]["pid"]
+    assert again.timing["wall_s"] >= again.timing["startup_s"]  # this render paid the start-up
+    assert np.array_equal(again.image, first.image)
+
+
+def test_worker_abort_and_timeout_are_render_errors(adapter: MitsubaLectureAdapter) -> None:
+    from harness.mitsuba_variant import choose_variant
+
+    worker = get_worker(choose_variant())
+    worker.ensure(120)
+    pid = worker.pid
+    with pytest.raises(RenderError) as info:
+        worker.request({"op": "abort"}, 60)
+    assert "abort requested" in info.value.log and not info.value.timed_out
+    worker.ensure(120)
+    with pytest.raises(RenderError) as info:
+        worker.request({"op": "sleep", "seconds": 60}, 0.5)
+    assert info.value.timed_out and not worker.alive()
+    assert worker.ensure(120) and worker.pid not in (pid, None)

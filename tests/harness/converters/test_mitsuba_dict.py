@@ -46,3 +46,24 @@ def test_physical_mapping() -> None:
     features = {d.feature for d in ms.deviations}
     assert "path-tracing" in features and "point-light-falloff" in features
     assert physical_scene(load_scene(scenes / "whitted-1980.toml"), RenderSettings(spp=16)).spp == 16
+
+
+def test_point_light_scaled_by_pi_d_ref_squared() -> None:
+    """Physical emitters are I_p·π·d_ref² (d_ref = |light − look_at|): diffuse agrees with lecture at d_ref."""
+    import math
+    import re
+    from pathlib import Path
+
+    from harness.scene import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[3] / "scenes" / "hard-shadows.toml")
+    ms = physical_scene(scene, RenderSettings())
+    values = re.findall(r'<rgb name="intensity" value="([^"]+)"/>', ms.xml())
+    assert len(values) == len(scene.lights)
+    for li, text in zip(scene.lights, values, strict=True):
+        d2 = sum((a - b) ** 2 for a, b in zip(li.position, scene.camera.look_at, strict=True))
+        got = [float(x) for x in text.split(",")]
+        assert all(
+            abs(g - c * math.pi * d2) <= 1e-9 * c * math.pi * d2 for g, c in zip(got, li.intensity, strict=True))
+    dev = next(d for d in ms.deviations if d.feature == "point-light-falloff")
+    assert "π·d_ref²" in dev.why and "f_att" in dev.expected_effect
