@@ -7,7 +7,8 @@ Input is the canonical scene dict (``harness.scene.Scene.to_dict()``: tables ``s
 
 N faces the incoming ray; N·L ≤ 0 adds nothing; (N·H)^n with N·H clamped at 0; f_att = min(1, 1/(c1+c2 d+c3 d²));
 S_i = Π kt over the crossings of the straight segment to the light (opaque → 0); Snell with ior, entering by the
-geometric normal; total internal reflection → the mirror direction weighted by kt; misses return the background;
+geometric normal; total internal reflection (kt > 0, no Snell solution) → ONE mirror ray of weight 1 replaces
+kr·I_r + kt·I_t at that hit (POV-Ray 3.7); misses return the background;
 max_depth counts ray generations (primary = 1).
 
 Rendering
@@ -28,8 +29,9 @@ bvh_threshold=8) -> TraceResult``
 
 ``compile_kernels(precision="float64", *, batch=False) -> float``
     Compile (numba ``cache=True``: the first process compiles and writes the on-disk cache, later ones load it)
-    the render kernel, and with ``batch`` also the batch kernels; returns the seconds spent, 0.0 if this process
-    already did. ``render`` calls it and reports the time as ``compile_s``, never inside ``render_s``.
+    the render kernel of that precision only, and with ``batch`` also the batch kernels and the BVH builders;
+    returns the seconds spent, 0.0 if this process already did. ``render`` calls it (and loads the BVH builders
+    when the scene needs a BVH) and reports the time as ``compile_s``, never inside ``render_s``.
 
 ``pack_scene(scene: dict, precision="float64", accel="auto", bvh_threshold=8) -> PackedScene``
     The scene as flat arrays (+ BVH); reusable for the batch kernels.

@@ -74,24 +74,43 @@ def _threads(threads: int | None) -> Iterator[int]:
 
 def compile_kernels(precision: str = "float64", *, batch: bool = False) -> float:
     """JIT-compile (or load from numba's on-disk cache) the render kernel for ``precision``; with ``batch``
-    also the batch kernels of :mod:`reference_tracer.batch`. Returns the seconds spent (0.0 when this process
+    also the batch kernels of :mod:`reference_tracer.batch` and the BVH builders (which :func:`render` otherwise
+    loads on first need, counted in its ``compile_s``). Returns the seconds spent (0.0 when this process
     has already done it), so that compile time is reported apart from render time."""
     key = f"{precision}:{'batch' if batch else 'render'}"
     if key in _compiled:
         return 0.0
     t0 = time.perf_counter()
     if f"{precision}:render" not in _compiled:
-        scene = _warmup_scene()
-        for accel in ("none", "bvh"):
-            _render(scene, precision=precision, quadratic="robust", offset="scale-aware", fixed_epsilon=1e-4,
-                    samples=1, max_depth=None, accel=accel)
+        # One call loads the one render kernel of this precision (a BVH scene has the same argument types).
+        # The BVH builders are loaded only when a scene needs them (:func:`_compile_bvh`): process start-up of
+        # a small scene pays for nothing else.
+        _render(_warmup_scene(), precision=precision, quadratic="robust", offset="scale-aware",
+                fixed_epsilon=1e-4, samples=1, max_depth=None, accel="none")
         _compiled[f"{precision}:render"] = time.perf_counter() - t0
     if batch:
         from reference_tracer import batch as b
 
+        _compile_bvh()
         b.warm_up(precision)
         _compiled[key] = time.perf_counter() - t0
     return time.perf_counter() - t0
+
+
+def _compile_bvh() -> float:
+    """Load (or compile) the BVH builders (float64, shared by both precisions); seconds spent, 0.0 if done."""
+    if "bvh" in _compiled:
+        return 0.0
+    t0 = time.perf_counter()
+    pack_scene(_warmup_scene(), "float64", accel="bvh")
+    _compiled["bvh"] = time.perf_counter() - t0
+    return _compiled["bvh"]
+
+
+def _needs_bvh(scene: Mapping[str, Any], accel: str, bvh_threshold: int) -> bool:
+    """Whether :func:`~.pack.pack_scene` will build a BVH for ``scene`` (same rule)."""
+    n = sum(1 for o in scene.get("object", []) if o.get("type") in ("sphere", "polygon"))
+    return n > 0 and (accel == "bvh" or (accel == "auto" and n > bvh_threshold))
 
 
 def _render(scene: Mapping[str, Any], *, precision: str, quadratic: str, offset: str, fixed_epsilon: float,
@@ -141,6 +160,8 @@ def render(scene: Mapping[str, Any], *, precision: str = "float64", quadratic: s
     """
     with _threads(threads) as n_threads:
         compile_s = compile_kernels(precision)
+        if _needs_bvh(scene, accel, bvh_threshold):
+            compile_s += _compile_bvh()
         result = _render(scene, precision=precision, quadratic=quadratic, offset=offset,
                          fixed_epsilon=fixed_epsilon, samples=samples, max_depth=max_depth, accel=accel,
                          bvh_threshold=bvh_threshold)

@@ -2,7 +2,17 @@
 
 Rays are AoS ``(N, 3)`` C-contiguous arrays (``origins``, ``dirs``) of float32 or float64; every other float
 argument is cast to their dtype, so a float32 batch runs in float32 throughout. Per-ray scalar code in
-``prange``; no allocation inside the kernels (traversal stacks per chunk of :data:`CHUNK` rays come from the wrappers).
+``prange`` (chunks of :data:`CHUNK` rays); no allocation inside the kernels (the BVH traversal stacks live on the
+machine stack, :mod:`.stackmem`).
+
+Vectorisation (the single-primitive kernels): the wrappers pass the rays as *flat* ``(3N,)`` views and the
+kernels index them as ``a[3i + k]`` with an **unsigned** ``3i`` whose constants are written inside the
+``prange`` body (hoisted outside it they become run-time parameters of numba's parfor function, and the stride
+is unknown again). Indexing the ``(N, 3)`` array directly makes the
+row stride a run-time value, and LLVM then versions the vector loop on "stride == 1", which a C-contiguous
+``(N, 3)`` array never satisfies: only the scalar fallback ran (0.1 of the copy bound). A signed flat index still
+carries numba's negative-index wrap-around select, which turns the loads into gathers. With both removed the
+loop becomes an interleaved (stride-3) vector loop: ~5–6× faster, bit-identical results.
 """
 
 from __future__ import annotations
@@ -13,7 +23,6 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
-from reference_tracer.bvh import STACK_SIZE, WIDTH
 from reference_tracer.geometry import ray_triangle_t
 from reference_tracer.pack import PackedScene, pack_scene
 from reference_tracer.precision import KERNEL_OPTIONS, dtype_of, lit
@@ -37,7 +46,7 @@ def _sphere_kernel(origins: np.ndarray, dirs: np.ndarray, center: np.ndarray, ra
                    out_t: np.ndarray, textbook: bool) -> None:
     """The arithmetic of :func:`~.geometry.ray_sphere_t` / ``ray_sphere_t_textbook`` (same operations in the
     same order, so bit-identical results), written with selects instead of branches so that LLVM vectorises
-    the loop."""
+    the loop. ``origins``/``dirs`` are the flat ``(3N,)`` views of the ``(N, 3)`` rays (see the module doc)."""
     cx = center[0]
     cy = center[1]
     cz = center[2]
@@ -46,15 +55,16 @@ def _sphere_kernel(origins: np.ndarray, dirs: np.ndarray, center: np.ndarray, ra
     two = lit(2.0, radius)
     four = lit(4.0, radius)
     inf = lit(np.inf, radius)
-    n = origins.shape[0]
+    n = out_t.shape[0]
     if textbook:
         for i in prange(n):
-            fx = origins[i, 0] - cx
-            fy = origins[i, 1] - cy
-            fz = origins[i, 2] - cz
-            dx = dirs[i, 0]
-            dy = dirs[i, 1]
-            dz = dirs[i, 2]
+            j = np.uint64(i) * np.uint64(3)
+            fx = origins[j] - cx
+            fy = origins[j + np.uint64(1)] - cy
+            fz = origins[j + np.uint64(2)] - cz
+            dx = dirs[j]
+            dy = dirs[j + np.uint64(1)]
+            dz = dirs[j + np.uint64(2)]
             aa = dx * dx + dy * dy + dz * dz
             bb = two * (fx * dx + fy * dy + fz * dz)
             cc = (fx * fx + fy * fy + fz * fz) - rr
@@ -67,12 +77,13 @@ def _sphere_kernel(origins: np.ndarray, dirs: np.ndarray, center: np.ndarray, ra
             out_t[i] = t if disc >= zero else inf
     else:
         for i in prange(n):
-            fx = origins[i, 0] - cx
-            fy = origins[i, 1] - cy
-            fz = origins[i, 2] - cz
-            dx = dirs[i, 0]
-            dy = dirs[i, 1]
-            dz = dirs[i, 2]
+            j = np.uint64(i) * np.uint64(3)
+            fx = origins[j] - cx
+            fy = origins[j + np.uint64(1)] - cy
+            fz = origins[j + np.uint64(2)] - cz
+            dx = dirs[j]
+            dy = dirs[j + np.uint64(1)]
+            dz = dirs[j + np.uint64(2)]
             a = dx * dx + dy * dy + dz * dz
             b = fx * dx + fy * dy + fz * dz
             k = b / a
@@ -101,7 +112,8 @@ def intersect_sphere_batch(origins: np.ndarray, dirs: np.ndarray, center: Any, r
         out_t = np.empty(origins.shape[0], dt)
     if out_t.dtype != origins.dtype or out_t.shape != (origins.shape[0],):
         raise ValueError("out_t must be (N,) of the rays' dtype")
-    _sphere_kernel(origins, dirs, np.asarray(center, dt), dt(radius), out_t, bool(textbook))
+    _sphere_kernel(origins.reshape(-1), dirs.reshape(-1), np.asarray(center, dt), dt(radius), out_t,
+                   bool(textbook))
     return out_t
 
 
@@ -112,9 +124,10 @@ def _triangle_kernel(origins: np.ndarray, dirs: np.ndarray, tri: np.ndarray, out
     c = (tri[2, 0], tri[2, 1], tri[2, 2])
     zero = lit(0.0, tri)
     inf = lit(np.inf, tri)
-    for i in prange(origins.shape[0]):
-        o = (origins[i, 0], origins[i, 1], origins[i, 2])
-        d = (dirs[i, 0], dirs[i, 1], dirs[i, 2])
+    for i in prange(out_t.shape[0]):
+        j = np.uint64(i) * np.uint64(3)
+        o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
+        d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
         out_t[i] = ray_triangle_t(o, d, a, b, c, zero, inf)
 
 
@@ -126,45 +139,38 @@ def intersect_triangle_batch(origins: np.ndarray, dirs: np.ndarray, a: Any, b: A
     dt = origins.dtype.type
     if out_t is None:
         out_t = np.empty(origins.shape[0], dt)
-    _triangle_kernel(origins, dirs, np.ascontiguousarray([a, b, c], dt), out_t)
+    if out_t.dtype != origins.dtype or out_t.shape != (origins.shape[0],):
+        raise ValueError("out_t must be (N,) of the rays' dtype")
+    _triangle_kernel(origins.reshape(-1), dirs.reshape(-1), np.ascontiguousarray([a, b, c], dt), out_t)
     return out_t
 
 
 @njit(parallel=True, **KERNEL_OPTIONS)
 def _closest_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
-                    textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, stacks: np.ndarray,
-                    tbufs: np.ndarray) -> None:
-    n = origins.shape[0]
+                    textbook: bool, out_t: np.ndarray, out_obj: np.ndarray) -> None:
+    n = out_t.shape[0]
     n_chunks = (n + CHUNK - 1) // CHUNK
     for ch in prange(n_chunks):
-        stack = stacks[ch]
-        tbuf = tbufs[ch]
         for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
-            o = (origins[i, 0], origins[i, 1], origins[i, 2])
-            d = (dirs[i, 0], dirs[i, 1], dirs[i, 2])
-            t, obj = closest_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook, stack, tbuf)
+            j = np.uint64(i) * np.uint64(3)
+            o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
+            d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
+            t, obj = closest_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook)
             out_obj[i] = obj
             out_t[i] = t if obj >= 0 else lit(np.inf, t)
 
 
 @njit(parallel=True, **KERNEL_OPTIONS)
 def _any_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
-                textbook: bool, out: np.ndarray, stacks: np.ndarray, tbufs: np.ndarray) -> None:
-    n = origins.shape[0]
+                textbook: bool, out: np.ndarray) -> None:
+    n = out.shape[0]
     n_chunks = (n + CHUNK - 1) // CHUNK
     for ch in prange(n_chunks):
-        stack = stacks[ch]
-        tbuf = tbufs[ch]
         for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
-            o = (origins[i, 0], origins[i, 1], origins[i, 2])
-            d = (dirs[i, 0], dirs[i, 1], dirs[i, 2])
-            out[i] = any_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook, stack, tbuf)
-
-
-def _scratch(n: int, dt: type[np.floating]) -> tuple[np.ndarray, np.ndarray]:
-    """Traversal stack and slab buffer per chunk of CHUNK rays (the kernels allocate nothing)."""
-    n_chunks = max(1, (n + CHUNK - 1) // CHUNK)
-    return np.empty((n_chunks, STACK_SIZE), np.int32), np.empty((n_chunks, WIDTH), dt)
+            j = np.uint64(i) * np.uint64(3)
+            o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
+            d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
+            out[i] = any_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook)
 
 
 def _interval(x: Any, n: int, dt: type[np.floating]) -> np.ndarray:
@@ -192,8 +198,8 @@ def closest_hit_batch(scene: PackedScene | dict[str, Any], origins: np.ndarray, 
     n = origins.shape[0]
     out_t = np.empty(n, dt)
     out_obj = np.empty(n, np.int32)
-    _closest_kernel(ps, origins, dirs, _interval(tmin, n, dt), _interval(tmax, n, dt), quadratic == "textbook",
-                    out_t, out_obj, *_scratch(n, dt))
+    _closest_kernel(ps, origins.reshape(-1), dirs.reshape(-1), _interval(tmin, n, dt), _interval(tmax, n, dt),
+                    quadratic == "textbook", out_t, out_obj)
     return out_t, out_obj
 
 
@@ -205,8 +211,8 @@ def any_hit_batch(scene: PackedScene | dict[str, Any], origins: np.ndarray, dirs
     ps = _packed(scene, origins.dtype)
     n = origins.shape[0]
     out = np.empty(n, np.bool_)
-    _any_kernel(ps, origins, dirs, _interval(tmin, n, dt), _interval(tmax, n, dt), quadratic == "textbook", out,
-                *_scratch(n, dt))
+    _any_kernel(ps, origins.reshape(-1), dirs.reshape(-1), _interval(tmin, n, dt), _interval(tmax, n, dt),
+                quadratic == "textbook", out)
     return out
 
 

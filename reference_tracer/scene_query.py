@@ -2,11 +2,16 @@
 
 All take the :class:`~reference_tracer.pack.PackedScene`, the ray ``o + t·d``, the open interval
 ``(tmin, tmax)``, the primitive the ray leaves (``self_obj``, −1 for none; ``self_inward``: it leaves a sphere
-towards its inside, see :mod:`.offset`), the sphere quadratic (``textbook``) and a caller-owned traversal
-``stack`` (int32, :data:`~reference_tracer.bvh.STACK_SIZE` entries) and slab-test buffer ``tbuf`` (working
-float, :data:`~reference_tracer.bvh.WIDTH` entries), allocated once per image row or batch chunk, never per
-ray. Planes are always tested by brute force; spheres and polygons through the wide BVH when the scene has
-one (``ps.use_bvh``), else by brute force.
+towards its inside, see :mod:`.offset`) and the sphere quadratic (``textbook``). Planes are always tested by
+brute force; spheres and polygons through the wide BVH when the scene has one (``ps.use_bvh``), else by brute
+force.
+
+BVH traversal (all three queries): a fixed-size traversal stack and the slab buffer live on the machine stack
+(:mod:`.stackmem`; private memory, so LLVM vectorises the 8-wide slab test of a node); a node's slab test
+yields a bit mask of the children entered (:func:`node_mask`), walked lowest bit first (``cttz``) instead of
+8 unpredictable branches; leaf children are intersected at once. :func:`closest_hit` is *ordered*: interior
+children are pushed sorted by entry distance (nearest on top) with that distance, and a popped node whose
+entry is ≥ the best hit so far is skipped (early out with a shrinking ``t_max``).
 """
 
 from __future__ import annotations
@@ -26,10 +31,11 @@ from reference_tracer.geometry import (
 )
 from reference_tracer.pack import M_KT, PLANE, SPHERE, PackedScene
 from reference_tracer.precision import INLINE_OPTIONS, JIT_OPTIONS, gamma, largest, lit
+from reference_tracer.stackmem import dist_stack, lowest_bit, node_stack, slab_buffer
 from reference_tracer.vecmath import Vec
 
 
-@njit(**JIT_OPTIONS)
+@njit(**INLINE_OPTIONS)
 def sphere_hit(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tmax: float, textbook: bool,
                is_self: bool, self_inward: bool) -> float:
     """Nearest ``t ∈ (tmin, tmax)`` on sphere row ``idx`` of ``sph`` (+inf on a miss). The sphere the ray leaves
@@ -134,16 +140,17 @@ def far_scale(x: float) -> float:
     return lit(1.0, x) + lit(2.0, x) * gamma(3, x)
 
 
-@njit(**JIT_OPTIONS)
-def child_entries(nb: np.ndarray, node: int, o: Vec, inv: Vec, tmin: float, tmax: float, fscale: float,
-                  tbuf: np.ndarray) -> None:
-    """Slab tests of all WIDTH child boxes of wide node ``node`` into ``tbuf``: the entry distance into each box
-    within ``[tmin, tmax]``, or +inf when it is missed (branch-free, independent per child).
+@njit(**INLINE_OPTIONS)
+def node_mask(nb: np.ndarray, count: np.ndarray, node: int, o: Vec, inv: Vec, tmin: float, tmax: float,
+              fscale: float, tb: np.ndarray) -> int:
+    """Slab tests of all WIDTH child boxes of wide node ``node``: returns the bit mask of the children the ray
+    enters within ``[tmin, tmax]`` (bit ``c`` = slot ``c``; empty slots, count −1, never set) and writes each
+    child's entry distance to ``tb[c]`` (a :func:`~.stackmem.slab_buffer`). Branch-free and vectorised.
 
     Per axis ``t_a = (lo − o)·inv``, ``t_b = (hi − o)·inv``; entry ``max(tmin, min(t_a, t_b))``, exit
-    ``min(tmax, max(t_a, t_b)·fscale)`` with the conservative ``fscale = 1 + 2γ(3)`` (:func:`far_scale`).
-    Empty slots must be skipped by the caller (their count is −1)."""
-    inf = lit(np.inf, tmin)
+    ``min(tmax, max(t_a, t_b)·fscale)`` with the conservative ``fscale = 1 + 2γ(3)`` (:func:`far_scale`);
+    entered iff entry ≤ exit (false for NaN)."""
+    mask = 0
     for c in range(WIDTH):
         a = (nb[node, 0, c] - o[0]) * inv[0]
         b = (nb[node, 3, c] - o[0]) * inv[0]
@@ -157,16 +164,19 @@ def child_entries(nb: np.ndarray, node: int, o: Vec, inv: Vec, tmin: float, tmax
         b = (nb[node, 5, c] - o[2]) * inv[2]
         t0 = max(t0, min(a, b))
         t1 = min(t1, max(a, b) * fscale)
-        tbuf[c] = t0 if t0 <= t1 else inf
+        tb[c] = t0
+        mask |= np.int64((t0 <= t1) & (count[node, c] >= 0)) << c
+    return mask
 
 
 @njit(**INLINE_OPTIONS)
 def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
-                textbook: bool, stack: np.ndarray, tbuf: np.ndarray) -> tuple[float, int]:
+                textbook: bool) -> tuple[float, int]:
     """The nearest hit ``(t, obj)`` with ``tmin < t < tmax``; ``(tmax, −1)`` when nothing is hit.
 
-    Wide-BVH traversal: pop a node, slab-test its WIDTH children at once (:func:`child_entries`), intersect
-    the primitives of hit leaf children at once (shrinking ``best``), push hit interior children."""
+    Ordered wide-BVH traversal (module docstring): pop a node (skipped if its entry ≥ ``best``), slab-test its
+    WIDTH children at once (:func:`node_mask`), intersect the primitives of entered leaf children at once
+    (shrinking ``best``), push entered interior children sorted by entry distance, nearest on top."""
     rs = scene_ray_space(ps, d)
     otype = ps.obj_type
     oidx = ps.obj_index
@@ -205,39 +215,55 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
     nb = ps.node_bounds
     child = ps.node_child
     count = ps.node_count
+    tb = slab_buffer(tmax)
+    stack = node_stack(tmax)
+    stack_t = dist_stack(tmax)
     stack[0] = 0
+    stack_t[0] = tmin
     sp = 1
     while sp > 0:
         sp -= 1
+        if stack_t[sp] >= best:
+            continue
         node = stack[sp]
-        child_entries(nb, node, o, inv, tmin, best, fs, tbuf)
-        for c in range(WIDTH):
+        mask = node_mask(nb, count, node, o, inv, tmin, best, fs, tb)
+        base = sp
+        while mask != 0:
+            c = lowest_bit(mask)
+            mask &= mask - 1
             n = count[node, c]
-            if n < 0:
-                break
-            if tbuf[c] < best:
-                first = child[node, c]
-                if n == 0:
-                    stack[sp] = first
-                    sp += 1
-                    continue
-                for k in range(first, first + n):
-                    obj = prims[k]
-                    if otype[obj] == SPHERE:
-                        t = sphere_hit(sph, oidx[obj], o, d, tmin, best, textbook, obj == self_obj, self_inward)
-                    elif obj != self_obj:
-                        t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
-                    else:
-                        t = inf
-                    if t < best:
-                        best = t
-                        best_obj = obj
+            first = child[node, c]
+            tc = tb[c]
+            if n == 0:
+                # insertion into stack[base:sp], kept sorted by decreasing entry distance
+                j = sp
+                while j > base and stack_t[j - 1] < tc:
+                    stack[j] = stack[j - 1]
+                    stack_t[j] = stack_t[j - 1]
+                    j -= 1
+                stack[j] = first
+                stack_t[j] = tc
+                sp += 1
+                continue
+            if tc >= best:  # best shrank on an earlier leaf of this node
+                continue
+            for k in range(first, first + n):
+                obj = prims[k]
+                if otype[obj] == SPHERE:
+                    t = sphere_hit(sph, oidx[obj], o, d, tmin, best, textbook, obj == self_obj, self_inward)
+                elif obj != self_obj:
+                    t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
+                else:
+                    t = inf
+                if t < best:
+                    best = t
+                    best_obj = obj
     return best, best_obj
 
 
 @njit(**INLINE_OPTIONS)
 def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
-            textbook: bool, stack: np.ndarray, tbuf: np.ndarray) -> bool:
+            textbook: bool) -> bool:
     """Is anything hit with ``tmin < t < tmax``? (Opaque shadow test; stops at the first hit.)"""
     rs = scene_ray_space(ps, d)
     otype = ps.obj_type
@@ -272,32 +298,33 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
     nb = ps.node_bounds
     child = ps.node_child
     count = ps.node_count
+    tb = slab_buffer(tmax)
+    stack = node_stack(tmax)
     stack[0] = 0
     sp = 1
     while sp > 0:
         sp -= 1
         node = stack[sp]
-        child_entries(nb, node, o, inv, tmin, tmax, fs, tbuf)
-        for c in range(WIDTH):
+        mask = node_mask(nb, count, node, o, inv, tmin, tmax, fs, tb)
+        while mask != 0:
+            c = lowest_bit(mask)
+            mask &= mask - 1
             n = count[node, c]
-            if n < 0:
-                break
-            if tbuf[c] < inf:
-                first = child[node, c]
-                if n == 0:
-                    stack[sp] = first
-                    sp += 1
-                    continue
-                for k in range(first, first + n):
-                    obj = prims[k]
-                    if otype[obj] == SPHERE:
-                        t = sphere_hit(sph, oidx[obj], o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
-                    elif obj != self_obj:
-                        t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
-                    else:
-                        t = inf
-                    if t < inf:
-                        return True
+            first = child[node, c]
+            if n == 0:
+                stack[sp] = first
+                sp += 1
+                continue
+            for k in range(first, first + n):
+                obj = prims[k]
+                if otype[obj] == SPHERE:
+                    t = sphere_hit(sph, oidx[obj], o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+                elif obj != self_obj:
+                    t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
+                else:
+                    t = inf
+                if t < inf:
+                    return True
     return False
 
 
@@ -312,12 +339,11 @@ def _kt_power(ps: PackedScene, obj: int, n: int) -> float:
 
 @njit(**INLINE_OPTIONS)
 def transmittance(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
-                  textbook: bool, stack: np.ndarray, tbuf: np.ndarray) -> float:
+                  textbook: bool) -> float:
     """Shadow factor ``S = Π kt`` over every surface crossing of the straight segment ``(tmin, tmax)``
     (the product is order-independent, so no sorting); an opaque crossing (``kt = 0``) returns 0 at once."""
     rs = scene_ray_space(ps, d)
     zero = lit(0.0, tmax)
-    inf = lit(np.inf, tmax)
     s = lit(1.0, tmax)
     for k in range(ps.unbounded.shape[0]):
         obj = ps.unbounded[k]
@@ -340,27 +366,28 @@ def transmittance(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, sel
     nb = ps.node_bounds
     child = ps.node_child
     count = ps.node_count
+    tb = slab_buffer(tmax)
+    stack = node_stack(tmax)
     stack[0] = 0
     sp = 1
     while sp > 0:
         sp -= 1
         node = stack[sp]
-        child_entries(nb, node, o, inv, tmin, tmax, fs, tbuf)
-        for c in range(WIDTH):
+        mask = node_mask(nb, count, node, o, inv, tmin, tmax, fs, tb)
+        while mask != 0:
+            c = lowest_bit(mask)
+            mask &= mask - 1
             m = count[node, c]
-            if m < 0:
-                break
-            if tbuf[c] < inf:
-                first = child[node, c]
-                if m == 0:
-                    stack[sp] = first
-                    sp += 1
-                    continue
-                for k in range(first, first + m):
-                    obj = ps.bvh_prims[k]
-                    n = crossings(ps, obj, o, d, rs, tmin, tmax, self_obj, self_inward, textbook)
-                    if n > 0:
-                        s = s * _kt_power(ps, obj, n)
-                        if s == zero:
-                            return s
+            first = child[node, c]
+            if m == 0:
+                stack[sp] = first
+                sp += 1
+                continue
+            for k in range(first, first + m):
+                obj = ps.bvh_prims[k]
+                n = crossings(ps, obj, o, d, rs, tmin, tmax, self_obj, self_inward, textbook)
+                if n > 0:
+                    s = s * _kt_power(ps, obj, n)
+                    if s == zero:
+                        return s
     return s

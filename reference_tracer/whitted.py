@@ -3,7 +3,9 @@
 Numba has no practical recursion, and the model is linear in the child radiances, so the ray tree is walked
 depth-first with an explicit per-pixel stack of ``(origin, direction, weight, tmin, depth, self_obj,
 self_inward)``: a ray of weight ``w`` adds ``w·(local terms)`` to the pixel and pushes its children with
-weights ``w·kr`` (mirror) and ``w·kt`` (refraction, or the mirror direction under total internal reflection).
+weights ``w·kr`` (mirror) and ``w·kt`` (refraction). Under total internal reflection at a surface with
+``kt > 0`` (TEAM.md, POV-Ray 3.7's trace.cpp) the surface reflects everything: ONE mirror ray of weight ``w``
+(i.e. ``I = local + 1·I_r``) replaces both the ``kr`` and the ``kt`` child.
 
     I = I_a ka O_d + Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n] + kr I_r + kt I_t
 
@@ -14,8 +16,8 @@ some object in the scene has ``kt > 0``, when they walk the segment's transmitta
 Rays that miss everything return the background colour.
 
 Ray counters (per image row, summed by the caller): ``RAY_PRIMARY``, ``RAY_SHADOW`` (one per light test, also
-when it walks several transparent crossings), ``RAY_REFLECTED``, ``RAY_REFRACTED`` (including TIR-replaced
-transmitted rays).
+when it walks several transparent crossings), ``RAY_REFLECTED`` (including the
+total-internal-reflection mirror rays, as POV-Ray counts them), ``RAY_REFRACTED``.
 """
 
 from __future__ import annotations
@@ -23,7 +25,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from reference_tracer.bvh import STACK_SIZE, WIDTH
 from reference_tracer.camera import primary_direction
 from reference_tracer.offset import (
     offset_ray_origin,
@@ -84,7 +85,7 @@ def surface_point(ps: PackedScene, obj: int, o: Vec, d: Vec, t: float, reproject
 
 @njit(**INLINE_OPTIONS)
 def direct_light(ps: PackedScene, obj: int, p: Vec, err: float, n_geo: Vec, n: Vec, v: Vec, fixed: bool,
-                 eps: float, textbook: bool, stack: np.ndarray, tbuf: np.ndarray, counts: np.ndarray) -> Vec:
+                 eps: float, textbook: bool, counts: np.ndarray) -> Vec:
     """``Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n]`` at ``p`` (shading normal ``n``, ``v = −d``)."""
     m = ps.obj_mat[obj]
     mat = ps.materials
@@ -126,11 +127,11 @@ def direct_light(ps: PackedScene, obj: int, p: Vec, err: float, n_geo: Vec, n: V
             self_obj = obj
         inward = dot(sd, n_geo) < zero
         if ps.transparent:
-            s = transmittance(ps, so, sd, tmin, tmax, self_obj, inward, textbook, stack, tbuf)
+            s = transmittance(ps, so, sd, tmin, tmax, self_obj, inward, textbook)
             if s == zero:
                 continue
         else:
-            if any_hit(ps, so, sd, tmin, tmax, self_obj, inward, textbook, stack, tbuf):
+            if any_hit(ps, so, sd, tmin, tmax, self_obj, inward, textbook):
                 continue
             s = lit(1.0, dist)
         fa = f_att(ps.lights[li, 6], ps.lights[li, 7], ps.lights[li, 8], dist)
@@ -164,11 +165,12 @@ def _push(sf: np.ndarray, si: np.ndarray, sp: int, o: Vec, d: Vec, w: float, tmi
 
 @njit(**INLINE_OPTIONS)
 def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps: float, textbook: bool,
-              sf: np.ndarray, si: np.ndarray, stack: np.ndarray, tbuf: np.ndarray, counts: np.ndarray) -> Vec:
+              sf: np.ndarray, si: np.ndarray, counts: np.ndarray) -> Vec:
     """Radiance along the primary ray ``o + t d`` (unit ``d``): the whole Whitted tree, depth-first.
 
-    ``sf`` (≥ max_depth + 1, 8) and ``si`` (≥ max_depth + 1, 3) are the caller's ray stack, ``stack``/``tbuf``
-    the BVH traversal scratch, ``counts`` this row's ray counters (reflected/refracted are counted here)."""
+    ``sf`` (≥ max_depth + 1, 8) and ``si`` (≥ max_depth + 1, 3) are the caller's ray stack, ``counts`` this
+    row's ray counters (reflected/refracted are counted here). (The BVH traversal scratch lives on the machine
+    stack, see :mod:`.stackmem`.)"""
     zero = lit(0.0, eps)
     one = lit(1.0, eps)
     inf = lit(np.inf, eps)
@@ -184,7 +186,7 @@ def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps:
         w = sf[sp, 6]
         tmin = sf[sp, 7]
         depth = si[sp, 0]
-        t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook, stack, tbuf)
+        t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook)
         if obj < 0:
             ar += w * ps.background[0]
             ag += w * ps.background[1]
@@ -195,7 +197,7 @@ def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps:
         n = facing_normal(n_geo, rd)
         v = neg(rd)
         ka = mat[m, M_KA]
-        lr, lg, lb = direct_light(ps, obj, p, err, n_geo, n, v, fixed, eps, textbook, stack, tbuf, counts)
+        lr, lg, lb = direct_light(ps, obj, p, err, n_geo, n, v, fixed, eps, textbook, counts)
         ar += w * (ps.ambient[0] * ka * mat[m, 0] + lr)
         ag += w * (ps.ambient[1] * ka * mat[m, 1] + lg)
         ab += w * (ps.ambient[2] * ka * mat[m, 2] + lb)
@@ -203,13 +205,20 @@ def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps:
             continue
         child_tmin = eps if fixed else zero
         kt = mat[m, M_KT]
+        kr = mat[m, M_KR]
         if kt > zero:
-            td, _tir = refract(rd, n_geo, mat[m, M_IOR])
+            td, tir = refract(rd, n_geo, mat[m, M_IOR])
             to = p if fixed else offset_ray_origin(p, err, n_geo, td)
+            if tir:
+                # POV-Ray 3.7 / TEAM.md: the surface reflects everything; ONE mirror ray of weight 1 replaces
+                # both kr·I_r and kt·I_t at this hit (``td`` is then the mirror direction).
+                counts[RAY_REFLECTED] += 1
+                sp = _push(sf, si, sp, to, td, w, child_tmin, depth + 1, -1 if fixed else obj,
+                           dot(td, n_geo) < zero)
+                continue
             counts[RAY_REFRACTED] += 1
             sp = _push(sf, si, sp, to, td, w * kt, child_tmin, depth + 1, -1 if fixed else obj,
                        dot(td, n_geo) < zero)
-        kr = mat[m, M_KR]
         if kr > zero:
             rdir = reflect(rd, n)
             ro2 = p if fixed else offset_ray_origin(p, err, n_geo, rdir)
@@ -222,21 +231,19 @@ def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps:
 @njit(parallel=True, **KERNEL_OPTIONS)
 def render_kernel(ps: PackedScene, cam: np.ndarray, width: int, height: int, samples: int, max_depth: int,
                   fixed: bool, eps: float, textbook: bool, image: np.ndarray, counts: np.ndarray,
-                  ray_f: np.ndarray, ray_i: np.ndarray, stacks: np.ndarray, tbufs: np.ndarray) -> None:
+                  ray_f: np.ndarray, ray_i: np.ndarray) -> None:
     """Render into ``image`` (H, W, 3) and ``counts`` (H, N_RAY_KINDS) int64, parallel over rows.
 
     Each pixel averages its ``samples × samples`` grid of sub-pixel centres ``((i + ½)/n, (j + ½)/n)``
     inside the kernel, so memory is bounded by the image, not by the sample count. Per-row scratch (no
-    allocation in the kernel): ray stacks ``ray_f`` (H, max_depth + 2, 8) float and ``ray_i`` (H, ·, 3) int64,
-    BVH ``stacks`` (H, STACK_SIZE) int32 and ``tbufs`` (H, WIDTH) float (see :func:`scratch`)."""
+    allocation in the kernel): ray stacks ``ray_f`` (H, max_depth + 2, 8) float and ``ray_i`` (H, ·, 3) int64
+    (see :func:`scratch`)."""
     half = lit(0.5, eps)
     inv_ns = lit(1.0, eps) / lit(samples, eps)
     inv_n2 = inv_ns * inv_ns
     for py in prange(height):
         sf = ray_f[py]
         si = ray_i[py]
-        stack = stacks[py]
-        tbuf = tbufs[py]
         crow = counts[py]
         eye = (cam[0], cam[1], cam[2])
         for px in range(width):
@@ -249,7 +256,7 @@ def render_kernel(ps: PackedScene, cam: np.ndarray, width: int, height: int, sam
                     fx = lit(px, eps) + (lit(i, eps) + half) * inv_ns
                     d = primary_direction(cam, width, height, fx, fy)
                     crow[RAY_PRIMARY] += 1
-                    r, g, b = trace_ray(ps, eye, d, max_depth, fixed, eps, textbook, sf, si, stack, tbuf, crow)
+                    r, g, b = trace_ray(ps, eye, d, max_depth, fixed, eps, textbook, sf, si, crow)
                     ar += r
                     ag += g
                     ab += b
@@ -259,7 +266,6 @@ def render_kernel(ps: PackedScene, cam: np.ndarray, width: int, height: int, sam
 
 
 def scratch(height: int, max_depth: int, dtype: type[np.floating]) -> tuple[np.ndarray, ...]:
-    """The per-row scratch arrays of :func:`render_kernel` (a few KB per row)."""
+    """The per-row scratch arrays of :func:`render_kernel` (the Whitted ray stacks; a few hundred bytes per row)."""
     n_stack = max_depth + 2
-    return (np.empty((height, n_stack, 8), dtype), np.empty((height, n_stack, 3), np.int64),
-            np.empty((height, STACK_SIZE), np.int32), np.empty((height, WIDTH), dtype))
+    return np.empty((height, n_stack, 8), dtype), np.empty((height, n_stack, 3), np.int64)

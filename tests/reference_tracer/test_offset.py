@@ -7,7 +7,6 @@ import pytest
 from rt_scenes import material, plane, polygon, scene, sphere, three_spheres, transform
 
 import reference_tracer as rt
-from reference_tracer.bvh import STACK_SIZE, WIDTH
 from reference_tracer.offset import offset_ray_origin, point_error, reproject_sphere
 from reference_tracer.pack import pack_scene
 from reference_tracer.scene_query import closest_hit
@@ -63,8 +62,6 @@ def test_offset_origin_is_on_the_leaving_side(scale: float, shift: float) -> Non
     r = 0.7 * scale
     sc = scene([sphere(tuple(c), r, "m")], {"m": material()}, [])
     ps = pack_scene(sc)
-    stack = np.zeros(STACK_SIZE, np.int32)
-    tbuf = np.zeros(WIDTH)
     for _ in range(300):
         u = rng.normal(size=3)
         u /= np.linalg.norm(u)
@@ -79,7 +76,7 @@ def test_offset_origin_is_on_the_leaving_side(scale: float, shift: float) -> Non
             o = offset_ray_origin(p, err, n, tuple(w))
             dist = np.linalg.norm(np.array(o, dtype=np.longdouble) - c.astype(np.longdouble))
             assert (dist > r) if sign > 0 else (dist < r)
-            t, obj = closest_hit(ps, o, tuple(w), 0.0, np.inf, 0, sign < 0, False, stack, tbuf)
+            t, obj = closest_hit(ps, o, tuple(w), 0.0, np.inf, 0, sign < 0, False)
             if sign > 0:
                 assert obj == -1
             else:

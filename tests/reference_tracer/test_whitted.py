@@ -99,24 +99,31 @@ def test_transparent_shadow_passes_kt_squared(kt: float) -> None:
     np.testing.assert_allclose(centre(res.image), expected, rtol=1e-12)
 
 
-def test_total_internal_reflection_follows_mirror_direction_weighted_by_kt() -> None:
+def test_total_internal_reflection_replaces_kr_and_kt_by_one_mirror_ray_of_weight_1() -> None:
     """Camera inside a glass sphere (r = 10, ior 1.5) at (0, 0, z0) looking along +x: the ray meets the
-    surface with sin θ = z0/10. z0 = 9: sin θ·ior = 1.35 > 1, TIR: the transmitted term follows the mirror
-    direction and, at max_depth 2, returns the inner surface's local (ambient) shading. z0 = 3: it refracts
-    out and returns the background."""
+    surface with sin θ = z0/10. z0 = 9: sin θ·ior = 1.35 > 1, TIR (TEAM.md, POV-Ray 3.7): the kr·I_r and
+    kt·I_t terms are replaced by ONE mirror ray of weight 1, I = local + 1·I_r; at max_depth 2 that ray returns
+    the inner surface's local (ambient) shading. No separate kr ray is traced even though kr > 0.
+    z0 = 3: it refracts out (kt·background) and the kr ray sees the inner wall (kr·local)."""
     od = np.array([0.4, 0.6, 0.8])
     bg = np.array([0.9, 0.1, 0.3])
     kt = 0.75
-    mats = {"glass": material(tuple(od), ka=1.0, kd=0.0, ks=0.0, kr=0.0, kt=kt, ior=1.5)}
-    for z0, tir in ((9.0, True), (3.0, False)):
-        sc = scene([sphere((0.0, 0.0, 0.0), 10.0, "glass")], mats, [], eye=(0.0, 0.0, z0),
-                   look_at=(1.0, 0.0, z0), width=1, height=1, ambient=(0.5, 0.5, 0.5), background=tuple(bg),
-                   max_depth=2)
-        res = rt.render(sc)
-        local = 0.5 * od
-        expected = local + kt * (local if tir else bg)
-        np.testing.assert_allclose(res.image[0, 0], expected, rtol=1e-12)
-        assert res.rays["refracted"] == 1 and res.rays["reflected"] == 0
+    for kr in (0.0, 0.2):
+        mats = {"glass": material(tuple(od), ka=1.0, kd=0.0, ks=0.0, kr=kr, kt=kt, ior=1.5)}
+        for z0, tir in ((9.0, True), (3.0, False)):
+            sc = scene([sphere((0.0, 0.0, 0.0), 10.0, "glass")], mats, [], eye=(0.0, 0.0, z0),
+                       look_at=(1.0, 0.0, z0), width=1, height=1, ambient=(0.5, 0.5, 0.5),
+                       background=tuple(bg), max_depth=2)
+            res = rt.render(sc)
+            local = 0.5 * od
+            expected = local + 1.0 * local if tir else local + kt * bg + kr * local
+            np.testing.assert_allclose(res.image[0, 0], expected, rtol=1e-12, err_msg=f"kr={kr} z0={z0}")
+            if tir:  # one mirror ray (counted as reflected, as POV-Ray does), no kr ray, no refracted ray
+                assert res.rays["reflected"] == 1 and res.rays["refracted"] == 0
+            else:
+                assert res.rays["refracted"] == 1 and res.rays["reflected"] == (1 if kr > 0 else 0)
+            res32 = rt.render(sc, precision="float32")
+            np.testing.assert_allclose(res32.image[0, 0], expected, rtol=1e-5)
 
 
 def test_refraction_through_glass_slab_shifts_but_keeps_direction() -> None:
