@@ -33,13 +33,18 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; ``only`` = one verb: import just that verb's module (``rtbench render`` must start
+    fast; the other verbs' modules import the sweep, the stability suite and the metric libraries)."""
     parser = _Parser(prog="rtbench", description="Validation and benchmark harness for ray tracers.")
     from harness import __version__
 
     parser.add_argument("--version", action="version", version=f"rtbench {__version__}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
     for verb, help_text in VERBS.items():
+        if only is not None and verb != only:
+            sub.add_parser(verb, help=help_text)
+            continue
         module = _verb_module(verb)
         p = sub.add_parser(verb, help=help_text, description=(module.__doc__ or help_text).strip(),
                            formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -51,14 +56,31 @@ def _verb_module(verb: str):
     return importlib.import_module(f"harness.commands.{verb.replace('-', '_')}")
 
 
+def _fast_exit(rc: int) -> None:
+    """End a finished ``rtbench render`` process now: interpreter teardown (numba's and OpenImageIO's thread
+    pools, module finalisers) costs ≈0.25 s of a ≈1.2 s render here and does no useful work — every output
+    file is already closed and renamed into place; only Python's own stream buffers remain, flushed here."""
+    import os
+
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(rc)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv_is_process = argv is None  # called as the `rtbench` program, not from Python code or a test
+    argv = sys.argv[1:] if argv is None else list(argv)
+    verb = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(only=verb if verb in VERBS else None)
     args = parser.parse_args(argv)
     if not args.verb:
         parser.print_help()
         return EXIT_USAGE
     try:
-        return int(_verb_module(args.verb).run(args) or 0)
+        rc = int(_verb_module(args.verb).run(args) or 0)
+        if args.verb == "render" and argv_is_process:
+            _fast_exit(rc)
+        return rc
     except KeyboardInterrupt:
         print("rtbench: interrupted", file=sys.stderr)
         return 130

@@ -57,7 +57,11 @@ Scalar intersection kernels (numba ``@njit``; vectors are 3-tuples; return ``t â
 
 from __future__ import annotations
 
-from reference_tracer.api import TraceResult, compile_kernels, render
+from reference_tracer.numba_start import import_numba
+
+import_numba()  # before any kernel module imports numba: skips numba's 0.25 s scipy BLAS probe
+
+from reference_tracer.api import TraceResult, compile_kernels, render  # noqa: E402
 from reference_tracer.batch import (
     any_hit_batch,
     closest_hit_batch,
