@@ -25,6 +25,7 @@ def rows(data: dict[str, Any]) -> list[dict[str, Any]]:
                     "dtype": str(e.get("dtype", "")), "mrays": _num(e.get("mrays_per_s")),
                     "bound": _num(e.get("bound_mrays_per_s")), "fraction": _num(e.get("fraction_of_bound")),
                     "ratio_mitsuba": _num(e.get("ratio_to_mitsuba")),
+                    "mitsuba_mrays": _num(e.get("mitsuba_mrays_per_s")),
                     "ratio_povray": _num(e.get("ratio_to_povray")),
                     "threads": e.get("threads"), "config": str(e.get("config", ""))})
     return out
