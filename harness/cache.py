@@ -13,7 +13,7 @@ METRICS_VERSION, pixel_threshold}``.
 Layout::
 
     OUT/.cache/render/<key>/image.exr, image.png, meta.json, inputs/<engine input files>
-    OUT/.cache/pair/<key>/metrics.json, flip.png, diff.png, diff.exr
+    OUT/.cache/pair/<key>/metrics.json, flip.png, diff.png
 
 Each entry is written into a temporary directory beside it and moved into place with one ``os.replace``;
 ``meta.json`` / ``metrics.json`` are written last and an entry without them is ignored, so a run killed at any
@@ -229,13 +229,20 @@ class Cache:
 
 
 def copy_atomic(src: str | Path, dst: str | Path) -> None:
-    """Copy a file so that ``dst`` is always either absent/old or complete (temp copy + ``os.replace``)."""
+    """Copy a file so that ``dst`` is always either absent/old or complete (temp file + ``os.replace``).
+
+    A hard link where the file system allows it (cache entries are written once and never modified, so the
+    report's images share the cache's bytes on disk), else a byte copy."""
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", dir=dst.parent)
     os.close(fd)
     try:
-        shutil.copyfile(src, tmp)
+        try:
+            os.unlink(tmp)
+            os.link(src, tmp)
+        except OSError:
+            shutil.copyfile(src, tmp)
         os.replace(tmp, dst)
     finally:
         if os.path.exists(tmp):

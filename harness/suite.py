@@ -485,18 +485,16 @@ class Suite:
             cached["reused"] = True
             return cached
         self.forced.add(key)
-        import numpy as np
-
-        from harness.images import read_image, write_exr, write_png8
+        from harness.images import read_image, write_png8
         from harness.metrics import compute_metrics, error_maps
 
         r = read_image(ref.dir / "image.exr")
         t = read_image(test.dir / "image.exr")
         metrics, fmap = compute_metrics(r, t, pixel_threshold=thr)
-        flip8, diff8, delta, k = error_maps(r, t, fmap)
+        flip8, diff8, _delta, k = error_maps(r, t, fmap)
         data = {"metrics": metrics.to_json(), "diff_scale": k}
-        maps = {"flip.png": lambda p: write_png8(p, flip8), "diff.png": lambda p: write_png8(p, diff8),
-                "diff.exr": lambda p: write_exr(p, np.asarray(delta, dtype=np.float32))}
+        # The linear |Δ| is not kept as an EXR: both EXRs are beside it, and the suite's report stays ≤ 25 MB.
+        maps = {"flip.png": lambda p: write_png8(p, flip8), "diff.png": lambda p: write_png8(p, diff8)}
         self.stats["metrics_computed"] += 1
         out = self.cache.store_pair(key, data, maps)
         out["reused"] = False
@@ -506,8 +504,7 @@ class Suite:
         return {"scene": scene, "renderer": renderer, "status": status, "reason": reason, "metrics": None,
                 "thresholds": None, "timing": None, "rays": None, "deviations": [], "matched_deviations": [],
                 "noise": None, "noise_vs_error": None, "diagnosis": None, "diagnosis_summary": None,
-                "images": {"exr": None, "png": None, "flip_map": None, "diff_map": None, "diff_exr": None,
-                           "diff_scale": None},
+                "images": {"exr": None, "png": None, "flip_map": None, "diff_map": None, "diff_scale": None},
                 "engine_inputs": {}, "engine": {"version": None, "variant": None}, "host": None,
                 "worker": None,
                 "settings": {**self.settings_for(renderer), "repeat": self.o.repeat},
@@ -631,8 +628,7 @@ class Suite:
         rel = Path("images") / rec["scene"]
         d = Path(pair["dir"])
         for field_name, src, suffix in (("flip_map", "flip.png", ".flip.png"),
-                                        ("diff_map", "diff.png", ".diff.png"),
-                                        ("diff_exr", "diff.exr", ".diff.exr")):
+                                        ("diff_map", "diff.png", ".diff.png")):
             dst = rel / f"{rec['renderer']}{suffix}"
             copy_atomic(d / src, self.outdir / dst)
             rec["images"][field_name] = str(dst)

@@ -8,7 +8,8 @@ Keys (``harness.scene.THRESHOLD_KEYS``) and their sense:
   exceeds ``pixel_threshold`` is above the value (idiff's ``-fail``/``-warn`` with ``-failpercent``);
 * ``delta_e2000_mean``: fail when mean CIE ΔE2000 exceeds it.
 
-Defaults (:data:`DEFAULTS`): POV-Ray ≥ 75 dB (warn below 80), Mitsuba lecture mode ≥ 100 dB (warn below 110);
+Defaults (:data:`DEFAULTS`): POV-Ray ≥ 75 dB (warn below 77: POV-Ray's half-float EXR alone
+limits bright images to ≈ 77–81 dB), Mitsuba lecture mode ≥ 100 dB (warn below 110);
 ``mitsuba-physical`` has none: it is *measured, not gated* unless the scene sets
 ``[thresholds.mitsuba-physical]``.
 A scene that overrides a fail level but not its warn level keeps the default warn *margin* (``psnr = 70`` for
@@ -40,7 +41,7 @@ from harness.scene import THRESHOLD_KEYS
 
 #: Built-in thresholds per renderer. Absent renderer (``mitsuba-physical``, ``reference``) = not gated.
 DEFAULTS: dict[str, dict[str, float]] = {
-    "povray": {"psnr": 75.0, "psnr_warn": 80.0, "flip_mean": 0.02, "flip_mean_warn": 0.01,
+    "povray": {"psnr": 75.0, "psnr_warn": 77.0, "flip_mean": 0.02, "flip_mean_warn": 0.01,
                "fail_fraction": 0.01, "fail_fraction_warn": 0.001, "pixel_threshold": 0.01,
                "delta_e2000_mean": 1.0},
     "mitsuba": {"psnr": 100.0, "psnr_warn": 110.0, "flip_mean": 0.01, "flip_mean_warn": 0.005,

@@ -2,7 +2,7 @@
 
 Writes into --output (default reports/latest): results.json (schema rtbench.results v1), results.csv,
 images/<scene>/<renderer>.exr|.png (linear EXR + sRGB PNG), .flip.png (LDR-FLIP, magma), .diff.png
-(|Δ|·k, k in the record as images.diff_scale), .diff.exr (|Δ| linear), inputs/<scene>/<renderer>/ (each
+(|Δ|·k, k in the record as images.diff_scale), inputs/<scene>/<renderer>/ (each
 engine's generated input), and the HTML report (index.html) when harness.report is installed.
 Renders and metrics are cached in OUT/.cache (reused unless --force); results.json is rewritten atomically
 after every finished cell, so an interrupted run keeps what finished and the next run resumes from the cache.

@@ -47,7 +47,7 @@ def test_statuses_files_and_warm_reuse(tmp_path):
     assert phy["status"] == "pass" and phy["reason"] == "measured, not gated" and phy["noise"]["rmse"] > 0
     assert exit_code(doc) == 0
     for rec in (pov, mit):
-        for k in ("exr", "png", "flip_map", "diff_map", "diff_exr"):
+        for k in ("exr", "png", "flip_map", "diff_map"):
             assert (tmp_path / rec["images"][k]).exists(), k
         assert (tmp_path / rec["engine_inputs"]["scene.fake"]).exists()
         assert rec["timing"]["warm_runs"] == 1 and rec["timing"]["compile_s"]["values"] == [0.01]

@@ -32,7 +32,7 @@ def test_scene_can_gate_the_physical_renderer():
     assert t == {"psnr": 30.0}
 
 
-@pytest.mark.parametrize("psnr,level", [(90.0, "pass"), (77.0, "warn"), (60.0, "fail")])
+@pytest.mark.parametrize("psnr,level", [(90.0, "pass"), (76.0, "warn"), (60.0, "fail")])
 def test_evaluate_levels(psnr, level):
     v = evaluate({"psnr": psnr, "flip_mean": 0.0, "fail_fraction": 0.0}, thresholds_for("povray"))
     assert v.level == level
