@@ -143,7 +143,7 @@ CSV_COLUMNS = [
     "timing.wall_s.median", "timing.wall_s.min", "timing.wall_s.max",
     "timing.startup_s.median", "timing.compile_s.median", "timing.warm_runs", "timing.cold_only",
     "rays.total", "noise.rmse", "matched_deviations", "deviations", "diagnosis.carrier",
-    "engine.version", "engine.variant", "host", "settings.threads", "cache.key", "cache.reused",
+    "engine.version", "engine.variant", "host", "worker", "settings.threads", "cache.key", "cache.reused",
     "images.exr", "images.png", "images.flip_map", "images.diff_map", "images.diff_scale",
 ]
 
