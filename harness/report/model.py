@@ -99,6 +99,8 @@ def normalize_record(raw: Any) -> dict[str, Any]:
         metrics = {k: (number(v) if k != "max_abs_pixel" else v) for k, v in r["metrics"].items()}
         for k in METRIC_KEYS:
             metrics.setdefault(k, None)
+        if metrics["psnr"] is None and metrics.get("identical"):
+            metrics["psnr"] = math.inf  # results.json writes null + identical (JSON has no infinity)
         pixel = metrics["max_abs_pixel"]
         metrics["max_abs_pixel"] = pixel if isinstance(pixel, list) and len(pixel) == 2 else None
     timing = _dict(r.get("timing"))
