@@ -102,6 +102,58 @@ def _sphere_kernel(origins: np.ndarray, dirs: np.ndarray, center: np.ndarray, ra
             out_t[i] = t if (disc >= zero and q != zero) else inf
 
 
+@njit(parallel=True, **KERNEL_OPTIONS)
+def _sphere_kernel_robust_f32(origins: np.ndarray, dirs: np.ndarray, center: np.ndarray, radius: np.float32,
+                              out_t: np.ndarray) -> None:
+    """The robust float32 form of :func:`_sphere_kernel` with one division fewer, bit-identical results.
+
+    ``ray_sphere_t`` rounds both roots ``t_a = c'/q`` and ``t_b = q/a`` and keeps the smaller one in
+    ``(0, ∞)``. Which one that is follows from signs and an *exact* comparison, so only the chosen quotient is
+    divided: ``a > 0`` and ``sign(t_b) = sign(q)``, ``sign(t_a) = sign(c')·sign(q)``; so for ``q < 0`` only
+    ``t_a`` can be positive, for ``q > 0, c' ≤ 0`` only ``t_b``, and for ``q > 0, c' > 0`` both are, the nearer
+    being ``t_a`` iff ``c'·a < q²``. Rounding to nearest is monotonic, so the nearer exact quotient gives the
+    smaller rounded one. In float64 the products of float32 values are exact (48 ≤ 53 bits, no overflow or
+    underflow), so the comparison is exact; the nearer quotient rounds to 0 in float32 (then the other root is
+    the answer) iff it is ≤ 2⁻¹⁵⁰, also tested exactly in float64 (``num ≤ den·2⁻¹⁵⁰``). The remaining
+    division ``b'/a`` of the discriminant and the square root are those of ``ray_sphere_t``."""
+    cx = center[0]
+    cy = center[1]
+    cz = center[2]
+    rr = radius * radius
+    zero = np.float32(0.0)
+    inf = np.float32(np.inf)
+    lim = np.float64(2.0 ** -150)
+    for i in prange(out_t.shape[0]):
+        j = np.uint64(i) * np.uint64(3)
+        fx = origins[j] - cx
+        fy = origins[j + np.uint64(1)] - cy
+        fz = origins[j + np.uint64(2)] - cz
+        dx = dirs[j]
+        dy = dirs[j + np.uint64(1)]
+        dz = dirs[j + np.uint64(2)]
+        a = dx * dx + dy * dy + dz * dz
+        b = fx * dx + fy * dy + fz * dz
+        k = b / a
+        gx = fx - k * dx
+        gy = fy - k * dy
+        gz = fz - k * dz
+        disc = a * (rr - (gx * gx + gy * gy + gz * gz))
+        cc = (fx * fx + fy * fy + fz * fz) - rr
+        root = math.sqrt(max(disc, zero))
+        q = -b - root if b >= zero else -b + root
+        c64 = np.float64(cc)
+        q64 = np.float64(q)
+        a64 = np.float64(a)
+        near_a = c64 * a64 < q64 * q64
+        use_a = (c64 > q64 * lim) if near_a else (q64 <= a64 * lim)
+        use_a = use_a if cc > zero else False
+        use_a = use_a if q > zero else True
+        num = cc if use_a else q
+        den = q if use_a else a
+        t = num / den
+        out_t[i] = t if (disc >= zero and q != zero and zero < t < inf) else inf
+
+
 def intersect_sphere_batch(origins: np.ndarray, dirs: np.ndarray, center: Any, radius: float,
                            out_t: np.ndarray | None = None, textbook: bool = False) -> np.ndarray:
     """Nearest ``t > 0`` of each ray with one sphere (+inf on a miss), into ``out_t`` (N,) of the rays' dtype
@@ -112,8 +164,12 @@ def intersect_sphere_batch(origins: np.ndarray, dirs: np.ndarray, center: Any, r
         out_t = np.empty(origins.shape[0], dt)
     if out_t.dtype != origins.dtype or out_t.shape != (origins.shape[0],):
         raise ValueError("out_t must be (N,) of the rays' dtype")
-    _sphere_kernel(origins.reshape(-1), dirs.reshape(-1), np.asarray(center, dt), dt(radius), out_t,
-                   bool(textbook))
+    if dt is np.float32 and not textbook:
+        _sphere_kernel_robust_f32(origins.reshape(-1), dirs.reshape(-1), np.asarray(center, dt), dt(radius),
+                                  out_t)
+    else:
+        _sphere_kernel(origins.reshape(-1), dirs.reshape(-1), np.asarray(center, dt), dt(radius), out_t,
+                       bool(textbook))
     return out_t
 
 

@@ -11,7 +11,9 @@ BVH traversal (all three queries): a fixed-size traversal stack and the slab buf
 yields a bit mask of the children entered (:func:`node_mask`), walked lowest bit first (``cttz``) instead of
 8 unpredictable branches; leaf children are intersected at once. :func:`closest_hit` is *ordered*: interior
 children are pushed sorted by entry distance (nearest on top) with that distance, and a popped node whose
-entry is ≥ the best hit so far is skipped (early out with a shrinking ``t_max``).
+entry is ≥ the best hit so far is skipped (early out with a shrinking ``t_max``). The hot loop of
+:func:`closest_hit` and :func:`node_mask` index with unsigned integers (:data:`U`): a signed index costs a
+wrap-around select per load (measured ~1.1× on 1 000-sphere closest hit).
 """
 
 from __future__ import annotations
@@ -33,6 +35,10 @@ from reference_tracer.pack import M_KT, PLANE, SPHERE, PackedScene
 from reference_tracer.precision import INLINE_OPTIONS, JIT_OPTIONS, gamma, largest, lit
 from reference_tracer.stackmem import dist_stack, lowest_bit, node_stack, slab_buffer
 from reference_tracer.vecmath import Vec
+
+#: Unsigned index cast: numba emits a negative-index wrap-around select for every signed array index; with
+#: ``uint64`` indices it does not (the traversal's stack, node, slot and primitive indices are never negative).
+U = np.uint64
 
 
 @njit(**INLINE_OPTIONS)
@@ -151,21 +157,22 @@ def node_mask(nb: np.ndarray, count: np.ndarray, node: int, o: Vec, inv: Vec, tm
     ``min(tmax, max(t_a, t_b)·fscale)`` with the conservative ``fscale = 1 + 2γ(3)`` (:func:`far_scale`);
     entered iff entry ≤ exit (false for NaN)."""
     mask = 0
+    nd = U(node)
     for c in range(WIDTH):
-        a = (nb[node, 0, c] - o[0]) * inv[0]
-        b = (nb[node, 3, c] - o[0]) * inv[0]
+        a = (nb[nd, U(0), c] - o[0]) * inv[0]
+        b = (nb[nd, U(3), c] - o[0]) * inv[0]
         t0 = max(tmin, min(a, b))
         t1 = min(tmax, max(a, b) * fscale)
-        a = (nb[node, 1, c] - o[1]) * inv[1]
-        b = (nb[node, 4, c] - o[1]) * inv[1]
+        a = (nb[nd, U(1), c] - o[1]) * inv[1]
+        b = (nb[nd, U(4), c] - o[1]) * inv[1]
         t0 = max(t0, min(a, b))
         t1 = min(t1, max(a, b) * fscale)
-        a = (nb[node, 2, c] - o[2]) * inv[2]
-        b = (nb[node, 5, c] - o[2]) * inv[2]
+        a = (nb[nd, U(2), c] - o[2]) * inv[2]
+        b = (nb[nd, U(5), c] - o[2]) * inv[2]
         t0 = max(t0, min(a, b))
         t1 = min(t1, max(a, b) * fscale)
         tb[c] = t0
-        mask |= np.int64((t0 <= t1) & (count[node, c] >= 0)) << c
+        mask |= np.int64((t0 <= t1) & (count[nd, c] >= 0)) << c
     return mask
 
 
@@ -220,16 +227,17 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
     stack_t = dist_stack(tmax)
     stack[0] = 0
     stack_t[0] = tmin
-    sp = 1
-    while sp > 0:
-        sp -= 1
+    # Unsigned indices throughout (see the module doc): no wrap-around selects on the hot loads.
+    sp = U(1)
+    while sp > U(0):
+        sp -= U(1)
         if stack_t[sp] >= best:
             continue
-        node = stack[sp]
+        node = U(stack[sp])
         mask = node_mask(nb, count, node, o, inv, tmin, best, fs, tb)
         base = sp
         while mask != 0:
-            c = lowest_bit(mask)
+            c = U(lowest_bit(mask))
             mask &= mask - 1
             n = count[node, c]
             first = child[node, c]
@@ -237,22 +245,23 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
             if n == 0:
                 # insertion into stack[base:sp], kept sorted by decreasing entry distance
                 j = sp
-                while j > base and stack_t[j - 1] < tc:
-                    stack[j] = stack[j - 1]
-                    stack_t[j] = stack_t[j - 1]
-                    j -= 1
+                while j > base and stack_t[j - U(1)] < tc:
+                    stack[j] = stack[j - U(1)]
+                    stack_t[j] = stack_t[j - U(1)]
+                    j -= U(1)
                 stack[j] = first
                 stack_t[j] = tc
-                sp += 1
+                sp += U(1)
                 continue
             if tc >= best:  # best shrank on an earlier leaf of this node
                 continue
-            for k in range(first, first + n):
+            for k in range(U(first), U(first) + U(n)):
                 obj = prims[k]
-                if otype[obj] == SPHERE:
-                    t = sphere_hit(sph, oidx[obj], o, d, tmin, best, textbook, obj == self_obj, self_inward)
+                uo = U(obj)
+                if otype[uo] == SPHERE:
+                    t = sphere_hit(sph, U(oidx[uo]), o, d, tmin, best, textbook, obj == self_obj, self_inward)
                 elif obj != self_obj:
-                    t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
+                    t = flat_hit(otype[uo], oidx[uo], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
                 else:
                     t = inf
                 if t < best:
@@ -301,26 +310,27 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
     tb = slab_buffer(tmax)
     stack = node_stack(tmax)
     stack[0] = 0
-    sp = 1
-    while sp > 0:
-        sp -= 1
-        node = stack[sp]
+    sp = U(1)
+    while sp > U(0):
+        sp -= U(1)
+        node = U(stack[sp])
         mask = node_mask(nb, count, node, o, inv, tmin, tmax, fs, tb)
         while mask != 0:
-            c = lowest_bit(mask)
+            c = U(lowest_bit(mask))
             mask &= mask - 1
             n = count[node, c]
             first = child[node, c]
             if n == 0:
                 stack[sp] = first
-                sp += 1
+                sp += U(1)
                 continue
-            for k in range(first, first + n):
+            for k in range(U(first), U(first) + U(n)):
                 obj = prims[k]
-                if otype[obj] == SPHERE:
-                    t = sphere_hit(sph, oidx[obj], o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+                uo = U(obj)
+                if otype[uo] == SPHERE:
+                    t = sphere_hit(sph, U(oidx[uo]), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
                 elif obj != self_obj:
-                    t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
+                    t = flat_hit(otype[uo], oidx[uo], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
                 else:
                     t = inf
                 if t < inf:

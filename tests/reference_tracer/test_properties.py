@@ -23,7 +23,10 @@ rt = pytest.importorskip("reference_tracer")
 
 from harness.stability.analytic import ray_plane_exact, ray_sphere_exact  # noqa: E402
 
-PROPS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: CI must not pass or fail by the luck of the draw; filter_too_much: rejection sampling of
+# directions (assume) is the point of these strategies, not a health problem.
+PROPS = settings(max_examples=300, deadline=None, derandomize=True,
+                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 unit_f = st.floats(-1.0, 1.0, allow_nan=False)
 vec_unit = st.tuples(unit_f, unit_f, unit_f).filter(lambda v: 0.1 < math.sqrt(sum(x * x for x in v)) <= 1.0)
@@ -171,7 +174,8 @@ any_f = st.floats(allow_nan=True, allow_infinity=True, width=64)
 any_vec = st.tuples(any_f, any_f, any_f)
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=400, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(o=any_vec, d=any_vec, c=any_vec, r=any_f, dtype=st.sampled_from([np.float64, np.float32]))
 def test_no_nan_is_ever_a_hit(o, d, c, r, dtype):
     """Whatever the input (NaN, inf, zero direction, huge values): a kernel returns a number or +inf, never NaN."""
