@@ -93,6 +93,9 @@ def run(args: argparse.Namespace) -> int:
         _write(Path(args.output) / "bench.json", data)
         if bench.register_section(Path(args.output)):
             console.print(f"registered bench.json in {Path(args.output) / 'results.json'}")
+            from harness.report import build_report
+
+            console.print(f"report: {build_report(Path(args.output))}")
     if args.save_baseline:
         base = bench.make_baseline(runs, quick=args.quick, command=" ".join(["rtbench", *sys.argv[1:]]))
         if args.noise_from:
