@@ -1,1 +1,1 @@
-"""One module per rtbench verb: add_arguments(parser) and run(args) -> exit code."""
+"""One module per rtbench verb: add_arguments(parser) and run(args) -> exit code (inputs.py: shared argument checks)."""

@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from harness.executors import EXECUTOR_SPECS
-    from harness.suite import Suite, SuiteOptions, collect_scene_files, exit_code
+    from harness.suite import Suite, SuiteOptions, exit_code
 
     console = Console(stderr=False)
     renderers = [r.strip() for r in args.renderers.split(",") if r.strip()]
@@ -117,24 +117,12 @@ def run(args: argparse.Namespace) -> int:
     if args.executor != "local" and not args.executor.startswith("dask://"):
         return _fail_usage(f"--executor: unknown {args.executor!r}; "
                            f"expected one of {', '.join(EXECUTOR_SPECS)}")
-    from harness.executors_dask import check_executor_spec
+    from harness.commands.inputs import UsageError, resolve_suite_inputs
 
-    bad_executor = check_executor_spec(args.executor)
-    if bad_executor:
-        return _fail_usage(f"--executor: {bad_executor}")
-    adapters: dict[str, str] = {}
-    for spec in args.adapter:
-        name, _, target = spec.partition("=")
-        if name not in RENDERERS or ":" not in target:
-            return _fail_usage(f"--adapter: expected RENDERER=MODULE:CLASS, got {spec!r}")
-        adapters[name] = target
-    paths = args.scenes or [str(_ROOT / "scenes")]
-    missing = [p for p in paths if not Path(p).exists()]
-    if missing:
-        return _fail_usage(f"{missing[0]}: file not found")
-    files = collect_scene_files(paths)
-    if not files:
-        return _fail_usage(f"no scene files (*.toml) in {', '.join(paths)}")
+    try:
+        adapters, files = resolve_suite_inputs(args)
+    except UsageError as exc:
+        return _fail_usage(str(exc))
     outdir = Path(args.output) if args.output else _ROOT / "reports" / "latest"
 
     opts = SuiteOptions(outdir=outdir, renderers=renderers, repeat=args.repeat, jobs=args.jobs,

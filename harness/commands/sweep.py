@@ -75,7 +75,6 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from harness.scene import SceneError
-    from harness.suite import collect_scene_files
     from harness.sweep import Sweep, SweepOptions, load_scenes
 
     console = Console()
@@ -96,24 +95,12 @@ def run(args: argparse.Namespace) -> int:
         return _usage("--physical-spp must be ≥ 4")
     if args.executor != "local" and not args.executor.startswith("dask://"):
         return _usage(f"--executor: unknown {args.executor!r}; expected local or dask://HOST:PORT")
-    from harness.executors_dask import check_executor_spec
+    from harness.commands.inputs import UsageError, resolve_suite_inputs
 
-    bad_executor = check_executor_spec(args.executor)
-    if bad_executor:
-        return _usage(f"--executor: {bad_executor}")
-    adapters: dict[str, str] = {}
-    for spec in args.adapter:
-        name, _, target = spec.partition("=")
-        if name not in RENDERERS or ":" not in target:
-            return _usage(f"--adapter: expected RENDERER=MODULE:CLASS, got {spec!r}")
-        adapters[name] = target
-    paths = args.scenes or [str(_ROOT / "scenes")]
-    missing = [p for p in paths if not Path(p).exists()]
-    if missing:
-        return _usage(f"{missing[0]}: file not found")
-    files = collect_scene_files(paths)
-    if not files:
-        return _usage(f"no scene files (*.toml) in {', '.join(paths)}")
+    try:
+        adapters, files = resolve_suite_inputs(args)
+    except UsageError as exc:
+        return _usage(str(exc))
     try:
         scenes = load_scenes(files, args.size_scale)
     except SceneError as exc:
