@@ -464,44 +464,16 @@ def check_degenerate() -> list[dict[str, Any]]:
 
     out = []
     for d in G.degenerate_inputs():
+        fields: list[str] = []
         try:
             parse_scene(d.text, f"<{d.name}>")
+            message = "accepted by validation"
         except SceneError as exc:
             fields = [e.field for e in exc.errors]
-            ok = d.field in fields
-            out.append(
-                {
-                    "case": f"degenerate-{d.name}",
-                    "family": "degenerate",
-                    "what": d.what,
-                    "status": "pass" if ok else "fail",
-                    "expected_field": d.field,
-                    "fields": fields,
-                    "message": str(exc),
-                }
-            )
+            message = str(exc)
         except Exception as exc:  # noqa: BLE001 - any other exception is a validation bug, reported as such
-            out.append(
-                {
-                    "case": f"degenerate-{d.name}",
-                    "family": "degenerate",
-                    "what": d.what,
-                    "status": "fail",
-                    "expected_field": d.field,
-                    "fields": [],
-                    "message": f"{type(exc).__name__}: {exc}",
-                }
-            )
-        else:
-            out.append(
-                {
-                    "case": f"degenerate-{d.name}",
-                    "family": "degenerate",
-                    "what": d.what,
-                    "status": "fail",
-                    "expected_field": d.field,
-                    "fields": [],
-                    "message": "accepted by validation",
-                }
-            )
+            message = f"{type(exc).__name__}: {exc}"
+        out.append({"case": f"degenerate-{d.name}", "family": "degenerate", "what": d.what,
+                    "status": "pass" if d.field in fields else "fail", "expected_field": d.field,
+                    "fields": fields, "message": message})
     return out
