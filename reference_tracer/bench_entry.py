@@ -1,0 +1,132 @@
+"""The benchmark entry point: the kernels a throughput benchmark times, behind one small versioned interface.
+
+rtbench's throughput gate times two trees of this package side by side — the working tree (*head*) and the
+tree of a baseline commit (*base*) — each in its own process, with the head's benchmark driver. The driver
+reaches the kernels only through this module, so that a driver of a later commit can still run an older tree:
+
+    ENTRY_VERSION                    the interface version; a driver refuses a tree whose version it does not know
+    KERNELS                          the kernel names this tree can run
+    prepare(kernel, inputs) -> fn    ``fn()`` does the work once on ``inputs`` and returns its outputs (a dict)
+
+Kernels, their inputs (numpy arrays; rays ``(N, 3)`` C-contiguous, float32 or float64) and outputs:
+
+    ==============  ==========================================================  ===============================
+    kernel          inputs                                                      outputs
+    ==============  ==========================================================  ===============================
+    sphere          origins, dirs, center (3,), radius, textbook (bool)         t (N,), +inf = miss
+    plane           origins, dirs, point (3,), normal (3,)                      t (N,)
+    polygon         origins, dirs, vertices (m, 3), normal (3,)                 t (N,)
+    triangle        origins, dirs, vertices (3, 3)                              t (N,)
+    closest-hit     scene (scene dict), origins, dirs                           t (N,), obj (N,) int32, −1 = miss
+    any-hit         scene, origins, dirs, tmax (N,)                             occluded (N,) bool
+    frame           scene (normalised scene dict), precision, threads           image (H, W, 3), rays {kind: n}
+    ==============  ==========================================================  ===============================
+
+Every kernel finds hits with ``0 < t < ∞`` (any-hit: ``0 < t < tmax``). ``sphere`` and ``triangle`` are
+:func:`~reference_tracer.batch.intersect_sphere_batch` and :func:`~reference_tracer.batch.intersect_triangle_batch`;
+``plane`` and ``polygon`` run the per-ray kernels :func:`~reference_tracer.geometry.ray_plane_t` and
+:func:`~reference_tracer.geometry.ray_polygon_t` over the rays (``prange``), as the render kernel calls them;
+``closest-hit``/``any-hit`` pack the scene once (``prepare`` is not timed) and run the batch queries; ``frame``
+is :func:`~reference_tracer.api.render` of the whole scene.
+
+Change this interface only by adding kernels; a change of an existing kernel's contract bumps ENTRY_VERSION.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+
+from reference_tracer.batch import any_hit_batch, closest_hit_batch, intersect_sphere_batch, intersect_triangle_batch
+from reference_tracer.geometry import ray_plane_t, ray_polygon_t
+from reference_tracer.pack import pack_scene
+
+ENTRY_VERSION = 1
+KERNELS = ("sphere", "plane", "polygon", "triangle", "closest-hit", "any-hit", "frame")
+
+
+@njit(parallel=True, cache=True)
+def _plane_batch(o: np.ndarray, d: np.ndarray, q: np.ndarray, n: np.ndarray, tmin: float, tmax: float,
+                 out: np.ndarray) -> None:
+    qq = (q[0], q[1], q[2])
+    nn = (n[0], n[1], n[2])
+    for i in prange(o.shape[0]):
+        out[i] = ray_plane_t((o[i, 0], o[i, 1], o[i, 2]), (d[i, 0], d[i, 1], d[i, 2]), qq, nn, tmin, tmax)
+
+
+@njit(parallel=True, cache=True)
+def _polygon_batch(o: np.ndarray, d: np.ndarray, verts: np.ndarray, n: np.ndarray, tmin: float, tmax: float,
+                   out: np.ndarray) -> None:
+    nn = (n[0], n[1], n[2])
+    for i in prange(o.shape[0]):
+        out[i] = ray_polygon_t((o[i, 0], o[i, 1], o[i, 2]), (d[i, 0], d[i, 1], d[i, 2]), verts, nn, tmin, tmax)
+
+
+def _rays(inputs: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    o = np.ascontiguousarray(inputs["origins"])
+    d = np.ascontiguousarray(inputs["dirs"], o.dtype)
+    return o, d
+
+
+def prepare(kernel: str, inputs: dict[str, Any]) -> Callable[[], dict[str, Any]]:
+    """A zero-argument callable that runs ``kernel`` once on ``inputs`` and returns its outputs (see the module
+    docstring). Everything that is not the kernel's work (packing, allocation) happens here, untimed."""
+    if kernel == "frame":
+        from reference_tracer.api import render
+
+        scene, precision, threads = inputs["scene"], str(inputs["precision"]), int(inputs["threads"])
+
+        def frame() -> dict[str, Any]:
+            out = render(scene, precision=precision, threads=threads)
+            return {"image": out.image, "rays": dict(out.rays)}
+
+        return frame
+    o, d = _rays(inputs)
+    dt = o.dtype.type
+    n = o.shape[0]
+    if kernel == "sphere":
+        out = np.empty(n, dt)
+        center = np.asarray(inputs["center"], dt)
+        radius = dt(inputs["radius"])
+        textbook = bool(inputs["textbook"])
+        return lambda: {"t": intersect_sphere_batch(o, d, center, radius, out_t=out, textbook=textbook)}
+    if kernel == "plane":
+        out = np.empty(n, dt)
+        q = np.asarray(inputs["point"], dt)
+        nrm = np.asarray(inputs["normal"], dt)
+
+        def plane() -> dict[str, Any]:
+            _plane_batch(o, d, q, nrm, dt(0.0), dt(np.inf), out)
+            return {"t": out}
+
+        return plane
+    if kernel == "polygon":
+        out = np.empty(n, dt)
+        verts = np.ascontiguousarray(inputs["vertices"], dt)
+        nrm = np.asarray(inputs["normal"], dt)
+
+        def polygon() -> dict[str, Any]:
+            _polygon_batch(o, d, verts, nrm, dt(0.0), dt(np.inf), out)
+            return {"t": out}
+
+        return polygon
+    if kernel == "triangle":
+        out = np.empty(n, dt)
+        v = np.ascontiguousarray(inputs["vertices"], dt)
+        return lambda: {"t": intersect_triangle_batch(o, d, v[0], v[1], v[2], out_t=out)}
+    if kernel == "closest-hit":
+        packed = pack_scene(inputs["scene"], np.dtype(dt).name)
+
+        def closest() -> dict[str, Any]:
+            t, obj = closest_hit_batch(packed, o, d)
+            return {"t": t, "obj": obj}
+
+        return closest
+    if kernel == "any-hit":
+        packed = pack_scene(inputs["scene"], np.dtype(dt).name)
+        tmax = np.ascontiguousarray(inputs["tmax"], dt)
+        return lambda: {"occluded": any_hit_batch(packed, o, d, tmax=tmax)}
+    raise ValueError(f"unknown kernel {kernel!r}; this tree has {KERNELS}")
