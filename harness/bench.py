@@ -1,26 +1,21 @@
-"""The benchmark runner behind ``rtbench bench``: pytest-benchmark on ``tests/bench``, normalised figures, the
-CI gate against a committed baseline, the targets table.
+"""The runner behind ``rtbench bench``: the throughput benchmarks, head against a baseline commit, and the gate.
 
-Flow: :func:`run_pytest` runs ``pytest tests/bench -m bench`` in a child process (``RTBENCH_BENCH=1`` un-skips
-the benchmarks; ``RTBENCH_BENCH_QUICK=1`` selects the quick CI configuration) and gets pytest-benchmark's
-JSON;
-:func:`figures` reads each benchmark's ``extra_info``; :func:`compare` checks the gated figure of every
-reference-tracer benchmark against the baseline; :func:`targets` evaluates the issue's performance targets.
+Flow: :func:`run_pytest` runs ``pytest tests/bench -m bench`` in a child process (pytest-benchmark records the
+run; ``RTBENCH_BENCH=1`` un-skips the benchmarks) with the head tree, the materialised base tree
+(:mod:`harness.bench_ref`) and the configuration in its environment; every benchmark's ``extra_info`` carries the
+raw measurement of ``tests/bench/abdriver.py`` (per-round head and base seconds, output checks, yardsticks);
+:func:`rows` turns those into figures and :func:`gate` into verdicts; :mod:`harness.bench_history` appends the
+run to the history.
 
-**What is gated.** Same-run ratios of reference-tracer benchmarks, never absolute times (those swing by 2×
-between runs on a shared 2-core machine). Every round of every benchmark times, back to back with the kernel,
-the streaming copy of the same bytes (``fraction_of_bound``), a compute yardstick (``ratio_to_compute``) and,
-where it exists, Mitsuba on the same rays (``ratio_to_mitsuba``); each figure is the median over the rounds of
-the per-round ratio. The quick configuration times process CPU time on one thread (pre-emption by other users'
-processes is not charged). Mitsuba's and POV-Ray's own rows are peers: reported, never gated.
-
-**The baseline** (``tests/bench/baseline.json``, written by ``rtbench bench --quick --save-baseline FILE
---runs 10``) holds, per benchmark and per candidate figure, the median over ``runs`` clean quick runs and its
-measured run-to-run noise; a candidate's threshold is ``max(K_SIGMA·σ, K_RANGE·worst drop, FLOOR)`` where
-σ = 1.4826·MAD/median and "worst drop" = the largest relative fall below the median seen in those runs. The
-candidates whose threshold is ≤ :data:`MAX_THRESHOLD` are *gateable* (above it, noise would hide a 2×
-regression); a benchmark with none is ``gated: false``. A benchmark fails the gate when every gateable figure
-present in the run fell below ``baseline · (1 − threshold)`` (the consensus rule, see :func:`compare`).
+**What is gated**, per benchmark and thread configuration (one thread on CPU time, all cores on wall clock):
+the head/base time ratio of the same work measured in interleaved rounds in the same run, judged by
+:func:`harness.bench_stats.ab_verdict` (significance *and* a minimum effect). A benchmark also fails when its
+outputs are wrong (the oracle check, or for the frame: its image against the base's, PSNR ≥ 100 dB), when a
+frame's rays by kind differ from the base's on the same scene (the same image with twice the rays is a
+regression of the work, and a deliberate change of the model moves the ref), or when the head and the base did
+not time identical inputs. A benchmark the base cannot run (a kernel its ``bench_entry`` lacks) is ``new, not
+gated`` until the ref moves. Yardstick ratios (× DRAM bound, × compute, × Mitsuba) are information and the
+absolute targets, never the gate: they move with the CPU.
 """
 
 from __future__ import annotations
@@ -29,42 +24,29 @@ import json
 import math
 import os
 import platform
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from harness import bench_stats
+
 ROOT = Path(__file__).resolve().parent.parent
 BENCH_DIR = ROOT / "tests" / "bench"
-DEFAULT_BASELINE = BENCH_DIR / "baseline.json"
 
-BASELINE_SCHEMA = "rtbench.bench-baseline"
-BASELINE_VERSION = 1
+#: statuses that fail the gate
+FAILING = frozenset({"regressed", "improved", "wrong-output", "rays-changed", "inputs-differ", "missing",
+                     "error"})
 
-#: the normalised figures a benchmark may be gated on, all same-run ratios (see the module docstring); the
-#: baseline picks, per benchmark, the one with the least measured run-to-run noise
-CANDIDATES: tuple[str, ...] = ("ratio_to_mitsuba", "ratio_to_compute", "fraction_of_bound")
-#: the default figure (when a baseline entry names none)
-GATED = "fraction_of_bound"
-#: threshold = max(K_SIGMA·σ, K_RANGE·worst observed drop, FLOOR), see the module docstring
-K_SIGMA = 4.0
-K_RANGE = 1.5
-FLOOR = 0.10
-#: above this, noise hides a 2× slowdown (−50 %): the benchmark is reported but not gated
-MAX_THRESHOLD = 0.35
-
-#: targets of the issue: (figure label, benchmark name, extra_info key, comparison, target value, unit)
+#: targets of the issues: (label, benchmark row, figure key, comparison, target value, unit). Defined on the
+#: full configuration with all cores.
 TARGETS: list[tuple[str, str, str, str, float, str]] = [
-    ("ray/sphere f32, 1 sphere: fraction of bound", "test_sphere[robust-float32]", "fraction_of_bound", ">=",
-     0.50, ""),
-    ("ray/sphere f32, 1 sphere: × Mitsuba", "test_sphere[robust-float32]", "ratio_to_mitsuba", ">=", 3.0,
-     "×"),
-    ("1 000 spheres: × Mitsuba's BVH", "test_scaling_reference[1000]", "ratio_to_mitsuba", ">=", 1.0, "×"),
-    ("whole frame: POV-Ray render_s / reference render_s", "test_frame", "ratio_to_povray", ">=", 1.0, "×"),
+    ("ray/sphere f32, 1 sphere: × DRAM bound", "sphere[robust-float32]@all", "x_bound", ">=", 0.50, ""),
+    ("ray/sphere f32, 1 sphere: × Mitsuba", "sphere[robust-float32]@all", "x_mitsuba", ">=", 3.0, "×"),
+    ("1 000 spheres: × Mitsuba's BVH", "closest-hit[1000]@all", "x_mitsuba", ">=", 1.0, "×"),
+    ("whole frame: POV-Ray render_s / reference render_s", "frame@all", "x_povray", ">=", 1.0, "×"),
 ]
 
 
@@ -76,44 +58,51 @@ class BenchError(RuntimeError):
 # Running
 
 
-def run_pytest(*, quick: bool, json_path: Path, select: str | None = None, env: dict[str, str] | None = None,
-               timeout_s: float = 1200.0) -> tuple[int, str]:
+@dataclass(frozen=True)
+class RunSettings:
+    """One ``rtbench bench`` run: ``config`` quick | full; ``head_tree``/``base_tree`` the directories holding
+    the ``reference_tracer`` to time (base None: no gate); ``peers`` time Mitsuba/POV-Ray as information;
+    ``threads`` "1,all" | "1" | "all"; ``select`` a pytest ``-k`` expression."""
+
+    config: str = "quick"
+    head_tree: Path = ROOT
+    base_tree: Path | None = None
+    peers: bool = False
+    threads: str = "1,all"
+    select: str | None = None
+
+
+def run_pytest(settings: RunSettings, json_path: Path, timeout_s: float = 3600.0) -> tuple[int, str]:
     """Run the benchmarks; pytest-benchmark writes its JSON to ``json_path``. Returns (exit code, output)."""
+    from harness.bench_ref import numba_cache_root
+
     cmd = [sys.executable, "-m", "pytest", str(BENCH_DIR), "-m", "bench", "-q", "-p", "no:cacheprovider",
-           f"--benchmark-json={json_path}", "--benchmark-columns=min,median,rounds", "--benchmark-sort=name"]
-    if select:
-        cmd += ["-k", select]
-    child_env = {**os.environ, "RTBENCH_BENCH": "1", "RTBENCH_BENCH_QUICK": "1" if quick else "0",
-                 **(env or {})}
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=child_env, timeout=timeout_s)
+           f"--benchmark-json={json_path}", "--benchmark-columns=min,rounds", "--benchmark-sort=name"]
+    if settings.select:
+        cmd += ["-k", settings.select]
+    env = {**os.environ, "RTBENCH_BENCH": "1", "RTBENCH_BENCH_CONFIG": settings.config,
+           "RTBENCH_BENCH_HEAD_TREE": str(settings.head_tree),
+           "RTBENCH_BENCH_BASE_TREE": str(settings.base_tree) if settings.base_tree else "",
+           "RTBENCH_BENCH_NUMBA_CACHE": str(numba_cache_root()),
+           "RTBENCH_BENCH_PEERS": "1" if settings.peers else "0", "RTBENCH_BENCH_THREADS": settings.threads}
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env, timeout=timeout_s)
     return proc.returncode, proc.stdout + proc.stderr
 
 
-def run_once(*, quick: bool, select: str | None = None, env: dict[str, str] | None = None) -> dict[str, Any]:
+def run_once(settings: RunSettings) -> dict[str, Any]:
     """One benchmark run; returns pytest-benchmark's JSON (raises :class:`BenchError` without figures)."""
     with tempfile.TemporaryDirectory(prefix="rtbench-bench-") as tmp:
         path = Path(tmp) / "bench.json"
-        rc, output = run_pytest(quick=quick, json_path=path, select=select, env=env)
+        rc, output = run_pytest(settings, path)
         if not path.is_file():
             raise BenchError(f"pytest-benchmark wrote no JSON (exit {rc}):\n{_tail(output)}")
         data = json.loads(path.read_text())
-    data["rtbench"] = {"pytest_exit": rc, "quick": quick, "select": select,
-                       "reference_source": reference_source_hash(),
-                       "pytest_tail": _tail(output, 40) if rc != 0 else ""}
-    if rc not in (0, 5) and not data.get("benchmarks"):
+    data["rtbench"] = {"pytest_exit": rc, "config": settings.config, "select": settings.select,
+                       "threads": settings.threads, "peers": settings.peers,
+                       "pytest_tail": _tail(output, 60) if rc != 0 else ""}
+    if rc not in (0, 1, 5) and not data.get("benchmarks"):
         raise BenchError(f"benchmarks failed (exit {rc}):\n{_tail(output)}")
     return data
-
-
-def reference_source_hash() -> str:
-    """SHA-256 (first 16 hex digits) over ``reference_tracer/*.py``: the code a baseline's figures belong to."""
-    import hashlib
-
-    h = hashlib.sha256()
-    for path in sorted((ROOT / "reference_tracer").glob("*.py")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
 
 
 def _tail(text: str, n: int = 30) -> str:
@@ -124,200 +113,135 @@ def _tail(text: str, n: int = 30) -> str:
 # Figures
 
 
-def figures(data: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """Benchmark name → its ``extra_info`` (plus ``min_s``/``median_s``) from pytest-benchmark's JSON."""
-    out: dict[str, dict[str, Any]] = {}
-    for b in data.get("benchmarks", []):
-        info = dict(b.get("extra_info") or {})
-        stats = b.get("stats") or {}
-        info["min_s"] = stats.get("min")
-        info["median_s"] = stats.get("median")
-        out[b["name"]] = info
-    return out
-
-
 def _num(value: Any) -> float | None:
     return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
 
 
-def is_gated_kind(info: dict[str, Any]) -> bool:
-    """Only the reference tracer's own benchmarks are gated; peers (Mitsuba, POV-Ray) are reported."""
-    return info.get("engine") == "reference" and any(_num(info.get(c)) is not None for c in CANDIDATES)
-
-
-# ---------------------------------------------------------------------------------------------------------
-# Baseline and noise
-
-
-def noise_stats(values: list[float]) -> dict[str, float]:
-    """Median, robust σ (1.4826·MAD, relative), worst relative drop below the median, relative range."""
-    med = statistics.median(values)
-    mad = statistics.median(abs(v - med) for v in values)
-    return {"median": med, "sigma_rel": 1.4826 * mad / med if med else math.inf,
-            "worst_drop_rel": max((med - v) / med for v in values) if med else math.inf,
-            "range_rel": (max(values) - min(values)) / med if med else math.inf, "runs": len(values)}
-
-
-def threshold_for(stats: dict[str, float]) -> float:
-    """``max(K_SIGMA·σ, K_RANGE·worst drop, FLOOR)``."""
-    return max(K_SIGMA * stats["sigma_rel"], K_RANGE * stats["worst_drop_rel"], FLOOR)
-
-
-def make_baseline(runs: list[dict[str, Any]], *, quick: bool, command: str = "") -> dict[str, Any]:
-    """The baseline of ``runs`` (pytest-benchmark JSONs of clean runs of one commit). Per reference benchmark
-    and per candidate figure: the median over the runs, the noise and the threshold derived from it; the
-    benchmark is gated on the candidate with the smallest threshold (if that is ≤ :data:`MAX_THRESHOLD`)."""
-    per_run = [figures(r) for r in runs]
-    names = sorted({n for f in per_run for n, info in f.items() if is_gated_kind(info)})
-    benchmarks: dict[str, Any] = {}
-    for name in names:
-        cands: dict[str, Any] = {}
-        for fig in CANDIDATES:
-            values = [v for f in per_run if name in f and (v := _num(f[name].get(fig))) is not None]
-            if len(values) < max(3, (len(runs) + 1) // 2):
-                continue
-            st = noise_stats(values)
-            cands[fig] = {"value": st["median"], "threshold": round(threshold_for(st), 4),
-                          "noise": {k: round(v, 5) for k, v in st.items()}, "values": [round(v, 5) for v in values]}
-        if not cands:
-            continue
-        best = min(cands, key=lambda c: cands[c]["threshold"])
-        first = next(f[name] for f in per_run if name in f)
-        benchmarks[name] = {"figure": best, "value": cands[best]["value"], "threshold": cands[best]["threshold"],
-                            "gated": cands[best]["threshold"] <= MAX_THRESHOLD, "figures": cands,
-                            "kernel": first.get("kernel"), "objects": first.get("objects"),
-                            "threads": first.get("threads"), "timer": first.get("timer")}
-    return {
-        "schema": BASELINE_SCHEMA, "schema_version": BASELINE_VERSION, "config": "quick" if quick else "full",
-        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command, "host": platform.node(),
-        "cpu": _cpu(), "runs": len(runs),
-        "reference_source": (runs[-1].get("rtbench") or {}).get("reference_source") or reference_source_hash(),
-        "method": (f"{len(runs)} consecutive clean runs of one commit; per benchmark and candidate figure "
-                   f"({', '.join(CANDIDATES)}): value = median over the runs, threshold = max({K_SIGMA}·σ, "
-                   f"{K_RANGE}·worst drop below the median, {FLOOR}) with σ = 1.4826·MAD/median; the benchmark is "
-                   f"gated on the candidate with the smallest threshold, and not gated when that exceeds "
-                   f"{MAX_THRESHOLD}"),
-        "benchmarks": benchmarks,
-    }
-
-
-def merge_noise(baseline: dict[str, Any], other: dict[str, Any], label: str = "") -> dict[str, Any]:
-    """``baseline`` with every candidate's threshold widened to ``other``'s for the same benchmark and figure
-    (the relative noise of an earlier series, e.g. one measured under heavier load): values stay
-    ``baseline``'s, thresholds become the larger of the two, and the gated figure is re-chosen."""
-    out = json.loads(json.dumps(baseline))
-    for name, entry in out["benchmarks"].items():
-        theirs = (other.get("benchmarks", {}).get(name) or {}).get("figures") or {}
-        for fig, cand in entry["figures"].items():
-            if fig in theirs:
-                cand["threshold_own"] = cand["threshold"]
-                cand["threshold"] = max(float(cand["threshold"]), float(theirs[fig]["threshold"]))
-                cand["noise_other"] = theirs[fig].get("noise")
-        best = min(entry["figures"], key=lambda c: entry["figures"][c]["threshold"])
-        entry.update(figure=best, value=entry["figures"][best]["value"],
-                     threshold=entry["figures"][best]["threshold"],
-                     gated=entry["figures"][best]["threshold"] <= MAX_THRESHOLD)
-    out["noise_merged_from"] = {"label": label, "created": other.get("created"), "runs": other.get("runs"),
-                                "reference_source": other.get("reference_source")}
-    out["method"] += (f"; thresholds widened to the larger of this series and the {other.get('runs')}-run "
-                      f"series {label or other.get('created')} (threshold_own keeps this series' own)")
-    return out
-
-
-def load_baseline(path: Path) -> dict[str, Any]:
-    """Read and check a baseline file (ValueError with ``file: field: message`` on a bad one)."""
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise FileNotFoundError(f"{path}: baseline not found (make one with --save-baseline)") from exc
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: line {exc.lineno}: not valid JSON: {exc.msg}") from exc
-    if data.get("schema") != BASELINE_SCHEMA or data.get("schema_version") != BASELINE_VERSION:
-        raise ValueError(f"{path}: schema: expected {BASELINE_SCHEMA!r} v{BASELINE_VERSION}, got "
-                         f"{data.get('schema')!r} v{data.get('schema_version')!r}")
-    if not isinstance(data.get("benchmarks"), dict):
-        raise ValueError(f"{path}: benchmarks: expected an object")
-    for name, entry in data["benchmarks"].items():
-        for key in ("value", "threshold"):
-            if _num(entry.get(key) if isinstance(entry, dict) else None) is None:
-                raise ValueError(f"{path}: benchmarks.{name}.{key}: expected a number")
-    return data
-
-
-# ---------------------------------------------------------------------------------------------------------
-# The gate
-
-
 @dataclass(frozen=True)
-class Comparison:
-    """One benchmark against the baseline. ``status``: ok | regressed | improved | missing | skipped | new |
-    ungated. ``figure``/``baseline``/``current``/``change``/``threshold`` describe the benchmark's primary (least
-    noisy) figure present in this run; ``confirmations`` maps every gateable figure compared to its change."""
+class Row:
+    """One benchmark in one thread configuration: figures (median and interquartile range over rounds) and the
+    verdict. ``x_base`` is the head's speed relative to the base (base time / head time: > 1 faster)."""
 
-    name: str
-    baseline: float | None
-    current: float | None
-    change: float | None  # current / baseline − 1
-    threshold: float | None
+    name: str  # "<benchmark>@<thread config>"
+    benchmark: str
+    thread_config: str
+    threads: int | None
+    clock: str
+    kernel: str
+    dtype: str
+    objects: int | None
+    rays: int | None
+    mrays: dict[str, float]
+    x_bound: dict[str, float] | None
+    x_compute: float | None
+    x_mitsuba: float | None
+    x_base: dict[str, float] | None
+    x_povray: float | None
+    verdict: dict[str, Any] | None
     status: str
-    figure: str = GATED
-    confirmations: dict[str, float] = field(default_factory=dict)
+    reason: str
+    check: dict[str, Any] = field(default_factory=dict)
+    bound_note: str = ""
+    frame_rays: dict[str, Any] | None = None
+    input_hash: str = ""
 
     @property
     def failed(self) -> bool:
-        return self.status in ("regressed", "missing")
+        return self.status in FAILING
 
 
-def _choices(entry: dict[str, Any]) -> list[tuple[str, float, float]]:
-    """(figure, baseline value, threshold): the entry's chosen figure first, then the other candidates by
-    threshold."""
-    first = (str(entry.get("figure") or GATED), float(entry["value"]), float(entry["threshold"]))
-    rest = sorted(((f, float(c["value"]), float(c["threshold"])) for f, c in (entry.get("figures") or {}).items()
-                   if f != first[0]), key=lambda x: x[2])
-    return [first, *rest]
-
-
-def compare(current: dict[str, Any], baseline: dict[str, Any], *, partial: bool = False) -> list[Comparison]:
-    """Compare a run (pytest-benchmark JSON) with a baseline. ``partial`` (a ``-k`` subset ran): a gated
-    baseline benchmark that did not run is ``skipped``, otherwise ``missing`` (a failure).
-
-    **Consensus rule.** A benchmark is ``regressed`` only when *every* gateable figure of it present in the run
-    (threshold ≤ :data:`MAX_THRESHOLD`) fell by more than its own threshold. A real slowdown of the kernel is the
-    common factor of all its same-run ratios and moves them all alike (2× slower ⇒ all −50 %, beyond every
-    gateable threshold); a hiccup of one yardstick (the copy slowed by memory traffic, Mitsuba's threads
-    delayed) moves only its own ratio, and the others veto the false alarm."""
-    figs = figures(current)
-    out: list[Comparison] = []
-    for name, entry in sorted(baseline["benchmarks"].items()):
-        info = figs.get(name) or {}
-        present = [(f, v, t) for f, v, t in _choices(entry) if _num(info.get(f)) is not None]
-        if not present:
-            first = _choices(entry)[0]
-            status = "skipped" if partial or not entry.get("gated", True) else "missing"
-            out.append(Comparison(name, first[1], None, None, first[2], status, first[0]))
-            continue
-        gateable = [(f, v, t) for f, v, t in present if t <= MAX_THRESHOLD] if entry.get("gated", True) else []
-        changes = {f: float(info[f]) / v - 1.0 if v else math.inf for f, v, _ in present}
-        fig, base, thr = gateable[0] if gateable else present[0]
-        if not gateable:
-            status = "ungated"
-        elif all(changes[f] < -t for f, _, t in gateable):
-            status = "regressed"
-        elif all(changes[f] > t for f, _, t in gateable):
-            status = "improved"
+def _row(b: dict[str, Any]) -> Row:
+    e = b.get("extra_info") or {}
+    name = f"{e.get('benchmark', b.get('name'))}@{e.get('thread_config', '?')}"
+    rays = int(e["rays"]) if _num(e.get("rays")) is not None else None
+    head_s = [float(x) for x in e.get("head_s") or []]
+    base_s = [float(x) for x in e.get("base_s") or []]
+    mrays = bench_stats.spread([rays / s / 1e6 for s in head_s if s > 0]) if rays else bench_stats.spread([])
+    x_bound = None
+    note = ""
+    bound = e.get("bound") if isinstance(e.get("bound"), dict) else None
+    bpr = _num(e.get("bytes_per_ray"))
+    if bound and bpr and rays:
+        bound_mrays = float(bound["bytes_per_s"]) / bpr / 1e6
+        x_bound = {k: v / bound_mrays for k, v in mrays.items()}
+        x_bound["bound_mrays"] = bound_mrays
+        ws = rays * bpr
+        if x_bound["median"] > 1.0:
+            note = (f"measurement error: {x_bound['median']:.2f}× the DRAM bound — its working set "
+                    f"({ws / 2**20:.1f} MiB) {'fits' if ws < bound['llc_bytes'] else 'does not fit'} the "
+                    f"{bound['llc_bytes'] / 2**20:.1f} MiB last-level cache, so it did not stream from DRAM")
+        elif ws < bound["llc_bytes"]:
+            note = f"working set {ws / 2**20:.1f} MiB < LLC {bound['llc_bytes'] / 2**20:.1f} MiB: cache, not DRAM"
+    compute = _num(e.get("compute_s"))
+    x_compute = (min(head_s) and compute / sorted(head_s)[len(head_s) // 2]) if compute and head_s else None
+    peer = [float(x) for x in e.get("peer_s") or []]
+    x_mitsuba = (sorted(peer)[len(peer) // 2] / sorted(head_s)[len(head_s) // 2]) if peer and head_s else None
+    pov = _num(e.get("povray_render_s"))
+    x_povray = pov / min(head_s) if pov and head_s else None
+    check = e.get("check") if isinstance(e.get("check"), dict) else {}
+    verdict = None
+    x_base = None
+    frame_rays = None
+    if check and "head_rays" in check:
+        frame_rays = {"head": check.get("head_rays"), "base": check.get("base_rays")}
+    if not head_s:
+        status, reason = "error", "no timing (the benchmark did not run to the end)"
+    elif e.get("base_input_hash") and e.get("base_input_hash") != e.get("input_hash"):
+        status, reason = "inputs-differ", "head and base timed different inputs"
+    elif not check.get("ok", False):
+        if frame_rays and check.get("rays_equal") is False:
+            status, reason = "rays-changed", f"rays by kind {frame_rays['head']} ≠ the base's {frame_rays['base']}"
         else:
-            status = "ok"
-        out.append(Comparison(name, base, float(info[fig]), changes[fig], thr, status, fig,
-                              {f: round(changes[f], 4) for f, _, _ in gateable}))
-    for name, info in sorted(figs.items()):
-        if name not in baseline["benchmarks"] and is_gated_kind(info):
-            fig = next(c for c in CANDIDATES if _num(info.get(c)) is not None)
-            out.append(Comparison(name, None, float(info[fig]), None, None, "new", fig))
-    return out
+            status, reason = "wrong-output", _check_reason(check)
+    elif not base_s:
+        status, reason = "new", f"not gated: {e.get('base_reason', 'no base')}"
+    else:
+        v = bench_stats.ab_verdict(head_s, base_s)
+        verdict = v.as_dict()
+        x_base = bench_stats.spread(list(1.0 / bench_stats.paired_ratios(head_s, base_s)))
+        status = v.status
+        reason = {"ok": "", "regressed": f"slower than the base: time ×{v.ratio:.2f} (p = {v.p:.2g})",
+                  "improved": f"improved by ×{1 / v.ratio:.2f} (p = {v.p:.2g}): move the ref to HEAD "
+                              "(tests/bench/baseline.toml)"}[v.status]
+    return Row(name=name, benchmark=str(e.get("benchmark", b.get("name"))),
+               thread_config=str(e.get("thread_config", "")), threads=e.get("threads"),
+               clock=str(e.get("clock", "")), kernel=str(e.get("kernel", "")), dtype=str(e.get("dtype", "")),
+               objects=e.get("objects"), rays=rays, mrays=mrays, x_bound=x_bound, x_compute=x_compute,
+               x_mitsuba=x_mitsuba, x_base=x_base, x_povray=x_povray, verdict=verdict, status=status,
+               reason=reason, check=check, bound_note=note, frame_rays=frame_rays,
+               input_hash=str(e.get("input_hash", "")))
 
 
-def gate_failed(comparisons: list[Comparison]) -> bool:
-    return any(c.failed for c in comparisons)
+def _check_reason(check: dict[str, Any]) -> str:
+    if "psnr_db_vs_base" in check or "head_finite" in check:
+        if not check.get("head_finite", True):
+            return "the frame has non-finite pixels"
+        return (f"the frame differs from the base's: {check.get('psnr_db_vs_base', float('nan')):.1f} dB < "
+                f"{check.get('psnr_floor_db')} dB")
+    head = check.get("head") or {}
+    parts = [f"{k.replace('_', ' ')} {head[k]}" for k in ("hit_mismatch", "t_over_bound", "obj_mismatch",
+                                                          "occlusion_mismatch") if head.get(k)]
+    first = head.get("first_bad")
+    where = f"; first at ray {first['ray']}: kernel {first['kernel']}, oracle {first['oracle']}" if first else ""
+    return f"outputs disagree with the oracle on {head.get('checked', '?')} checked rays: {', '.join(parts)}{where}"
+
+
+def rows(data: dict[str, Any]) -> list[Row]:
+    """One :class:`Row` per benchmark and thread configuration in pytest-benchmark's JSON ``data``."""
+    return [_row(b) for b in data.get("benchmarks", []) if isinstance(b, dict) and b.get("extra_info")]
+
+
+def gate_failed(table: list[Row]) -> bool:
+    return any(r.failed for r in table)
+
+
+def missing_rows(table: list[Row], expected: list[str]) -> list[Row]:
+    """Rows for benchmarks that should have run and did not (a crash inside pytest)."""
+    have = {r.name for r in table}
+    return [Row(name=n, benchmark=n.split("@")[0], thread_config=n.split("@")[1], threads=None, clock="",
+                kernel="", dtype="", objects=None, rays=None, mrays=bench_stats.spread([]), x_bound=None,
+                x_compute=None, x_mitsuba=None, x_base=None, x_povray=None, verdict=None, status="missing",
+                reason="did not run (see the pytest output)") for n in expected if n not in have]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -334,19 +258,18 @@ class Target:
     note: str = ""
 
 
-def targets(data: dict[str, Any]) -> list[Target]:
-    """The issue's performance targets evaluated on this run's figures (the bar is the figure, not a test)."""
-    figs = figures(data)
+def targets(table: list[Row], config: str) -> list[Target]:
+    """The issues' performance targets on this run's figures (the bar is the figure, not a test)."""
+    by_name = {r.name: r for r in table}
     out = []
     for label, bench, key, op, goal, unit in TARGETS:
-        info = figs.get(bench, {})
-        value = info.get(key)
-        note = ""
-        if info.get("config") == "quick":
-            note = "quick config (targets are defined on the full one)"
-        if not isinstance(value, int | float):
-            why = info.get("povray") or info.get("mitsuba_reason") or ("not run" if not info else f"no {key}")
-            out.append(Target(label, bench, None, f"{op} {goal:g}{unit}", None, str(why)))
+        r = by_name.get(bench)
+        raw = getattr(r, key) if r is not None else None
+        value = raw.get("median") if isinstance(raw, dict) else raw
+        note = "quick config (targets are defined on the full one)" if config == "quick" else ""
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            why = "not run" if r is None else f"no {key} (run with --peers for the peer figures)"
+            out.append(Target(label, bench, None, f"{op} {goal:g}{unit}", None, why))
             continue
         met = value >= goal if op == ">=" else value <= goal
         out.append(Target(label, bench, float(value), f"{op} {goal:g}{unit}", met, note))
@@ -357,81 +280,83 @@ def targets(data: dict[str, Any]) -> list[Target]:
 # Output
 
 
-def summary(data: dict[str, Any], comparisons: list[Comparison] | None,
-            baseline_path: str | None) -> dict[str, Any]:
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def summary(data: dict[str, Any], table: list[Row], base: dict[str, Any] | None) -> dict[str, Any]:
     """The ``rtbench`` block stored in bench.json beside pytest-benchmark's own keys."""
     block = dict(data.get("rtbench") or {})
-    block["targets"] = [asdict(t) for t in targets(data)]
-    if comparisons is not None:
-        block["comparison"] = {"baseline": baseline_path, "failed": gate_failed(comparisons),
-                               "rows": [asdict(c) for c in comparisons]}
+    block.update(cpu=cpu_model(), cores=os.cpu_count(), base=base, rows=[asdict(r) for r in table],
+                 failed=gate_failed(table), min_effect=bench_stats.MIN_EFFECT, alpha=bench_stats.ALPHA,
+                 targets=[asdict(t) for t in targets(table, str(block.get("config", "quick")))])
     return block
 
 
-def print_tables(data: dict[str, Any], comparisons: list[Comparison] | None, console: Any = None) -> None:
-    """The figures table, the targets table and (with a baseline) the comparison, with rich."""
+def _f(value: Any, digits: int) -> str:
+    if not isinstance(value, int | float) or isinstance(value, bool) or math.isnan(value):
+        return "—"
+    return f"{value:,.{digits}f}"
+
+
+def _spread(s: dict[str, float] | None, digits: int) -> str:
+    if not s or math.isnan(s.get("median", math.nan)):
+        return "—"
+    return f"{_f(s['median'], digits)} [{_f(s['q25'], digits)}–{_f(s['q75'], digits)}]"
+
+
+COLOURS = {"ok": "green", "improved": "red", "regressed": "red", "wrong-output": "red", "rays-changed": "red",
+           "inputs-differ": "red", "missing": "red", "error": "red", "new": "yellow"}
+
+
+def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -> None:
+    """The figures-and-gate table and the targets table, with rich."""
     from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
     console = console or Console()
-    figs = figures(data)
-    t = Table(title="Intersection throughput (same-run ratios)", show_lines=False)
-    for col in ("benchmark", "engine", "source", "objects", "rays", "Mrays/s", "bound Mrays/s", "× bound",
-                "× Mitsuba", "Mitsuba Mrays/s"):
-        t.add_column(col, justify="left" if col in ("benchmark", "engine", "source") else "right")
-    for name, info in figs.items():
-        t.add_row(escape(name), str(info.get("engine", "")), escape(str(info.get("kernel_source", ""))),
-                  str(info.get("objects", "")), str(info.get("rays", "")), _f(info.get("mrays_per_s"), 1),
-                  _f(info.get("bound_mrays_per_s"), 0), _f(info.get("fraction_of_bound"), 3),
-                  _f(info.get("ratio_to_mitsuba"), 2), _f(info.get("mitsuba_mrays_per_s"), 1))
+    base = block.get("base") or {}
+    title = (f"Throughput, head against base {base.get('commit', '')[:12]} (tree {base.get('tree_id', '')}) on "
+             f"{block.get('cpu')} ×{block.get('cores')} — {block.get('config')} configuration")
+    t = Table(title=escape(title), show_lines=False)
+    for col in ("benchmark", "threads", "Mrays/s [IQR] (info)", "× bound (info)", "× compute (info)",
+                "× Mitsuba (info)", "× base [IQR] (GATED)", "p", "status"):
+        t.add_column(col, justify="left" if col in ("benchmark", "status") else "right")
+    for r in table:
+        p = (r.verdict or {}).get("p")
+        t.add_row(escape(r.benchmark), f"{r.thread_config} ({r.clock})", _spread(r.mrays, 1),
+                  _f((r.x_bound or {}).get("median"), 2) + (" ⚠" if r.bound_note.startswith("measurement") else ""),
+                  _f(r.x_compute, 2), _f(r.x_mitsuba, 2), _spread(r.x_base, 3), _f(p, 4) if p is not None else "",
+                  f"[{COLOURS.get(r.status, 'white')}]{r.status}[/]" + (f" {escape(r.reason)}" if r.reason else ""))
     console.print(t)
-    frame = figs.get("test_frame")
-    if frame:
-        console.print(f"frame {frame.get('width')}×{frame.get('height')}: reference render_s "
-                      f"{_f(frame.get('render_s'), 3)}; POV-Ray render_s "
-                      f"{_f(frame.get('povray_render_s'), 3)} ({frame.get('povray', '')}); "
-                      f"ratio POV-Ray/reference {_f(frame.get('ratio_to_povray'), 2)}")
-    tt = Table(title="Targets")
+    for r in table:
+        if r.bound_note.startswith("measurement"):
+            console.print(f"  ⚠ {escape(r.name)}: {escape(r.bound_note)}")
+        if r.frame_rays:
+            console.print(f"  {escape(r.name)}: rays by kind head {r.frame_rays['head']}, base {r.frame_rays['base']}")
+    tt = Table(title="Targets (full configuration, all cores)")
     for col in ("figure", "value", "target", "met", "note"):
         tt.add_column(col)
-    for tg in targets(data):
+    for tg in targets(table, str(block.get("config"))):
         met = "n/a" if tg.met is None else ("[green]met[/]" if tg.met else "[red]not met[/]")
         tt.add_row(escape(tg.figure), _f(tg.value, 3), tg.target, met, escape(tg.note))
     console.print(tt)
-    if comparisons is not None:
-        ct = Table(title="CI gate: normalised figures against the baseline")
-        for col in ("benchmark", "figure", "baseline", "current", "change", "threshold", "all gateable figures",
-                    "status"):
-            ct.add_column(col, justify="left" if col in ("benchmark", "status") else "right")
-        colours = {"ok": "green", "improved": "cyan", "regressed": "red", "missing": "red", "new": "yellow",
-                   "ungated": "dim", "skipped": "dim"}
-        for c in comparisons:
-            ct.add_row(escape(c.name), c.figure, _f(c.baseline, 4), _f(c.current, 4),
-                       "" if c.change is None else f"{c.change:+.1%}",
-                       "" if c.threshold is None else f"−{c.threshold:.0%}",
-                       " ".join(f"{k.removeprefix('ratio_to_').removeprefix('fraction_of_')}:{v:+.0%}"
-                                for k, v in c.confirmations.items()),
-                       f"[{colours.get(c.status, 'white')}]{c.status}[/]")
-        console.print(ct)
-        verdict = "[red]FAILED[/]" if gate_failed(comparisons) else "[green]passed[/]"
-        console.print(f"gate {verdict}: {sum(c.failed for c in comparisons)} regression(s)")
-
-
-def _f(value: Any, digits: int) -> str:
-    if not isinstance(value, int | float) or isinstance(value, bool):
-        return "—"
-    return f"{value:,.{digits}f}"
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip() + f" ×{os.cpu_count()}"
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+    n_fail = sum(r.failed for r in table)
+    gated = sum(r.verdict is not None for r in table)
+    if base:
+        verdict = "[red]FAILED[/]" if n_fail else "[green]passed[/]"
+        console.print(f"gate {verdict}: {n_fail} failing of {len(table)} ({gated} gated on × base; "
+                      f"regression = time ratio ≥ {1 + bench_stats.MIN_EFFECT:.2f} with Mann–Whitney p ≤ "
+                      f"{bench_stats.ALPHA}, improvement likewise) against {escape(base.get('ref', ''))} = "
+                      f"{base.get('commit', '')[:12]} «{escape(base.get('subject', ''))}» on "
+                      f"{escape(str(block.get('cpu')))}")
 
 
 def register_section(output_dir: Path, filename: str = "bench.json") -> bool:
@@ -445,7 +370,21 @@ def register_section(output_dir: Path, filename: str = "bench.json") -> bool:
         sections = {}
     sections["bench"] = filename
     data["sections"] = sections
-    tmp = results.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=2), encoding="utf-8")
-    tmp.replace(results)
+    write_json_atomic(results, data)
     return True
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=_jsonable), encoding="utf-8")
+    tmp.replace(path)
+
+
+def _jsonable(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

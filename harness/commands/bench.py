@@ -1,15 +1,16 @@
-"""rtbench bench — run the intersection-throughput benchmarks (pytest-benchmark on tests/bench) and the CI
-gate.
+"""rtbench bench — the throughput benchmarks, the working tree against a baseline commit, and the CI gate.
 
-Prints Mrays/s per kernel and engine with two same-run ratios (to the memory-bandwidth bound and to Mitsuba),
-the targets table and, with --compare, the gate: exit 1 when a gated figure fell by more than its
-noise-derived threshold (see harness/bench.py). The CI gate is
+The baseline is a commit (``tests/bench/baseline.toml``: ``ref = "<commit>"``), never a table of numbers: its
+``reference_tracer/`` is materialised from git and timed beside the working tree, in separate processes, on the
+same rays, in interleaved rounds, in one thread (CPU time) and on all cores (wall clock). Each benchmark prints
+Mrays/s, × DRAM bound, × compute, × Mitsuba (with --peers) and × base, each with its spread over the rounds;
+× base is the gated figure (see harness/bench.py, harness/bench_stats.py). The CI gate is
 
-    rtbench bench --quick --compare tests/bench/baseline.json
+    rtbench bench --quick
 
---save-baseline FILE --runs N makes a baseline from N consecutive runs and records their measured noise.
-Environment: RTBENCH_BENCH_SLOWDOWN=k makes every kernel under test do its work k times (a deliberate
-regression for testing the gate); RTBENCH_BENCH_THREADS=n sets the worker threads (quick default 1).
+Exit codes: 0 gate passed (or no base), 1 a benchmark regressed, improved, or its outputs are wrong, 2 bad
+usage or the baseline commit cannot be read. Deliberately changing the kernels' speed means moving the ref in
+tests/bench/baseline.toml to the commit that changed them.
 """
 
 from __future__ import annotations
@@ -17,108 +18,126 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true",
-                        help="the quick CI configuration (well under 2 minutes; the baseline's)")
+                        help="the quick CI configuration (128 k rays, 96×96 frame; the gate's)")
+    parser.add_argument("--compare-ref", metavar="REF",
+                        help="compare against this commit instead of the one tests/bench/baseline.toml names "
+                             "(e.g. HEAD for a same-commit A/A run, which measures the noise)")
+    parser.add_argument("--baseline", metavar="FILE", type=Path,
+                        help="the baseline file naming the ref (default tests/bench/baseline.toml)")
+    parser.add_argument("--no-base", action="store_true", help="time the head only (no gate)")
+    parser.add_argument("--head-tree", metavar="DIR", type=Path,
+                        help="time the reference_tracer in DIR/reference_tracer instead of this checkout's "
+                             "(a patched copy: how the tests plant bugs the gate must catch)")
+    parser.add_argument("--peers", action=argparse.BooleanOptionalAction, default=None,
+                        help="also time Mitsuba (and POV-Ray for the frame) on the same work, as information "
+                             "(default: on for the full configuration, off with --quick)")
+    parser.add_argument("--threads", choices=("1,all", "1", "all"), default="1,all",
+                        help="thread configurations: one thread (CPU time) and/or all cores (wall clock)")
+    parser.add_argument("--history", metavar="FILE", type=Path,
+                        help="append this run's record to FILE (default ~/.cache/rtbench/bench-history.jsonl)")
     parser.add_argument("--json", metavar="FILE", type=Path,
-                        help="write pytest-benchmark's JSON (extra_info per benchmark) to FILE")
-    parser.add_argument("--compare", metavar="BASELINE", type=Path,
-                        help="compare with a baseline of normalised figures; exit 1 when the gate fails")
-    parser.add_argument("--save-baseline", metavar="FILE", type=Path,
-                        help="write a baseline made of --runs consecutive runs (median + measured noise)")
-    parser.add_argument("--runs", type=int, default=1, metavar="N",
-                        help="number of consecutive runs for --save-baseline (10 recommended; default 1)")
-    parser.add_argument("--noise-from", metavar="BASELINE", type=Path,
-                        help="with --save-baseline: widen each threshold to the one an earlier noise series "
-                             "(another baseline file) measured, e.g. under heavier load")
+                        help="also write the run's JSON (pytest-benchmark's, plus the rtbench block) to FILE")
     parser.add_argument("--output", metavar="DIR", type=Path, default=Path("reports/latest"),
                         help="results directory: bench.json is written there and registered in results.json "
                              "'sections' if that exists (default reports/latest)")
     parser.add_argument("-k", dest="select", metavar="EXPR",
-                        help="only benchmarks matching this pytest -k expression (the gate then ignores the "
-                             "others)")
-    parser.add_argument("--threads", type=int, metavar="N",
-                        help="numba/drjit worker threads (default: 1 with --quick, all cores otherwise)")
+                        help="only benchmarks matching this pytest -k expression (e.g. 'sphere and float32')")
+
+
+def _usage(message: str) -> int:
+    print(f"rtbench bench: {message}", file=sys.stderr)
+    return 2
 
 
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
-    from rich.markup import escape
 
-    from harness import bench
+    from harness import bench, bench_history, bench_ref
 
-    console = Console(width=None if sys.stdout.isatty() else 170)
-    if args.runs < 1:
-        print("rtbench bench: --runs: expected an integer ≥ 1", file=sys.stderr)
-        return 2
-    if args.runs > 1 and not args.save_baseline:
-        print("rtbench bench: --runs is only used with --save-baseline", file=sys.stderr)
-        return 2
-    baseline: dict[str, Any] | None = None
-    if args.compare:
-        baseline = bench.load_baseline(args.compare)
-        if baseline.get("config") != ("quick" if args.quick else "full"):
-            console.print(f"[yellow]warning:[/] baseline {args.compare} was made with the "
-                          f"{baseline.get('config')} configuration; this run is "
-                          f"{'quick' if args.quick else 'full'}")
-    env = {"RTBENCH_BENCH_THREADS": str(args.threads)} if args.threads is not None else {}
-
-    runs: list[dict[str, Any]] = []
-    for i in range(args.runs):
-        if args.runs > 1:
-            console.print(f"run {i + 1}/{args.runs} …")
+    console = Console(width=None if sys.stdout.isatty() else 200)
+    started = time.perf_counter()
+    head_tree = bench.ROOT
+    if args.head_tree is not None:
+        head_tree = args.head_tree.resolve()
+        if not (head_tree / "reference_tracer" / "__init__.py").is_file():
+            return _usage(f"--head-tree {args.head_tree}: expected a directory containing reference_tracer/")
+    base_info: dict[str, Any] | None = None
+    base_tree = None
+    if not args.no_base:
         try:
-            runs.append(bench.run_once(quick=args.quick, select=args.select, env=env))
-        except bench.BenchError as exc:
-            print(f"rtbench bench: {exc}", file=sys.stderr)
-            return 1
-    data = runs[-1]
-
-    comparisons = bench.compare(data, baseline, partial=bool(args.select)) if baseline else None
-    if baseline and baseline.get("reference_source") not in (None, data["rtbench"].get("reference_source")):
-        console.print(f"[yellow]note:[/] the baseline was recorded against reference_tracer source "
-                      f"{baseline.get('reference_source')}, this tree is {data['rtbench'].get('reference_source')}: "
-                      "a deliberate change of the kernels needs a new baseline (--save-baseline)")
-    bench.print_tables(data, comparisons, console)
-    data["rtbench"] = bench.summary(data, comparisons, str(args.compare) if args.compare else None)
-    data["rtbench"]["command"] = " ".join(["rtbench", *sys.argv[1:]])
+            ref = args.compare_ref or bench_ref.read_baseline_ref(args.baseline or bench_ref.BASELINE_FILE)
+            base = bench_ref.materialise(ref)
+        except bench_ref.BaselineRefError as exc:
+            return _usage(str(exc))
+        base_tree = base.path
+        base_info = {"ref": base.ref, "commit": base.commit, "tree_id": base.tree_id, "subject": base.subject,
+                     "path": str(base.path)}
+        console.print(f"base: {base.ref} = {base.commit[:12]} «{base.subject}» (reference_tracer tree "
+                      f"{base.tree_id}, in {base.path})")
+    config = "quick" if args.quick else "full"
+    peers = (not args.quick) if args.peers is None else bool(args.peers)
+    settings = bench.RunSettings(config=config, head_tree=head_tree, base_tree=base_tree, peers=peers,
+                                 threads=args.threads, select=args.select)
+    console.print(f"head: {head_tree}; {config} configuration; threads {args.threads}; peers "
+                  f"{'on' if peers else 'off'}; CPU {bench.cpu_model()} ×{_cores()}")
+    try:
+        data = bench.run_once(settings)
+    except bench.BenchError as exc:
+        print(f"rtbench bench: {exc}", file=sys.stderr)
+        return 1
+    table = bench.rows(data)
+    if not args.select:
+        expected = _expected_rows(args.threads)
+        table += bench.missing_rows(table, expected)
+    block = bench.summary(data, table, base_info)
+    block.update(head_tree=str(head_tree), command=" ".join(["rtbench", *sys.argv[1:]]),
+                 wall_s=round(time.perf_counter() - started, 1))
+    history_path = args.history or bench_history.default_path()
+    record = bench_history.make_record(block)
+    bench_history.append(history_path, record)
+    block["history"] = {"path": str(history_path), "records": bench_history.read(history_path)[-500:]}
+    data["rtbench"] = block
+    bench.print_tables(table, block, console)
+    setup_s = sum(float((b.get("extra_info") or {}).get("base_setup_s") or 0) for b in data.get("benchmarks", []))
+    console.print(f"bench wall time {block['wall_s']:.0f} s (of which base setup, compile included: "
+                  f"{setup_s:.0f} s)")
+    print("history record: " + json.dumps(record, separators=(",", ":")))
+    console.print(f"history: appended to {history_path}")
 
     if args.json:
-        _write(args.json, data)
+        bench.write_json_atomic(args.json, data)
     if args.output:
-        _write(Path(args.output) / "bench.json", data)
+        bench.write_json_atomic(Path(args.output) / "bench.json", data)
         if bench.register_section(Path(args.output)):
-            console.print(f"registered bench.json in {Path(args.output) / 'results.json'}")
             from harness.report import build_report
 
             console.print(f"report: {build_report(Path(args.output))}")
-    if args.save_baseline:
-        base = bench.make_baseline(runs, quick=args.quick, command=" ".join(["rtbench", *sys.argv[1:]]))
-        if args.noise_from:
-            base = bench.merge_noise(base, bench.load_baseline(args.noise_from), str(args.noise_from))
-        _write(args.save_baseline, base)
-        console.print(f"baseline of {len(runs)} run(s) written to {args.save_baseline}")
-        for name, entry in base["benchmarks"].items():
-            noise = entry["figures"][entry["figure"]]["noise"]
-            console.print(f"  {escape(f'{name:34s}')} {entry['figure']:18s} {entry['value']:.4f}  "
-                          f"σ {noise['sigma_rel']:.1%}  "
-                          f"worst drop {noise['worst_drop_rel']:.1%}  threshold −{entry['threshold']:.0%}"
-                          f"{'' if entry['gated'] else '  (not gated: too noisy)'}")
-
-    exit_code = 0
     if data["rtbench"].get("pytest_exit", 0) not in (0, 5):
         print(f"rtbench bench: a benchmark failed (pytest exit {data['rtbench']['pytest_exit']}):\n"
               f"{data['rtbench'].get('pytest_tail', '')}", file=sys.stderr)
-        exit_code = 1
-    if comparisons is not None and bench.gate_failed(comparisons):
-        exit_code = 1
-    return exit_code
+        return 1
+    return 1 if (base_info and bench.gate_failed(table)) or any(r.status in ("wrong-output", "missing", "error")
+                                                               for r in table) else 0
 
 
-def _write(path: Path, data: dict[str, Any]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=2), encoding="utf-8")
+def _cores() -> int:
+    import os
+
+    return os.cpu_count() or 1
+
+
+def _expected_rows(threads: str) -> list[str]:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "bench"))
+    import catalogue
+
+    configs = threads.split(",")
+    if _cores() < 2:
+        configs = [c for c in configs if c != "all"]
+    return [f"{b.name}@{c}" for c in configs for b in catalogue.BENCHMARKS]

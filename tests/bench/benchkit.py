@@ -1,20 +1,18 @@
-"""Shared pieces of the intersection-throughput benchmarks: ray sets, the calibration kernel, batch drivers.
+"""Shared pieces of the intersection-throughput benchmarks: ray sets, scenes, the yardsticks and the DRAM bound.
 
-Everything a benchmark needs except the timing itself lives here so that the test modules stay declarative.
+Everything a benchmark needs except the timing itself lives here (the timing is :mod:`abdriver`'s, the kernels
+are ``reference_tracer.bench_entry``'s).
 
 * **Ray sets** (:func:`sphere_rays`, :func:`plane_rays`, ...) are deterministic (seeded) ``(N, 3)``
   C-contiguous (AoS) origin and direction arrays — the layout of ``reference_tracer``'s batch kernels in the
   requested dtype; about half of the rays hit the target.
-* **The calibration kernel** (:func:`copy_bound`) is the memory-bandwidth bound: a numba ``prange`` kernel
-  that streams the same bytes an intersection kernel must touch (reads the 6 ray components, writes one output
-  value per ray) and does nothing else. Its throughput in rays/s is the denominator of ``fraction_of_bound``.
-  Bytes per ray: float32 24 B read + 4 B written = 28 B; float64 48 B + 8 B = 56 B.
-* **Batch drivers** (:func:`plane_batch`, :func:`polygon_batch`) run a per-ray kernel of
-  :mod:`reference_tracer` over every ray (``prange``) where the reference tracer has no batch kernel of its
-  own (ray/plane, ray/polygon); everything else calls the reference tracer's own batch kernels.
-* **The slowdown knob**: ``RTBENCH_BENCH_SLOWDOWN=k`` (integer ≥ 1) makes every kernel under test do its whole
-  work ``k`` times per timed call (the peer and the calibration are untouched). It exists to prove end to end
-  that the CI gate catches a regression (``tests/harness/test_bench_gate.py``).
+* **The yardsticks**: :func:`copy_bound` streams the bytes a ray kernel must touch (reads the 6 ray
+  components, writes one value per ray) and does nothing else — the kernel of :func:`dram_bound`;
+  :func:`compute_bound` does 4 analytic ray–sphere tests per ray in registers (a compute yardstick). Both are
+  information (× bound, × compute), never the gate.
+* **The DRAM bound** (:func:`dram_bound`): the streaming bandwidth of this machine at the kernel's thread count,
+  measured on working sets several times larger than the last-level cache, so that it is a bound on any kernel
+  that streams its rays from memory (see its docstring).
 """
 
 from __future__ import annotations
@@ -22,61 +20,10 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numba as nb
 import numpy as np
-
-# ---------------------------------------------------------------------------------------------------------
-# Configuration
-
-
-def slowdown() -> int:
-    """The deliberate-regression factor from ``RTBENCH_BENCH_SLOWDOWN`` (1 = none)."""
-    raw = os.environ.get("RTBENCH_BENCH_SLOWDOWN", "1").strip() or "1"
-    try:
-        k = int(raw)
-    except ValueError as exc:
-        raise ValueError(f"RTBENCH_BENCH_SLOWDOWN: expected an integer ≥ 1, got {raw!r}") from exc
-    if k < 1:
-        raise ValueError(f"RTBENCH_BENCH_SLOWDOWN: expected an integer ≥ 1, got {k}")
-    return k
-
-
-def quick() -> bool:
-    """True for the quick (CI) configuration: ``RTBENCH_BENCH_QUICK=1`` (set by ``rtbench bench --quick``)."""
-    return os.environ.get("RTBENCH_BENCH_QUICK", "0").strip() not in ("", "0", "false", "no")
-
-
-def threads() -> int:
-    """Worker threads for numba and drjit: ``RTBENCH_BENCH_THREADS`` (default: 1 in the quick CI
-    configuration — a per-core figure does not depend on how many cores other users hold — and every core
-    in the full one)."""
-    import numba
-
-    raw = os.environ.get("RTBENCH_BENCH_THREADS", "").strip()
-    n = int(raw) if raw else (1 if quick() else 0)
-    return n if n > 0 else numba.config.NUMBA_NUM_THREADS
-
-
-#: Ray counts and repetitions of the two configurations. The gate compares like with like: a baseline
-#: records the configuration it was made with.
-CONFIGS: dict[str, dict[str, int]] = {
-    "full": {"rays": 1 << 20, "shadow_rays": 1 << 20, "scaling_rays": 1 << 20, "frame": 512, "rounds": 30,
-             "frame_rounds": 3, "scaling_rounds": 5},
-    "quick": {"rays": 1 << 17, "shadow_rays": 1 << 15, "scaling_rays": 1 << 15, "frame": 128, "rounds": 41,
-              "frame_rounds": 11, "scaling_rounds": 15},
-}
-
-
-def config() -> dict[str, int]:
-    return CONFIGS["quick" if quick() else "full"]
-
-
-def config_name() -> str:
-    return "quick" if quick() else "full"
-
 
 # ---------------------------------------------------------------------------------------------------------
 # Ray sets
@@ -235,94 +182,68 @@ def compute_bound(o: np.ndarray, d: np.ndarray, out: np.ndarray) -> None:
     _compute_bound(o, d, _CALIB_SPHERES.astype(o.dtype), out)
 
 
-def bytes_per_ray(dtype: Any) -> int:
-    """Bytes the calibration kernel streams per ray: 6 components read + 1 value written."""
-    return 7 * np.dtype(dtype).itemsize
+def llc_bytes() -> int:
+    """Size of the largest (last-level) CPU cache from sysfs; 32 MiB when the machine does not say."""
+    best = 0
+    base = "/sys/devices/system/cpu/cpu0/cache"
+    try:
+        for entry in os.listdir(base):
+            if not entry.startswith("index"):
+                continue
+            with open(os.path.join(base, entry, "size")) as f:
+                raw = f.read().strip().upper()
+            mult = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30}.get(raw[-1:], 1)
+            best = max(best, int(raw.rstrip("KMG")) * mult)
+    except (OSError, ValueError):
+        pass
+    return best or 32 << 20
 
 
-def timer_name() -> str:
-    """``RTBENCH_BENCH_TIMER``: ``cpu`` (process CPU time, all threads: a call pre-empted by another user's
-    process is not charged for the time it waited) or ``wall`` (perf_counter). Default: cpu in the quick (CI)
-    configuration, wall in the full one (whose Mrays/s are the throughput figures of the targets)."""
-    raw = os.environ.get("RTBENCH_BENCH_TIMER", "").strip().lower()
-    if raw in ("cpu", "wall"):
-        return raw
-    if raw:
-        raise ValueError(f"RTBENCH_BENCH_TIMER: expected 'cpu' or 'wall', got {raw!r}")
-    return "cpu" if quick() else "wall"
+#: the bound's working set, in multiples of the last-level cache: 4× so that at most a quarter of it can be
+#: served from cache on any replacement policy
+DRAM_WORKING_SET_LLC = 4
+#: at least this many bytes whatever the cache size says
+DRAM_WORKING_SET_MIN = 64 << 20
 
 
-def clock() -> Callable[[], float]:
-    """The clock of :func:`timer_name` (seconds)."""
-    return time.process_time if timer_name() == "cpu" else time.perf_counter
+def dram_bound(dtype: str = "float32", repeats: int = 5) -> dict[str, Any]:
+    """DRAM streaming bandwidth (bytes/s) of a ray kernel's access pattern at numba's current thread count.
 
-
-def time_once(fn: Callable[[], Any]) -> float:
-    """Seconds of one call of ``fn`` on :func:`clock`."""
-    c = clock()
-    t0 = c()
-    fn()
-    return c() - t0
-
-
-class Interleaved:
-    """Times companions (the calibration kernel, a peer) once per benchmark round, inside pytest-benchmark's
-    untimed ``setup`` hook, so that the kernel and its normalisers see the same machine load.
-
-    ``best(name)`` is the minimum over the rounds: on a shared machine the minimum is the least disturbed run.
+    The pattern is a ray kernel's: read the 6 components of a ray, write one value of the rays' dtype
+    (``7 · itemsize`` bytes per ray, :func:`bytes_per_ray`). The working set is
+    ``max(DRAM_WORKING_SET_LLC · LLC, DRAM_WORKING_SET_MIN)`` bytes, so the data streams from DRAM, not from a
+    cache. Two implementations, best of ``repeats`` each, and the faster one is the bound: numba's ``prange``
+    copy (:func:`copy_bound`, the thread count of the kernel under test) and numpy's row reduction of an
+    ``(N, 6)`` array into ``(N,)`` (one thread). A kernel measured above the bound is a measurement error
+    (its data did not stream from DRAM, or the clock is wrong), and the driver says so.
     """
-
-    def __init__(self, companions: dict[str, Callable[[], Any]]):
-        self.companions = companions
-        self.times: dict[str, list[float]] = {k: [] for k in companions}
-
-    def setup(self) -> None:
-        for name, fn in self.companions.items():
-            self.times[name].append(time_once(fn))
-
-    def best(self, name: str) -> float:
-        return min(self.times[name])
-
-
-# ---------------------------------------------------------------------------------------------------------
-# Batch drivers around reference_tracer's per-ray kernels (it has no batch kernel for these)
-
-try:
-    from reference_tracer import ray_plane_t as _ray_plane_t
-    from reference_tracer import ray_polygon_t as _ray_polygon_t
-except ImportError:  # pragma: no cover — the benchmarks skip without the reference tracer
-    _ray_plane_t = _ray_polygon_t = None
-
-
-@nb.njit(parallel=True, cache=True)
-def _plane_driver(o, d, q, n, tmin, tmax, out):  # noqa: ANN001, ANN202
-    qq = (q[0], q[1], q[2])
-    nn = (n[0], n[1], n[2])
-    for i in nb.prange(o.shape[0]):
-        out[i] = _ray_plane_t((o[i, 0], o[i, 1], o[i, 2]), (d[i, 0], d[i, 1], d[i, 2]), qq, nn, tmin, tmax)
+    dt = np.dtype(dtype)
+    per_ray = bytes_per_ray(dt)
+    working = max(DRAM_WORKING_SET_LLC * llc_bytes(), DRAM_WORKING_SET_MIN)
+    n = working // per_ray + 1
+    rng = np.random.default_rng(11)
+    o = rng.random((n, 3)).astype(dt)
+    d = rng.random((n, 3)).astype(dt)
+    od = np.concatenate([o, d], axis=1)
+    out = np.empty(n, dt)
+    copy_bound(o[:16], d[:16], out[:16])  # compile
+    best = {"numba": math.inf, "numpy": math.inf}
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        copy_bound(o, d, out)
+        best["numba"] = min(best["numba"], time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        np.sum(od, axis=1, out=out)
+        best["numpy"] = min(best["numpy"], time.perf_counter() - t0)
+    method = min(best, key=lambda k: best[k])
+    return {"bytes_per_s": n * per_ray / best[method], "method": method, "working_set_bytes": int(n * per_ray),
+            "llc_bytes": llc_bytes(), "threads": nb.get_num_threads(),
+            "seconds": {k: v for k, v in best.items()}}
 
 
-@nb.njit(parallel=True, cache=True)
-def _polygon_driver(o, d, verts, n, tmin, tmax, out):  # noqa: ANN001, ANN202
-    nn = (n[0], n[1], n[2])
-    for i in nb.prange(o.shape[0]):
-        out[i] = _ray_polygon_t((o[i, 0], o[i, 1], o[i, 2]), (d[i, 0], d[i, 1], d[i, 2]), verts, nn,
-                                tmin, tmax)
-
-
-def plane_batch(o: np.ndarray, d: np.ndarray, q: np.ndarray, n: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """``reference_tracer.ray_plane_t`` over every ray (prange), t ∈ (0, ∞) in the rays' dtype."""
-    dt = o.dtype.type
-    _plane_driver(o, d, q.astype(dt), n.astype(dt), dt(0.0), dt(np.inf), out)
-    return out
-
-
-def polygon_batch(o: np.ndarray, d: np.ndarray, verts: np.ndarray, n: np.ndarray,
-                  out: np.ndarray) -> np.ndarray:
-    """``reference_tracer.ray_polygon_t`` over every ray (prange), t ∈ (0, ∞) in the rays' dtype."""
-    dt = o.dtype.type
-    _polygon_driver(o, d, verts, n.astype(dt), dt(0.0), dt(np.inf), out)
-    return out
+def bytes_per_ray(dtype: Any) -> int:
+    """Bytes the bound streams per ray: 6 components read + 1 value written."""
+    return 7 * np.dtype(dtype).itemsize
 
 
 def spheres_scene(centers: np.ndarray, radii: np.ndarray) -> dict[str, Any]:
@@ -347,13 +268,6 @@ def newell_normal(verts: np.ndarray) -> np.ndarray:
         a, b = verts[i], verts[(i + 1) % m]
         n += [(a[1] - b[1]) * (a[2] + b[2]), (a[2] - b[2]) * (a[0] + b[0]), (a[0] - b[0]) * (a[1] + b[1])]
     return n / np.linalg.norm(n)
-
-
-def accelerated(count: int) -> bool:
-    """Whether the reference tracer's ``accel="auto"`` uses its BVH for ``count`` bounded objects."""
-    from reference_tracer import BVH_THRESHOLD
-
-    return count > BVH_THRESHOLD
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -386,33 +300,3 @@ def frame_scene(size: int) -> dict[str, Any]:
             {"type": "plane", "point": [0.0, 0.0, 0.0], "normal": [0.0, 1.0, 0.0], "material": "floor"},
         ],
     }
-
-
-def image_of(out: Any) -> np.ndarray | None:
-    """The image in whatever ``reference_tracer.render`` returned (an array, a tuple or an object)."""
-    if isinstance(out, np.ndarray):
-        return out
-    if isinstance(out, tuple) and out and isinstance(out[0], np.ndarray):
-        return out[0]
-    for name in ("image", "img"):
-        value = getattr(out, name, None)
-        if value is None and isinstance(out, dict):
-            value = out.get(name)
-        if isinstance(value, np.ndarray):
-            return value
-    return None
-
-
-def rays_total(out: Any) -> int | None:
-    """Total rays traced, when the render result reports them (``rays["total"]`` or ``rays_total``)."""
-    candidates: list[Any] = []
-    for name in ("rays", "stats"):
-        candidates.append(out.get(name) if isinstance(out, dict) else getattr(out, name, None))
-    if isinstance(out, tuple):
-        candidates.extend(x for x in out[1:] if isinstance(x, dict))
-    for c in candidates:
-        if isinstance(c, dict):
-            for key in ("total", "rays_total"):
-                if isinstance(c.get(key), int | np.integer) and c[key] > 0:
-                    return int(c[key])
-    return None

@@ -1,181 +1,294 @@
-"""The benchmark CI gate (harness/bench.py): unit tests of the comparison and baseline logic, and end to end:
-the committed baseline passes a clean quick run and fails a deliberate 2× slowdown (RTBENCH_BENCH_SLOWDOWN=2).
+"""The throughput gate (harness/bench.py, bench_stats.py, bench_ref.py, bench_history.py; tests/bench/oracle.py).
 
-The end-to-end tests run real benchmarks (marked ``slow``; they are part of ``pytest tests/``): the clean one
-is the CI gate itself (``rtbench bench --quick --compare tests/bench/baseline.json``, < 2 min), the slowdown
-one runs a subset of the quick configuration with every kernel doing its work twice.
+Unit tests of the verdict logic on planted measurements, of the baseline materialisation on a scratch git
+repository, of the history file and of the oracle on planted wrong outputs; then end to end, bugs planted in
+patched copies of ``reference_tracer`` (timed as the head with ``rtbench bench --head-tree``, against the
+committed baseline commit) that the gate must catch:
+
+    wrong hits, fast        the robust float32 sphere kernel returns the far root     → wrong-output    (CI)
+    a 1.3× slowdown         the same kernel also re-intersects 30 % of the rays       → regressed       (CI)
+    lost parallelism        its ``prange`` became ``range``                           → regressed @all  (CI)
+    twice the rays          every shadow ray of a frame is traced twice               → rays-changed    (opt-in)
+
+The last one recompiles the whole float64 render kernel for the patched tree (~90 s cold), so it runs only with
+``RTBENCH_GATE_PROOFS=1`` (the README's "proofs of the gate" command runs all four).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
-from harness import bench
+from harness import bench, bench_history, bench_ref, bench_stats
 
 ROOT = Path(__file__).resolve().parents[2]
-BASELINE = ROOT / "tests" / "bench" / "baseline.json"
+sys.path.insert(0, str(ROOT / "tests" / "bench"))
 
 
-def _run(figs: dict[str, float], engine: str = "reference") -> dict[str, Any]:
-    return {"benchmarks": [{"name": n, "stats": {"min": 1e-3, "median": 1e-3},
-                            "extra_info": {"engine": engine, "fraction_of_bound": v, "mrays_per_s": 100 * v}}
-                           for n, v in figs.items()]}
+# ---------------------------------------------------------------------------------------------------------
+# Verdicts on planted measurements
 
 
-def _baseline(values: dict[str, float], threshold: float = 0.2, gated: bool = True) -> dict[str, Any]:
-    return {"schema": bench.BASELINE_SCHEMA, "schema_version": bench.BASELINE_VERSION, "config": "quick",
-            "benchmarks": {n: {"figure": bench.GATED, "value": v, "threshold": threshold, "gated": gated}
-                           for n, v in values.items()}}
+def _times(t: float, n: int = 9, jitter: float = 0.02, seed: int = 0) -> list[float]:
+    rng = np.random.default_rng(seed)
+    return list(t * (1 + jitter * rng.standard_normal(n)))
 
 
-def test_same_figures_pass() -> None:
-    base = _baseline({"a": 0.5, "b": 0.1})
-    rows = bench.compare(_run({"a": 0.5, "b": 0.1}), base)
-    assert [r.status for r in rows] == ["ok", "ok"]
-    assert not bench.gate_failed(rows)
+def test_same_times_pass() -> None:
+    v = bench_stats.ab_verdict(_times(1.0, seed=1), _times(1.0, seed=2))
+    assert v.status == "ok" and abs(v.ratio - 1) < 0.05
 
 
-def test_halved_figure_fails() -> None:
-    rows = bench.compare(_run({"a": 0.25, "b": 0.1}), _baseline({"a": 0.5, "b": 0.1}))
-    status = {r.name: r.status for r in rows}
-    assert status == {"a": "regressed", "b": "ok"}
-    assert bench.gate_failed(rows)
+def test_a_1_3x_slowdown_regresses_and_a_speed_up_stops_the_gate_too() -> None:
+    assert bench_stats.ab_verdict(_times(1.3, seed=1), _times(1.0, seed=2)).status == "regressed"
+    v = bench_stats.ab_verdict(_times(1.0, seed=1), _times(1.4, seed=2))
+    assert v.status == "improved" and v.ci_high < 1
 
 
-def test_threshold_edge() -> None:
-    base = _baseline({"a": 1.0}, threshold=0.2)
-    assert not bench.gate_failed(bench.compare(_run({"a": 0.81}), base))
-    assert bench.gate_failed(bench.compare(_run({"a": 0.79}), base))
-    assert bench.compare(_run({"a": 1.3}), base)[0].status == "improved"
+def test_below_the_minimum_effect_is_not_a_regression_even_if_significant() -> None:
+    v = bench_stats.ab_verdict(_times(1.10, jitter=0.001, seed=1), _times(1.0, jitter=0.001, seed=2))
+    assert v.p < bench_stats.ALPHA and v.status == "ok"
 
 
-def test_missing_fails_unless_partial_or_ungated() -> None:
-    base = _baseline({"a": 0.5, "b": 0.1})
-    assert bench.gate_failed(bench.compare(_run({"a": 0.5}), base))
-    assert not bench.gate_failed(bench.compare(_run({"a": 0.5}), base, partial=True))
-    assert not bench.gate_failed(bench.compare(_run({"a": 0.01}), _baseline({"a": 0.5}, gated=False)))
+def test_a_large_but_noisy_difference_is_not_significant() -> None:
+    head = [1.0, 2.5, 0.8, 2.6, 0.9, 2.4, 1.1, 2.2, 0.7]
+    base = [1.0, 1.0, 1.1, 0.9, 2.0, 1.0, 2.1, 1.0, 2.2]
+    v = bench_stats.ab_verdict(head, base)
+    assert v.p > bench_stats.ALPHA and v.status == "ok"
 
 
-def test_peers_are_never_gated() -> None:
-    rows = bench.compare(_run({"m": 0.01}, engine="mitsuba"), _baseline({}))
-    assert rows == []
+def _bench(name: str = "sphere[robust-float32]", head: float = 1e-3, base: float | None = 1e-3,
+           **extra: Any) -> dict[str, Any]:
+    info: dict[str, Any] = {"benchmark": name, "thread_config": "1", "threads": 1, "clock": "cpu",
+                            "kernel": "sphere", "dtype": "float32", "rays": 1000, "bytes_per_ray": 28,
+                            "input_hash": "abc", "base_input_hash": "abc", "head_s": _times(head, seed=3),
+                            "base_s": _times(base, seed=4) if base else [], "check": {"ok": True, "head": {}},
+                            "bound": {"bytes_per_s": 28e9, "llc_bytes": 1 << 20}}
+    info.update(extra)
+    return {"name": name, "extra_info": info}
 
 
-def test_baseline_threshold_from_noise() -> None:
-    runs = [_run({"a": v}) for v in (1.0, 0.98, 1.02, 0.97, 1.01, 0.99, 1.0, 1.03, 0.96, 1.0)]
-    base = bench.make_baseline(runs, quick=True)
-    entry = base["benchmarks"]["a"]
-    assert entry["value"] == pytest.approx(1.0)
-    assert entry["threshold"] == pytest.approx(bench.FLOOR)  # small noise → the floor
-    assert entry["gated"]
-    noisy = bench.make_baseline([_run({"a": v}) for v in (1.0, 0.6, 1.4, 0.7, 1.3)], quick=True)
-    assert noisy["benchmarks"]["a"]["threshold"] > bench.MAX_THRESHOLD
-    assert not noisy["benchmarks"]["a"]["gated"]
+def test_rows_statuses() -> None:
+    (ok,) = bench.rows({"benchmarks": [_bench()]})
+    assert ok.status == "ok" and not ok.failed and ok.x_base is not None
+    (slow,) = bench.rows({"benchmarks": [_bench(head=1.5e-3)]})
+    assert slow.status == "regressed" and slow.failed and "time ×1.4" in slow.reason
+    (fast,) = bench.rows({"benchmarks": [_bench(head=0.5e-3)]})
+    assert fast.status == "improved" and fast.failed and "move the ref" in fast.reason
+    wrong = {"ok": False, "head": {"checked": 10, "hit_mismatch": 3, "first_bad": {"ray": 7, "kernel": {"t": 1.0},
+                                                                                  "oracle": {"t": 2.0}}}}
+    (bad,) = bench.rows({"benchmarks": [_bench(check=wrong)]})
+    assert bad.status == "wrong-output" and "hit mismatch 3" in bad.reason and "ray 7" in bad.reason
+    (new,) = bench.rows({"benchmarks": [_bench(base=None, base_reason="kernel 'mesh' is not in this tree")]})
+    assert new.status == "new" and not new.failed
+    (differ,) = bench.rows({"benchmarks": [_bench(base_input_hash="xyz")]})
+    assert differ.status == "inputs-differ" and differ.failed
 
 
-def test_least_noisy_figure_is_gated_with_fallback() -> None:
-    def run(frac: float, mi: float | None) -> dict[str, Any]:
-        info: dict[str, Any] = {"engine": "reference", "fraction_of_bound": frac}
-        if mi is not None:
-            info["ratio_to_mitsuba"] = mi
-        return {"benchmarks": [{"name": "a", "stats": {}, "extra_info": info}]}
-
-    fracs = (0.5, 0.3, 0.45, 0.6, 0.35, 0.5, 0.55, 0.4, 0.5, 0.3)  # noisy
-    mis = (2.0, 2.02, 1.98, 2.01, 1.99, 2.0, 2.03, 1.97, 2.0, 2.01)  # steady
-    base = bench.make_baseline([run(f, m) for f, m in zip(fracs, mis, strict=True)], quick=True)
-    entry = base["benchmarks"]["a"]
-    assert entry["figure"] == "ratio_to_mitsuba" and entry["gated"]
-    assert entry["figures"]["fraction_of_bound"]["threshold"] > entry["threshold"]
-    # a 2× slowdown halves every ratio
-    (row,) = bench.compare(run(0.25, 1.0), base)
-    assert row.status == "regressed" and row.figure == "ratio_to_mitsuba"
-    # without Mitsuba the gate falls back to the next figure (here too noisy to gate: reported, not failed)
-    (row,) = bench.compare(run(0.25, None), base)
-    assert row.figure == "fraction_of_bound" and row.status == "ungated"
+def test_frame_rays_changed_fails_even_at_the_same_speed() -> None:
+    check = {"ok": False, "head_rays": {"primary": 10, "shadow": 40}, "base_rays": {"primary": 10, "shadow": 20},
+             "rays_equal": False, "psnr_db_vs_base": float("inf"), "head_finite": True}
+    (row,) = bench.rows({"benchmarks": [_bench("frame", kernel="frame", check=check, bytes_per_ray=None,
+                                               bound=None)]})
+    assert row.status == "rays-changed" and row.failed and "shadow" in row.reason
 
 
-def test_consensus_vetoes_a_single_yardstick_hiccup() -> None:
-    base = {"schema": bench.BASELINE_SCHEMA, "schema_version": 1, "config": "quick", "benchmarks": {"a": {
-        "figure": "ratio_to_mitsuba", "value": 1.0, "threshold": 0.1, "gated": True,
-        "figures": {"ratio_to_mitsuba": {"value": 1.0, "threshold": 0.1},
-                    "ratio_to_compute": {"value": 2.0, "threshold": 0.12},
-                    "fraction_of_bound": {"value": 0.3, "threshold": 0.2},
-                    "noisy": {"value": 1.0, "threshold": 0.9}}}}}
-
-    def run(mi: float, comp: float, frac: float) -> dict[str, Any]:
-        return {"benchmarks": [{"name": "a", "stats": {}, "extra_info": {
-            "engine": "reference", "ratio_to_mitsuba": mi, "ratio_to_compute": comp, "fraction_of_bound": frac,
-            "noisy": 0.01}}]}
-
-    # the copy was slowed by memory traffic: the compute ratios fell, the bound ratio rose → no regression
-    (row,) = bench.compare(run(0.4, 0.74, 0.42), base)
-    assert row.status == "ok" and set(row.confirmations) == {"ratio_to_mitsuba", "ratio_to_compute",
-                                                             "fraction_of_bound"}
-    # a 2× slowdown: every ratio halves (the ungateable "noisy" figure is ignored) → regressed
-    (row,) = bench.compare(run(0.5, 1.0, 0.15), base)
-    assert row.status == "regressed" and row.figure == "ratio_to_mitsuba" and row.change == pytest.approx(-0.5)
+def test_above_the_dram_bound_is_reported_as_a_measurement_error() -> None:
+    (row,) = bench.rows({"benchmarks": [_bench(bound={"bytes_per_s": 1e6, "llc_bytes": 1 << 30})]})
+    assert row.x_bound and row.x_bound["median"] > 1 and row.bound_note.startswith("measurement error")
+    assert not row.failed  # information, not the gate
 
 
-def test_committed_baseline_is_valid() -> None:
-    base = bench.load_baseline(BASELINE)
-    assert base["config"] == "quick"
-    gated = {n: e for n, e in base["benchmarks"].items() if e["gated"]}
-    assert gated, "the committed baseline gates nothing"
-    for name, entry in gated.items():
-        # a gated threshold must let a 2× slowdown (−50 %) through as a failure, with margin
-        assert bench.FLOOR <= entry["threshold"] <= bench.MAX_THRESHOLD < 0.5, name
+def test_missing_rows_fail() -> None:
+    table = bench.rows({"benchmarks": [_bench()]})
+    missing = bench.missing_rows(table, ["sphere[robust-float32]@1", "plane@1"])
+    assert [m.name for m in missing] == ["plane@1"] and bench.gate_failed(missing)
 
 
-def test_slowdown_env_is_validated(monkeypatch: pytest.MonkeyPatch) -> None:
-    sys.path.insert(0, str(ROOT / "tests" / "bench"))
-    import benchkit
-
-    monkeypatch.setenv("RTBENCH_BENCH_SLOWDOWN", "2")
-    assert benchkit.slowdown() == 2
-    monkeypatch.setenv("RTBENCH_BENCH_SLOWDOWN", "0")
-    with pytest.raises(ValueError):
-        benchkit.slowdown()
+# ---------------------------------------------------------------------------------------------------------
+# The oracle catches wrong outputs
 
 
-def _rtbench(args: list[str], env: dict[str, str], tmp_path: Path) -> tuple[int, dict[str, Any], str]:
+def test_oracle_catches_far_root_and_wrong_object() -> None:
+    import catalogue
+    import oracle
+
+    inputs = catalogue.make_inputs("sphere[robust-float32]", "quick")
+    idx = oracle.sample_index(inputs["origins"].shape[0])
+    want = oracle.expected("sphere", inputs, idx)
+    good = {"t": want["t"].astype(np.float32)}
+    assert oracle.check("sphere", inputs, idx, good, "float32")["ok"]
+    near, far, _ = oracle.sphere_hits(inputs["origins"][idx], inputs["dirs"][idx], np.zeros((1, 3)), np.ones(1))
+    wrong = {"t": far[:, 0].astype(np.float32)}  # the right hit rate, the wrong root
+    report = oracle.check("sphere", inputs, idx, wrong, "float32")
+    assert not report["ok"] and report["t_over_bound"] > 1000 and report["hit_mismatch"] == 0
+    ci = catalogue.make_inputs("closest-hit[100]", "quick")
+    idx = oracle.sample_index(ci["origins"].shape[0])
+    w = oracle.expected("closest-hit", ci, idx)
+    got = {"t": w["t"].astype(np.float32), "obj": np.where(w["obj"] >= 0, (w["obj"] + 1) % 100, -1)}
+    report = oracle.check("closest-hit", ci, idx, got, "float32")
+    assert not report["ok"] and report["obj_mismatch"] > 100
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The baseline commit and the history
+
+
+def _git(repo: Path, *args: str) -> str:
+    return subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True, text=True).stdout
+
+
+def test_materialise_is_stable_and_reused(tmp_path: Path) -> None:
+    repo = tmp_path / "repo"
+    (repo / "reference_tracer").mkdir(parents=True)
+    (repo / "reference_tracer" / "__init__.py").write_text("X = 1\n")
+    _git(repo, "init", "-q")
+    _git(repo, "-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qam", "one", "--allow-empty")
+    _git(repo, "add", ".")
+    _git(repo, "-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "kernels")
+    cache = tmp_path / "cache"
+    base = bench_ref.materialise("HEAD", repo=repo, root=cache)
+    f = base.path / "reference_tracer" / "__init__.py"
+    assert f.read_text() == "X = 1\n" and f.stat().st_mtime == bench_ref.FIXED_MTIME
+    assert base.path.name == base.tree_id and base.subject == "kernels"
+    again = bench_ref.materialise(base.commit, repo=repo, root=cache)
+    assert again.path == base.path
+    with pytest.raises(bench_ref.BaselineRefError, match="not in this clone's history"):
+        bench_ref.materialise("0123456789abcdef0123456789abcdef01234567", repo=repo, root=cache)
+    with pytest.raises(bench_ref.BaselineRefError, match="not a git checkout"):
+        bench_ref.materialise("HEAD", repo=tmp_path / "cache", root=cache)
+
+
+def test_committed_baseline_names_a_commit_of_this_history() -> None:
+    ref = bench_ref.read_baseline_ref()
+    commit, _ = bench_ref.resolve(ref)
+    assert _git(ROOT, "cat-file", "-e", f"{commit}:reference_tracer/bench_entry.py") == ""
+
+
+def test_bad_baseline_file_names_the_field(tmp_path: Path) -> None:
+    f = tmp_path / "baseline.toml"
+    f.write_text("ref = 3\n")
+    with pytest.raises(bench_ref.BaselineRefError, match=r"baseline.toml: ref: expected a commit"):
+        bench_ref.read_baseline_ref(f)
+
+
+def test_history_appends_reads_and_groups_by_cpu(tmp_path: Path) -> None:
+    path = tmp_path / "h.jsonl"
+    for commit, cpu, mr in (("aaaa", "X", 10.0), ("bbbb", "X", 9.0), ("aaaa", "Y", 20.0)):
+        rec = {"schema": bench_history.SCHEMA, "commit": commit, "dirty": False, "cpu": cpu, "cores": 2,
+               "config": "quick", "figures": {"plane@1": {"mrays": mr}}}
+        bench_history.append(path, rec)
+    with open(path, "a") as f:
+        f.write('{"torn": ')
+    recs = bench_history.read(path)
+    assert len(recs) == 3
+    tr = bench_history.trend(recs, "quick")["plane@1"]
+    assert tr == {"X ×2": [("aaaa", 10.0), ("bbbb", 9.0)], "Y ×2": [("aaaa", 20.0)]}
+
+
+# ---------------------------------------------------------------------------------------------------------
+# End to end: planted bugs in copies of reference_tracer
+
+
+BATCH = "reference_tracer/batch.py"
+WHITTED = "reference_tracer/whitted.py"
+
+FAR_ROOT = [(BATCH, "        num = cc if use_a else q\n        den = q if use_a else a\n",
+             "        num = q if use_a else cc\n        den = a if use_a else q\n")]
+_ROBUST_F32_CALL = ("        _sphere_kernel_robust_f32(origins.reshape(-1), dirs.reshape(-1), np.asarray(center, dt), "
+                    "dt(radius),\n                                  out_t)\n")
+SLOWER_1_3 = [(BATCH, _ROBUST_F32_CALL, _ROBUST_F32_CALL + """        k = (3 * origins.shape[0]) // 10
+        _sphere_kernel_robust_f32(origins[:k].reshape(-1), dirs[:k].reshape(-1), np.asarray(center, dt),
+                                  dt(radius), np.empty(k, dt))
+""")]
+_ROBUST_F32_LOOP = ("    for i in {}(out_t.shape[0]):\n        j = np.uint64(i) * np.uint64(3)\n"
+                    "        fx = origins[j] - cx")
+SERIAL = [(BATCH, _ROBUST_F32_LOOP.format("prange"), _ROBUST_F32_LOOP.format("range"))]
+TWICE_THE_SHADOW_RAYS = [
+    (WHITTED, "        counts[RAY_SHADOW] += 1\n", "        counts[RAY_SHADOW] += 2\n"),
+    (WHITTED, "            s = transmittance(ps, so, sd, tmin, tmax, self_obj, inward, textbook)\n",
+     "            s = transmittance(ps, so, sd, tmin, tmax, self_obj, inward, textbook) * lit(0.5, dist) + "
+     "transmittance(ps, so, sd, tmin, tmax, self_obj, inward, textbook) * lit(0.5, dist)\n")]
+
+
+def mutant_tree(patches: list[tuple[str, str, str]]) -> Path:
+    """A patched copy of this checkout's ``reference_tracer`` in a stable directory named by its content (so a
+    later run reuses its numba cache); every patch must apply exactly once."""
+    sources = {p.relative_to(ROOT).as_posix(): p.read_text() for p in (ROOT / "reference_tracer").glob("*.py")}
+    for path, old, new in patches:
+        assert sources[path].count(old) == 1, f"patch does not apply to {path}: {old!r}"
+        sources[path] = sources[path].replace(old, new)
+    digest = hashlib.sha256(json.dumps(sorted(sources.items())).encode()).hexdigest()[:16]
+    tree = bench_ref.cache_root() / "mutants" / digest
+    if not (tree / ".complete").is_file():
+        tmp = tree.with_name(tree.name + ".tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        (tmp / "reference_tracer").mkdir(parents=True)
+        for rel, text in sources.items():
+            (tmp / rel).write_text(text)
+        (tmp / ".complete").write_text("\n")
+        shutil.rmtree(tree, ignore_errors=True)
+        tmp.rename(tree)
+    return tree
+
+
+def _gate(tmp_path: Path, tree: Path, select: str, threads: str = "1,all") -> tuple[int, dict[str, Any], str]:
     out = tmp_path / "bench.json"
-    proc = subprocess.run([sys.executable, "-m", "harness.cli", "bench", *args, "--json", str(out),
-                           "--output", str(tmp_path / "report")],
-                          cwd=ROOT, capture_output=True, text=True, env={**os.environ, **env}, timeout=600)
+    proc = subprocess.run([sys.executable, "-m", "harness.cli", "bench", "--quick", "--head-tree", str(tree),
+                           "-k", select, "--threads", threads, "--json", str(out), "--output", str(tmp_path / "r"),
+                           "--history", str(tmp_path / "history.jsonl")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=900)
     data = json.loads(out.read_text()) if out.is_file() else {}
-    return proc.returncode, data, proc.stdout + proc.stderr
+    return proc.returncode, {r["name"]: r for r in (data.get("rtbench") or {}).get("rows", [])}, \
+        proc.stdout + proc.stderr
 
 
-#: the subset the slowdown test runs: one float32 sphere kernel, the triangle and the 1 000-sphere BVH
-SLOWDOWN_SUBSET = "robust and float32 or triangle or reference and 1000"
+SPHERE_F32 = "sphere and robust and float32"
 
 
 @pytest.mark.slow
-def test_gate_fails_on_2x_slowdown(tmp_path: Path) -> None:
-    """End to end: every kernel under test does its work twice → the gate must fail (exit 1) on each one."""
-    rc, data, log = _rtbench(["--quick", "--compare", str(BASELINE), "-k", SLOWDOWN_SUBSET],
-                             {"RTBENCH_BENCH_SLOWDOWN": "2"}, tmp_path)
+def test_gate_catches_a_fast_kernel_with_wrong_hits(tmp_path: Path) -> None:
+    rc, rows, log = _gate(tmp_path, mutant_tree(FAR_ROOT), SPHERE_F32, threads="1")
     assert rc == 1, log
-    rows = {r["name"]: r for r in data["rtbench"]["comparison"]["rows"]}
-    ran = [n for n, r in rows.items() if r["current"] is not None and r["status"] != "ungated"]
-    assert len(ran) >= 3, log
-    for name in ran:
-        assert rows[name]["status"] == "regressed", (name, rows[name], log)
-        assert rows[name]["change"] < -rows[name]["threshold"]
+    row = rows["sphere[robust-float32]@1"]
+    assert row["status"] == "wrong-output", (row, log)
+    assert row["check"]["head"]["t_over_bound"] > 0 and row["check"]["head"]["hit_mismatch"] == 0
 
 
 @pytest.mark.slow
-def test_gate_passes_clean_quick_run(tmp_path: Path) -> None:
-    """The CI gate: ``rtbench bench --quick --compare tests/bench/baseline.json`` on a clean tree passes."""
-    rc, data, log = _rtbench(["--quick", "--compare", str(BASELINE)], {}, tmp_path)
-    assert rc == 0, log
-    assert not data["rtbench"]["comparison"]["failed"]
-    for b in data["benchmarks"]:
-        assert {"mrays_per_s", "fraction_of_bound"} <= set(b["extra_info"]), b["name"]
+def test_gate_catches_a_1_3x_slowdown(tmp_path: Path) -> None:
+    rc, rows, log = _gate(tmp_path, mutant_tree(SLOWER_1_3), SPHERE_F32)
+    assert rc == 1, log
+    for cfg in ("1", "all") if os.cpu_count() and os.cpu_count() > 1 else ("1",):
+        row = rows[f"sphere[robust-float32]@{cfg}"]
+        assert row["status"] == "regressed", (row, log)
+        assert 1.15 < row["verdict"]["ratio"] < 1.6, row["verdict"]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="one core: a serial kernel is as fast as a parallel one")
+def test_gate_catches_a_kernel_that_lost_its_parallelism(tmp_path: Path) -> None:
+    rc, rows, log = _gate(tmp_path, mutant_tree(SERIAL), SPHERE_F32)
+    assert rc == 1, log
+    assert rows["sphere[robust-float32]@all"]["status"] == "regressed", (rows, log)
+    assert rows["sphere[robust-float32]@1"]["status"] == "ok", (rows, log)  # one thread cannot see it
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("RTBENCH_GATE_PROOFS") != "1",
+                    reason="recompiles the float64 render kernel (~90 s cold): RTBENCH_GATE_PROOFS=1 runs it")
+def test_gate_catches_a_frame_that_traces_twice_the_rays(tmp_path: Path) -> None:
+    rc, rows, log = _gate(tmp_path, mutant_tree(TWICE_THE_SHADOW_RAYS), "frame", threads="1")
+    assert rc == 1, log
+    row = rows["frame@1"]
+    assert row["status"] == "rays-changed", (row, log)
+    assert row["frame_rays"]["head"]["shadow"] == 2 * row["frame_rays"]["base"]["shadow"]

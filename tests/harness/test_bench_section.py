@@ -15,19 +15,25 @@ from harness.report.sections import bench as section
 
 def _bench_json() -> dict[str, Any]:
     benches = []
-    for engine, base in (("reference", 10.0), ("mitsuba", 5.0)):
-        for count in (1, 10, 100, 1000):
-            benches.append({"name": f"test_scaling_{engine}[{count}]", "stats": {"min": 0.01, "median": 0.01},
-                            "extra_info": {"engine": engine, "kernel": "closest-hit", "objects": count,
-                                           "rays": 32768, "dtype": "float32", "mrays_per_s": base / count ** 0.3,
-                                           "fraction_of_bound": 0.01, "threads": 1, "config": "quick"}})
-    benches.append({"name": "test_sphere[robust-float32]", "stats": {"min": 0.001, "median": 0.001},
-                    "extra_info": {"engine": "reference", "kernel": "sphere-robust", "objects": 1, "rays": 131072,
-                                   "mrays_per_s": 400.0, "fraction_of_bound": 0.5, "ratio_to_mitsuba": 3.5}})
-    data = {"benchmarks": benches, "datetime": "2026-01-01T00:00:00"}
-    base = {"schema": bench.BASELINE_SCHEMA, "schema_version": 1, "config": "quick",
-            "benchmarks": {"test_sphere[robust-float32]": {"value": 0.5, "threshold": 0.2, "gated": True}}}
-    data["rtbench"] = bench.summary(data, bench.compare(data, base), "baseline.json")
+    for count in (1, 10, 100, 1000):
+        for cfg in ("1", "all"):
+            t = 1e-3 * count ** 0.3
+            benches.append({"name": f"test_throughput[closest-hit[{count}]-{cfg}]", "stats": {"min": 0.1},
+                            "extra_info": {"benchmark": f"closest-hit[{count}]", "thread_config": cfg,
+                                           "threads": 1 if cfg == "1" else 2, "clock": "cpu", "kernel": "closest-hit",
+                                           "objects": count, "rays": 32768, "dtype": "float32", "bytes_per_ray": 32,
+                                           "input_hash": "h", "base_input_hash": "h", "head_s": [t] * 5,
+                                           "base_s": [t * 1.01] * 5, "peer_s": [2 * t] * 3,
+                                           "check": {"ok": True, "head": {}},
+                                           "bound": {"bytes_per_s": 5e9, "llc_bytes": 1 << 25}}})
+    data: dict[str, Any] = {"benchmarks": benches, "datetime": "2026-01-01T00:00:00"}
+    table = bench.rows(data)
+    block = bench.summary(data, table, {"ref": "abc", "commit": "abc123", "tree_id": "t", "subject": "s"})
+    block["config"] = "quick"
+    rec = {"schema": "rtbench.bench-history/1", "cpu": "X", "cores": 2, "config": "quick", "dirty": False,
+           "figures": {"closest-hit[10]@1": {"mrays": 5.0}}}
+    block["history"] = {"path": "h.jsonl", "records": [{**rec, "commit": "aaaa"}, {**rec, "commit": "bbbb"}]}
+    data["rtbench"] = block
     return data
 
 
@@ -39,11 +45,12 @@ def test_section_context_and_plot(tmp_path: Path) -> None:
     (tmp_path / "bench.json").write_text(json.dumps(_bench_json()))
     ctx = section.context(tmp_path, {"sections": {"bench": "bench.json"}})
     assert ctx is not None
-    assert len(ctx["rows"]) == 9
-    assert ctx["plot"] == "plot-bench-scaling.svg"
+    assert len(ctx["rows"]) == 8
+    assert ctx["plot"] == "plot-bench-scaling.svg" and ctx["trend"] == "plot-bench-trend.svg"
     assert (tmp_path / ctx["plot"]).read_text().lstrip().startswith(("<?xml", "<svg"))
-    assert ctx["comparison"]["failed"] is False
-    assert any(t["figure"].startswith("ray/sphere") and t["met"] for t in ctx["targets"])
+    assert ctx["failed"] is False
+    assert all(r["status"] == "ok" and r["gated"] and r["x_mitsuba"] == 2.0 for r in ctx["rows"])
+    assert any(t["figure"].startswith("1 000 spheres") and t["met"] for t in ctx["targets"])
 
 
 def test_section_renders_in_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -61,7 +68,7 @@ def test_section_renders_in_report(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     html = index.read_text()
     assert 'id="sec-bench"' in html
     assert "plot-bench-scaling.svg" in html
-    assert "test_scaling_mitsuba[1000]" in html
+    assert "closest-hit[1000]" in html and "plot-bench-trend.svg" in html and "(gated)" in html
 
 
 def test_register_section(tmp_path: Path) -> None:

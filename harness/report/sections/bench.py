@@ -1,9 +1,12 @@
-"""Throughput: Mrays/s per kernel and engine with the same-run ratios, the targets, the CI gate's verdict and
-the object-count scaling plot (SVG). Reads ``bench.json`` (``results["sections"]["bench"]``, written by
-``rtbench bench --output DIR``: pytest-benchmark's JSON plus an ``rtbench`` block)."""
+"""Throughput: the gate's table (Mrays/s, × DRAM bound, × compute, × Mitsuba, × base with their spreads and the
+verdict per benchmark and thread configuration), the targets, the object-count scaling plot and the history
+trend of every gated figure by commit, grouped by CPU model. Reads ``bench.json``
+(``results["sections"]["bench"]``, written by ``rtbench bench --output DIR``: pytest-benchmark's JSON plus the
+``rtbench`` block of :func:`harness.bench.summary`, which carries the rows and the history records)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -12,47 +15,95 @@ title = "Throughput"
 
 
 def _num(value: Any) -> float | None:
-    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
+    if isinstance(value, int | float) and not isinstance(value, bool) and not math.isnan(value):
+        return float(value)
+    return None
 
 
-def rows(data: dict[str, Any]) -> list[dict[str, Any]]:
-    """One row per benchmark, in the file's order."""
+def _med(value: Any) -> float | None:
+    return _num(value.get("median")) if isinstance(value, dict) else _num(value)
+
+
+def rows(block: dict[str, Any]) -> list[dict[str, Any]]:
+    """The display rows of the ``rtbench`` block's ``rows`` (missing or malformed fields become None)."""
     out = []
-    for b in data.get("benchmarks", []) if isinstance(data.get("benchmarks"), list) else []:
-        e = b.get("extra_info") if isinstance(b, dict) and isinstance(b.get("extra_info"), dict) else {}
-        out.append({"name": str(b.get("name", "")), "engine": str(e.get("engine", "")),
-                    "kernel": str(e.get("kernel", "")), "objects": e.get("objects"), "rays": e.get("rays"),
-                    "dtype": str(e.get("dtype", "")), "mrays": _num(e.get("mrays_per_s")),
-                    "bound": _num(e.get("bound_mrays_per_s")), "fraction": _num(e.get("fraction_of_bound")),
-                    "ratio_mitsuba": _num(e.get("ratio_to_mitsuba")),
-                    "mitsuba_mrays": _num(e.get("mitsuba_mrays_per_s")),
-                    "ratio_povray": _num(e.get("ratio_to_povray")),
-                    "threads": e.get("threads"), "config": str(e.get("config", ""))})
+    for r in block.get("rows") or []:
+        if not isinstance(r, dict):
+            continue
+        mrays = r.get("mrays") if isinstance(r.get("mrays"), dict) else {}
+        x_base = r.get("x_base") if isinstance(r.get("x_base"), dict) else {}
+        verdict = r.get("verdict") if isinstance(r.get("verdict"), dict) else {}
+        out.append({"name": str(r.get("name", "")), "benchmark": str(r.get("benchmark", "")),
+                    "thread_config": str(r.get("thread_config", "")), "clock": str(r.get("clock", "")),
+                    "kernel": str(r.get("kernel", "")), "objects": r.get("objects"), "rays": r.get("rays"),
+                    "dtype": str(r.get("dtype", "")), "mrays": _med(mrays), "mrays_q25": _num(mrays.get("q25")),
+                    "mrays_q75": _num(mrays.get("q75")), "x_bound": _med(r.get("x_bound")),
+                    "x_compute": _num(r.get("x_compute")), "x_mitsuba": _num(r.get("x_mitsuba")),
+                    "x_povray": _num(r.get("x_povray")), "x_base": _med(x_base),
+                    "x_base_q25": _num(x_base.get("q25")), "x_base_q75": _num(x_base.get("q75")),
+                    "p": _num(verdict.get("p")), "status": str(r.get("status", "")),
+                    "reason": str(r.get("reason", "")), "bound_note": str(r.get("bound_note", "")),
+                    "gated": bool(verdict)})
     return out
 
 
 def scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
-    """Mrays/s against object count (log–log), one line per engine; None when there is nothing to plot."""
+    """Closest-hit Mrays/s against sphere count (log–log): the reference per thread configuration and, where the
+    peer ran, Mitsuba on the same rays; None when there is nothing to plot."""
     series: dict[str, list[tuple[float, float]]] = {}
     for r in table:
-        if r["kernel"] == "closest-hit" and r["mrays"] and isinstance(r["objects"], int):
-            series.setdefault(r["engine"], []).append((float(r["objects"]), r["mrays"]))
+        if r["kernel"] != "closest-hit" or not r["mrays"] or not isinstance(r["objects"], int):
+            continue
+        series.setdefault(f"reference ({r['thread_config']} thr.)", []).append((float(r["objects"]), r["mrays"]))
+        if r["x_mitsuba"]:
+            series.setdefault(f"mitsuba ({r['thread_config']} thr.)", []).append(
+                (float(r["objects"]), r["mrays"] / r["x_mitsuba"]))
     if not series:
         return None
     from harness.report import plots as P
 
     fig = P._figure(5.5, 3.4)
     ax = fig.add_subplot()
-    colours = P.renderer_colours(sorted(series))
-    for engine, pts in sorted(series.items()):
+    for label, pts in sorted(series.items()):
         pts.sort()
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=engine, color=colours.get(engine))
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label,
+                linestyle="--" if label.startswith("mitsuba") else "-")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("spheres in the scene")
     ax.set_ylabel("closest-hit Mrays/s")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=7)
+    return P.save_svg(fig, path)
+
+
+def trend_plot(block: dict[str, Any], path: Path) -> Path | None:
+    """Small multiples, one per benchmark row: Mrays/s by commit (history order), one line per CPU model. None
+    with fewer than two records of this configuration."""
+    from harness import bench_history
+
+    records = (block.get("history") or {}).get("records") or []
+    trend = bench_history.trend(records, str(block.get("config", "quick")))
+    trend = {n: cpus for n, cpus in trend.items() if any(len(s) >= 2 for s in cpus.values())}
+    if not trend:
+        return None
+    from harness.report import plots as P
+
+    names = sorted(trend)
+    cols = 4
+    nrows = math.ceil(len(names) / cols)
+    fig = P._figure(11.0, 2.1 * nrows)
+    for k, n in enumerate(names):
+        ax = fig.add_subplot(nrows, cols, k + 1)
+        for cpu, pts in sorted(trend[n].items()):
+            ax.plot(range(len(pts)), [p[1] for p in pts], marker=".", label=cpu)
+            ax.set_xticks(range(len(pts)), [p[0] for p in pts], rotation=60, fontsize=5)
+        ax.set_title(n, fontsize=7)
+        ax.tick_params(axis="y", labelsize=6)
+        ax.grid(True, alpha=0.3)
+        if k == 0:
+            ax.legend(fontsize=5)
+    fig.supylabel("Mrays/s")
     return P.save_svg(fig, path)
 
 
@@ -62,13 +113,15 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
     data = load_section_json(results_dir, results, "bench")
     if data is None:
         return None
-    table = rows(data)
+    block = data.get("rtbench") if isinstance(data.get("rtbench"), dict) else {}
+    table = rows(block)
     if not table:
         return None
-    block = data.get("rtbench") if isinstance(data.get("rtbench"), dict) else {}
     plot = scaling_plot(table, Path(results_dir) / "plot-bench-scaling.svg")
-    machine = data.get("machine_info") if isinstance(data.get("machine_info"), dict) else {}
-    cpu = machine.get("cpu") if isinstance(machine.get("cpu"), dict) else {}
-    return {"rows": table, "targets": block.get("targets") or [], "comparison": block.get("comparison"),
-            "plot": plot.name if plot else None, "datetime": data.get("datetime"),
-            "cpu": cpu.get("brand_raw")}
+    trend = trend_plot(block, Path(results_dir) / "plot-bench-trend.svg")
+    base = block.get("base") if isinstance(block.get("base"), dict) else None
+    return {"rows": table, "targets": block.get("targets") or [], "base": base, "failed": block.get("failed"),
+            "config": block.get("config"), "plot": plot.name if plot else None,
+            "trend": trend.name if trend else None, "datetime": data.get("datetime"), "cpu": block.get("cpu"),
+            "cores": block.get("cores"), "min_effect": block.get("min_effect"), "alpha": block.get("alpha"),
+            "history_path": (block.get("history") or {}).get("path")}

@@ -1,0 +1,155 @@
+"""The throughput gate's baseline: a commit, and its ``reference_tracer`` tree materialised from git.
+
+``tests/bench/baseline.toml`` names the baseline commit (``ref``). The gate does not compare against numbers
+recorded on some machine: it checks out that commit's ``reference_tracer/`` and times it beside the working
+tree on the machine it runs on (see ``harness/bench.py``).
+
+Materialisation (:func:`materialise`): ``git archive REF reference_tracer`` extracted into
+``<cache>/trees/<tree id>/reference_tracer/``, where ``<tree id>`` is the first 16 hex digits of git's object
+id of that tree (a content hash: two commits with the same kernels share one directory), every file and folder
+with the fixed mtime :data:`FIXED_MTIME`. Numba keys its on-disk cache on a source file's path, size and
+mtime, so with ``NUMBA_CACHE_DIR=<cache>/numba/<tree id>`` the base's compiled kernels are reused by every later
+run on this machine (the first run pays the compile). The directory is written under a temporary name and
+renamed into place, so an interrupted run leaves nothing half-written. ``<cache>`` is ``$RTBENCH_CACHE_DIR``,
+else ``$XDG_CACHE_HOME/rtbench``, else ``~/.cache/rtbench`` — outside the clone.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import subprocess
+import tarfile
+import tempfile
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BASELINE_FILE = ROOT / "tests" / "bench" / "baseline.toml"
+#: 2001-09-09 01:46:40 UTC: any fixed value works; numba compares the mtime it stored with the file's
+FIXED_MTIME = 1_000_000_000
+PACKAGE = "reference_tracer"
+
+
+class BaselineRefError(RuntimeError):
+    """The baseline commit cannot be found or read (the message says what to do); ``rtbench bench`` exits 2."""
+
+
+@dataclass(frozen=True)
+class BaseTree:
+    """A materialised baseline: ``ref`` as written, ``commit`` (full hash), ``tree_id`` (16 hex digits of the
+    ``reference_tracer`` tree), ``path`` (the directory that contains ``reference_tracer/``)."""
+
+    ref: str
+    commit: str
+    tree_id: str
+    path: Path
+    subject: str
+
+
+def cache_root() -> Path:
+    """Where rtbench keeps per-machine state: ``$RTBENCH_CACHE_DIR``, ``$XDG_CACHE_HOME/rtbench`` or
+    ``~/.cache/rtbench``."""
+    if os.environ.get("RTBENCH_CACHE_DIR"):
+        return Path(os.environ["RTBENCH_CACHE_DIR"])
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "rtbench"
+
+
+def numba_cache_root() -> Path:
+    return cache_root() / "numba"
+
+
+def read_baseline_ref(path: Path = BASELINE_FILE) -> str:
+    """The ``ref`` of a baseline file (``BaselineRefError`` naming the file and field when it is bad)."""
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError as exc:
+        raise BaselineRefError(f"{path}: not found (it names the baseline commit: ref = \"<commit>\")") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise BaselineRefError(f"{path}: not valid TOML: {exc}") from exc
+    ref = data.get("ref")
+    if not isinstance(ref, str) or not ref.strip():
+        raise BaselineRefError(f"{path}: ref: expected a commit (a non-empty string), got {ref!r}")
+    return ref.strip()
+
+
+def _git(*args: str, repo: Path = ROOT, text: bool = True) -> subprocess.CompletedProcess:
+    try:
+        return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=text, timeout=120)
+    except FileNotFoundError as exc:
+        raise BaselineRefError("git is not installed: the gate materialises the baseline commit from git "
+                               "(apt-get install git)") from exc
+
+
+def resolve(ref: str, repo: Path = ROOT) -> tuple[str, str]:
+    """``(full commit hash, subject line)`` of ``ref`` in ``repo``'s history."""
+    inside = _git("rev-parse", "--is-inside-work-tree", repo=repo)
+    if inside.returncode != 0:
+        raise BaselineRefError(f"{repo}: not a git checkout, so the baseline commit {ref} cannot be read; run the "
+                               "gate in a clone of the repository (git clone), or pass --no-base")
+    proc = _git("rev-parse", "--verify", "--quiet", f"{ref}^{{commit}}", repo=repo)
+    if proc.returncode != 0:
+        shallow = _git("rev-parse", "--is-shallow-repository", repo=repo).stdout.strip() == "true"
+        hint = ("this clone is shallow: `git fetch --unshallow` brings the history" if shallow else
+                "fetch the history that contains it, or move the ref (tests/bench/baseline.toml)")
+        raise BaselineRefError(f"baseline commit {ref!r} is not in this clone's history ({hint})")
+    commit = proc.stdout.strip()
+    subject = _git("log", "-1", "--format=%s", commit, repo=repo).stdout.strip()
+    return commit, subject
+
+
+def tree_id(commit: str, repo: Path = ROOT) -> str:
+    proc = _git("rev-parse", "--verify", "--quiet", f"{commit}:{PACKAGE}", repo=repo)
+    if proc.returncode != 0:
+        raise BaselineRefError(f"baseline commit {commit[:12]} has no {PACKAGE}/ directory")
+    return proc.stdout.strip()[:16]
+
+
+def _fix_mtimes(top: Path) -> None:
+    for dirpath, _dirnames, filenames in os.walk(top):
+        for name in filenames:
+            os.utime(Path(dirpath) / name, (FIXED_MTIME, FIXED_MTIME))
+        os.utime(dirpath, (FIXED_MTIME, FIXED_MTIME))
+
+
+def materialise(ref: str, repo: Path = ROOT, root: Path | None = None) -> BaseTree:
+    """Check out ``ref``'s ``reference_tracer/`` into the stable cache directory (see the module docstring)."""
+    commit, subject = resolve(ref, repo)
+    tid = tree_id(commit, repo)
+    trees = (root or cache_root()) / "trees"
+    target = trees / tid
+    marker = target / ".complete"
+    if marker.is_file():
+        return BaseTree(ref, commit, tid, target, subject)
+    trees.mkdir(parents=True, exist_ok=True)
+    proc = _git("archive", "--format=tar", commit, PACKAGE, repo=repo, text=False)
+    if proc.returncode != 0:
+        raise BaselineRefError(f"git archive {commit[:12]} {PACKAGE} failed: "
+                               f"{proc.stderr.decode(errors='replace').strip()}")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{tid}-", dir=trees))
+    try:
+        with tarfile.open(fileobj=io.BytesIO(proc.stdout)) as tar:
+            tar.extractall(tmp, filter="data")
+        _fix_mtimes(tmp)
+        (tmp / ".complete").write_text(f"{commit}\n", encoding="utf-8")
+        try:
+            tmp.rename(target)
+        except OSError:  # another run put it there first: use theirs
+            if not marker.is_file():
+                raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return BaseTree(ref, commit, tid, target, subject)
+
+
+def head_commit(repo: Path = ROOT) -> tuple[str | None, bool]:
+    """``(HEAD's full hash or None, whether reference_tracer/ differs from it)`` — for the history record."""
+    proc = _git("rev-parse", "HEAD", repo=repo)
+    if proc.returncode != 0:
+        return None, True
+    dirty = _git("status", "--porcelain", "--", PACKAGE, repo=repo).stdout.strip() != ""
+    return proc.stdout.strip(), dirty

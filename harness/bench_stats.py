@@ -1,0 +1,99 @@
+"""The throughput gate's statistics: is the head significantly and materially slower (or faster) than the base?
+
+Input: per round ``r``, the head's time ``h_r`` and the base's ``b_r`` for the same work, measured back to back
+in one run on one machine (``tests/bench/abdriver.py``). Output (:func:`ab_verdict`):
+
+* ``ratio`` = median over rounds of ``h_r / b_r`` — the time ratio (> 1: the head is slower);
+* ``ci`` = the 95 % bootstrap confidence interval of that median (:data:`BOOTSTRAP` resamples of the rounds,
+  a fixed seed so that a verdict is reproducible from the stored times);
+* ``p`` = the two-sided Mann–Whitney U p-value of the head's times against the base's (scipy): does one side
+  tend to take longer at all, whatever the pairing;
+* ``status``: ``regressed`` when ``ratio ≥ 1 + MIN_EFFECT`` *and* ``p ≤ ALPHA`` *and* the interval lies above 1;
+  ``improved`` in the mirror case (``ratio ≤ 1 / (1 + MIN_EFFECT)``): a faster head also stops the gate, since
+  an old baseline would let a later regression hide inside an earlier speed-up; ``ok`` otherwise.
+
+**Where the numbers come from.** ``ALPHA = 0.01``: two-sided, with ~28 gated figures per run, a 1 % test keeps
+the chance of one false alarm from significance alone near 25 % — so significance is never enough on its own:
+the effect must also exceed ``MIN_EFFECT``. ``MIN_EFFECT = 0.15`` (a time ratio of 1.15): same-commit (A/A)
+runs — ``rtbench bench --quick --compare-ref HEAD``, the head against a materialised copy of itself — gave
+median ratios within ±6 % on every benchmark in 5 runs on this 2-core machine while another user's tests ran
+on the other core (the record is in the closing note of the issue that introduced the gate); 0.15 is 2.5× that
+spread and half of the 1.3× slowdown the gate must catch, which then exceeds the threshold by 0.15 even at the
+edge of the observed noise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+MIN_EFFECT = 0.15
+ALPHA = 0.01
+BOOTSTRAP = 4000
+CONFIDENCE = 0.95
+
+
+@dataclass(frozen=True)
+class ABVerdict:
+    ratio: float  # median of head/base time ratios (> 1: head slower)
+    ci_low: float
+    ci_high: float
+    p: float
+    rounds: int
+    status: str  # ok | regressed | improved
+    min_effect: float = MIN_EFFECT
+    alpha: float = ALPHA
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        return asdict(self)
+
+
+def paired_ratios(head_s: list[float], base_s: list[float]) -> np.ndarray:
+    n = min(len(head_s), len(base_s))
+    return np.asarray(head_s[:n], np.float64) / np.asarray(base_s[:n], np.float64)
+
+
+def bootstrap_median_ci(values: np.ndarray, resamples: int = BOOTSTRAP, confidence: float = CONFIDENCE,
+                        seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap interval of the median of ``values`` (fixed seed: reproducible)."""
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, values.size, size=(resamples, values.size))
+    medians = np.median(values[idx], axis=1)
+    lo, hi = np.quantile(medians, [(1 - confidence) / 2, 1 - (1 - confidence) / 2])
+    return float(lo), float(hi)
+
+
+def mann_whitney_p(head_s: list[float], base_s: list[float]) -> float:
+    from scipy.stats import mannwhitneyu
+
+    if len(head_s) < 2 or len(base_s) < 2:
+        return 1.0
+    return float(mannwhitneyu(head_s, base_s, alternative="two-sided").pvalue)
+
+
+def ab_verdict(head_s: list[float], base_s: list[float], min_effect: float = MIN_EFFECT,
+               alpha: float = ALPHA) -> ABVerdict:
+    """The verdict of one benchmark (see the module docstring)."""
+    r = paired_ratios(head_s, base_s)
+    if r.size == 0 or not np.all(np.isfinite(r)) or np.any(r <= 0):
+        return ABVerdict(math.nan, math.nan, math.nan, 1.0, int(r.size), "ok", min_effect, alpha)
+    ratio = float(np.median(r))
+    lo, hi = bootstrap_median_ci(r)
+    p = mann_whitney_p(head_s, base_s)
+    status = "ok"
+    if ratio >= 1 + min_effect and p <= alpha and lo > 1:
+        status = "regressed"
+    elif ratio <= 1 / (1 + min_effect) and p <= alpha and hi < 1:
+        status = "improved"
+    return ABVerdict(ratio, lo, hi, p, int(r.size), status, min_effect, alpha)
+
+
+def spread(values: list[float] | np.ndarray) -> dict[str, float]:
+    """Median and the interquartile range of ``values`` (the spread quoted beside every figure)."""
+    v = np.asarray(values, np.float64)
+    if v.size == 0:
+        return {"median": math.nan, "q25": math.nan, "q75": math.nan}
+    q25, med, q75 = np.quantile(v, [0.25, 0.5, 0.75])
+    return {"median": float(med), "q25": float(q25), "q75": float(q75)}

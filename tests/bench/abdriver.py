@@ -1,0 +1,269 @@
+"""The driver of the throughput gate: head and base trees timed side by side, in interleaved rounds.
+
+Processes: one :mod:`bench_worker` for the head tree, one for the base tree (``RTBENCH_BENCH_BASE_TREE``, a
+baseline commit's ``reference_tracer`` materialised by ``rtbench bench``), and optionally one for the Mitsuba
+peer. Each benchmark, in each thread configuration:
+
+1. every worker builds the same inputs from the same seeds and reports their hash (they must agree);
+2. each worker runs the kernel once (compile or load numba's cache, warm up: never timed);
+3. the head's time of one call sets ``reps``, the calls per timed sample (≥ ``TARGET_SAMPLE_S`` per sample, so
+   clock resolution and call overhead do not matter); base and head use the same ``reps``;
+4. ``rounds`` rounds, each timing one head sample and one base sample back to back, the order alternating
+   (A B, B A, …) so that a slow drift of the machine charges both alike;
+5. the outputs are checked: the head's and the base's kernels against the numpy oracle (:mod:`oracle`) on a
+   sample of the timed rays; a frame's image and ray counts against the base's.
+
+Clocks (see :mod:`bench_worker`): one thread → process CPU time; all cores → wall clock.
+Everything is returned raw (per-round seconds, checks, hashes); the statistics and the verdict are
+``harness.bench``'s.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import catalogue
+import numpy as np
+import oracle
+from bench_worker import read_message, write_message
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+
+#: seconds one timed sample should last at least (quick, full): long against the clock's resolution (1 µs) and
+#: the kernels' own call overhead (~20 µs), short enough that most samples see no interruption by other users
+TARGET_SAMPLE_S = {"quick": 0.003, "full": 0.01}
+#: samples per side and round, alternating A B A B …; the round's figure for each side is the minimum of its
+#: samples. Interference from other users (pre-emption, a busy sibling core, cache pollution) only ever adds
+#: time, so the minimum of a few short samples is the undisturbed time; the rounds then give its spread
+SUBSAMPLES = 5
+#: rounds per benchmark and thread configuration. Quick: 9 rounds detect a 1.3× change with the gate's
+#: significance test (Mann–Whitney U, two-sided p ≤ 0.01 needs ≥ 5 rounds fully separated, and the paired
+#: median of 9 rounds stays within ±4 % on same-commit runs here, see harness/bench.py); full: 15.
+ROUNDS = {"quick": 9, "full": 15}
+#: frame renders are long: fewer rounds
+FRAME_ROUNDS = {"quick": 7, "full": 7}
+#: PSNR (peak 1) of the head's frame against the base's that counts as the same image: the lecture-mode gate
+#: of Mitsuba against the reference (100 dB), i.e. the level at which two implementations of the same model agree
+FRAME_PSNR_DB = 100.0
+
+
+class WorkerError(RuntimeError):
+    pass
+
+
+class Worker:
+    """One :mod:`bench_worker` process, talked to over its stdin/stdout."""
+
+    def __init__(self, role: str, tree: Path | None = None, env: dict[str, str] | None = None) -> None:
+        self.role = role
+        cmd = [sys.executable, str(HERE / "bench_worker.py"), "--role", role]
+        if tree is not None:
+            cmd += ["--tree", str(tree)]
+        child_env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        child_env.update(env or {})
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None,
+                                     env=child_env, cwd=str(HERE))
+        hello = read_message(self.proc.stdout)  # type: ignore[arg-type]
+        if not hello.get("ok"):
+            self.close()
+            raise WorkerError(f"{role} worker did not start: {hello.get('error')}")
+        self.hello = hello
+
+    def call(self, verb: str, **kwargs: Any) -> dict[str, Any]:
+        write_message(self.proc.stdin, (verb, kwargs))  # type: ignore[arg-type]
+        try:
+            reply = read_message(self.proc.stdout)  # type: ignore[arg-type]
+        except EOFError as exc:
+            raise WorkerError(f"{self.role} worker died during {verb} (exit {self.proc.poll()})") from exc
+        if not reply.get("ok"):
+            raise WorkerError(f"{self.role} worker: {verb}: {reply.get('error')}\n{reply.get('traceback', '')}")
+        return reply
+
+    def close(self) -> None:
+        try:
+            if self.proc.poll() is None:
+                write_message(self.proc.stdin, ("quit", {}))  # type: ignore[arg-type]
+                self.proc.wait(timeout=10)
+        except Exception:  # noqa: BLE001 — best effort; kill below
+            pass
+        if self.proc.poll() is None:
+            self.proc.kill()
+
+
+def tree_env(tree: Path) -> dict[str, str]:
+    """``NUMBA_CACHE_DIR`` for a materialised tree, outside any clone (``RTBENCH_BENCH_NUMBA_CACHE``, set by
+    ``rtbench bench``); nothing for the working tree (its own ``__pycache__``)."""
+    cache = os.environ.get("RTBENCH_BENCH_NUMBA_CACHE", "")
+    if not cache or tree.resolve() == ROOT.resolve():
+        return {}
+    return {"NUMBA_CACHE_DIR": str(Path(cache) / tree.resolve().name)}
+
+
+class ABSession:
+    """The workers of one ``rtbench bench`` run and the measurement of one benchmark (:meth:`measure`)."""
+
+    def __init__(self, config: str, head_tree: Path, base_tree: Path | None, peers: bool) -> None:
+        self.config = config
+        self.head_tree = head_tree
+        self.base_tree = base_tree
+        self.peers = peers
+        self.base_reason = "no base tree (rtbench bench --no-base)"
+        self.peer_reason = "not requested (rtbench bench --peers)"
+        self._workers: dict[tuple[str, int], Worker | None] = {}
+        self._bounds: dict[tuple[str, int], dict[str, Any]] = {}
+
+    def worker(self, role: str, threads: int) -> Worker | None:
+        """The ``role`` worker for ``threads`` threads, started on first use. Each thread configuration has its
+        own processes, started with ``NUMBA_NUM_THREADS = threads``: a one-thread process then has no idle pool
+        threads whose spin-waiting (OpenMP's) the CPU-time clock would charge. One-thread workers are all pinned
+        to the same CPU: on a shared machine two CPUs can differ by tens of per cent at a given moment (another
+        user's load on a sibling, cache pollution), and a head and a base on different CPUs would measure that."""
+        key = (role, threads)
+        if key not in self._workers:
+            # OMP_WAIT_POLICY=passive: a worker that waits must not spin its OpenMP threads on the cores the
+            # other worker is being timed on (libgomp spins for up to ~ms after each parallel region by default)
+            env = {"NUMBA_NUM_THREADS": str(threads), "OMP_WAIT_POLICY": "passive"}
+            if threads == 1 and hasattr(os, "sched_getaffinity"):
+                env["RTBENCH_BENCH_PIN_CPU"] = str(max(os.sched_getaffinity(0)))
+            if role == "head":
+                self._workers[key] = Worker("head", self.head_tree, {**env, **tree_env(self.head_tree)})
+            elif role == "base":
+                if self.base_tree is None:
+                    self._workers[key] = None
+                else:
+                    base = Worker("base", self.base_tree, {**env, **tree_env(self.base_tree)})
+                    head = self.worker("head", threads)
+                    if base.hello["entry_version"] != head.hello["entry_version"]:  # type: ignore[union-attr]
+                        base.close()
+                        raise WorkerError(f"the base tree has bench_entry version {base.hello['entry_version']}; "
+                                          f"the head's driver speaks {head.hello['entry_version']}")  # type: ignore[union-attr]
+                    self._workers[key] = base
+            elif not self.peers:
+                self._workers[key] = None
+            else:
+                try:
+                    self._workers[key] = Worker("mitsuba", None, env)
+                except WorkerError as exc:
+                    self.peer_reason = str(exc)
+                    self._workers[key] = None
+        return self._workers[key]
+
+    def close(self) -> None:
+        for w in self._workers.values():
+            if w is not None:
+                w.close()
+
+    def bound(self, dtype: str, threads: int) -> dict[str, Any]:
+        key = (dtype, threads)
+        if key not in self._bounds:
+            self._bounds[key] = self.worker("head", threads).call("bound", dtype=dtype, threads=threads)  # type: ignore[union-attr]
+        return self._bounds[key]
+
+    def measure(self, name: str, threads: int, clock: str, frame_scene: dict[str, Any] | None = None,
+                round_hook: Any = None) -> dict[str, Any]:
+        """Everything about benchmark ``name`` at ``threads`` threads, raw (see the module docstring)."""
+        bench = catalogue.BY_NAME[name]
+        cfg = self.config
+        setup = {"name": name, "config": cfg, "threads": threads, "clock": clock, "frame_scene": frame_scene}
+        inputs = catalogue.make_inputs(name, cfg, frame_scene=frame_scene, threads=threads)
+        info: dict[str, Any] = {"benchmark": name, "kernel": bench.kernel, "dtype": bench.dtype,
+                                "objects": bench.objects, "threads": threads, "clock": clock, "config": cfg,
+                                "engine": "reference", "description": bench.description,
+                                "input_hash": catalogue.input_hash(inputs), "rays": catalogue.n_rays(name, inputs),
+                                "bytes_per_ray": catalogue.bytes_per_ray(name)}
+        head_w = self.worker("head", threads)
+        base_w = self.worker("base", threads)
+        peer_w = self.worker("mitsuba", threads) if bench.peer is not None else None
+        assert head_w is not None
+        head = head_w.call("setup", **setup)
+        info["head_warmup_s"] = head["warmup_s"]
+        info["head_input_hash"] = head["input_hash"]
+        base_ok = False
+        if base_w is not None:
+            t0 = time.perf_counter()
+            base = base_w.call("setup", **setup)
+            info["base_setup_s"] = time.perf_counter() - t0
+            base_ok = bool(base["supported"])
+            if base_ok:
+                info["base_input_hash"] = base["input_hash"]
+            else:
+                info["base_reason"] = base["reason"]
+        else:
+            info["base_reason"] = self.base_reason
+        peer_ok = False
+        if peer_w is not None:
+            try:
+                p = peer_w.call("setup", **{**setup, "frame_scene": None})
+                peer_ok = bool(p["supported"])
+                if peer_ok:
+                    info["peer_input_hash"] = p["input_hash"]
+            except WorkerError as exc:
+                info["peer_reason"] = str(exc)
+        else:
+            info["peer_reason"] = "Mitsuba has no counterpart" if bench.peer is None else self.peer_reason
+
+        probe = min(head_w.call("time", reps=1)["s"] for _ in range(2))
+        reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(probe, 1e-7)))
+        rounds = (FRAME_ROUNDS if bench.kernel == "frame" else ROUNDS)[cfg]
+        head_s: list[float] = []
+        base_s: list[float] = []
+        for _ in range(rounds):
+            head_sub: list[float] = []
+            base_sub: list[float] = []
+            for j in range(SUBSAMPLES):
+                order = ("head", "base") if j % 2 == 0 else ("base", "head")
+                for side in order:
+                    if side == "head":
+                        head_sub.append(head_w.call("time", reps=reps)["s"])
+                    elif base_w is not None and base_ok:
+                        base_sub.append(base_w.call("time", reps=reps)["s"])
+            head_s.append(min(head_sub))
+            if base_sub:
+                base_s.append(min(base_sub))
+            if round_hook is not None:
+                round_hook()
+        info.update(reps=reps, rounds=rounds, head_s=head_s, base_s=base_s)
+        if peer_ok:
+            p_probe = peer_w.call("time", reps=1)["s"]  # type: ignore[union-attr]
+            p_reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(p_probe, 1e-7)))
+            info["peer_s"] = [peer_w.call("time", reps=p_reps)["s"]  # type: ignore[union-attr]
+                              for _ in range(max(3, rounds // 2))]
+            info["peer"] = "mitsuba"
+        if bench.kernel != "frame":
+            info["compute_s"] = min(head_w.call("yardstick", reps=reps)["s"] for _ in range(3))
+            info["bound"] = self.bound(bench.dtype, threads)
+        info["check"] = self.check(name, inputs, head_w, base_w if base_ok else None)
+        return info
+
+    def check(self, name: str, inputs: dict[str, Any], head_w: Worker, base_w: Worker | None) -> dict[str, Any]:
+        """The output check (see the module docstring): ``{"head": report, "base": report or None, "ok"}``."""
+        bench = catalogue.BY_NAME[name]
+        if bench.kernel == "frame":
+            head = head_w.call("outputs", index=None)["outputs"]
+            out: dict[str, Any] = {"head_rays": head["rays"], "head_finite": bool(np.isfinite(head["image"]).all())}
+            ok = out["head_finite"]
+            if base_w is not None:
+                base = base_w.call("outputs", index=None)["outputs"]
+                out["base_rays"] = base["rays"]
+                out["rays_equal"] = head["rays"] == base["rays"]
+                mse = float(np.mean((np.asarray(head["image"], np.float64) - base["image"]) ** 2))
+                out["psnr_db_vs_base"] = math.inf if mse == 0 else 10 * math.log10(1.0 / mse)
+                out["psnr_floor_db"] = FRAME_PSNR_DB
+                ok = ok and out["rays_equal"] and out["psnr_db_vs_base"] >= FRAME_PSNR_DB
+            out["ok"] = bool(ok)
+            return out
+        index = oracle.sample_index(catalogue.n_rays(name, inputs))
+        head_out = head_w.call("outputs", index=index)["outputs"]
+        result: dict[str, Any] = {"head": oracle.check(bench.kernel, inputs, index, head_out, bench.dtype)}
+        if base_w is not None:
+            base_out = base_w.call("outputs", index=index)["outputs"]
+            result["base"] = oracle.check(bench.kernel, inputs, index, base_out, bench.dtype)
+        result["ok"] = bool(result["head"]["ok"])
+        return result

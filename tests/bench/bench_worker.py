@@ -1,0 +1,227 @@
+"""One process of the throughput gate: it times one tree's kernels (or Mitsuba's) on request of the driver.
+
+Run as ``python bench_worker.py --role head|base|mitsuba [--tree DIR]``. ``--tree DIR`` is the directory that
+holds the ``reference_tracer`` package to time (the head's working tree, or a baseline commit's tree that the
+driver materialised); it is put first on ``sys.path``, and the worker refuses to start when the imported
+package does not come from it. Everything else the worker runs (this file, :mod:`catalogue`, :mod:`benchkit`)
+is the head's: one driver, two trees.
+
+Protocol: length-prefixed pickles on stdin/stdout (``stdout`` is reserved for it; prints go to stderr).
+Requests are ``(verb, kwargs)``; every reply is ``{"ok": True, ...}`` or ``{"ok": False, "error": text}``.
+
+    hello                                 the tree's entry version and kernels, numba's threading layer
+    setup(name, config, threads, clock, frame_scene)
+                                          build the inputs, prepare the kernel, run it once (compile/warm-up);
+                                          replies the input hash, rays per call and the warm-up seconds
+    time(reps)                            seconds per call of the prepared kernel (``reps`` calls timed together)
+    outputs(index)                        the kernel's outputs (arrays at ``index``, or all for a frame)
+    yardstick(reps)                       seconds per call of the compute yardstick on the same rays
+    bound(dtype, threads)                 DRAM streaming bandwidth in bytes/s (see :func:`benchkit.dram_bound`)
+
+Clocks: ``cpu`` = process CPU time (one-thread configuration: pre-emption by other users is not charged),
+``wall`` = ``perf_counter`` (all-cores configuration: only wall time sees a loss of parallelism).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pickle
+import struct
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any, BinaryIO
+
+
+def read_message(stream: BinaryIO) -> Any:
+    header = stream.read(8)
+    if len(header) < 8:
+        raise EOFError("pipe closed")
+    (size,) = struct.unpack("<Q", header)
+    return pickle.loads(stream.read(size))
+
+
+def write_message(stream: BinaryIO, obj: Any) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(struct.pack("<Q", len(data)) + data)
+    stream.flush()
+
+
+class KernelWorker:
+    """Times a ``reference_tracer`` tree's kernels through its ``bench_entry``."""
+
+    def __init__(self, tree: Path) -> None:
+        sys.path.insert(0, str(tree))
+        import reference_tracer
+
+        origin = Path(reference_tracer.__file__).resolve()
+        if tree.resolve() not in origin.parents:
+            raise RuntimeError(f"reference_tracer was imported from {origin}, not from the tree {tree}")
+        self.tree = tree
+        try:
+            from reference_tracer import bench_entry
+        except ImportError as exc:
+            raise RuntimeError(f"{tree}: this reference_tracer has no bench_entry module ({exc})") from exc
+        self.entry = bench_entry
+        self.fn: Any = None
+        self.inputs: dict[str, Any] = {}
+        self.clock = time.process_time
+
+    def hello(self) -> dict[str, Any]:
+        import numba
+
+        return {"entry_version": int(self.entry.ENTRY_VERSION), "kernels": list(self.entry.KERNELS),
+                "tree": str(self.tree), "numba": numba.__version__,
+                "threading_layer": os.environ.get("NUMBA_THREADING_LAYER", "default")}
+
+    def setup(self, name: str, config: str, threads: int, clock: str,
+              frame_scene: dict[str, Any] | None = None) -> dict[str, Any]:
+        import catalogue
+        import numba
+
+        bench = catalogue.BY_NAME[name]
+        if bench.kernel not in self.entry.KERNELS:
+            return {"supported": False, "reason": f"kernel {bench.kernel!r} is not in this tree's bench_entry"}
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        self.clock = time.process_time if clock == "cpu" else time.perf_counter
+        self.inputs = catalogue.make_inputs(name, config, frame_scene=frame_scene, threads=threads)
+        self.fn = self.entry.prepare(bench.kernel, self.inputs)
+        t0 = time.perf_counter()
+        self.fn()  # compile (or load numba's disk cache) and warm up: never timed
+        warm_s = time.perf_counter() - t0
+        return {"supported": True, "input_hash": catalogue.input_hash(self.inputs),
+                "rays": catalogue.n_rays(name, self.inputs), "warmup_s": warm_s,
+                "threads": numba.get_num_threads()}
+
+    def time(self, reps: int) -> dict[str, Any]:
+        fn, clock = self.fn, self.clock
+        t0 = clock()
+        for _ in range(reps):
+            fn()
+        return {"s": (clock() - t0) / reps}
+
+    def outputs(self, index: Any = None) -> dict[str, Any]:
+        out = self.fn()
+        if index is None:
+            return {"outputs": {k: (v.copy() if hasattr(v, "copy") else v) for k, v in out.items()}}
+        return {"outputs": {k: v[index] for k, v in out.items()}}
+
+    def yardstick(self, reps: int) -> dict[str, Any]:
+        import benchkit as B
+        import numpy as np
+
+        o, d = self.inputs["origins"], self.inputs["dirs"]
+        out = np.empty(o.shape[0], o.dtype)
+        B.compute_bound(o, d, out)
+        t0 = self.clock()
+        for _ in range(reps):
+            B.compute_bound(o, d, out)
+        return {"s": (self.clock() - t0) / reps}
+
+    def bound(self, dtype: str, threads: int) -> dict[str, Any]:
+        import benchkit as B
+        import numba
+
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        return B.dram_bound(dtype)
+
+
+class MitsubaWorker:
+    """Times Mitsuba's ``ray_intersect_preliminary`` / ``ray_test`` on the same rays (the peer)."""
+
+    def __init__(self) -> None:
+        import mitsuba_peer
+
+        ok, info = mitsuba_peer.probe()
+        if not ok:
+            raise RuntimeError(info)
+        self.mp = mitsuba_peer
+        self.peer: Any = None
+        self.threads = -1
+        self.fn: Any = None
+        self.clock = time.process_time
+
+    def hello(self) -> dict[str, Any]:
+        return {"peer": "mitsuba"}
+
+    def setup(self, name: str, config: str, threads: int, clock: str,
+              frame_scene: dict[str, Any] | None = None) -> dict[str, Any]:
+        import benchkit as B
+        import catalogue
+        import numpy as np
+
+        bench = catalogue.BY_NAME[name]
+        if bench.peer is None:
+            return {"supported": False, "reason": "Mitsuba has no counterpart of this benchmark"}
+        if self.peer is None or threads != self.threads:
+            self.peer = self.mp.MitsubaPeer(threads=threads)
+            self.threads = threads
+        self.clock = time.process_time if clock == "cpu" else time.perf_counter
+        inputs = catalogue.make_inputs(name, config)
+        o = np.ascontiguousarray(np.asarray(inputs["origins"], np.float32).T)
+        d = np.ascontiguousarray(np.asarray(inputs["dirs"], np.float32).T)
+        p = self.peer
+        if bench.peer == "sphere":
+            self.fn = p.prepare(np.zeros((1, 3)), np.ones(1), o, d)
+        elif bench.peer == "plane":
+            quad = np.array([[-1e5, 0.0, -1e5], [1e5, 0.0, -1e5], [1e5, 0.0, 1e5], [-1e5, 0.0, 1e5]])
+            self.fn = p.prepare_scene(p.mesh_scene(quad, np.array([[0, 2, 1], [0, 3, 2]])), o, d)
+        elif bench.peer == "polygon":
+            verts = np.asarray(inputs["vertices"], np.float32)
+            self.fn = p.prepare_scene(p.mesh_scene(verts, self.mp.ear_clip(verts[:, :2])), o, d)
+        elif bench.peer == "triangle":
+            self.fn = p.prepare_scene(p.mesh_scene(inputs["vertices"], np.array([[0, 1, 2]])), o, d)
+        elif bench.peer == "any-hit":
+            self.fn = p.prepare_scene(p.scene(inputs["centers"], inputs["radii"]), o, d, tmax=inputs["tmax"])
+        elif bench.peer == "closest-hit":
+            self.fn = p.prepare(inputs["centers"], inputs["radii"], o, d)
+        else:
+            return {"supported": False, "reason": f"unknown peer {bench.peer!r}"}
+        self.fn()
+        del B
+        return {"supported": True, "input_hash": catalogue.input_hash(inputs), "rays": catalogue.n_rays(name, inputs)}
+
+    def time(self, reps: int) -> dict[str, Any]:
+        t0 = self.clock()
+        for _ in range(reps):
+            self.fn()
+        return {"s": (self.clock() - t0) / reps}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--role", choices=("head", "base", "mitsuba"), required=True)
+    parser.add_argument("--tree", type=Path)
+    args = parser.parse_args()
+    pin = os.environ.get("RTBENCH_BENCH_PIN_CPU", "")
+    if pin:  # the one-thread configuration: every worker on the same CPU, so they share its conditions
+        os.sched_setaffinity(0, {int(pin)})
+    channel_in = sys.stdin.buffer
+    channel_out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints (numba, drjit) must not corrupt the pipe
+    sys.stdout = sys.stderr
+    try:
+        worker: Any = MitsubaWorker() if args.role == "mitsuba" else KernelWorker(args.tree)
+        write_message(channel_out, {"ok": True, **worker.hello()})
+    except Exception as exc:  # noqa: BLE001 — reported to the driver, which says what failed
+        write_message(channel_out, {"ok": False, "error": f"{type(exc).__name__}: {exc}"})
+        return 1
+    while True:
+        try:
+            verb, kwargs = read_message(channel_in)
+        except EOFError:
+            return 0
+        if verb == "quit":
+            return 0
+        try:
+            reply = getattr(worker, verb)(**kwargs)
+            write_message(channel_out, {"ok": True, **reply})
+        except Exception as exc:  # noqa: BLE001 — reported to the driver
+            write_message(channel_out, {"ok": False, "error": f"{type(exc).__name__}: {exc}",
+                                        "traceback": traceback.format_exc(limit=8)})
+
+
+if __name__ == "__main__":
+    sys.exit(main())

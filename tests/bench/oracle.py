@@ -1,0 +1,200 @@
+"""The output check of the throughput gate: an oracle independent of the kernels under test.
+
+A figure is accepted only after the kernel's outputs are checked: on a sample of the very rays that were timed,
+the kernel's hits are compared with these numpy computations in extended precision (:data:`WIDE`), sharing no
+code with ``reference_tracer``: closed-form roots, the plane equation and an even–odd point-in-polygon test in
+the polygon's plane.
+
+Agreement rules (the ``tolerance`` of :func:`check`):
+
+* **hit or miss** must agree on every ray outside the *grazing band*; inside it either answer is accepted
+  (a float32 ray there is as close to tangent as its rounding). The band: a sphere whose silhouette the ray passes
+  within ``GRAZING_REL`` · r (perpendicular distance of the centre from the ray ``p``, ``|p − r| ≤ GRAZING_REL·r``);
+  a polygon or triangle whose boundary is within ``GRAZING_REL`` · size of the hit point; a plane at
+  ``|d·n| ≤ GRAZING_REL`` (near-parallel rays, t → ∞); for any-hit, a root within ``GRAZING_REL`` · t of tmax.
+* **t** of a hit on both sides must agree within ``ULP_BOUND[kernel]`` units in the last place of the kernel's
+  dtype at the oracle's t (``np.spacing``), outside the grazing band; inside it within ``GRAZING_T_REL``
+  relative (near tangency the root's condition number grows as 1/√disc). The bounds are the kernels' measured
+  accuracy with margin ×2.5 or more: worst errors on the clean tree (quick ray sets, every 6th ray checked)
+  were robust quadratic 5.0 ulp (float32) / 6.0 ulp (float64), closest hit 4.9, triangle 2.4, plane and
+  polygon 0.5 — bound 16; the textbook quadratic ``(−B − √(B² − 4AC)) / 2A`` loses digits by cancellation
+  (137 ulp worst) — bound 1024. A wrong root, a wrong object or an off-by-a-factor ``t`` is off by far more.
+* **object id** (closest hit with several spheres) must agree unless the two nearest oracle hits are within
+  ``ULP_BOUND`` of each other.
+
+``GRAZING_REL = 1e-4``: float32 rays carry direction errors of ~6·10⁻⁸ relative; at 30 units from the spheres
+that is ~2·10⁻⁶ of a radius — the band is 50× wider than anything rounding can move.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+GRAZING_REL = 1e-4
+ULP_BOUND = {"sphere": 16, "sphere-textbook": 1024, "plane": 16, "polygon": 16, "triangle": 16, "closest-hit": 16,
+             "any-hit": 16}
+GRAZING_T_REL = 1e-3
+#: how many of the timed rays are checked (evenly spaced over the array)
+SAMPLE = 4096
+
+
+def sample_index(n: int) -> np.ndarray:
+    """The checked rays: ``SAMPLE`` evenly spaced indices of ``n`` (all of them when fewer)."""
+    return np.unique(np.linspace(0, n - 1, min(n, SAMPLE)).astype(np.int64))
+
+
+#: the oracle's arithmetic: x87 extended precision where numpy has it (64-bit significand on x86-64 Linux, 11
+#: bits more than float64, so the oracle's own error is < 1/1000 ulp of a float64 kernel's), else float64
+WIDE = np.longdouble
+
+
+def _f64(a: Any) -> np.ndarray:
+    return np.asarray(a, WIDE)
+
+
+def sphere_hits(o: np.ndarray, d: np.ndarray, c: np.ndarray, r: np.ndarray,
+                tmax: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ray × sphere in float64: ``(t_near, t_far, grazing)`` arrays of shape (rays, spheres); +inf where a root
+    is not in (0, ∞). Roots from ``|o + t d − c|² = r²`` with the numerically stable pair ``q/a``, ``c/q``."""
+    o, d, c, r = _f64(o)[:, None, :], _f64(d)[:, None, :], _f64(c)[None, :, :], _f64(r)[None, :]
+    f = o - c
+    a = np.sum(d * d, axis=2)
+    b = np.sum(f * d, axis=2)
+    cc = np.sum(f * f, axis=2) - r * r
+    disc = b * b - a * cc
+    p = np.sqrt(np.maximum(np.sum(f * f, axis=2) - b * b / a, 0.0))  # distance of the centre from the line
+    grazing = np.abs(p - r) <= GRAZING_REL * r
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    q = -(b + np.copysign(sq, b))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r1, r2 = q / a, cc / q
+    lo, hi = np.minimum(r1, r2), np.maximum(r1, r2)
+    hit = disc >= 0
+    near = np.where(hit & (lo > 0), lo, np.where(hit & (hi > 0), hi, np.inf))
+    far = np.where(hit & (hi > 0), hi, np.inf)
+    return near, far, grazing
+
+
+def plane_t(o: np.ndarray, d: np.ndarray, q: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, grazing)`` of rays with the plane through ``q`` with normal ``n``."""
+    o, d, q, n = _f64(o), _f64(d), _f64(q), _f64(n)
+    dn = d @ n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((q - o) @ n) / dn
+    t = np.where(np.isfinite(t) & (t > 0), t, WIDE(np.inf))
+    return t, np.abs(dn) <= GRAZING_REL
+
+
+def polygon_t(o: np.ndarray, d: np.ndarray, verts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, grazing)`` of rays with a planar polygon (even–odd rule in the plane, by 2-D projection on the two
+    axes the normal is least aligned with); grazing = hit point within ``GRAZING_REL``·size of the boundary."""
+    verts = _f64(verts)
+    n = np.zeros(3, WIDE)
+    for i in range(len(verts)):  # Newell's normal (vertex order, right-hand rule)
+        a, b = verts[i], verts[(i + 1) % len(verts)]
+        n += np.array([(a[1] - b[1]) * (a[2] + b[2]), (a[2] - b[2]) * (a[0] + b[0]),
+                       (a[0] - b[0]) * (a[1] + b[1])], WIDE)
+    n /= np.sqrt(np.sum(n * n))
+    t, graze_plane = plane_t(o, d, verts[0], n)
+    p = _f64(o) + np.where(np.isfinite(t), t, 0.0)[:, None] * _f64(d)
+    drop = int(np.argmax(np.abs(n)))
+    keep = [k for k in range(3) if k != drop]
+    px, py = p[:, keep[0]][:, None], p[:, keep[1]][:, None]
+    vx, vy = verts[:, keep[0]][None, :], verts[:, keep[1]][None, :]
+    wx, wy = np.roll(vx, -1, axis=1), np.roll(vy, -1, axis=1)
+    crosses = ((vy > py) != (wy > py)) & (px < (wx - vx) * (py - vy) / np.where(wy != vy, wy - vy, 1.0) + vx)
+    inside = (np.count_nonzero(crosses, axis=1) % 2) == 1
+    # distance from the hit point to every edge segment (in the projection: the ratio test needs only a scale)
+    ex, ey = wx - vx, wy - vy
+    s = np.clip(((px - vx) * ex + (py - vy) * ey) / np.maximum(ex * ex + ey * ey, 1e-300), 0.0, 1.0)
+    dist = np.hypot(px - (vx + s * ex), py - (vy + s * ey)).min(axis=1)
+    size = np.ptp(verts, axis=0).max()
+    grazing = graze_plane | (dist <= GRAZING_REL * size)
+    return np.where(inside, t, np.inf), grazing
+
+
+def expected(kernel: str, inputs: dict[str, Any], index: np.ndarray) -> dict[str, Any]:
+    """The oracle's answer for the rays at ``index``: ``t`` (and ``obj`` / ``occluded``) plus ``grazing``."""
+    o, d = inputs["origins"][index], inputs["dirs"][index]
+    if kernel == "sphere":
+        near, _, graze = sphere_hits(o, d, np.asarray([inputs["center"]]), np.asarray([inputs["radius"]]))
+        return {"t": near[:, 0], "grazing": graze[:, 0]}
+    if kernel == "plane":
+        t, graze = plane_t(o, d, inputs["point"], inputs["normal"])
+        return {"t": t, "grazing": graze}
+    if kernel in ("polygon", "triangle"):
+        t, graze = polygon_t(o, d, inputs["vertices"])
+        return {"t": t, "grazing": graze}
+    centers, radii = inputs["centers"], inputs["radii"]
+    near, far, graze = sphere_hits(o, d, centers, radii)
+    if kernel == "closest-hit":
+        obj = np.where(np.isfinite(near.min(axis=1)), np.argmin(near, axis=1), -1)
+        srt = np.sort(near, axis=1)
+        second = srt[:, 1] if srt.shape[1] > 1 else np.full(len(srt), np.inf, WIDE)
+        return {"t": near.min(axis=1), "obj": obj, "grazing": graze.any(axis=1), "second": second}
+    if kernel == "any-hit":
+        tmax = _f64(inputs["tmax"][index])[:, None]
+        roots = np.stack([near, far], axis=2)
+        occluded = ((roots > 0) & (roots < tmax[:, :, None])).any(axis=(1, 2))
+        near_tmax = (np.abs(roots - tmax[:, :, None]) <= GRAZING_REL * tmax[:, :, None]).any(axis=(1, 2))
+        return {"occluded": occluded, "grazing": graze.any(axis=1) | near_tmax}
+    raise ValueError(f"no oracle for kernel {kernel!r}")
+
+
+def check(kernel: str, inputs: dict[str, Any], index: np.ndarray, got: dict[str, np.ndarray],
+          dtype: str) -> dict[str, Any]:
+    """Compare a kernel's outputs at ``index`` with the oracle. Returns ``ok``, the counts of rays checked,
+    grazing, hit/miss disagreements, t errors over the bound, object-id disagreements, the worst t error in ulp
+    and the first bad ray's index (in the timed array) with what each side said."""
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return _check(kernel, inputs, index, got, dtype)
+
+
+def _check(kernel: str, inputs: dict[str, Any], index: np.ndarray, got: dict[str, np.ndarray],
+           dtype: str) -> dict[str, Any]:
+    want = expected(kernel, inputs, index)
+    graze = want["grazing"]
+    firm = ~graze
+    key = kernel
+    if kernel == "sphere" and bool(inputs.get("textbook")):
+        key = "sphere-textbook"
+    bound = ULP_BOUND[key]
+    report: dict[str, Any] = {"checked": int(index.size), "grazing": int(graze.sum()), "ulp_bound": bound,
+                              "grazing_rel": GRAZING_REL, "grazing_t_rel": GRAZING_T_REL}
+    bad = np.zeros(index.size, bool)
+    if "occluded" in want:
+        occ = np.asarray(got["occluded"], bool)
+        bad |= firm & (occ != want["occluded"])
+        report["occlusion_mismatch"] = int(bad.sum())
+    else:
+        t = _f64(got["t"])
+        hit_k, hit_o = np.isfinite(t), np.isfinite(want["t"])
+        miss_bad = firm & (hit_k != hit_o)
+        both = hit_k & hit_o
+        ulp = np.spacing(np.abs(want["t"]).astype(np.dtype(dtype))).astype(WIDE)
+        err_abs = np.where(both, np.abs(t - want["t"]), 0.0)
+        err_ulp = err_abs / np.where(both, ulp, 1.0)
+        rel = err_abs / np.where(both, np.abs(want["t"]), 1.0)
+        t_bad = both & ((firm & (err_ulp > bound)) | (graze & (rel > GRAZING_T_REL)))
+        report.update(hit_mismatch=int(miss_bad.sum()), t_over_bound=int(t_bad.sum()),
+                      worst_ulp=float(err_ulp[firm & both].max()) if (firm & both).any() else 0.0)
+        bad |= miss_bad | t_bad
+        if "obj" in want:
+            obj = np.asarray(got["obj"])
+            ambiguous = np.abs(want["second"] - want["t"]) <= bound * ulp
+            obj_bad = firm & hit_o & hit_k & ~ambiguous & (obj != want["obj"])
+            report["obj_mismatch"] = int(obj_bad.sum())
+            bad |= obj_bad
+    report["ok"] = not bad.any()
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        report["first_bad"] = {"ray": int(index[i]),
+                               "kernel": {k: _py(v[i]) for k, v in got.items()},
+                               "oracle": {k: _py(v[i]) for k, v in want.items()}}
+    return report
+
+
+def _py(x: Any) -> Any:
+    return x.item() if hasattr(x, "item") else x
