@@ -22,6 +22,12 @@ The file format (fields fixed by the scene-format contract; unknown keys are err
 
 Every validation error names the file, the field (``object[2].radius``) and what was expected; all errors of a
 file are collected and raised together as one :class:`SceneError`.
+
+Upper bounds (so that a valid scene renders to a finite image in every engine, POV-Ray's half-float EXR with
+its maximum 65 504 included): every coordinate, direction and radius |x| ≤ :data:`MAX_COORDINATE` (1e9),
+every radiometric or material number ≤ :data:`MAX_SCALAR` (1e6), and the lecture model's largest possible
+radiance (:func:`radiance_bound`, from background, ambient, light intensities, the used materials and
+``max_depth``) ≤ :data:`MAX_RADIANCE` (1e4).
 """
 
 from __future__ import annotations
@@ -49,6 +55,21 @@ MAX_DEPTH = 32
 PLANAR_TOL = 1e-6
 #: Two vertices closer than COINCIDENT_TOL·(polygon extent) are coincident.
 COINCIDENT_TOL = 1e-12
+
+# Upper bounds that keep every engine's image finite. A scene that validates must not render to ±inf or NaN in
+# any engine: the tightest store is POV-Ray's half-float EXR (largest finite value 65 504); the float32 engines
+# (reference in float32, Mitsuba) overflow only at 3.4e38.
+#: Largest |coordinate| of any point, direction or radius (scene units). The stability families reach 1e8
+#: (coverage-far, sphere at D = 1e8) and 1e6·(eye offset) for the scale sweep; a squared distance then stays
+#: ≤ (2·√3·1e9)² ≈ 1.2e19, 19 orders of magnitude below float32's 3.4e38, so no intersection test overflows.
+MAX_COORDINATE = 1e9
+#: Largest value of any single radiometric or material number (colours, intensities, ambient, background,
+#: ka, kd, ks, kr, n, ior, attenuation). It keeps each value finite after the float32 conversion and keeps a
+#: product of three of them (≤ 1e18) finite, so an unused huge coefficient cannot become inf·0 = NaN.
+MAX_SCALAR = 1e6
+#: Largest radiance the lecture model may reach in the scene (:func:`radiance_bound`). 1e4 is 6.5× below the
+#: half-float maximum 65 504 of POV-Ray's EXR, so rounding in any engine's accumulation cannot approach it.
+MAX_RADIANCE = 1e4
 
 THRESHOLD_KEYS = {
     "psnr": "minimum PSNR in dB",
@@ -305,7 +326,8 @@ class _Validator:
 
     # -- primitive readers: return None (and record an error) on bad input --------------------------------
     def number(self, table: Mapping[str, Any], key: str, where: str, default: float | None = None,
-               minimum: float | None = None, strict_min: bool = False, required: bool = False) -> float | None:
+               minimum: float | None = None, strict_min: bool = False, required: bool = False,
+               maximum: float | None = MAX_SCALAR) -> float | None:
         path = f"{where}.{key}" if where else key
         if key not in table:
             if required:
@@ -326,6 +348,9 @@ class _Validator:
             if not strict_min and x < minimum:
                 self.err(path, f"expected a number ≥ {minimum:g}, got {value!r}")
                 return default
+        if maximum is not None and abs(x) > maximum:
+            self.err(path, f"expected |value| ≤ {maximum:g} (keeps every engine's image finite), got {value!r}")
+            return default
         return x
 
     def integer(self, table: Mapping[str, Any], key: str, where: str, default: int | None, lo: int, hi: int,
@@ -346,6 +371,8 @@ class _Validator:
 
     def vec3(self, table: Mapping[str, Any], key: str, where: str, default: Vec3 | None = None,
              non_negative: bool = False, required: bool = False) -> Vec3 | None:
+        """A 3-vector; ``non_negative`` ones are radiometric (|x| ≤ MAX_SCALAR), others are geometric
+        (|x| ≤ MAX_COORDINATE)."""
         path = f"{where}.{key}" if where else key
         if key not in table:
             if required:
@@ -354,6 +381,7 @@ class _Validator:
         return self.vec3_value(table[key], path, non_negative)
 
     def vec3_value(self, value: Any, path: str, non_negative: bool = False) -> Vec3 | None:
+        bound, what = (MAX_SCALAR, "radiometric value") if non_negative else (MAX_COORDINATE, "coordinate")
         if not isinstance(value, list) or len(value) != 3:
             self.err(path, f"expected an array of 3 numbers, got {_describe(value)}")
             return None
@@ -367,6 +395,10 @@ class _Validator:
                 return None
             if non_negative and x < 0:
                 self.err(f"{path}[{i}]", f"expected a number ≥ 0, got {x!r}")
+                return None
+            if abs(x) > bound:
+                self.err(f"{path}[{i}]", f"expected a {what} with |x| ≤ {bound:g} (keeps every engine's image "
+                                         f"finite), got {x!r}")
                 return None
             out.append(float(x))
         return (out[0], out[1], out[2])
@@ -427,10 +459,19 @@ class _Validator:
         if self.errors:
             return None
         assert camera is not None and name is not None and max_depth is not None
-        return Scene(name=name, description=description, max_depth=max_depth,
-                     ambient=ambient or (0.0, 0.0, 0.0), background=background or (0.0, 0.0, 0.0),
-                     camera=camera, lights=tuple(lights), materials=materials, objects=tuple(objects),
-                     thresholds=thresholds)
+        scene = Scene(name=name, description=description, max_depth=max_depth,
+                      ambient=ambient or (0.0, 0.0, 0.0), background=background or (0.0, 0.0, 0.0),
+                      camera=camera, lights=tuple(lights), materials=materials, objects=tuple(objects),
+                      thresholds=thresholds)
+        bound, where = radiance_bound(scene)
+        if not bound <= MAX_RADIANCE:
+            self.err("scene", f"the lecture model can reach radiance {bound:.3g} in this scene (largest at "
+                              f"{where}; bound from scene.background, scene.ambient, light[].intensity, the "
+                              f"used materials' ka, kd, ks, kr, kt, color and scene.max_depth); expected ≤ "
+                              f"{MAX_RADIANCE:g} so every engine's image stays finite (POV-Ray's half-float "
+                              "EXR stops at 65 504)")
+            return None
+        return scene
 
     def camera(self, c: Mapping[str, Any] | None) -> Camera | None:
         if c is None:
@@ -440,7 +481,7 @@ class _Validator:
         eye = self.vec3(c, "eye", w, required=True)
         look_at = self.vec3(c, "look_at", w, required=True)
         up = self.vec3(c, "up", w, (0.0, 1.0, 0.0))
-        fov = self.number(c, "fov", w, required=True)
+        fov = self.number(c, "fov", w, required=True, maximum=None)
         if fov is not None and not 0.0 < fov < 180.0:
             self.err("camera.fov", f"expected a vertical field of view in degrees, 0 < fov < 180, got {fov:g}")
             fov = None
@@ -537,7 +578,8 @@ class _Validator:
             if kind == "sphere":
                 self.unknown_keys(o, ["type", "material", "center", "radius"], w)
                 center = self.vec3(o, "center", w, required=True)
-                radius = self.number(o, "radius", w, required=True, minimum=0.0, strict_min=True)
+                radius = self.number(o, "radius", w, required=True, minimum=0.0, strict_min=True,
+                                     maximum=MAX_COORDINATE)
                 if center is not None and radius is not None and mat is not None:
                     out.append(Sphere(center=center, radius=radius, material=mat))
             elif kind == "plane":
@@ -615,11 +657,37 @@ class _Validator:
             vals = {}
             for key in t:
                 if key in THRESHOLD_KEYS:
-                    x = self.number(t, key, w)
+                    x = self.number(t, key, w, maximum=None)
                     if x is not None:
                         vals[key] = x
             out[renderer] = vals
         return out
+
+
+def radiance_bound(scene: Scene) -> tuple[float, str]:
+    """An upper bound of every pixel's radiance (any channel) under the lecture model, and where it is reached.
+
+    With N·L, N·H, S_i and f_att all ≤ 1, a hit on material m returns at most
+    ``local_m = max(I_a)·ka·max(O_d) + Σ_i max(I_p,i)·(kd·max(O_d) + ks)`` plus ``w_m·G`` for the secondary
+    rays, where ``G`` bounds the next generation and ``w_m = kr + kt`` (``max(kr + kt, 1)`` when ``kt > 0``:
+    total internal reflection replaces both terms by one mirror ray of weight 1). A miss returns
+    ``B = max(background)``. Generation 1 (local only): ``G_1 = max(B, max_m local_m)``; then
+    ``G_d = max(B, max_m (local_m + w_m·G_{d−1}))`` up to ``max_depth``. Box filtering cannot exceed it.
+    """
+    amb = max(scene.ambient)
+    light_sum = sum(max(li.intensity) for li in scene.lights)
+    mats = scene.used_materials()
+    local = {m.name: amb * m.ka * max(m.color) + light_sum * (m.kd * max(m.color) + m.ks) for m in mats}
+    weight = {m.name: (max(m.kr + m.kt, 1.0) if m.kt > 0 else m.kr) for m in mats}
+    g, where = max(scene.background), "scene.background"
+    for depth in range(1, scene.max_depth + 1):
+        best, best_where = max(scene.background), "scene.background"
+        for m in mats:
+            v = local[m.name] + (weight[m.name] * g if depth > 1 else 0.0)
+            if v > best:
+                best, best_where = v, f"material.{m.name} after {depth} generation{'s' if depth > 1 else ''}"
+        g, where = best, best_where
+    return g, where
 
 
 # ---------------------------------------------------------------------------------------------------------

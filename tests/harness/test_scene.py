@@ -13,6 +13,9 @@ from typing import Any
 import pytest
 
 from harness.scene import (
+    MAX_COORDINATE,
+    MAX_RADIANCE,
+    MAX_SCALAR,
     FieldError,
     Light,
     Polygon,
@@ -21,6 +24,7 @@ from harness.scene import (
     dict_to_toml,
     load_scene,
     parse_scene,
+    radiance_bound,
     scene_from_dict,
 )
 
@@ -252,6 +256,104 @@ def test_non_finite_material_coefficients(key: str) -> None:
     errors = errors_of_text(text.replace("0.123456789", "nan"))
     assert [e.field for e in errors] == [f"material.m.{key}"]
     assert_one_error(errors, f"material.m.{key}", "finite")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Upper bounds: a valid scene renders to a finite image in every engine (POV-Ray's half-float EXR included)
+
+
+def test_huge_background_is_rejected_with_field() -> None:
+    """The fuzzed scene of issue 13: background = [1e308]*3 validated and rendered to ±inf."""
+    errors = errors_of(set_path(base(), "scene.background", [1e308, 1e308, 1e308]))
+    assert_one_error(errors, "scene.background[0]", "≤", f"{MAX_SCALAR:g}")
+
+
+@pytest.mark.parametrize("path, value, field", [
+    ("camera.eye", [0.0, 2e9, 5.0], "camera.eye[1]"),
+    ("light[0].position", [-1e300, 0.0, 0.0], "light[0].position[0]"),
+    ("object[0].radius", 1e12, "object[0].radius"),
+    ("object[0].center", [0.0, 0.0, 1e10], "object[0].center[2]"),
+    ("light[0].intensity", [1.0, 1e7, 1.0], "light[0].intensity[1]"),
+    ("material.m.ka", 1e308, "material.m.ka"),
+    ("material.m.ior", 1e9, "material.m.ior"),
+])
+def test_per_field_bounds(path: str, value: Any, field: str) -> None:
+    assert_one_error(errors_of(set_path(base(), path, value)), field, "≤")
+
+
+def test_radiance_bound_follows_the_lecture_formula() -> None:
+    s = scene_from_dict(base(), LABEL)
+    # local = I_a·ka·max(O_d) + I_p·(kd·max(O_d) + ks) = 0.1·0.1·0.5 + 1·(0.7·0.5 + 0.2); kr = 0: no recursion
+    assert radiance_bound(s)[0] == pytest.approx(0.005 + 0.55)
+    mirror = set_path(set_path(base(), "material.m.kr", 2.0), "scene.max_depth", 3)
+    g = radiance_bound(scene_from_dict(mirror, LABEL))[0]
+    assert g == pytest.approx(0.555 * (1 + 2 + 4))  # G_3 = local + 2·(local + 2·local)
+
+
+def test_radiance_bound_rejects_a_scene_that_would_overflow_half_float() -> None:
+    # every field is within its own bound, but 32 generations of kr = 2 reach 0.555·(2³² − 1) ≈ 2.4e9
+    d = set_path(set_path(base(), "material.m.kr", 2.0), "scene.max_depth", 32)
+    e = assert_one_error(errors_of(d), "scene", f"{MAX_RADIANCE:g}", "65 504", "material.m")
+    assert "max_depth" in e.message
+    # many bright lights: also rejected, at generation 1
+    lights = [{"position": [0.0, 5.0, 0.0], "intensity": [1e5, 1e5, 1e5]}]
+    assert_one_error(errors_of(set_path(base(), "light", lights)), "scene", "radiance")
+    # the background alone, within MAX_SCALAR but above MAX_RADIANCE
+    e = assert_one_error(errors_of(set_path(base(), "scene.background", [2e4, 0, 0])), "scene")
+    assert "scene.background" in e.message
+
+
+def _fuzz_value(rng: Any) -> Any:
+    kind = rng.integers(0, 9)
+    if kind == 0:
+        return float(rng.choice([1e308, -1e308, 1e-308, 0.0, -0.0, 1e9, 1e10, 65504.0, 1e6, 1e4]))
+    if kind == 1:
+        return [float(x) for x in rng.choice([1e308, -1e300, 0.0, 1.0, 1e5, 2e9, -1.0], size=3)]
+    if kind == 2:
+        return int(rng.integers(-5, 100))
+    if kind == 3:
+        return "x"
+    if kind == 4:
+        return [float(rng.normal()) for _ in range(int(rng.integers(0, 5)))]
+    if kind == 5:
+        return bool(rng.integers(0, 2))
+    return float(10.0 ** rng.uniform(-12, 12) * rng.choice([-1, 1]))
+
+
+def _fuzz_paths(d: dict[str, Any]) -> list[str]:
+    out = []
+    for table in ("scene", "camera"):
+        out += [f"{table}.{k}" for k in d[table]]
+    out += [f"light[0].{k}" for k in d["light"][0]]
+    out += [f"material.m.{k}" for k in d["material"]["m"]]
+    for i, o in enumerate(d["object"]):
+        out += [f"object[{i}].{k}" for k in o if k != "type"]
+    return out
+
+
+def test_fuzzed_scene_dicts_raise_only_scene_errors_and_valid_ones_stay_bounded() -> None:
+    """Random mutations (1–3 fields) of a valid scene: validation never raises anything but SceneError, every
+    error names a field, and every scene that validates has a finite lecture radiance ≤ MAX_RADIANCE."""
+    import numpy as np
+
+    rng = np.random.default_rng(13)
+    paths = _fuzz_paths(base())
+    valid = 0
+    for _ in range(2000):
+        d = base()
+        for _ in range(int(rng.integers(1, 4))):
+            d = set_path(d, str(rng.choice(paths)), _fuzz_value(rng))
+        try:
+            s = scene_from_dict(d, LABEL)
+        except SceneError as exc:
+            assert exc.errors and all(e.file == LABEL and e.message for e in exc.errors)
+            continue
+        valid += 1
+        g = radiance_bound(s)[0]
+        assert math.isfinite(g) and g <= MAX_RADIANCE
+        for v in [*s.background, *s.ambient, s.camera.fov, *s.camera.eye]:
+            assert math.isfinite(v) and abs(v) <= MAX_COORDINATE
+    assert valid > 50  # the fuzzer also exercises the valid side
 
 
 def test_non_finite_threshold() -> None:
