@@ -17,7 +17,11 @@ POV-Ray ⇒ ``psnr_warn = 75``; ``flip_mean`` scales its warn level by the defau
 
 Status of a cell (:func:`classify`):
 
-1. not gated → ``pass``, reason "measured, not gated";
+0. a non-finite pixel (NaN or ±inf, metrics ``nonfinite_pixels``) → ``fail``, gated or not, with the count
+   and the first pixel in the reason; a gated metric that could not be computed (null/NaN, e.g. PSNR of an
+   image with a NaN) → ``fail``. No declared deviation excuses either;
+1. not gated → ``measured`` (neutral: the figures are reported, nothing is judged), reason
+   "measured, not gated";
 2. every threshold met → ``pass``; a warn level crossed → ``warn``;
 3. a fail level crossed → ``expected-deviation`` when the adapter declared deviations for this scene AND
    (when the per-term diagnosis ran) every failing term is among the declared deviations' terms; the matched
@@ -85,13 +89,21 @@ def thresholds_for(renderer: str, scene_thresholds: Mapping[str, Mapping[str, fl
     return base
 
 
+#: The failing "metric" of a cell with non-finite pixels (see :func:`evaluate`).
+NONFINITE = "nonfinite"
+
+
 @dataclass
 class Verdict:
-    """Which thresholds a metrics dict crosses: ``failing``/``warning`` name metrics, ``notes`` say how."""
+    """Which thresholds a metrics dict crosses: ``failing``/``warning`` name metrics, ``notes`` say how.
+    ``broken`` names the failures no declared deviation can excuse (non-finite pixels, uncomputable gated
+    metrics); ``gated`` is False when no thresholds applied (then only ``broken`` can fail)."""
 
     failing: list[str] = field(default_factory=list)
     warning: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    broken: list[str] = field(default_factory=list)
+    gated: bool = True
 
     @property
     def level(self) -> str:
@@ -105,12 +117,24 @@ def _value(metrics: Mapping[str, Any], key: str) -> float | None:
     return None if v is None else float(v)
 
 
-def evaluate(metrics: Mapping[str, Any], thresholds: Mapping[str, float]) -> Verdict:
-    """Compare a JSON metrics dict (``harness.metrics.metrics_to_json``) with the thresholds."""
-    v = Verdict()
+def evaluate(metrics: Mapping[str, Any], thresholds: Mapping[str, float] | None) -> Verdict:
+    """Compare a JSON metrics dict (``harness.metrics.metrics_to_json``) with the thresholds (None = not
+    gated: only the non-finite check applies). A gated metric that is missing, null or NaN fails."""
+    v = Verdict(gated=thresholds is not None)
+    n_bad = int(metrics.get("nonfinite_pixels") or 0)
+    if n_bad:
+        pix = metrics.get("nonfinite_pixel")
+        at = f", first at pixel ({pix[0]}, {pix[1]})" if pix else ""
+        v.failing.append(NONFINITE)
+        v.broken.append(NONFINITE)
+        v.notes.append(f"{n_bad} non-finite pixel{'s' if n_bad != 1 else ''} (NaN or ±inf){at}")
+    uncomputed: list[str] = []
     for key, (warn_key, sense) in _PAIRS.items():
+        if thresholds is None or (key not in thresholds and (warn_key is None or warn_key not in thresholds)):
+            continue
         x = _value(metrics, key)
         if x is None or math.isnan(x):
+            uncomputed.append(key)
             continue
         worse = (lambda a, b: a < b) if sense == "min" else (lambda a, b: a > b)
         rel = "<" if sense == "min" else ">"
@@ -120,6 +144,10 @@ def evaluate(metrics: Mapping[str, Any], thresholds: Mapping[str, float]) -> Ver
         elif warn_key and warn_key in thresholds and worse(x, thresholds[warn_key]):
             v.warning.append(key)
             v.notes.append(f"{key} {x:.4g} {rel} {thresholds[warn_key]:g} (warn)")
+    if uncomputed:
+        v.failing.extend(uncomputed)
+        v.broken.extend(uncomputed)
+        v.notes.append(f"not computed (a gated metric is never skipped): {', '.join(uncomputed)}")
     return v
 
 
@@ -135,8 +163,10 @@ def classify(verdict: Verdict | None, deviations: Iterable[Mapping[str, Any]],
     """The cell's status from its verdict (None = not gated), the adapter's declared deviations (dicts with
     ``feature`` and ``terms``) and, when the diagnosis ran, the lecture terms whose variants failed."""
     devs = list(deviations)
-    if verdict is None:
-        return Classification("pass", "measured, not gated", [])
+    if verdict is not None and verdict.broken:
+        return Classification("fail", "; ".join(verdict.notes), [])
+    if verdict is None or not verdict.gated:
+        return Classification("measured", "measured, not gated", [])
     if not verdict.failing:
         status = verdict.level
         return Classification(status, "; ".join(verdict.notes) if verdict.notes else "within thresholds", [])

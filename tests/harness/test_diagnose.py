@@ -40,11 +40,15 @@ def test_variants_of_a_glass_scene():
     variant_scenes(scene)  # all validate
 
 
+#: the gated metrics a real metrics dict always has (a missing gated metric fails)
+OK = {"flip_mean": 0.0, "fail_fraction": 0.0, "delta_e2000_mean": 0.0}
+
+
 def test_summarize_names_the_carrier():
     t = thresholds_for("povray")
     entries, failing, summary = summarize(
-        {"ambient": {"psnr": None, "identical": True}, "diffuse": {"psnr": 90.0},
-         "specular": {"psnr": 50.0, "rmse": 0.003}, "reflection": None},
+        {"ambient": {**OK, "psnr": None, "identical": True}, "diffuse": {**OK, "psnr": 90.0},
+         "specular": {**OK, "psnr": 50.0, "rmse": 0.003}, "reflection": None},
         t, {"reflection": "boom"})
     assert failing == ["specular"]
     assert [e["term"] for e in entries if e["carrier"]] == ["specular"]
@@ -53,7 +57,7 @@ def test_summarize_names_the_carrier():
 
 
 def test_summarize_without_thresholds_reports_largest():
-    entries, failing, summary = summarize({"diffuse": {"psnr": 30.0}, "specular": {"psnr": 20.0}}, None)
+    entries, failing, summary = summarize({"diffuse": {**OK, "psnr": 30.0}, "specular": {**OK, "psnr": 20.0}}, None)
     assert failing == [] and "specular" in summary
 
 
@@ -64,9 +68,9 @@ def test_attenuation_off_variant_and_attribution():
     assert d["attenuation"]["material"] == scene.to_dict()["material"]  # every other term intact
     t = thresholds_for("povray")
     entries, failing, summary = summarize(
-        {"diffuse": {"psnr": 20.0}, "specular": {"psnr": 90.0}, "attenuation": {"psnr": 90.0}}, t)
+        {"diffuse": {**OK, "psnr": 20.0}, "specular": {**OK, "psnr": 90.0}, "attenuation": {**OK, "psnr": 90.0}}, t)
     assert failing == ["attenuation"] and "attenuation" in summary
     assert [e["term"] for e in entries if e["carrier"]] == ["attenuation"]
     # the difference stays without attenuation: not attributed to it
-    entries, failing, summary = summarize({"diffuse": {"psnr": 20.0}, "attenuation": {"psnr": 20.0}}, t)
+    entries, failing, summary = summarize({"diffuse": {**OK, "psnr": 20.0}, "attenuation": {**OK, "psnr": 20.0}}, t)
     assert failing == ["diffuse"]

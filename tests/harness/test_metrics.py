@@ -109,3 +109,45 @@ def test_json_round_trip():
 def test_shape_mismatch_is_an_error():
     with pytest.raises(ValueError):
         M.rmse(np.zeros((2, 2, 3)), np.zeros((2, 3, 3)))
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_one_non_finite_pixel_is_failing_not_skipped(bad):
+    """Issue 13: an image exact except for NaN pixels passed (NaN metrics skipped, NaN counted as passing)."""
+    a = _img()
+    b = a.copy()
+    b[5, 9, 2] = bad  # row 5 (y), column 9 (x)
+    b[20, 1, 0] = bad
+    m, fmap = M.compute_metrics(a, b)
+    assert m.nonfinite_pixels == 2 and m.nonfinite_pixel == (9, 5)
+    assert m.fail_fraction == pytest.approx(2 / (24 * 32))
+    assert m.max_abs == math.inf and m.max_abs_pixel == (9, 5)
+    assert math.isnan(m.psnr) and m.scale_fit is None and m.psnr_scaled is None and m.hdr_flip_mean is None
+    assert math.isfinite(m.flip_mean) and math.isfinite(m.ssim) and math.isfinite(m.delta_e2000_mean)
+    j = m.to_json()
+    assert j["psnr"] is None and j["identical"] is False and j["nonfinite_pixel"] == [9, 5]
+    assert j["nonfinite_pixels"] == 2 and j["max_abs"] is None
+    back = M.metrics_from_json(j)
+    assert back.nonfinite_pixels == 2 and back.nonfinite_pixel == (9, 5)
+    # the |Δ| map shows it at full scale, while the gain still comes from the finite pixels
+    c = a.copy()
+    c[0, 0, 0] += 0.003
+    c[5, 9, 2] = bad
+    _, diff8, _, k = M.error_maps(a, c, fmap)
+    assert k == 100.0 and tuple(diff8[5, 9]) == (255, 255, 255) and abs(int(diff8[0, 0, 0]) - 76) <= 1
+    assert diff8[1, 1].max() == 0
+
+
+def test_non_finite_in_the_reference_counts_too():
+    a = _img()
+    r = a.copy()
+    r[3, 4] = math.nan
+    assert M.nonfinite(r, a) == (1, (4, 3)) and M.fail_fraction(r, a) == pytest.approx(1 / (24 * 32))
+
+
+def test_scale_fit_recovers_a_brightness_factor():
+    a = _img()
+    m, _ = M.compute_metrics(a, 0.5 * a)  # the test image is half as bright: s = 2 fits it exactly
+    assert m.scale_fit == pytest.approx(2.0, rel=1e-6)
+    assert m.psnr < 12 and m.psnr_scaled > 100
+    assert M.scale_fit(a, np.zeros_like(a)) is None

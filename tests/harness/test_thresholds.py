@@ -34,20 +34,58 @@ def test_scene_can_gate_the_physical_renderer():
 
 @pytest.mark.parametrize("psnr,level", [(90.0, "pass"), (76.0, "warn"), (60.0, "fail")])
 def test_evaluate_levels(psnr, level):
-    v = evaluate({"psnr": psnr, "flip_mean": 0.0, "fail_fraction": 0.0}, thresholds_for("povray"))
+    v = evaluate({"psnr": psnr, "flip_mean": 0.0, "fail_fraction": 0.0, "delta_e2000_mean": 0.0},
+                 thresholds_for("povray"))
     assert v.level == level
 
 
-def test_identical_psnr_passes_and_missing_metrics_are_ignored():
-    assert evaluate({"psnr": None, "identical": True}, thresholds_for("mitsuba")).level == "pass"
-    assert evaluate({}, thresholds_for("mitsuba")).level == "pass"
+OK = {"flip_mean": 0.0, "fail_fraction": 0.0, "delta_e2000_mean": 0.0}
+
+
+def test_identical_psnr_passes_and_missing_metrics_fail():
+    assert evaluate({**OK, "psnr": None, "identical": True}, thresholds_for("mitsuba")).level == "pass"
+    # a metric that could not be computed is not a pass (issue 13: NaN metrics were skipped)
+    v = evaluate({}, thresholds_for("mitsuba"))
+    assert v.level == "fail" and set(v.broken) == {"psnr", "flip_mean", "fail_fraction", "delta_e2000_mean"}
+    v = evaluate({**OK, "psnr": None, "identical": False}, thresholds_for("mitsuba"))
+    assert v.failing == ["psnr"] and "not computed" in v.notes[-1]
+    assert classify(v, [SPEC], ["specular"]).status == "fail"  # a declared deviation does not excuse it
+
+
+def _one_nan_pixel_metrics():
+    import numpy as np
+
+    from harness.metrics import compute_metrics
+
+    a = np.full((12, 16, 3), 0.4, dtype=np.float32)
+    b = a.copy()
+    b[7, 3, 1] = np.nan  # one NaN pixel at x = 3, y = 7; every other pixel exact
+    return compute_metrics(a, b, pixel_threshold=0.001)[0].to_json()
+
+
+@pytest.mark.parametrize("renderer", ["povray", "mitsuba", "mitsuba-physical"])
+def test_one_nan_pixel_fails_gated_or_not(renderer):
+    """Issue 13: an image exact except for NaN pixels was `pass` for POV-Ray and Mitsuba."""
+    m = _one_nan_pixel_metrics()
+    v = evaluate(m, thresholds_for(renderer))
+    assert v.level == "fail" and "nonfinite" in v.broken
+    c = classify(v, [SPEC, GEOM], [])
+    assert c.status == "fail" and "1 non-finite pixel" in c.reason and "(3, 7)" in c.reason
+
+
+def test_ungated_cell_is_measured():
+    ok = {**OK, "psnr": -5.4, "fail_fraction": 0.98}
+    v = evaluate(ok, None)
+    assert not v.gated and v.level == "pass"
+    c = classify(v, [])
+    assert c.status == "measured" and c.reason == "measured, not gated"
 
 
 def test_classify_rules():
     t = thresholds_for("povray")
-    failing = evaluate({"psnr": 50.0}, t)
-    ok = evaluate({"psnr": 90.0}, t)
-    assert classify(None, [SPEC]).status == "pass" and classify(None, []).reason == "measured, not gated"
+    failing = evaluate({**OK, "psnr": 50.0}, t)
+    ok = evaluate({**OK, "psnr": 90.0}, t)
+    assert classify(None, [SPEC]).status == "measured" and classify(None, []).reason == "measured, not gated"
     assert classify(ok, [SPEC]).status == "pass"
     assert classify(failing, []).status == "fail"
     # declared deviation, no diagnosis: expected-deviation naming all declared features
