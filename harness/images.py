@@ -38,8 +38,8 @@ def srgb_decode(encoded: np.ndarray) -> np.ndarray:
 
 
 def to_srgb8(linear: np.ndarray) -> np.ndarray:
-    """Linear RGB → 8-bit sRGB, rounded to nearest."""
-    return np.round(srgb_encode(linear) * 255.0).astype(np.uint8)
+    """Linear RGB → 8-bit sRGB, rounded to nearest; a NaN shows as 0 (black), +inf as 255 (see metrics)."""
+    return np.round(np.nan_to_num(srgb_encode(linear), nan=0.0) * 255.0).astype(np.uint8)
 
 
 def box_downsample(image: np.ndarray, n: int) -> np.ndarray:

@@ -1,8 +1,8 @@
-"""The results document (``results.json``, schema ``rtbench.results`` version 1) and its flat CSV twin.
+"""The results document (``results.json``, schema ``rtbench.results`` version 2) and its flat CSV twin.
 
 Layout (docs/TEAM.md is the contract; every path is relative to the results directory)::
 
-    {"schema": "rtbench.results", "schema_version": 1,
+    {"schema": "rtbench.results", "schema_version": 2,
      "provenance": {rtbench_version, rtbench_commit|null, date (ISO 8601 UTC), cpu, threads (logical CPUs),
                     render_threads, jobs, executor, command, python, platform, client_host, hosts,
                     engines: {renderer: EngineInfo dict}},
@@ -11,7 +11,20 @@ Layout (docs/TEAM.md is the contract; every path is relative to the results dire
      "suite": {"started", "finished"|null, "complete": bool, "wall_s"}}
 
 A record: ``scene, renderer, status, reason, metrics|null, thresholds|null, timing, rays|null, deviations,
-matched_deviations, noise|null, diagnosis|null, images, engine_inputs, engine, host, settings, cache``.
+matched_deviations, noise|null, diagnosis|null, images, engine_inputs, engine, host, settings, cache,
+worst_pixel|null, reproduce|null``.
+
+Version 2 (issue 13, "verdicts that cannot be fooled") over version 1:
+
+* statuses ``measured`` (a cell that is not gated: figures, no verdict) and ``reference`` (the reference
+  renderer's own row); in v1 both were ``pass`` (reasons "measured, not gated" and "reference");
+* ``metrics.nonfinite_pixels`` / ``metrics.nonfinite_pixel`` (NaN or ±inf pixels fail the cell),
+  ``metrics.scale_fit`` / ``metrics.psnr_scaled`` (least-squares scale of the test image to the reference
+  and PSNR after it);
+* ``worst_pixel`` (``[x, y]``) and ``reproduce`` (the ``rtbench compare … --force`` command that re-renders
+  exactly that cell).
+
+:func:`load_results` reads both versions and returns version 2 (:func:`upgrade`).
 
 Writes are atomic (a temporary file in the same directory, fsync, ``os.replace``): a run killed at any moment
 leaves either the previous complete file or the new complete file, never a torn one.
@@ -35,10 +48,16 @@ from pathlib import Path
 from typing import Any
 
 SCHEMA = "rtbench.results"
-SCHEMA_VERSION = 1
-STATUSES = ("pass", "warn", "fail", "expected-deviation", "error", "skipped")
+SCHEMA_VERSION = 2
+#: Versions :func:`load_results` reads (older ones are upgraded by :func:`upgrade`).
+READABLE_VERSIONS = (1, 2)
+STATUSES = ("pass", "warn", "fail", "expected-deviation", "measured", "error", "skipped", "reference")
 #: Statuses that make ``rtbench compare`` exit with 1.
 FAILING_STATUSES = frozenset({"fail", "error"})
+#: Statuses that are not counted in a headline: the reference row is the baseline, not a judged cell.
+UNCOUNTED_STATUSES = frozenset({"reference"})
+#: Display names of statuses in headlines.
+STATUS_LABELS = {s: s.replace("-", " ") for s in STATUSES}
 
 
 def jsonable(x: Any) -> Any:
@@ -142,6 +161,7 @@ CSV_COLUMNS = [
     "timing.render_s.median", "timing.render_s.min", "timing.render_s.max",
     "timing.wall_s.median", "timing.wall_s.min", "timing.wall_s.max",
     "timing.startup_s.median", "timing.compile_s.median", "timing.warm_runs", "timing.cold_only",
+    "metrics.nonfinite_pixels", "metrics.scale_fit", "metrics.psnr_scaled", "worst_pixel", "reproduce",
     "rays.total", "noise.rmse", "matched_deviations", "deviations", "diagnosis.carrier",
     "engine.version", "engine.variant", "host", "worker", "settings.threads", "cache.key", "cache.reused",
     "images.exr", "images.png", "images.flip_map", "images.diff_map", "images.diff_scale",
@@ -160,9 +180,12 @@ def flatten_record(rec: Mapping[str, Any]) -> dict[str, Any]:
     """One CSV row: :data:`CSV_COLUMNS` → value ('' for missing; lists joined with ';')."""
     row: dict[str, Any] = {}
     for col in CSV_COLUMNS:
-        if col == "metrics.max_abs_x" or col == "metrics.max_abs_y":
+        if col == "worst_pixel":
+            pix = rec.get("worst_pixel")
+            v: Any = f"{pix[0]},{pix[1]}" if pix else None
+        elif col == "metrics.max_abs_x" or col == "metrics.max_abs_y":
             pix = _get(rec, "metrics.max_abs_pixel")
-            v: Any = pix[0 if col.endswith("_x") else 1] if pix else None
+            v = pix[0 if col.endswith("_x") else 1] if pix else None
         elif col == "deviations":
             v = ";".join(d.get("feature", "") for d in rec.get("deviations") or [])
         elif col == "matched_deviations":
@@ -195,9 +218,54 @@ def write_results(outdir: str | Path, doc: dict[str, Any], pretty: bool = True) 
     write_json(outdir / "results.json", safe, pretty=pretty)
 
 
+def upgrade_record(rec: dict[str, Any], version: int) -> dict[str, Any]:
+    """A record of schema ``version`` as a version-2 record (a copy; v2 records are returned unchanged).
+
+    v1 wrote ``pass`` for the reference's own row (reason "reference", no metrics) and for cells that are not
+    gated (reason "measured, not gated"); v2 calls them ``reference`` and ``measured``."""
+    if version >= 2:
+        return rec
+    out = dict(rec)
+    if out.get("status") == "pass" and out.get("reason") == "reference" and not out.get("metrics"):
+        out["status"] = "reference"
+    elif out.get("status") == "pass" and out.get("reason") == "measured, not gated":
+        out["status"] = "measured"
+    out.setdefault("worst_pixel", None)
+    out.setdefault("reproduce", None)
+    return out
+
+
+def upgrade(doc: dict[str, Any]) -> dict[str, Any]:
+    """A results document of any :data:`READABLE_VERSIONS` as version 2 (a shallow copy)."""
+    version = doc.get("schema_version")
+    out = dict(doc)
+    out["records"] = [upgrade_record(r, version) if isinstance(r, dict) else r  # type: ignore[arg-type]
+                      for r in doc.get("records") or []]
+    out["schema_version"] = SCHEMA_VERSION
+    return out
+
+
+def headline_counts(records: Iterable[Mapping[str, Any]]) -> dict[str, int]:
+    """Status → count over the judged and measured cells, in :data:`STATUSES` order, zero counts left out
+    (the reference rows are not counted: they are the baseline)."""
+    counts = dict.fromkeys(STATUSES, 0)
+    for r in records:
+        st = r.get("status")
+        if st in counts and st not in UNCOUNTED_STATUSES:
+            counts[st] += 1
+    return {k: n for k, n in counts.items() if n}
+
+
+def format_counts(counts: Mapping[str, int]) -> str:
+    """``"23 pass · 1 expected deviation · 12 measured"``."""
+    return " · ".join(f"{n} {STATUS_LABELS.get(k, k)}" for k, n in counts.items()) or "no cells"
+
+
 def load_results(path: str | Path) -> dict[str, Any]:
-    """Read a results.json, checking the schema name and version."""
+    """Read a results.json, checking the schema name and version (any of :data:`READABLE_VERSIONS`); the
+    document is returned upgraded to version 2."""
     doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    if doc.get("schema") != SCHEMA or doc.get("schema_version") != SCHEMA_VERSION:
-        raise ValueError(f"{path}: not an {SCHEMA} v{SCHEMA_VERSION} document")
-    return doc
+    if doc.get("schema") != SCHEMA or doc.get("schema_version") not in READABLE_VERSIONS:
+        raise ValueError(f"{path}: not an {SCHEMA} document of version "
+                         f"{' or '.join(map(str, READABLE_VERSIONS))}")
+    return upgrade(doc)

@@ -391,6 +391,10 @@ class Suite:
                     "rays": result.rays, "extra": result.extra, "host": result.host, "log": result.log,
                     "settings": self.jobs[key].settings, "repeat": self.jobs[key].repeat,
                     "worker": result.worker}
+            from harness.metrics import nonfinite
+
+            count, first = nonfinite(result.image)
+            meta["nonfinite"] = {"pixels": count, "first": list(first) if first else None}
             meta = self.cache.store_render(key, result.image, meta, result.engine_inputs)
             info = RenderInfo(key=key, outcome="ok", meta=meta)
             self.stats["rendered"] += 1
@@ -506,7 +510,7 @@ class Suite:
                 "noise": None, "noise_vs_error": None, "diagnosis": None, "diagnosis_summary": None,
                 "images": {"exr": None, "png": None, "flip_map": None, "diff_map": None, "diff_scale": None},
                 "engine_inputs": {}, "engine": {"version": None, "variant": None}, "host": None,
-                "worker": None,
+                "worker": None, "worst_pixel": None, "reproduce": None,
                 "settings": {**self.settings_for(renderer), "repeat": self.o.repeat},
                 "cache": {"key": None, "reused": False}}
 
@@ -571,10 +575,12 @@ class Suite:
         self.cells.extend(engine_cells)
 
         def on_ref(info: RenderInfo) -> None:
-            rec = self._base_record(scene.name, REFERENCE, "pass", "reference")
+            rec = self._base_record(scene.name, REFERENCE, "reference", "reference")
             if info.outcome != "ok":
                 rec["status"] = "error" if info.outcome == "error" else "skipped"
                 rec["reason"] = f"reference render failed: {info.message}"
+            else:
+                self._check_reference_image(rec, info)
             self._render_fields(rec, info)
             self._emit(rec)
             for c in engine_cells:
@@ -588,6 +594,37 @@ class Suite:
                 self._maybe_compare(c)
 
             self.request(scene, c.renderer, on_test)
+
+    def _check_reference_image(self, rec: dict[str, Any], info: RenderInfo) -> None:
+        """The reference row is ``reference`` (not judged) unless its own image has a non-finite pixel: then
+        it is ``fail`` with the count and the first pixel (no comparison against it can be trusted)."""
+        known = info.meta.get("nonfinite")
+        if isinstance(known, dict):  # counted when the render was stored (a warm run reads no image)
+            count, first = int(known.get("pixels") or 0), known.get("first")
+        else:  # a render cached before the count was stored
+            from harness.images import read_image
+            from harness.metrics import nonfinite
+
+            count, first = nonfinite(read_image(info.dir / "image.exr"))
+        if count:
+            rec["status"] = "fail"
+            rec["reason"] = (f"the reference image has {count} non-finite pixel{'s' if count != 1 else ''} "
+                             f"(NaN or ±inf), first at pixel ({first[0]}, {first[1]})")  # type: ignore[index]
+            rec["worst_pixel"] = list(first)  # type: ignore[arg-type]
+            rec["reproduce"] = self._reproduce(rec["scene"], REFERENCE)
+
+    def _reproduce(self, scene: str, renderer: str) -> str | None:
+        """The command that re-renders exactly this cell (:mod:`harness.reproduce`), or None when the run used
+        a setting no ``rtbench compare`` option expresses."""
+        from harness.reproduce import reproduce_command
+
+        info = self.doc["scenes"].get(scene) or {}
+        try:
+            return reproduce_command(str(info.get("file") or scene), renderer, size_scale=self.o.size_scale,
+                                     timeout_s=self.o.timeout_s, adapters=self.o.adapters,
+                                     settings=self.settings_for(renderer))
+        except ValueError:
+            return None
 
     def _maybe_compare(self, c: _Cell) -> None:
         if c.ref is None or c.test is None or c.done:
@@ -614,12 +651,12 @@ class Suite:
         rec["noise_vs_error"] = noise_vs_error(metrics, rec["noise"])
         rec["cache"]["metrics_reused"] = c.pair["reused"]
         self._pair_files(rec, c.pair)
-        verdict = evaluate(metrics, c.thresholds) if c.thresholds else None
+        verdict = evaluate(metrics, c.thresholds)
         prelim = classify(verdict, rec["deviations"], None)
         rec["status"], rec["reason"], rec["matched_deviations"] = (prelim.status, prelim.reason,
                                                                    prelim.matched_deviations)
         c.done = True
-        if self.o.diagnose_all or prelim.status != "pass":
+        if self.o.diagnose_all or prelim.status not in ("pass", "measured"):
             self._start_diagnosis(c, rec, verdict)
         else:
             self._finish(c, rec)
@@ -635,7 +672,11 @@ class Suite:
         rec["images"]["diff_scale"] = pair.get("diff_scale")
 
     def _finish(self, c: _Cell, rec: dict[str, Any]) -> None:
+        from harness.reproduce import worst_pixel
+
         c.done = True
+        rec["worst_pixel"] = worst_pixel(rec["metrics"])
+        rec["reproduce"] = self._reproduce(rec["scene"], rec["renderer"])
         self._emit(rec)
 
     # -- diagnosis ----------------------------------------------------------------------------------------
@@ -680,7 +721,7 @@ class Suite:
         entries, failing, summary = summarize(c.diag_terms, c.thresholds, c.diag_errors)
         rec["diagnosis"] = entries
         rec["diagnosis_summary"] = summary
-        if verdict is not None and verdict.failing:
+        if verdict.failing:
             cl = classify(verdict, rec["deviations"], failing)
             rec["status"], rec["reason"] = cl.status, cl.reason
             rec["matched_deviations"] = cl.matched_deviations

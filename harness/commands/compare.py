@@ -1,6 +1,6 @@
 """rtbench compare — render every scene with every engine and compare each image with the reference tracer's.
 
-Writes into --output (default reports/latest): results.json (schema rtbench.results v1), results.csv,
+Writes into --output (default reports/latest): results.json (schema rtbench.results v2), results.csv,
 images/<scene>/<renderer>.exr|.png (linear EXR + sRGB PNG), .flip.png (LDR-FLIP, magma), .diff.png
 (|Δ|·k, k in the record as images.diff_scale), inputs/<scene>/<renderer>/ (each
 engine's generated input), and the HTML report (index.html) when harness.report is installed.
@@ -25,7 +25,9 @@ from harness.adapters import RENDERERS
 _ROOT = Path(__file__).resolve().parents[2]
 
 STATUS_STYLE = {"pass": "green", "warn": "yellow", "fail": "bold red", "expected-deviation": "cyan",
-                "error": "bold magenta", "skipped": "dim"}
+                "measured": "blue", "error": "bold magenta", "skipped": "dim", "reference": "dim"}
+#: Statuses whose cells print how to reproduce them (and their worst pixel) after the table.
+EXPLAINED_STATUSES = ("fail", "expected-deviation", "error")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -65,14 +67,18 @@ def _fmt_psnr(rec: dict[str, Any]) -> str:
     if m.get("identical"):
         return "∞"
     p = m.get("psnr")
-    return "" if p is None else f"{p:.1f}"
+    text = "" if p is None else f"{p:.1f}"
+    if rec.get("status") == "measured" and m.get("scale_fit") is not None and m.get("psnr_scaled") is not None:
+        text += f" (×{m['scale_fit']:.3g}: {m['psnr_scaled']:.1f})"
+    return text
 
 
 def summary_table(doc: dict[str, Any]) -> Any:
     """The compact scene × renderer table: status and PSNR (dB) per cell."""
     from rich.table import Table
 
-    t = Table(title="rtbench compare — status / PSNR dB vs reference", show_lines=False)
+    t = Table(title="rtbench compare — status / PSNR dB vs reference (measured: after the best scale ×s)",
+              show_lines=False)
     t.add_column("scene")
     renderers = [r for r in doc["renderers"] if r != "reference"]
     for r in renderers:
@@ -81,7 +87,7 @@ def summary_table(doc: dict[str, Any]) -> Any:
     for scene in doc["scenes"]:
         row = [scene]
         ref = by.get((scene, "reference"))
-        if ref and ref["status"] not in ("pass",):
+        if ref and ref["status"] not in ("reference", "pass"):
             row[0] = f"{scene} [magenta](reference {ref['status']})[/]"
         for r in renderers:
             rec = by.get((scene, r))
@@ -94,6 +100,25 @@ def summary_table(doc: dict[str, Any]) -> Any:
             row.append(f"[{STATUS_STYLE.get(st, '')}]{st}[/] {psnr}{mark}")
         t.add_row(*row)
     return t
+
+
+def explanations(doc: dict[str, Any]) -> list[str]:
+    """For every fail / expected-deviation / error cell: its reason, its worst pixel and the command that
+    re-renders exactly that cell."""
+    lines: list[str] = []
+    for rec in doc["records"]:
+        if rec["status"] not in EXPLAINED_STATUSES:
+            continue
+        lines.append(f"{rec['scene']} / {rec['renderer']}: {rec['status']} — {rec['reason']}")
+        pix = rec.get("worst_pixel")
+        if pix:
+            m = rec.get("metrics") or {}
+            v = m.get("max_abs")
+            what = "non-finite" if m.get("nonfinite_pixels") else (f"|Δ| = {v:.3g}" if v is not None else "")
+            lines.append(f"  worst pixel: ({pix[0]}, {pix[1]}) {what}".rstrip())
+        if rec.get("reproduce"):
+            lines.append(f"  reproduce: {rec['reproduce']}")
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:
@@ -143,11 +168,12 @@ def run(args: argparse.Namespace) -> int:
     for e in doc["scene_errors"]:
         where = f"{e['file']}: {e['field']}" if e["field"] else e["file"]
         print(f"rtbench compare: invalid scene: {where}: {e['message']}", file=sys.stderr)
-    counts: dict[str, int] = {}
-    for r in doc["records"]:
-        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    from harness.results import format_counts, headline_counts
+
+    for line in explanations(doc):
+        console.print(line, highlight=False, soft_wrap=True, markup=False)
     s = doc["suite"].get("stats", {})
-    console.print(", ".join(f"{n} {k}" for k, n in sorted(counts.items())) +
+    console.print(format_counts(headline_counts(doc["records"])) +
                   f"  |  suite wall {wall:.1f} s ({s.get('rendered', 0)} renders, "
                   f"{s.get('reused', 0)} reused; "
                   f"metrics {s.get('metrics_computed', 0)} computed, {s.get('metrics_reused', 0)} reused)",

@@ -74,6 +74,34 @@ class FakeExact(_Base):
     name = "povray"
 
 
+class FakeOneNaN(_Base):
+    """Renders the reference image exactly except for one NaN pixel (column 3, row 1): issue 13's `pass`."""
+
+    name = "mitsuba"
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        out = super().render(scene, settings)
+        out.image = out.image.copy()
+        out.image[1, 3, 0] = np.nan
+        return out
+
+
+class FakeOneNaNPhysical(FakeOneNaN):
+    name = "mitsuba-physical"
+
+
+class FakeReferenceInf(_Base):
+    """A reference tracer whose image has one +inf pixel (column 0, row 2)."""
+
+    name = "reference"
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        out = super().render(scene, settings)
+        out.image = out.image.copy()
+        out.image[2, 0, 1] = np.inf
+        return out
+
+
 class FakeSpecularBias(_Base):
     """Gets the specular term 20 % too bright: the diagnosis must name ``specular``."""
 

@@ -230,7 +230,8 @@ def test_dask_run_equals_local_run_and_warm_rerun_submits_nothing(tmp_path: Path
     assert all(isinstance(e, DaskExecutor) for e in count.made)
     workers = set(cluster.scheduler_info["workers"])
     for cell, rec in dby.items():
-        assert rec["status"] == lby[cell]["status"] == "pass", (cell, rec["reason"])
+        expected = "reference" if rec["renderer"] == "reference" else "pass"
+        assert rec["status"] == lby[cell]["status"] == expected, (cell, rec["reason"])
         a = read_image(tmp_path / "local" / lby[cell]["images"]["exr"])
         b = read_image(tmp_path / "dask" / rec["images"]["exr"])
         assert a.dtype == b.dtype and np.array_equal(a, b), cell  # bit-identical
@@ -314,7 +315,8 @@ def test_worker_killed_mid_run_loses_no_cell(tmp_path: Path, cli_cluster: dict[s
     doc = box["doc"]
     by = _by_cell(doc)
     assert len(by) == len(scenes) * 2
-    assert all(r["status"] == "pass" for r in by.values()), [(c, r["reason"]) for c, r in by.items()]
+    assert all(r["status"] == ("reference" if r["renderer"] == "reference" else "pass") for r in by.values()), [
+        (c, r["reason"]) for c, r in by.items()]
     assert doc["suite"]["stats"]["rendered"] == len(scenes) * 2  # none lost, none counted twice
     assert count.submitted == len(scenes) * 2  # Dask rescheduled the lost task; the suite resent nothing
     prefix = victim_key.split("-")[1]

@@ -40,11 +40,11 @@ def test_statuses_files_and_warm_reuse(tmp_path):
                               "mitsuba-physical": "FakeNoisy"})
     ref, pov, mit, phy = (by[("hard-shadows", r)]
                           for r in ("reference", "povray", "mitsuba", "mitsuba-physical"))
-    assert ref["status"] == "pass" and ref["reason"] == "reference" and ref["metrics"] is None
+    assert ref["status"] == "reference" and ref["reason"] == "reference" and ref["metrics"] is None
     assert mit["status"] == "pass" and mit["metrics"]["identical"] is True
     assert pov["status"] == "expected-deviation" and pov["matched_deviations"] == ["fake-highlight"]
     assert [d["term"] for d in pov["diagnosis"] if d["carrier"]] == ["specular"]
-    assert phy["status"] == "pass" and phy["reason"] == "measured, not gated" and phy["noise"]["rmse"] > 0
+    assert phy["status"] == "measured" and phy["reason"] == "measured, not gated" and phy["noise"]["rmse"] > 0
     assert exit_code(doc) == 0
     for rec in (pov, mit):
         for k in ("exr", "png", "flip_map", "diff_map"):
@@ -68,6 +68,39 @@ def test_statuses_files_and_warm_reuse(tmp_path):
     assert doc3["suite"]["stats"]["reused"] == 0 and doc3["suite"]["stats"]["rendered"] >= 2
 
 
+def test_one_nan_pixel_fails_the_cell(tmp_path):
+    """Issue 13: an image exact except for NaN pixels was `pass`. Gated or not, the cell fails, its reason
+    gives the count and the first pixel, the |Δ| map shows it, and the record says how to reproduce it."""
+    doc, by = _run(tmp_path, {"mitsuba": "FakeOneNaN", "mitsuba-physical": "FakeOneNaNPhysical"},
+                   size_scale=0.1)
+    for name in ("mitsuba", "mitsuba-physical"):
+        rec = by[("hard-shadows", name)]
+        assert rec["status"] == "fail", (name, rec["status"], rec["reason"])
+        assert "1 non-finite pixel" in rec["reason"] and "(3, 1)" in rec["reason"]
+        assert rec["metrics"]["nonfinite_pixels"] == 1 and rec["metrics"]["fail_fraction"] > 0
+        assert rec["worst_pixel"] == [3, 1]
+        assert rec["reproduce"].startswith(f"rtbench compare {SCENES[0]} --renderers {name} --force "
+                                           "--size-scale 0.1")
+        assert "--adapter" in rec["reproduce"]
+        from harness.images import read_image
+
+        diff = read_image(tmp_path / rec["images"]["diff_map"])
+        assert diff[1, 3].min() > 0.99 and diff[0, 0].max() < 0.01
+    assert by[("hard-shadows", "reference")]["status"] == "reference"
+    assert exit_code(doc) == 1
+
+
+def test_non_finite_reference_image_fails_its_row(tmp_path):
+    fakes = {"reference": F + "FakeReferenceInf", "povray": F + "FakeExact"}
+    opts = SuiteOptions(outdir=tmp_path, renderers=["reference", "povray"], repeat=1, adapters=fakes,
+                        size_scale=0.1)
+    doc = Suite(opts).run(SCENES)
+    by = {r["renderer"]: r for r in doc["records"]}
+    assert by["reference"]["status"] == "fail" and "(0, 2)" in by["reference"]["reason"]
+    assert by["povray"]["status"] == "fail"  # compared with a non-finite reference: not a pass
+    assert by["reference"]["reproduce"].startswith(f"rtbench compare {SCENES[0]} --renderers reference")
+
+
 def test_diagnosis_decides_fail_versus_expected_deviation(tmp_path):
     _, by = _run(tmp_path, {"povray": "FakeSpecularBiasWrongDeclared"})
     pov = by[("hard-shadows", "povray")]
@@ -89,7 +122,7 @@ def test_robustness_unavailable_error_crash_timeout_bug(tmp_path):
     doc, by = _run(tmp_path,
                    {"povray": "FakeUnavailable", "mitsuba": "FakeError", "mitsuba-physical": "FakeCrash"},
                    timeout_s=0.3, repeat=1)
-    assert by[("hard-shadows", "reference")]["status"] == "pass"
+    assert by[("hard-shadows", "reference")]["status"] == "reference"
     pov = by[("hard-shadows", "povray")]
     assert pov["status"] == "skipped" and "apt-get install fake-engine" in pov["reason"]
     assert by[("hard-shadows", "mitsuba")]["status"] == "error"
@@ -125,7 +158,8 @@ def test_bad_scene_file_is_reported_and_the_rest_runs(tmp_path):
 def test_parallel_jobs(tmp_path):
     doc, by = _run(tmp_path, {"povray": "FakeExact", "mitsuba": "FakeExact"}, jobs=2,
                    files=[ROOT / "scenes" / "hard-shadows.toml", ROOT / "scenes" / "ambient-diffuse.toml"])
-    assert all(r["status"] == "pass" for r in doc["records"]) and len(doc["records"]) == 6
+    assert all(r["status"] == ("reference" if r["renderer"] == "reference" else "pass")
+               for r in doc["records"]) and len(doc["records"]) == 6
     assert doc["provenance"]["render_threads"] == max(1, (os.cpu_count() or 1) // 2)
 
 
@@ -212,7 +246,7 @@ def test_real_povray_parse_error_and_timeout(tmp_path):
                    size_scale=0.5)
     pov = by[("hard-shadows", "povray")]
     assert pov["status"] == "error" and "timed out" in pov["reason"], pov["reason"]
-    assert by[("hard-shadows", "reference")]["status"] == "pass"
+    assert by[("hard-shadows", "reference")]["status"] == "reference"
 
 
 @pytest.mark.povray
@@ -259,7 +293,7 @@ def test_real_engines_small(tmp_path):
     opts = SuiteOptions(outdir=tmp_path, repeat=1, size_scale=0.1)
     doc = Suite(opts).run(SCENES)
     by = {r["renderer"]: r for r in doc["records"]}
-    assert by["reference"]["status"] == "pass" and by["reference"]["timing"]["render_s"]["median"] > 0
+    assert by["reference"]["status"] == "reference" and by["reference"]["timing"]["render_s"]["median"] > 0
     for name in ("povray", "mitsuba"):
         rec = by[name]
         assert rec["status"] in ("pass", "warn", "expected-deviation", "skipped"), (name, rec["reason"])
