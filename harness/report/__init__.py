@@ -1,6 +1,6 @@
 """The HTML accuracy report: ``index.html`` + static CSS/JS + SVG plots, written into the results directory.
 
-``build_report(results_dir)`` reads ``results_dir/results.json`` (schema ``rtbench.results`` v1, see
+``build_report(results_dir)`` reads ``results_dir/results.json`` (schema ``rtbench.results`` v2 or v1, see
 docs/TEAM.md) and nothing else from the suite: ``rtbench compare`` calls it at the end of a run and
 ``rtbench report RESULTS_DIR`` calls it to rebuild. The output is self-contained and works offline from
 ``file://``: no CDN, no network, images are the PNG files already in the results directory (referenced by
@@ -58,6 +58,7 @@ import jinja2
 from markupsafe import Markup
 
 from harness.report.model import (
+    COUNTED_STATUSES,
     STATUSES,
     ReportError,
     fmt_count,
@@ -65,6 +66,7 @@ from harness.report.model import (
     fmt_num,
     fmt_psnr,
     fmt_seconds,
+    headline_counts,
     load_results,
     normalize,
 )
@@ -82,7 +84,8 @@ EXTRA_TEMPLATE_DIRS: list[Path] = []
 BASE_ASSETS = ("report.css", "report.js")
 
 STATUS_LABELS = {"pass": "pass", "warn": "warn", "fail": "fail", "expected-deviation": "expected deviation",
-                 "error": "error", "skipped": "skipped", None: "not run"}
+                 "measured": "measured", "error": "error", "skipped": "skipped", "reference": "reference",
+                 None: "not run"}
 
 
 def status_label(status: str | None) -> str:
@@ -97,7 +100,8 @@ def environment() -> jinja2.Environment:
                              undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
                              keep_trailing_newline=True)
     env.globals.update(fmt_date=fmt_date, fmt_num=fmt_num, fmt_psnr=fmt_psnr, fmt_seconds=fmt_seconds,
-                       fmt_count=fmt_count, status_label=status_label, STATUSES=STATUSES)
+                       fmt_count=fmt_count, status_label=status_label, STATUSES=STATUSES,
+                       COUNTED_STATUSES=COUNTED_STATUSES)
     return env
 
 
@@ -149,9 +153,7 @@ def render_html(results_dir: Path, raw: dict[str, Any], *, strict: bool = False)
             if a not in assets:
                 assets.append(a)
         rendered.append({"name": module.name, "title": module.title, "html": Markup(html)})
-    counts = dict.fromkeys(STATUSES, 0)
-    for r in results["records"]:
-        counts[r["status"]] += 1
+    counts = headline_counts(results["records"])
     return env.get_template("index.html.j2").render(
         sections=rendered, provenance=results["provenance"], counts=counts,
         n_scenes=len(results["scenes"]), n_renderers=len(results["renderers"]),
@@ -186,7 +188,7 @@ def build_report(results_dir: Path, *, strict: bool = False) -> Path:
     """(Re)build ``results_dir/index.html`` from ``results_dir/results.json``; returns the index path.
 
     Raises :class:`ReportError` (a ValueError, message ``file: field: problem``) when results.json is missing
-    or not schema ``rtbench.results`` v1. Missing optional fields and image files are shown, not fatal.
+    or not schema ``rtbench.results`` v1 or v2. Missing optional fields and image files are shown, not fatal.
     ``strict`` re-raises a section's exception instead of showing it in the page.
     """
     results_dir = Path(results_dir)

@@ -14,11 +14,13 @@ import re
 from pathlib import Path
 from typing import Any
 
-SCHEMA = "rtbench.results"
-SCHEMA_VERSION = 1
+from harness.results import READABLE_VERSIONS, SCHEMA, SCHEMA_VERSION, UNCOUNTED_STATUSES, upgrade_record
 
-#: every status, in the order summaries count them
-STATUSES: tuple[str, ...] = ("pass", "warn", "fail", "expected-deviation", "error", "skipped")
+#: every status, in the order summaries count them (``reference`` last: it is not counted)
+STATUSES: tuple[str, ...] = ("pass", "warn", "fail", "expected-deviation", "measured", "error", "skipped",
+                             "reference")
+#: statuses the headline counts (the reference rows are the baseline, not judged cells)
+COUNTED_STATUSES: tuple[str, ...] = tuple(s for s in STATUSES if s not in UNCOUNTED_STATUSES)
 #: statuses the "failures" filter keeps
 FAILURE_STATUSES = frozenset({"fail", "error"})
 #: statuses the "deviations" filter keeps
@@ -28,14 +30,18 @@ REFERENCE = "reference"
 
 #: metric keys of schema v1; normalised records always have all of them (None when absent)
 METRIC_KEYS: tuple[str, ...] = ("rmse", "psnr", "ssim", "flip_mean", "hdr_flip_mean", "delta_e2000_mean",
-                                "delta_e2000_p99", "max_abs", "max_abs_pixel", "fail_fraction")
+                                "delta_e2000_p99", "max_abs", "max_abs_pixel", "fail_fraction",
+                                "nonfinite_pixels", "nonfinite_pixel", "scale_fit", "psnr_scaled")
+#: metric keys whose value is a pixel ``[x, y]``
+_PIXEL_KEYS = ("max_abs_pixel", "nonfinite_pixel")
 
 #: largest engine-input file shown inline (bytes); bigger files are linked, not embedded
 MAX_INLINE_INPUT = 256 * 1024
 
 
 class ReportError(ValueError):
-    """results.json is missing, not JSON, or not schema ``rtbench.results`` v1. The message names the file."""
+    """results.json is missing, not JSON, or not schema ``rtbench.results`` v1 or v2. The message names the
+    file."""
 
 
 def load_results(results_dir: Path) -> dict[str, Any]:
@@ -53,9 +59,10 @@ def load_results(results_dir: Path) -> dict[str, Any]:
         raise ReportError(f"{path}: top level: expected a JSON object, got {type(data).__name__}")
     if data.get("schema") != SCHEMA:
         raise ReportError(f"{path}: schema: expected {SCHEMA!r}, got {data.get('schema')!r}")
-    if data.get("schema_version") != SCHEMA_VERSION:
+    if data.get("schema_version") not in READABLE_VERSIONS:
         got = data.get("schema_version")
-        raise ReportError(f"{path}: schema_version: expected {SCHEMA_VERSION}, got {got!r}")
+        expected = " or ".join(map(str, READABLE_VERSIONS))
+        raise ReportError(f"{path}: schema_version: expected {expected}, got {got!r}")
     if not isinstance(data.get("records", []), list):
         raise ReportError(f"{path}: records: expected a list")
     return data
@@ -90,19 +97,23 @@ def number(value: Any) -> float | None:
     return None if math.isnan(value) else value
 
 
-def normalize_record(raw: Any) -> dict[str, Any]:
-    """One record with every field the templates read present (missing → None / {} / [])."""
+def normalize_record(raw: Any, version: Any = SCHEMA_VERSION) -> dict[str, Any]:
+    """One record with every field the templates read present (missing → None / {} / []); a record of an
+    older schema version is upgraded first (:func:`harness.results.upgrade_record`)."""
     r = _dict(raw)
+    if isinstance(version, int):
+        r = upgrade_record(r, version)
     status = r.get("status") if r.get("status") in STATUSES else ("error" if r.get("status") else "skipped")
     metrics = None
     if isinstance(r.get("metrics"), dict):
-        metrics = {k: (number(v) if k != "max_abs_pixel" else v) for k, v in r["metrics"].items()}
+        metrics = {k: (number(v) if k not in _PIXEL_KEYS else v) for k, v in r["metrics"].items()}
         for k in METRIC_KEYS:
             metrics.setdefault(k, None)
         if metrics["psnr"] is None and metrics.get("identical"):
             metrics["psnr"] = math.inf  # results.json writes null + identical (JSON has no infinity)
-        pixel = metrics["max_abs_pixel"]
-        metrics["max_abs_pixel"] = pixel if isinstance(pixel, list) and len(pixel) == 2 else None
+        for k in _PIXEL_KEYS:
+            pixel = metrics[k]
+            metrics[k] = pixel if isinstance(pixel, list) and len(pixel) == 2 else None
     timing = _dict(r.get("timing"))
     engine = _dict(r.get("engine"))
     deviations = []
@@ -135,12 +146,16 @@ def normalize_record(raw: Any) -> dict[str, Any]:
         "settings": _dict(r.get("settings")),
         "cache": {"key": str(_dict(r.get("cache")).get("key") or ""),
                   "reused": bool(_dict(r.get("cache")).get("reused"))},
+        "worst_pixel": (r["worst_pixel"] if isinstance(r.get("worst_pixel"), list)
+                        and len(r["worst_pixel"]) == 2 else None),
+        "reproduce": str(r["reproduce"]) if isinstance(r.get("reproduce"), str) and r["reproduce"] else "",
     }
 
 
 def normalize(raw: dict[str, Any]) -> dict[str, Any]:
     """The whole results dict with defaults filled in; scenes / renderers named only by records are added."""
-    records = [normalize_record(r) for r in _list(raw.get("records"))]
+    version = raw.get("schema_version", SCHEMA_VERSION)
+    records = [normalize_record(r, version) for r in _list(raw.get("records"))]
     scenes: dict[str, dict[str, Any]] = {}
     for name, s in _dict(raw.get("scenes")).items():
         s = _dict(s)
@@ -166,6 +181,16 @@ def normalize(raw: dict[str, Any]) -> dict[str, Any]:
     return {"schema": raw.get("schema"), "schema_version": raw.get("schema_version"),
             "provenance": provenance, "scenes": scenes, "renderers": renderers, "records": records,
             "sections": {str(k): v for k, v in _dict(raw.get("sections")).items() if isinstance(v, str)}}
+
+
+def headline_counts(records: list[dict[str, Any]]) -> dict[str, int]:
+    """Status → count of the judged and measured cells (every status of :data:`COUNTED_STATUSES`, zeros
+    included); the reference rows are not counted."""
+    counts = dict.fromkeys(COUNTED_STATUSES, 0)
+    for r in records:
+        if r["status"] in counts:
+            counts[r["status"]] += 1
+    return counts
 
 
 def record_for(results: dict[str, Any], scene: str, renderer: str) -> dict[str, Any] | None:

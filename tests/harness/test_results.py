@@ -49,7 +49,7 @@ def test_write_results_json_and_csv(tmp_path):
     doc = _doc()
     R.write_results(tmp_path, doc)
     back = R.load_results(tmp_path / "results.json")
-    assert back["schema"] == "rtbench.results" and back["schema_version"] == 1
+    assert back["schema"] == "rtbench.results" and back["schema_version"] == 2
     assert [r["scene"] for r in back["records"]] == ["b", "a"]  # scene order of doc["scenes"]
     assert back["records"][1]["metrics"]["psnr"] is None
     rows = list(csv.DictReader(open(tmp_path / "results.csv")))
@@ -66,6 +66,25 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path):
         R.atomic_write_text(p, None)  # type: ignore[arg-type]  - fails mid-write
     assert json.loads(p.read_text()) == {"ok": 1}
     assert os.listdir(tmp_path) == ["results.json"]
+
+
+def test_load_reads_version_1_and_upgrades_its_statuses(tmp_path):
+    v1 = {"schema": "rtbench.results", "schema_version": 1, "records": [
+        {"scene": "a", "renderer": "reference", "status": "pass", "reason": "reference", "metrics": None},
+        {"scene": "a", "renderer": "mitsuba-physical", "status": "pass", "reason": "measured, not gated",
+         "metrics": {"psnr": -5.4}},
+        {"scene": "a", "renderer": "povray", "status": "pass", "reason": "within thresholds",
+         "metrics": {"psnr": 90.0}}]}
+    (tmp_path / "results.json").write_text(json.dumps(v1))
+    back = R.load_results(tmp_path / "results.json")
+    assert back["schema_version"] == 2
+    assert [r["status"] for r in back["records"]] == ["reference", "measured", "pass"]
+    assert all(r["reproduce"] is None and r["worst_pixel"] is None for r in back["records"])
+    counts = R.headline_counts(back["records"])
+    assert counts == {"pass": 1, "measured": 1}
+    assert R.format_counts(counts) == "1 pass · 1 measured"
+    assert R.format_counts({"pass": 23, "expected-deviation": 1, "measured": 12}) == (
+        "23 pass · 1 expected deviation · 12 measured")
 
 
 def test_load_rejects_other_schema(tmp_path):

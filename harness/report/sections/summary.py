@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from harness.report.model import STATUSES, record_for, reference_renderer, scene_ids
+from harness.report.model import headline_counts, record_for, reference_renderer, scene_ids
 
 name = "summary"
 title = "Summary"
@@ -15,7 +15,6 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
     """Rows (one per scene) of cells (one per renderer), the status counts, and the column headers."""
     ref = reference_renderer(results)
     ids = scene_ids(results)
-    counts = dict.fromkeys(STATUSES, 0)
     rows = []
     for scene, info in results["scenes"].items():
         cells = []
@@ -23,11 +22,11 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
             rec = record_for(results, scene, renderer)
             if rec is None:
                 cells.append({"renderer": renderer, "status": None, "metrics": None, "reason": "not run",
-                              "is_ref": renderer == ref})
+                              "is_ref": renderer == ref, "reproduce": "", "worst_pixel": None})
                 continue
-            counts[rec["status"]] += 1
             cells.append({"renderer": renderer, "status": rec["status"], "metrics": rec["metrics"],
-                          "reason": rec["reason"], "is_ref": renderer == ref})
+                          "reason": rec["reason"], "is_ref": renderer == ref, "reproduce": rec["reproduce"],
+                          "worst_pixel": rec["worst_pixel"]})
         statuses = sorted({c["status"] for c in cells if c["status"]})
         rows.append({"name": scene, "id": ids[scene], "description": info["description"], "cells": cells,
                      "statuses": statuses})
@@ -39,4 +38,5 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
         e = engines.get(renderer, {})
         columns.append({"name": renderer, "version": str(e.get("version") or ""),
                         "variant": str(e.get("variant") or ""), "is_ref": renderer == ref})
+    counts = headline_counts(results["records"])
     return {"rows": rows, "columns": columns, "counts": counts, "total": sum(counts.values())}

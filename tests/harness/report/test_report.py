@@ -90,7 +90,38 @@ def test_matrix_has_a_coloured_linked_cell_per_scene_and_renderer(built: tuple[P
     assert 'class="cell s-warn"' in matrix
     assert "24.1 dB" in matrix and "FLIP 0.11" in matrix  # the failing cell's headline metrics
     assert 'href="#scene-mirror-spheres"' in matrix and 'id="scene-mirror-spheres"' in html
-    assert 'data-statuses="fail pass skipped warn"' in matrix
+    # the fixture is schema v1: its reference rows ("pass", reason "reference") are read as `reference`
+    assert 'data-statuses="fail reference skipped warn"' in matrix
+    assert all(re.findall(r'<td class="cell s-([a-z-]+)"', row)[0] == "reference" for row in rows)
+
+
+def test_v2_statuses_headline_scale_fit_and_reproduce(results_dir: Path) -> None:
+    """Schema v2: `reference` and `measured` are neutral and not judged; the headline counts only the
+    engine cells; a measured cell shows the PSNR after the best-fit scale; a failed cell shows its worst
+    pixel and the command that re-renders it."""
+    doc = json.loads((results_dir / "results.json").read_text())
+    doc["schema_version"] = 2
+    cmd = "rtbench compare scenes/mirror-spheres.toml --renderers povray --force --size-scale 0.25"
+    for r in doc["records"]:
+        if r["renderer"] == "reference" and r["status"] == "pass":
+            r["status"] = "reference"
+        if (r["scene"], r["renderer"]) == ("hard-shadows", "mitsuba-physical"):
+            r["status"], r["reason"] = "measured", "measured, not gated"
+            r["metrics"] = {**(r["metrics"] or {}), "psnr": -5.4, "scale_fit": 0.5, "psnr_scaled": 31.25}
+        if (r["scene"], r["renderer"]) == ("mirror-spheres", "povray"):
+            r["reproduce"], r["worst_pixel"] = cmd, [17, 4]
+    (results_dir / "results.json").write_text(json.dumps(doc))
+    html = (build_report(results_dir, strict=True)).read_text()
+    head = html.split('<nav class="toc">')[0]
+    engine_cells = [r for r in doc["records"] if r["renderer"] != "reference"]
+    n_pass = sum(r["status"] == "pass" for r in engine_cells)
+    assert f"{n_pass} pass</span>" in head and "1 measured</span>" in head and "reference</span>" not in head
+    assert 'class="cell s-measured"' in html and "×0.5: 31.2 dB" in html
+    assert "−5.4 dB" in html or "-5.4 dB" in html
+    assert f"reproduce: <code>{cmd}</code>" in html and "worst pixel (17, 4)" in html
+    assert ".s-measured" in (results_dir / "static" / "report.css").read_text()
+    legend = html.split('class="legend muted"')[1]
+    assert 's-measured">measured</span>' in legend and 's-reference">reference</span>' in legend
 
 
 def test_scene_blocks_show_images_maps_metrics_deviations_timing_rays_inputs(built: tuple[Path, str]) -> None:
@@ -222,7 +253,7 @@ def test_empty_results_still_build(tmp_path: Path) -> None:
         (None, "file not found"),
         ("{not json", "not valid JSON"),
         ('{"schema": "other", "schema_version": 1}', "schema: expected"),
-        ('{"schema": "rtbench.results", "schema_version": 9}', "schema_version: expected 1"),
+        ('{"schema": "rtbench.results", "schema_version": 9}', "schema_version: expected 1 or 2"),
         ("[1, 2]", "expected a JSON object"),
     ],
 )
