@@ -45,8 +45,12 @@ def test_run_with_fake_engines(tmp_path):
     assert p.returncode == 1, p.stdout + p.stderr  # the biased engine fails
     assert "hard-shadows" in p.stdout and "fail" in p.stdout and "results:" in p.stdout
     doc = json.loads((out / "results.json").read_text())
-    assert {r["renderer"]: r["status"] for r in doc["records"]} == {"reference": "pass", "povray": "pass",
+    assert {r["renderer"]: r["status"] for r in doc["records"]} == {"reference": "reference", "povray": "pass",
                                                                     "mitsuba": "fail"}
+    assert "1 pass · 1 fail  |" in p.stdout  # judged cells only: the reference row is not counted
+    assert (f"reproduce: rtbench compare {SCENE} --renderers mitsuba --force --size-scale 0.1 --adapter "
+            "reference=fake_adapters:FakeReference --adapter mitsuba=fake_adapters:FakeSpecularBias") in p.stdout
+    assert "worst pixel: (" in p.stdout
     assert doc["provenance"]["command"].startswith("rtbench compare")
     assert (out / "results.csv").exists()
     # warm rerun with the passing engines only: exit 0, all reused
@@ -67,7 +71,7 @@ def test_bad_scene_file_exit_2_and_rest_runs(tmp_path):
     assert p.returncode == 2
     assert f"{bad}: camera.fov" in p.stderr
     doc = json.loads((out / "results.json").read_text())
-    assert [r["status"] for r in doc["records"] if r["scene"] == "hard-shadows"] == ["pass"]
+    assert [r["status"] for r in doc["records"] if r["scene"] == "hard-shadows"] == ["reference"]
 
 
 def _have_reference() -> bool:
@@ -88,7 +92,7 @@ def test_real_povray_missing_binary_is_skipped(tmp_path):
     pov = [r for r in doc["records"] if r["renderer"] == "povray"][0]
     assert pov["status"] == "skipped" and "install" in pov["reason"], pov["reason"]
     ref = [r for r in doc["records"] if r["renderer"] == "reference"][0]
-    assert ref["status"] == "pass"
+    assert ref["status"] == "reference"
     assert p.returncode == 0
 
 
