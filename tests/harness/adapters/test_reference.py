@@ -71,3 +71,21 @@ def test_settings_and_options(scene) -> None:
         a.render(scene, RenderSettings(options={"resolution_scale": 0.3}))
     with pytest.raises(RenderError):
         a.render(scene, RenderSettings(precision="float16"))
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_a_scene_at_the_radiance_bound_renders_finite_and_below_half_float(precision: str) -> None:
+    """harness.scene bounds the lecture radiance by MAX_RADIANCE so that no engine overflows (POV-Ray's
+    half-float EXR stops at 65 504): a scene pushed close to the bound renders finite, within the bound."""
+    import copy
+
+    from harness.scene import MAX_RADIANCE, radiance_bound
+
+    d = copy.deepcopy(SCENE)
+    d["scene"]["background"] = [0.9 * MAX_RADIANCE] * 3
+    d["light"][0]["intensity"] = [3000.0] * 3
+    s = scene_from_dict(d, "near-bound")
+    bound = radiance_bound(s)[0]
+    assert 0.5 * MAX_RADIANCE < bound <= MAX_RADIANCE
+    img = ReferenceAdapter().render(s, RenderSettings(precision=precision)).image
+    assert np.isfinite(img).all() and float(img.max()) <= bound * (1 + 1e-5) and float(img.max()) < 65504
