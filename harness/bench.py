@@ -24,6 +24,7 @@ import json
 import math
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -135,6 +136,7 @@ class Row:
     x_bound: dict[str, float] | None
     x_compute: float | None
     x_mitsuba: float | None
+    x_mitsuba_spread: dict[str, float] | None
     x_base: dict[str, float] | None
     x_povray: float | None
     verdict: dict[str, Any] | None
@@ -173,9 +175,11 @@ def _row(b: dict[str, Any]) -> Row:
         elif ws < bound["llc_bytes"]:
             note = f"working set {ws / 2**20:.1f} MiB < LLC {bound['llc_bytes'] / 2**20:.1f} MiB: cache, not DRAM"
     compute = _num(e.get("compute_s"))
-    x_compute = (min(head_s) and compute / sorted(head_s)[len(head_s) // 2]) if compute and head_s else None
+    x_compute = compute / statistics.median(head_s) if compute and head_s else None
     peer = [float(x) for x in e.get("peer_s") or []]
-    x_mitsuba = (sorted(peer)[len(peer) // 2] / sorted(head_s)[len(head_s) // 2]) if peer and head_s else None
+    x_mitsuba_spread = (bench_stats.spread([p / h for p, h in zip(peer, head_s, strict=False)])
+                        if peer and head_s else None)
+    x_mitsuba = x_mitsuba_spread["median"] if x_mitsuba_spread else None
     pov = _num(e.get("povray_render_s"))
     x_povray = pov / min(head_s) if pov and head_s else None
     check = e.get("check") if isinstance(e.get("check"), dict) else {}
@@ -199,15 +203,23 @@ def _row(b: dict[str, Any]) -> Row:
         v = bench_stats.ab_verdict(head_s, base_s)
         verdict = v.as_dict()
         x_base = bench_stats.spread(list(1.0 / bench_stats.paired_ratios(head_s, base_s)))
-        status = v.status
-        reason = {"ok": "", "regressed": f"slower than the base: time ×{v.ratio:.2f} (p = {v.p:.2g})",
-                  "improved": f"improved by ×{1 / v.ratio:.2f} (p = {v.p:.2g}): move the ref to HEAD "
-                              "(tests/bench/baseline.toml)"}[v.status]
+        attempts = [a for a in e.get("attempts") or [] if a.get("head_s") and a.get("base_s")]
+        votes = [bench_stats.ab_verdict(a["head_s"], a["base_s"]).status for a in attempts] or [v.status]
+        status = bench_stats.majority(votes)
+        verdict["attempts"] = votes
+        confirm = f" — confirmed by {votes.count(status)} of {len(votes)} measurements" if len(votes) > 1 else ""
+        load = e.get("load_average")
+        load_note = f"; load average {load[0]:.1f} on {os.cpu_count()} cores" if load else ""
+        reason = {"ok": "" if len(votes) == 1 else f"an alarm ({votes[0]}) not confirmed: {votes}{load_note}",
+                  "regressed": f"slower than the base: time ×{v.ratio:.2f} (p = {v.p:.2g}){confirm}",
+                  "improved": f"improved by ×{1 / v.ratio:.2f} (p = {v.p:.2g}){confirm}: move the ref to HEAD "
+                              "(tests/bench/baseline.toml)"}[status]
     return Row(name=name, benchmark=str(e.get("benchmark", b.get("name"))),
                thread_config=str(e.get("thread_config", "")), threads=e.get("threads"),
                clock=str(e.get("clock", "")), kernel=str(e.get("kernel", "")), dtype=str(e.get("dtype", "")),
                objects=e.get("objects"), rays=rays, mrays=mrays, x_bound=x_bound, x_compute=x_compute,
-               x_mitsuba=x_mitsuba, x_base=x_base, x_povray=x_povray, verdict=verdict, status=status,
+               x_mitsuba=x_mitsuba, x_mitsuba_spread=x_mitsuba_spread, x_base=x_base, x_povray=x_povray,
+               verdict=verdict, status=status,
                reason=reason, check=check, bound_note=note, frame_rays=frame_rays,
                input_hash=str(e.get("input_hash", "")))
 
@@ -240,7 +252,8 @@ def missing_rows(table: list[Row], expected: list[str]) -> list[Row]:
     have = {r.name for r in table}
     return [Row(name=n, benchmark=n.split("@")[0], thread_config=n.split("@")[1], threads=None, clock="",
                 kernel="", dtype="", objects=None, rays=None, mrays=bench_stats.spread([]), x_bound=None,
-                x_compute=None, x_mitsuba=None, x_base=None, x_povray=None, verdict=None, status="missing",
+                x_compute=None, x_mitsuba=None, x_mitsuba_spread=None, x_base=None, x_povray=None, verdict=None,
+                status="missing",
                 reason="did not run (see the pytest output)") for n in expected if n not in have]
 
 
@@ -326,14 +339,15 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
     title = (f"Throughput, head against base {base.get('commit', '')[:12]} (tree {base.get('tree_id', '')}) on "
              f"{block.get('cpu')} ×{block.get('cores')} — {block.get('config')} configuration")
     t = Table(title=escape(title), show_lines=False)
-    for col in ("benchmark", "threads", "Mrays/s [IQR] (info)", "× bound (info)", "× compute (info)",
-                "× Mitsuba (info)", "× base [IQR] (GATED)", "p", "status"):
+    for col in ("benchmark", "threads", "Mrays/s [IQR] (info)", "× DRAM bound [IQR] (info)", "× compute (info)",
+                "× Mitsuba [IQR] (info)", "× base [IQR] (GATED)", "p", "status"):
         t.add_column(col, justify="left" if col in ("benchmark", "status") else "right")
     for r in table:
         p = (r.verdict or {}).get("p")
         t.add_row(escape(r.benchmark), f"{r.thread_config} ({r.clock})", _spread(r.mrays, 1),
-                  _f((r.x_bound or {}).get("median"), 2) + (" ⚠" if r.bound_note.startswith("measurement") else ""),
-                  _f(r.x_compute, 2), _f(r.x_mitsuba, 2), _spread(r.x_base, 3), _f(p, 4) if p is not None else "",
+                  _spread(r.x_bound, 2) + (" ⚠" if r.bound_note.startswith("measurement") else ""),
+                  _f(r.x_compute, 2), _spread(r.x_mitsuba_spread, 2), _spread(r.x_base, 3),
+                  _f(p, 4) if p is not None else "",
                   f"[{COLOURS.get(r.status, 'white')}]{r.status}[/]" + (f" {escape(r.reason)}" if r.reason else ""))
     console.print(t)
     for r in table:

@@ -12,6 +12,12 @@ in one run on one machine (``tests/bench/abdriver.py``). Output (:func:`ab_verdi
   ``improved`` in the mirror case (``ratio ≤ 1 / (1 + MIN_EFFECT)``): a faster head also stops the gate, since
   an old baseline would let a later regression hide inside an earlier speed-up; ``ok`` otherwise.
 
+**Confirmation.** An alarm is measured again with fresh rounds (``tests/bench/test_bench_throughput.py``,
+up to 3 measurements) and the benchmark's status is the :func:`majority` of their verdicts: a burst of another
+user's load can slow one side for longer than a round (seen here: 26 % on the all-cores wall clock while two
+test suites compiled on both cores), but it does not come back on the same side in a fresh measurement, and a
+real regression does.
+
 **Where the numbers come from.** ``ALPHA = 0.01``: two-sided, with ~28 gated figures per run, a 1 % test keeps
 the chance of one false alarm from significance alone near 25 % — so significance is never enough on its own:
 the effect must also exceed ``MIN_EFFECT``. ``MIN_EFFECT = 0.15`` (a time ratio of 1.15): same-commit (A/A)
@@ -88,6 +94,15 @@ def ab_verdict(head_s: list[float], base_s: list[float], min_effect: float = MIN
     elif ratio <= 1 / (1 + min_effect) and p <= alpha and hi < 1:
         status = "improved"
     return ABVerdict(ratio, lo, hi, p, int(r.size), status, min_effect, alpha)
+
+
+def majority(votes: list[str]) -> str:
+    """The alarm (``regressed``/``improved``) that more than half of the measurements of one benchmark gave,
+    else ``ok``: a false alarm must repeat on the same side in fresh measurements to fail the gate."""
+    for status in ("regressed", "improved"):
+        if 2 * votes.count(status) > len(votes):
+            return status
+    return "ok"
 
 
 def spread(values: list[float] | np.ndarray) -> dict[str, float]:

@@ -1,17 +1,20 @@
 """The driver of the throughput gate: head and base trees timed side by side, in interleaved rounds.
 
-Processes: one :mod:`bench_worker` for the head tree, one for the base tree (``RTBENCH_BENCH_BASE_TREE``, a
+Processes: one :mod:`bench_worker` for the head tree and one for the base tree (``RTBENCH_BENCH_BASE_TREE``, a
 baseline commit's ``reference_tracer`` materialised by ``rtbench bench``), and optionally one for the Mitsuba
-peer. Each benchmark, in each thread configuration:
+peer — per thread configuration (see :meth:`ABSession.worker`). Each benchmark, in each thread configuration:
 
 1. every worker builds the same inputs from the same seeds and reports their hash (they must agree);
 2. each worker runs the kernel once (compile or load numba's cache, warm up: never timed);
-3. the head's time of one call sets ``reps``, the calls per timed sample (≥ ``TARGET_SAMPLE_S`` per sample, so
-   clock resolution and call overhead do not matter); base and head use the same ``reps``;
-4. ``rounds`` rounds, each timing one head sample and one base sample back to back, the order alternating
-   (A B, B A, …) so that a slow drift of the machine charges both alike;
-5. the outputs are checked: the head's and the base's kernels against the numpy oracle (:mod:`oracle`) on a
-   sample of the timed rays; a frame's image and ray counts against the base's.
+3. the head's time of one call sets ``reps``, the calls per timed sample (≥ ``TARGET_SAMPLE_S``); base and
+   head use the same ``reps``;
+4. ``rounds`` rounds; in each, ``SUBSAMPLES`` samples per side alternating A B, B A, … and the round's figure
+   of each side is the minimum of its samples (interference only adds time); the peer is sampled in the same
+   round. Rounds (9 quick): a 1.3× change then shows as a median ratio ≥ 1.2 with Mann–Whitney p ≈ 4·10⁻⁴
+   (all 9 pairs ordered); same-commit rounds stay within ±6 % (harness/bench_stats.py) — no more rounds
+   than that are needed;
+5. the outputs are checked: the head's and the base's kernels against the oracle (:mod:`oracle`) on a sample
+   of the timed rays; a frame's image and rays by kind against the base's.
 
 Clocks (see :mod:`bench_worker`): one thread → process CPU time; all cores → wall clock.
 Everything is returned raw (per-round seconds, checks, hashes); the statistics and the verdict are
@@ -43,6 +46,13 @@ TARGET_SAMPLE_S = {"quick": 0.003, "full": 0.01}
 #: samples. Interference from other users (pre-emption, a busy sibling core, cache pollution) only ever adds
 #: time, so the minimum of a few short samples is the undisturbed time; the rounds then give its spread
 SUBSAMPLES = 5
+#: the all-cores configuration (wall clock) sees every other process on the machine: 7 samples per side and round
+SUBSAMPLES_WALL = 7
+#: samples longer than this (a 512² frame: ~1 s) take 3 per side and round: the minimum of 3 is enough for them
+LONG_SAMPLE_S = 0.2
+LONG_SUBSAMPLES = 3
+#: the Mitsuba peer's samples per round (information, not gated)
+PEER_SUBSAMPLES = 3
 #: rounds per benchmark and thread configuration. Quick: 9 rounds detect a 1.3× change with the gate's
 #: significance test (Mann–Whitney U, two-sided p ≤ 0.01 needs ≥ 5 rounds fully separated, and the paired
 #: median of 9 rounds stays within ±4 % on same-commit runs here, see harness/bench.py); full: 15.
@@ -212,12 +222,19 @@ class ABSession:
         probe = min(head_w.call("time", reps=1)["s"] for _ in range(2))
         reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(probe, 1e-7)))
         rounds = (FRAME_ROUNDS if bench.kernel == "frame" else ROUNDS)[cfg]
+        subsamples = (SUBSAMPLES_WALL if clock == "wall" else SUBSAMPLES) if probe * reps < LONG_SAMPLE_S \
+            else LONG_SUBSAMPLES
+        p_reps = 0
+        if peer_ok:
+            p_probe = peer_w.call("time", reps=1)["s"]  # type: ignore[union-attr]
+            p_reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(p_probe, 1e-7)))
         head_s: list[float] = []
         base_s: list[float] = []
+        peer_s: list[float] = []
         for _ in range(rounds):
             head_sub: list[float] = []
             base_sub: list[float] = []
-            for j in range(SUBSAMPLES):
+            for j in range(subsamples):
                 order = ("head", "base") if j % 2 == 0 else ("base", "head")
                 for side in order:
                     if side == "head":
@@ -227,15 +244,14 @@ class ABSession:
             head_s.append(min(head_sub))
             if base_sub:
                 base_s.append(min(base_sub))
+            if peer_ok:  # the peer in the same round, so × Mitsuba has a per-round spread too
+                peer_s.append(min(peer_w.call("time", reps=p_reps)["s"]  # type: ignore[union-attr]
+                                  for _ in range(PEER_SUBSAMPLES)))
             if round_hook is not None:
                 round_hook()
-        info.update(reps=reps, rounds=rounds, head_s=head_s, base_s=base_s)
+        info.update(reps=reps, rounds=rounds, subsamples=subsamples, head_s=head_s, base_s=base_s)
         if peer_ok:
-            p_probe = peer_w.call("time", reps=1)["s"]  # type: ignore[union-attr]
-            p_reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(p_probe, 1e-7)))
-            info["peer_s"] = [peer_w.call("time", reps=p_reps)["s"]  # type: ignore[union-attr]
-                              for _ in range(max(3, rounds // 2))]
-            info["peer"] = "mitsuba"
+            info.update(peer_s=peer_s, peer_reps=p_reps, peer="mitsuba")
         if bench.kernel != "frame":
             info["compute_s"] = min(head_w.call("yardstick", reps=reps)["s"] for _ in range(3))
             info["bound"] = self.bound(bench.dtype, threads)

@@ -197,4 +197,6 @@ def _check(kernel: str, inputs: dict[str, Any], index: np.ndarray, got: dict[str
 
 
 def _py(x: Any) -> Any:
+    if isinstance(x, np.floating):
+        return float(x)  # longdouble's .item() stays a longdouble, which JSON cannot hold
     return x.item() if hasattr(x, "item") else x

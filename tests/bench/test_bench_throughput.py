@@ -57,6 +57,39 @@ def _povray_render_s(threads: int, repeats: int = 3) -> tuple[float | None, str]
         return None, f"povray failed: {type(exc).__name__}: {exc}"
 
 
+#: measurements of one benchmark at most: an alarm (regressed or improved) on the first is re-measured, and the
+#: verdict is the majority of up to three (see :func:`measure_confirmed`)
+MAX_ATTEMPTS = 3
+
+
+def measure_confirmed(ab: Any, name: str, threads: int, clock: str,
+                      frame_scene: dict[str, Any] | None) -> dict[str, Any]:
+    """:meth:`abdriver.ABSession.measure`, re-measured when its verdict is an alarm.
+
+    On a shared machine another user's burst can slow one side for seconds — longer than a round — and the
+    all-cores wall clock sees every such burst. A real regression persists; a burst does not come back on the
+    same side in a fresh measurement. So an alarm is confirmed by measuring again (up to ``MAX_ATTEMPTS`` in
+    all, stopping once a majority agrees), and ``harness.bench`` takes the majority verdict. The first
+    attempt's times are the row's figures; every attempt's times are kept in ``attempts``.
+    """
+    from harness.bench_stats import ab_verdict
+
+    info = ab.measure(name, threads, clock, frame_scene)
+    info["load_average"] = list(os.getloadavg())
+    attempts = [{"head_s": info["head_s"], "base_s": info["base_s"]}]
+    if info["base_s"] and info["check"].get("ok"):
+        first = ab_verdict(info["head_s"], info["base_s"]).status
+        votes = [first]
+        # an alarm is re-measured until it has a majority of MAX_ATTEMPTS votes, or cannot get one
+        while first != "ok" and len(attempts) < MAX_ATTEMPTS and 2 * votes.count(first) <= MAX_ATTEMPTS \
+                and 2 * (len(votes) - votes.count(first)) <= MAX_ATTEMPTS:
+            again = ab.measure(name, threads, clock, frame_scene)
+            attempts.append({"head_s": again["head_s"], "base_s": again["base_s"]})
+            votes.append(ab_verdict(again["head_s"], again["base_s"]).status)
+    info["attempts"] = attempts
+    return info
+
+
 @pytest.mark.parametrize("threads", _thread_configs())
 @pytest.mark.parametrize("name", [b.name for b in catalogue.BENCHMARKS])
 def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
@@ -69,8 +102,8 @@ def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
     clock = "cpu" if threads == "1" else "wall"
     frame_scene = _frame_scene() if catalogue.BY_NAME[name].kernel == "frame" else None
     holder: dict[str, Any] = {}
-    benchmark.pedantic(lambda: holder.update(ab.measure(name, n_threads, clock, frame_scene)), rounds=1,
-                       iterations=1, warmup_rounds=0)
+    benchmark.pedantic(lambda: holder.update(measure_confirmed(ab, name, n_threads, clock, frame_scene)),
+                       rounds=1, iterations=1, warmup_rounds=0)
     info = holder
     if frame_scene is not None and os.environ.get("RTBENCH_BENCH_PEERS") == "1":
         info["povray_render_s"], info["povray"] = _povray_render_s(n_threads)

@@ -94,6 +94,21 @@ def test_rows_statuses() -> None:
     assert differ.status == "inputs-differ" and differ.failed
 
 
+def test_an_alarm_fails_only_when_a_majority_of_measurements_confirms_it() -> None:
+    assert bench_stats.majority(["regressed"]) == "regressed"
+    assert bench_stats.majority(["regressed", "ok", "ok"]) == "ok"
+    assert bench_stats.majority(["improved", "improved"]) == "improved"
+    assert bench_stats.majority(["regressed", "improved", "ok"]) == "ok"
+    slow, same = _times(1.5e-3, seed=5), _times(1e-3, seed=6)
+    burst = _bench(head=1.5e-3, attempts=[{"head_s": slow, "base_s": same}, {"head_s": same, "base_s": same},
+                                          {"head_s": same, "base_s": _times(1e-3, seed=7)}])
+    (row,) = bench.rows({"benchmarks": [burst]})
+    assert row.status == "ok" and "not confirmed" in row.reason
+    real = _bench(head=1.5e-3, attempts=[{"head_s": slow, "base_s": same}, {"head_s": slow, "base_s": same}])
+    (row,) = bench.rows({"benchmarks": [real]})
+    assert row.status == "regressed" and "confirmed by 2 of 2" in row.reason
+
+
 def test_frame_rays_changed_fails_even_at_the_same_speed() -> None:
     check = {"ok": False, "head_rays": {"primary": 10, "shadow": 40}, "base_rays": {"primary": 10, "shadow": 20},
              "rays_equal": False, "psnr_db_vs_base": float("inf"), "head_finite": True}
@@ -292,3 +307,12 @@ def test_gate_catches_a_frame_that_traces_twice_the_rays(tmp_path: Path) -> None
     row = rows["frame@1"]
     assert row["status"] == "rays-changed", (row, log)
     assert row["frame_rays"]["head"]["shadow"] == 2 * row["frame_rays"]["base"]["shadow"]
+
+
+def test_unknown_ref_is_a_usage_error_before_anything_runs(tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "harness.cli", "bench", "--quick", "--compare-ref",
+                           "no-such-ref-anywhere", "--output", str(tmp_path)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "baseline commit 'no-such-ref-anywhere' is not in this clone's history" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "bench.json").exists()
