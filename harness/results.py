@@ -261,6 +261,20 @@ def format_counts(counts: Mapping[str, int]) -> str:
     return " · ".join(f"{n} {STATUS_LABELS.get(k, k)}" for k, n in counts.items()) or "no cells"
 
 
+def register_section(outdir: str | Path, name: str, filename: str) -> bool:
+    """Add ``"<name>": filename`` to the "sections" of ``outdir/results.json`` (an extra page section, e.g. the
+    bench's or the selftest's JSON beside it) when results.json exists; True if it did."""
+    path = Path(outdir) / "results.json"
+    if not path.is_file():
+        return False
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    sections = doc.get("sections") if isinstance(doc.get("sections"), dict) else {}
+    sections[name] = filename
+    doc["sections"] = sections
+    write_json(path, doc)
+    return True
+
+
 def load_results(path: str | Path) -> dict[str, Any]:
     """Read a results.json, checking the schema name and version (any of :data:`READABLE_VERSIONS`); the
     document is returned upgraded to version 2."""
