@@ -1,0 +1,120 @@
+"""Patched copies of ``harness/`` that a whole ``rtbench compare`` run imports (the mutant trees).
+
+A cell renders in a spawned worker process and Mitsuba in a persistent subprocess of that worker, so a bug
+patched into the selftest's own memory would reach neither. Instead a mutant is a directory holding a complete,
+patched copy of the ``harness`` package; a run puts it first on ``PYTHONPATH`` (:func:`child_env`), which every
+process of the run inherits: the CLI, its ``spawn`` workers (fresh interpreters with the parent's environment)
+and the Mitsuba worker (``harness.adapters.mitsuba_runner`` prepends the *imported* harness's parent, i.e. the
+mutant tree, to the ``PYTHONPATH`` it passes on). The reference tracer is not copied: ``reference_tracer`` is
+found in the source checkout behind the tree, with its numba cache.
+
+Trees live in ``<rtbench cache>/mutants-harness/<digest>/`` where the digest is the SHA-256 of the patched
+files: a rerun reuses the directory, and a changed source or patch makes a new one. Every patch must apply
+exactly once (:class:`PatchError` otherwise): a patch that no longer matches the source is a stale mutant,
+never a silently clean one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+from harness.mutations.catalogue import Patch
+
+#: Subdirectory of the rtbench cache (``harness.bench_ref.cache_root``) holding the trees.
+CACHE_SUBDIR = "mutants-harness"
+_SKIP_DIRS = {"__pycache__"}
+#: Not copied: the selftest's own package (no compare run imports it), so editing the catalogue keeps the trees.
+_SKIP_PACKAGES = ("harness/mutations",)
+
+
+class PatchError(ValueError):
+    """A patch that does not apply exactly once (the message names the file, the text and the count)."""
+
+
+def source_root() -> Path:
+    """The checkout whose ``harness`` package is running (the tree's source and ``reference_tracer``'s home)."""
+    return Path(__file__).resolve().parents[2]
+
+
+def _harness_files(root: Path) -> dict[str, bytes]:
+    out: dict[str, bytes] = {}
+    base = root / "harness"
+    for dirpath, dirnames, filenames in os.walk(base):
+        dirnames[:] = sorted(d for d in dirnames if d not in _SKIP_DIRS)
+        for name in filenames:
+            if name.endswith((".pyc", ".pyo")):
+                continue
+            path = Path(dirpath) / name
+            rel = path.relative_to(root).as_posix()
+            if not rel.startswith(_SKIP_PACKAGES):
+                out[rel] = path.read_bytes()
+    return out
+
+
+def apply_patches(files: Mapping[str, bytes], patches: Iterable[Patch]) -> dict[str, bytes]:
+    """``files`` (relative path → content) with every patch applied; each must match exactly once."""
+    out = dict(files)
+    for p in patches:
+        if not p.file.startswith("harness/"):
+            raise PatchError(f"patch of {p.file}: only files under harness/ can be patched")
+        if p.file not in out:
+            raise PatchError(f"patch of {p.file}: no such file in harness/")
+        text = out[p.file].decode("utf-8")
+        count = text.count(p.old)
+        if count != 1:
+            raise PatchError(f"patch of {p.file} must apply exactly once, but {p.old!r} occurs {count} times")
+        out[p.file] = text.replace(p.old, p.new).encode("utf-8")
+    return out
+
+
+def digest(files: Mapping[str, bytes]) -> str:
+    """16 hex digits of the SHA-256 of the files' paths and contents (the tree's directory name)."""
+    h = hashlib.sha256()
+    for rel in sorted(files):
+        h.update(rel.encode() + b"\0" + hashlib.sha256(files[rel]).digest())
+    return h.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    from harness.bench_ref import cache_root
+
+    return cache_root() / CACHE_SUBDIR
+
+
+def mutant_tree(patches: Iterable[Patch], root: Path | None = None, cache: Path | None = None) -> Path:
+    """The directory of a copy of ``root``'s ``harness/`` with ``patches`` applied (no patches: the clean copy),
+    created once (atomically: a ``.complete`` marker, written last) and reused afterwards."""
+    root = Path(root) if root is not None else source_root()
+    files = apply_patches(_harness_files(root), patches)
+    tree = (Path(cache) if cache is not None else cache_dir()) / digest(files)
+    if (tree / ".complete").is_file():
+        return tree
+    tmp = tree.with_name(f"{tree.name}.tmp{os.getpid()}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    for rel, data in files.items():
+        dst = tmp / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        dst.write_bytes(data)
+    (tmp / ".complete").write_text("\n")
+    try:
+        tmp.rename(tree)
+    except OSError:  # another process finished the same tree first: keep theirs
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not (tree / ".complete").is_file():
+            raise
+    return tree
+
+
+def child_env(tree: Path, root: Path | None = None, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment of a process that must import ``tree``'s harness: ``PYTHONPATH = tree : root [: old]``
+    (``root`` supplies ``reference_tracer``)."""
+    env = dict(os.environ if base is None else base)
+    parts = [str(tree), str(Path(root) if root is not None else source_root())]
+    if env.get("PYTHONPATH"):
+        parts.append(env["PYTHONPATH"])
+    env["PYTHONPATH"] = os.pathsep.join(parts)
+    return env
