@@ -20,6 +20,7 @@ VERBS: dict[str, str] = {
     "sweep": "measure the speed–accuracy trade of every engine's quality settings",
     "stability": "run the numerical-stability suite at extreme scales, distances and angles",
     "bench": "run the intersection-throughput benchmarks (pytest-benchmark) and the CI gate",
+    "selftest": "plant known engine-port bugs in copies of the harness; print the mutation score",
 }
 
 EXIT_OK = 0
