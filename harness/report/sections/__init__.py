@@ -17,6 +17,6 @@ from __future__ import annotations
 
 from types import ModuleType
 
-from harness.report.sections import bench, plots, provenance, scenes, stability, summary, sweep
+from harness.report.sections import bench, plots, provenance, scenes, selftest, stability, summary, sweep
 
-SECTIONS: list[ModuleType] = [summary, plots, scenes, sweep, stability, bench, provenance]
+SECTIONS: list[ModuleType] = [summary, plots, scenes, sweep, stability, bench, selftest, provenance]
