@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     from harness.mutations.catalogue import MUTANTS, select
     from harness.mutations.tree import PatchError
 
-    console = Console()
+    console = Console(width=None if sys.stdout.isatty() else 160)  # a log keeps whole mutant names
     if args.list:
         for m in MUTANTS:
             flags = " [quick]" if m.quick else ""
