@@ -96,7 +96,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("povray-light-z-not-mirrored", "a handedness flip of one axis (the lights' z not mirrored into "
            "POV-Ray's left-handed world)", "povray", "polygons",
            (Patch(_POV, 'body = [f"  {vec(_scale(pov_point(light.position), ws))}",',
-                  'body = [f"  {vec(_scale(light.position, ws))}",'),)),
+                  'body = [f"  {vec(_scale(light.position, ws))}",'),), quick=True),
     Mutant("povray-fov-horizontal", "the camera's fov treated as horizontal", "povray", "hard-shadows",
            (Patch(_POV, "right = _scale(u, 2.0 * th * aspect)\n    up = _scale(v, 2.0 * th)",
                   "right = _scale(u, 2.0 * th)\n    up = _scale(v, 2.0 * th / aspect)"),)),
@@ -140,7 +140,8 @@ MUTANTS: tuple[Mutant, ...] = (
                   '            image[image.shape[0] // 2, image.shape[1] // 3] = float("nan")\n'),), quick=True),
     Mutant("mitsuba-tir-weight-kr", "total internal reflection weighted kr instead of 1", "mitsuba",
            "total-internal-reflection",
-           (Patch(_MI_INT, "trans_w = dr.select(tir, w, w * kt)", "trans_w = dr.select(tir, w * kr, w * kt)"),)),
+           (Patch(_MI_INT, "trans_w = dr.select(tir, w, w * kt)", "trans_w = dr.select(tir, w * kr, w * kt)"),),
+           quick=True),
     Mutant("mitsuba-polygon-normal-flipped", "polygon normals flipped (triangle winding reversed)", "mitsuba",
            "total-internal-reflection",
            (Patch(_MI_DICT, "faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]",
@@ -159,7 +160,7 @@ MUTANTS: tuple[Mutant, ...] = (
                   "1.0 / (c1 + c2 * dist * dist + c3 * dist * dist)"),)),
 )
 
-#: The quick subset (CI): both engines, converters, adapter and integrator, only terms of max_depth-1 scenes.
+#: The quick subset (CI): both engines; POV-Ray's converter, Mitsuba's converter, adapter and integrator.
 QUICK: tuple[str, ...] = tuple(m.name for m in MUTANTS if m.quick)
 
 

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.mutations.catalogue import EXPECTED, Mutant
-from harness.mutations.tree import child_env, mutant_tree, source_root
+from harness.mutations.tree import child_env, mutant_tree, prune_trees, source_root
 
 SCHEMA = "rtbench.selftest"
 SCHEMA_VERSION = 1
@@ -205,6 +205,7 @@ def run_selftest(mutants: list[Mutant], outdir: Path, quick: bool = False, jobs:
                  "expected": list(m.clean_statuses)}
         if entry not in clean_rows:
             clean_rows.append(entry)
+    prune_trees([clean_tree, *trees.values()])
     caught = sum(r["caught"] for r in rows)
     clean_all_ok = all(c["ok"] for c in clean_rows)
     return {"schema": SCHEMA, "schema_version": SCHEMA_VERSION,

@@ -9,7 +9,8 @@ mutant tree, to the ``PYTHONPATH`` it passes on). The reference tracer is not co
 found in the source checkout behind the tree, with its numba cache.
 
 Trees live in ``<rtbench cache>/mutants-harness/<digest>/`` where the digest is the SHA-256 of the patched
-files: a rerun reuses the directory, and a changed source or patch makes a new one. Every patch must apply
+files: a rerun reuses the directory, and a changed source or patch makes a new one (trees unused for a week are
+pruned, :func:`prune_trees`). Every patch must apply
 exactly once (:class:`PatchError` otherwise): a patch that no longer matches the source is a stale mutant,
 never a silently clean one.
 """
@@ -26,6 +27,8 @@ from harness.mutations.catalogue import Patch
 
 #: Subdirectory of the rtbench cache (``harness.bench_ref.cache_root``) holding the trees.
 CACHE_SUBDIR = "mutants-harness"
+#: Trees unused for this many days are removed by :func:`prune_trees` (run at the end of every selftest).
+PRUNE_AGE_DAYS = 7.0
 _SKIP_DIRS = {"__pycache__"}
 #: Not copied: the selftest's own package (no compare run imports it), so editing the catalogue keeps the trees.
 _SKIP_PACKAGES = ("harness/mutations",)
@@ -92,6 +95,7 @@ def mutant_tree(patches: Iterable[Patch], root: Path | None = None, cache: Path 
     files = apply_patches(_harness_files(root), patches)
     tree = (Path(cache) if cache is not None else cache_dir()) / digest(files)
     if (tree / ".complete").is_file():
+        (tree / ".complete").touch()  # last use, for prune_trees
         return tree
     tmp = tree.with_name(f"{tree.name}.tmp{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -107,6 +111,26 @@ def mutant_tree(patches: Iterable[Patch], root: Path | None = None, cache: Path 
         if not (tree / ".complete").is_file():
             raise
     return tree
+
+
+def prune_trees(keep: Iterable[Path], max_age_days: float = PRUNE_AGE_DAYS, cache: Path | None = None) -> int:
+    """Remove the trees of ``cache`` not in ``keep`` and unused for ``max_age_days`` (each source edit makes a new
+    set of ~1 MB trees; another checkout's recent trees stay); how many were removed."""
+    import time
+
+    base = Path(cache) if cache is not None else cache_dir()
+    keep_names = {Path(k).name for k in keep}
+    limit = time.time() - max_age_days * 86400.0
+    removed = 0
+    for d in base.glob("*") if base.is_dir() else ():
+        marker = d / ".complete"
+        if d.name in keep_names or not d.is_dir() or (marker.is_file() and marker.stat().st_mtime > limit):
+            continue
+        if not marker.is_file() and d.stat().st_mtime > limit:  # being built right now
+            continue
+        shutil.rmtree(d, ignore_errors=True)
+        removed += 1
+    return removed
 
 
 def child_env(tree: Path, root: Path | None = None, base: Mapping[str, str] | None = None) -> dict[str, str]:

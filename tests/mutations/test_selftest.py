@@ -14,7 +14,7 @@ from harness.cli import main
 from harness.mutations import catalogue
 from harness.mutations.catalogue import MUTANTS, QUICK, Patch
 from harness.mutations.runner import check_tree_is_imported, scene_file
-from harness.mutations.tree import PatchError, _harness_files, apply_patches, mutant_tree, source_root
+from harness.mutations.tree import PatchError, _harness_files, apply_patches, mutant_tree, prune_trees, source_root
 
 
 def test_catalogue_plants_at_least_twelve_distinct_bugs_on_canonical_scenes() -> None:
@@ -97,3 +97,15 @@ def test_the_report_shows_the_mutation_score_and_every_mutant(tmp_path: Path) ->
 
 def test_register_section_needs_a_results_json(tmp_path: Path) -> None:
     assert not res.register_section(tmp_path, "selftest", "selftest.json")
+
+
+def test_prune_removes_only_old_unused_trees(tmp_path: Path) -> None:
+    import os
+
+    kept = mutant_tree((), cache=tmp_path)
+    old = mutant_tree(catalogue.by_name("mitsuba-fov-horizontal").patches, cache=tmp_path)
+    recent = mutant_tree(catalogue.by_name("mitsuba-nan-pixel").patches, cache=tmp_path)
+    for d in (kept, old):
+        os.utime(d / ".complete", (1.0, 1.0))
+    assert prune_trees([kept], cache=tmp_path) == 1
+    assert kept.is_dir() and recent.is_dir() and not old.exists()
