@@ -116,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
             why = f"; known hole: {r['known_hole']}" if r.get("escaped_by_known_hole") else ""
             console.print(f"escaped: {r['name']} ({r['kind']}): {r['status']} — {r['reason']}{why}",
                           highlight=False, markup=False, soft_wrap=True)
+            console.print(f"  reproduce: {r['reproduce']}", highlight=False, markup=False, soft_wrap=True)
     console.print(score_line(doc) + f"  |  {time.perf_counter() - t0:.0f} s", highlight=False)
     path = write_selftest(outdir, doc)
     console.print(f"selftest: {path}", highlight=False)
