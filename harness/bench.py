@@ -373,21 +373,6 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
                       f"{escape(str(block.get('cpu')))}")
 
 
-def register_section(output_dir: Path, filename: str = "bench.json") -> bool:
-    """Add ``"bench": filename`` to ``results.json`` "sections" when results.json exists; True if it did."""
-    results = Path(output_dir) / "results.json"
-    if not results.is_file():
-        return False
-    data = json.loads(results.read_text(encoding="utf-8"))
-    sections = data.get("sections")
-    if not isinstance(sections, dict):
-        sections = {}
-    sections["bench"] = filename
-    data["sections"] = sections
-    write_json_atomic(results, data)
-    return True
-
-
 def write_json_atomic(path: Path, data: Any) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

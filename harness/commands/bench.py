@@ -115,7 +115,9 @@ def run(args: argparse.Namespace) -> int:
         bench.write_json_atomic(args.json, data)
     if args.output:
         bench.write_json_atomic(Path(args.output) / "bench.json", data)
-        if bench.register_section(Path(args.output)):
+        from harness.results import register_section
+
+        if register_section(Path(args.output), "bench", "bench.json"):
             from harness.report import build_report
 
             console.print(f"report: {build_report(Path(args.output))}")

@@ -11,6 +11,7 @@ import pytest
 
 from harness import bench
 from harness.report.sections import bench as section
+from harness.results import register_section
 
 
 def _bench_json() -> dict[str, Any]:
@@ -72,8 +73,8 @@ def test_section_renders_in_report(tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
 
 def test_register_section(tmp_path: Path) -> None:
-    assert not bench.register_section(tmp_path)
+    assert not register_section(tmp_path, "bench", "bench.json")
     (tmp_path / "results.json").write_text(json.dumps({"schema": "rtbench.results", "sections": {"sweep": "s.json"}}))
-    assert bench.register_section(tmp_path)
+    assert register_section(tmp_path, "bench", "bench.json")
     assert json.loads((tmp_path / "results.json").read_text())["sections"] == {"sweep": "s.json",
                                                                                "bench": "bench.json"}
