@@ -25,8 +25,22 @@ SPHERE, PLANE, POLYGON = 0, 1, 2
 #: Material row layout.
 M_COLOR, M_KA, M_KD, M_KS, M_N, M_KR, M_KT, M_IOR = 0, 3, 4, 5, 6, 7, 8, 9
 MATERIAL_SIZE = 10
-#: Light row layout: position (0:3), intensity I_p (3:6), attenuation c1, c2, c3 (6:9).
-LIGHT_SIZE = 9
+#: Light row layout: position (0:3), intensity I_p (3:6), attenuation coefficients c1, c2, c3 (6:9), the
+#: attenuation law's code (9, see :data:`ATTENUATION_LAWS` and :func:`~.shading.f_att`).
+LIGHT_SIZE = 10
+L_LAW = 9
+#: ``light.attenuation_law`` (optional, default ``"lecture"``) → code in the light row. Runtime data, not a
+#: compiled variant: the same kernel evaluates every law (one branch per light and hit).
+#:
+#: ==============  ====  =============================================  ======================================
+#: law             code  f_att with the row's (c1, c2, c3)               used for
+#: ==============  ====  =============================================  ======================================
+#: ``lecture``     0     ``min(1, 1/(c1 + c2 d + c3 d²))``              the lecture model (every scene file)
+#: ``unclamped``   1     ``1/(c1 + c2 d + c3 d²)``                      emulating an engine without the clamp
+#: ``povray-fade`` 2     ``c1 · 2/(1 + (d/c2)^c3)``                     emulating POV-Ray's fade_distance c2,
+#:                                                                        fade_power c3, colour scale c1
+#: ==============  ====  =============================================  ======================================
+ATTENUATION_LAWS = {"lecture": 0, "unclamped": 1, "povray-fade": 2}
 #: Brute force up to this many bounded objects (spheres + polygons), a BVH above. Measured (render of n
 #: spheres on a plane, 128×96, one thread, same run): n = 4 BVH 1.1× faster, n = 8 1.2×, n = 16 2.3×,
 #: n = 64 3.7×; below ~8 the difference is within noise and brute force has no build cost.
@@ -47,7 +61,7 @@ class PackedScene(NamedTuple):
     poly_verts: np.ndarray  # (Nv, 3) float
     poly_normal: np.ndarray  # (Npoly, 3) float: unit normal (right-hand rule)
     materials: np.ndarray  # (M, 10) float: colour, ka, kd, ks, n, kr, kt, ior
-    lights: np.ndarray  # (L, 9) float: position, intensity, attenuation
+    lights: np.ndarray  # (L, 10) float: position, intensity, attenuation c1 c2 c3, law code
     ambient: np.ndarray  # (3,) float: I_a
     background: np.ndarray  # (3,) float
     unbounded: np.ndarray  # (·,) int32: object ids tested by brute force always (planes)
@@ -102,9 +116,13 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
     materials = np.array([_material_row(mats[n]) for n in mat_names], np.float64).reshape(-1, MATERIAL_SIZE)
 
     lights = []
-    for li in scene.get("light", []):
+    for k, li in enumerate(scene.get("light", [])):
+        law = li.get("attenuation_law", "lecture")
+        if law not in ATTENUATION_LAWS:
+            raise ValueError(f"light[{k}].attenuation_law: expected one of {', '.join(ATTENUATION_LAWS)}, "
+                             f"got {law!r}")
         lights.append([*map(float, li["position"]), *map(float, li.get("intensity", (1.0, 1.0, 1.0))),
-                       *map(float, li.get("attenuation", (1.0, 0.0, 0.0)))])
+                       *map(float, li.get("attenuation", (1.0, 0.0, 0.0))), float(ATTENUATION_LAWS[law])])
     lights_a = np.array(lights, np.float64).reshape(-1, LIGHT_SIZE)
 
     obj_type, obj_index, obj_mat, obj_scale = [], [], [], []

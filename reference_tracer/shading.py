@@ -4,7 +4,8 @@
 
 * ``N`` is the shading normal, flipped to face the incoming ray (``N·V > 0`` with ``V = −d``);
 * ``H_i = normalize(L_i + V)``; a light with ``N·L_i ≤ 0`` adds nothing; ``N·H`` is clamped at 0;
-* ``f_att = min(1, 1/(c1 + c2 d + c3 d²))`` with ``d`` the distance to the light;
+* ``f_att = min(1, 1/(c1 + c2 d + c3 d²))`` with ``d`` the distance to the light (the ``lecture`` law; the
+  other laws of :data:`~.pack.ATTENUATION_LAWS` exist only to emulate an engine's declared approximation);
 * the reflected direction is the mirror ``R = d − 2(d·N)N``, untinted;
 * the refracted direction follows Snell's law with ``ior``: entering when the ray travels against the geometric
   normal (``η = 1/ior``), leaving otherwise (``η = ior``); under total internal reflection :func:`refract`
@@ -23,11 +24,15 @@ from reference_tracer.vecmath import Vec, dot, neg, normalize
 
 
 @njit(**JIT_OPTIONS)
-def f_att(c1: float, c2: float, c3: float, dist: float) -> float:
-    """Light attenuation ``min(1, 1/(c1 + c2·d + c3·d²))``."""
+def f_att(c1: float, c2: float, c3: float, law: float, dist: float) -> float:
+    """Light attenuation at distance ``d`` by the law's code (:data:`~.pack.ATTENUATION_LAWS`): 0 the lecture
+    ``min(1, 1/(c1 + c2·d + c3·d²))``; 1 the same without the clamp; 2 POV-Ray's fade
+    ``c1 · 2/(1 + (d/c2)^c3)`` (c1 the colour scale, c2 fade_distance, c3 fade_power)."""
     one = lit(1.0, dist)
+    if law == lit(2.0, dist):
+        return c1 * lit(2.0, dist) / (one + (dist / c2) ** c3)
     denom = c1 + c2 * dist + c3 * dist * dist
-    if denom <= one:
+    if denom <= one and law == lit(0.0, dist):
         return one
     return one / denom
 

@@ -134,7 +134,7 @@ def direct_light(ps: PackedScene, obj: int, p: Vec, err: float, n_geo: Vec, n: V
             if any_hit(ps, so, sd, tmin, tmax, self_obj, inward, textbook):
                 continue
             s = lit(1.0, dist)
-        fa = f_att(ps.lights[li, 6], ps.lights[li, 7], ps.lights[li, 8], dist)
+        fa = f_att(ps.lights[li, 6], ps.lights[li, 7], ps.lights[li, 8], ps.lights[li, 9], dist)
         spec = zero
         if ks > zero:
             spec = ks * specular_term(n, l_dir, v, mat[m, M_N])
