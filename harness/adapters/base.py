@@ -30,8 +30,17 @@ class Deviation:
     """A place where an engine cannot render the lecture model exactly.
 
     ``terms`` names the lecture terms it affects (``ambient``, ``diffuse``, ``specular``, ``shadow``,
-    ``attenuation``, ``reflection``, ``refraction``, ``geometry``, ``sampling``) so that the per-term diagnosis
-    can tell an explained difference from a bug.
+    ``attenuation``, ``reflection``, ``refraction``, ``geometry``, ``sampling``): the per-term diagnosis reports
+    them beside the term that carries a difference. ``terms = ()`` is a note that can never excuse anything.
+
+    ``scope`` names what the approximation applies to, as indices/names of the scene file:
+    ``{"lights": [0, 2]}``, ``{"objects": [3]}``, ``{"materials": ["glass"]}`` (empty: the whole scene).
+
+    ``emulation`` is the proof: the edits (:mod:`harness.emulation`) that make the reference tracer render the
+    lecture model with this approximation switched on, scoped to the same lights/objects/materials. A failing
+    cell is ``expected-deviation`` only when the engine passes its thresholds against the reference image
+    rendered with *all* its declared emulations together; a deviation with ``emulation = None`` cannot be
+    emulated and so excuses nothing (it is listed as a probable cause of a failure).
     """
 
     feature: str
@@ -39,6 +48,8 @@ class Deviation:
     why: str
     expected_effect: str
     terms: tuple[str, ...] = ()
+    scope: dict[str, list[Any]] = field(default_factory=dict)
+    emulation: list[dict[str, Any]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

@@ -3,7 +3,8 @@
 Settings: ``precision`` ("float64" | "float32"), ``samples`` (n×n grid), ``max_depth``, ``threads`` (0 = all);
 ``options``: ``quadratic`` ("robust" | "textbook"), ``offset`` ("scale-aware" | "fixed"), ``fixed_epsilon``,
 ``accel`` ("auto" | "bvh" | "none"), ``resolution_scale`` (render at s·W × s·H, then pixel replication back to
-W × H; s = 1/k for an integer k).
+W × H; s = 1/k for an integer k), ``emulate`` (a list of scene edits that switch an engine's declared
+approximation on, :mod:`harness.emulation`; the image is then the *emulated* reference, not the lecture one).
 
 Timing: ``render_s`` is the kernel alone; ``compile_s`` the JIT compile or on-disk cache load done in this call
 (0 once loaded in this process); ``wall_s`` the whole call (compile, packing, kernel, conversion).
@@ -25,6 +26,8 @@ from harness.adapters.base import (
     RenderOutput,
     RenderSettings,
 )
+from harness.emulation import OPTION as EMULATE
+from harness.emulation import EmulationError, apply_emulation
 from harness.scene import Scene
 
 NAME = "reference"
@@ -66,6 +69,11 @@ class ReferenceAdapter:
         info = self.probe()
         opts: dict[str, Any] = dict(settings.options or {})
         d = scene.to_dict()
+        if opts.get(EMULATE):
+            try:
+                d = apply_emulation(d, opts[EMULATE])
+            except EmulationError as exc:
+                raise RenderError(f"reference tracer (emulation): {exc}") from None
         k = 1
         scale = float(opts.get("resolution_scale", 1.0))
         if scale != 1.0:

@@ -18,7 +18,8 @@ camera             ``perspective`` sensor, ``fov_axis="y"``, ``to_world = lookat
 pixel centres      ``stratified`` sampler, ``sample_count=1``, ``jitter=false`` + ``box`` rfilter
 samples = n        the film is n·W × n·H; the adapter box-filters n×n blocks back (images.box_downsample)
 sphere             ``sphere`` (center, radius)
-plane              ``rectangle`` scaled to ``PLANE_SCALE`` × the scene's extent (finite: a Deviation)
+plane              ``rectangle`` scaled to ``PLANE_SCALE`` × the scene's extent (finite: a Deviation,
+                   emulated by the same rectangle as a 4-vertex polygon in the reference tracer)
 polygon            ear-clipped triangles in a ``ply`` mesh, ``face_normals=true``, winding kept so the
                    normal follows the vertex order (right-hand rule)
 =================  ===================================================================================
@@ -31,7 +32,7 @@ built-in plugins, see :func:`physical_scene` for the table.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from harness.adapters.base import Deviation, RenderSettings
@@ -194,14 +195,28 @@ def _sensor(scene: Scene, film_w: int, film_h: int, sampler: Node, extent: float
     )
 
 
-def _plane_rectangle(plane: Plane, centre: Vec, extent: float, bsdf: Node) -> Node:
-    """A square ``rectangle`` in the plane, centred on the projection of the scene centre."""
+def _plane_frame(plane: Plane, centre: Vec, extent: float) -> tuple[Vec, Vec, Vec, Vec, float]:
+    """``(origin, t, bt, n, half)``: the square rectangle standing in for ``plane``, centred on the projection
+    of the scene centre, half-size ``PLANE_SCALE · extent``, ``(t, bt, n)`` right-handed."""
     n = plane.normal
     t = _unit(_cross((0.0, 1.0, 0.0) if abs(n[1]) < 0.9 else (1.0, 0.0, 0.0), n))
     bt = _cross(n, t)  # (t, bt, n) right-handed: the rectangle's +z normal maps to n
     dist = sum((centre[k] - plane.point[k]) * n[k] for k in range(3))
     origin = tuple(centre[k] - dist * n[k] for k in range(3))
-    half = PLANE_SCALE * extent
+    return origin, t, bt, n, PLANE_SCALE * extent  # type: ignore[return-value]
+
+
+def plane_rectangle_corners(plane: Plane, centre: Vec, extent: float) -> list[list[float]]:
+    """The four corners of the rectangle Mitsuba renders for ``plane``, counter-clockwise around its normal
+    (a polygon with the plane's normal by the right-hand rule): the finite-plane emulation."""
+    o, t, bt, _n, h = _plane_frame(plane, centre, extent)
+    return [[o[k] + a * h * t[k] + b_ * h * bt[k] for k in range(3)]
+            for a, b_ in ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0))]
+
+
+def _plane_rectangle(plane: Plane, centre: Vec, extent: float, bsdf: Node) -> Node:
+    """A square ``rectangle`` in the plane (:func:`_plane_frame`)."""
+    origin, t, bt, n, half = _plane_frame(plane, centre, extent)
     rows = [[half * t[r], half * bt[r], n[r], origin[r]] for r in range(3)] + [[0.0, 0.0, 0.0, 1.0]]
     matrix = " ".join(_num(x) for row in rows for x in row)
     return obj("shape", "rectangle", Node("transform", {"name": "to_world"}, [Node("matrix", {"value": matrix})]),
@@ -244,14 +259,18 @@ def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict
         which = ", ".join(str(k) for k, _ in items)
         shapes.append(obj("shape", "ply", s("filename", name), b("face_normals", True), bsdf_ref[mat],
                           comment=f"object[{which}]: polygons of material {mat}, ear-clipped"))
-    if any(isinstance(o, Plane) for o in scene.objects):
+    planes = [(k, o) for k, o in enumerate(scene.objects) if isinstance(o, Plane)]
+    if planes:
         devs.append(Deviation(
             feature="finite-plane", engine="",
             why=f"Mitsuba has no infinite plane; each plane is a rectangle of half-size {PLANE_SCALE:g} × the "
                 f"scene extent ({extent:.3g})",
             expected_effect="identical except rays that would hit the plane farther than the rectangle's edge "
                             "(at most a pixel row at the horizon sees background instead)",
-            terms=("geometry",)))
+            terms=("geometry",), scope={"objects": [k for k, _ in planes]},
+            emulation=[{"object": k, "replace": {"type": "polygon", "material": o.material,
+                                                  "vertices": plane_rectangle_corners(o, centre, extent)}}
+                       for k, o in planes]))
     return shapes, files, devs
 
 
@@ -290,7 +309,7 @@ def lecture_scene(scene: Scene, settings: RenderSettings) -> MitsubaScene:
         refs[m.name] = ref(mid)
     shapes, files, devs = _geometry(scene, refs)
     root.add(*shapes)
-    devs = [Deviation(d.feature, ENGINE_LECTURE, d.why, d.expected_effect, d.terms) for d in devs]
+    devs = [replace(d, engine=ENGINE_LECTURE) for d in devs]
     # float32 is a note, not an excuse (terms=()): every canonical scene agrees with the float64 reference to
     # > 130 dB at 320×240 (the reference's own float32 mode differs from float64 by the same order), so no
     # scene needs a "float32-precision" deviation naming lecture terms. Declare one (with the terms whose
@@ -405,7 +424,7 @@ def physical_scene(scene: Scene, settings: RenderSettings, spp: int | None = Non
         refs[m.name] = ref(mid)
     shapes, files, gdevs = _geometry(scene, refs)
     root.add(*shapes)
-    devs += [Deviation(d.feature, E, d.why, d.expected_effect, d.terms) for d in gdevs]
+    devs += [replace(d, engine=E) for d in gdevs]
     return MitsubaScene(root, files, devs, "physical", depth, spp=spp, width=scene.camera.width,
                         height=scene.camera.height)
 

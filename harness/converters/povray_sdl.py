@@ -193,14 +193,16 @@ def convert_attenuation(light: Light, scene: Scene, index: int) -> tuple[Fade, D
     d_max = max_distance(p, scene)
     where = f"light[{index}]"
 
-    def dev(why: str, effect: str) -> Deviation:
+    def dev(why: str, effect: str, emulate: dict[str, object]) -> Deviation:
         return Deviation(feature="attenuation", engine=ENGINE, why=f"{where}: {why}", expected_effect=effect,
-                         terms=("attenuation",))
+                         terms=("attenuation",), scope={"lights": [index]},
+                         emulation=[{"light": index, "set": emulate}])
 
     if c2 == 0.0 and c3 == 0.0:
         if c1 <= 0.0:
             return Fade(1.0), dev("attenuation [0, 0, 0] (infinite 1/0) cannot be expressed",
-                                  "POV-Ray renders the light unattenuated (f_att = 1)")
+                                  "POV-Ray renders the light unattenuated (f_att = 1)",
+                                  {"attenuation": [1.0, 0.0, 0.0], "attenuation_law": "lecture"})
         return Fade(min(1.0, 1.0 / c1)), None
     if c2 != 0.0 and c3 != 0.0:
         return _fit_fade(c1, c2, c3, d_min, d_max, dev)
@@ -218,7 +220,10 @@ def convert_attenuation(light: Light, scene: Scene, index: int) -> tuple[Fade, D
             f"f_att = min(1, 1/({c1:g} + {ck:g}·d^{k:g})) clamps at 1 for d < {d_clamp:.4g}; POV-Ray's "
             "fade 2/(1 + (d/fade_distance)^fade_power) has no clamp",
             f"surfaces closer than {d_clamp:.4g} to the light (nearest {d_min:.4g}) are brighter in POV-Ray, "
-            f"by up to ×{worst:.4g} in that light's diffuse and specular terms")
+            f"by up to ×{worst:.4g} in that light's diffuse and specular terms",
+            # the lecture law without its clamp, from the scene's own coefficients (not from ``fade``: a wrong
+            # fade mapping must not be copied into its own proof)
+            {"attenuation_law": "unclamped"})
     return fade, None
 
 
@@ -242,7 +247,8 @@ def _fit_fade(c1, c2, c3, d_min, d_max, dev) -> tuple[Fade, Deviation]:
         "2/(1 + (d/fade_distance)^fade_power) has one; fitted fade_power "
         f"{fade.power:.3g}, fade_distance {fade.distance:.4g} over d ∈ [{lo:.3g}, {d_max:.3g}]",
         f"that light's diffuse and specular terms differ by up to {100.0 * (math.exp(err) - 1.0):.3g} % "
-        "(relative) over the scene's distances")
+        "(relative) over the scene's distances",
+        {"attenuation_law": "povray-fade", "attenuation": [fade.scale, fade.distance, fade.power]})
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -302,6 +308,8 @@ def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
     out: list[Deviation] = []
     if depth <= 1 or not any(scene.materials[o.material].kt > 0 for o in scene.objects):
         return out
+    # Neither deviation can be emulated (the reference tracer has no interior stack): they excuse nothing and
+    # are reported as probable causes when a cell fails.
     trans = [o for o in scene.objects if scene.materials[o.material].kt > 0]
     bending = [o for o in trans if scene.materials[o.material].ior != 1.0]
     eye = scene.camera.eye
@@ -321,16 +329,85 @@ def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
                 "do not bound one closed, outward-oriented solid with the camera outside, so the rules "
                 "differ",
             expected_effect="refracted rays through those surfaces bend differently",
-            terms=("refraction",)))
-    spheres = [o for o in bending if isinstance(o, Sphere)]
-    if any(_norm(_sub(a.center, b.center)) < a.radius + b.radius
-           for i, a in enumerate(spheres) for b in spheres[i + 1:]):
+            terms=("refraction",), scope={"materials": open_sets}))
+    nested = nested_transmissive(scene)
+    if nested:
+        objs = sorted({k for pair in nested for k in pair})
         out.append(Deviation(
             feature="refraction-nested", engine=ENGINE,
-            why="overlapping or nested transmissive spheres: POV-Ray uses the ratio of the two interiors' "
-                "iors at an inner interface, the lecture model 1/ior or ior",
-            expected_effect="refraction inside the overlap differs", terms=("refraction",)))
+            why="overlapping or nested transmissive objects (objects "
+                + ", ".join(f"{a} and {b}" for a, b in nested)
+                + "): POV-Ray uses the ratio of the two interiors' iors at an inner interface, the lecture "
+                  "model 1/ior or ior",
+            expected_effect="refraction inside the overlap differs", terms=("refraction",),
+            scope={"objects": objs}))
     return out
+
+
+# A transmissive solid as POV-Ray's interior stack sees it: ("sphere", centre, radius), ("half", point,
+# normal) — a plane's inside is the side its normal points away from — or ("box", lo, hi), the bounding box
+# of the polygons of one material (one union, one interior; conservative: a box overlap may be a near miss).
+_Solid = tuple[str, tuple[float, ...], object, list[int], float]
+
+
+def _solids(scene: Scene) -> list[_Solid]:
+    out: list[_Solid] = []
+    groups: dict[str, list[int]] = {}
+    for k, o in enumerate(scene.objects):
+        m = scene.materials[o.material]
+        if m.kt <= 0:
+            continue
+        if isinstance(o, Sphere):
+            out.append(("sphere", tuple(o.center), o.radius, [k], m.ior))
+        elif isinstance(o, Plane):
+            out.append(("half", tuple(o.point), tuple(_unit(o.normal)), [k], m.ior))
+        else:
+            groups.setdefault(o.material, []).append(k)
+    for name, ks in groups.items():
+        vs = [v for k in ks for v in scene.objects[k].vertices]  # type: ignore[union-attr]
+        lo = tuple(min(v[a] for v in vs) for a in range(3))
+        hi = tuple(max(v[a] for v in vs) for a in range(3))
+        out.append(("box", lo, hi, ks, scene.materials[name].ior))
+    return out
+
+
+def _box_corners(lo, hi) -> list[tuple[float, float, float]]:
+    return [(x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+
+
+def _overlap(a: _Solid, b: _Solid) -> bool:
+    """Whether two solids' volumes may intersect (exact for spheres and half-spaces, by boxes otherwise)."""
+    if a[0] > b[0]:  # order: box < half < sphere
+        a, b = b, a
+    ka, kb = a[0], b[0]
+    if ka == kb == "sphere":
+        return _norm(_sub(a[1], b[1])) < a[2] + b[2]  # type: ignore[operator]
+    if ka == "half" and kb == "sphere":
+        return _dot(_sub(b[1], a[1]), a[2]) < b[2]  # type: ignore[arg-type,operator]
+    if ka == kb == "half":
+        return True  # two half-spaces are disjoint only when exactly opposite and apart: not worth a case
+    if ka == "box" and kb == "sphere":
+        c, r = b[1], b[2]
+        q = tuple(min(max(c[i], a[1][i]), a[2][i]) for i in range(3))  # type: ignore[index]
+        return _norm(_sub(c, q)) < r  # type: ignore[operator]
+    if ka == "box" and kb == "half":
+        return any(_dot(_sub(p, b[1]), b[2]) < 0.0 for p in _box_corners(a[1], a[2]))  # type: ignore[arg-type]
+    # box, box
+    return all(a[1][i] < b[2][i] and b[1][i] < a[2][i] for i in range(3))  # type: ignore[index]
+
+
+def nested_transmissive(scene: Scene) -> list[tuple[int, int]]:
+    """Pairs of object indices (the first object of each solid) of transmissive solids whose volumes overlap
+    or nest, at least one of them bending light (ior ≠ 1): spheres, planes (half-spaces) and each
+    material's polygons (one interior, bounded by their box). There POV-Ray refracts by the ratio of the two
+    interiors' iors."""
+    solids = _solids(scene)
+    pairs = []
+    for i, a in enumerate(solids):
+        for b in solids[i + 1:]:
+            if (a[4] != 1.0 or b[4] != 1.0) and _overlap(a, b):
+                pairs.append((a[3][0], b[3][0]))
+    return pairs
 
 
 # ---------------------------------------------------------------------------------------------------------
