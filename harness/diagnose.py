@@ -18,6 +18,26 @@ term            material coefficients kept (all others set to 0)                
 ``refraction``  glass (kt > 0): ``kt`` only (kr := 0); other materials: ``ka, kd, ks``             scene's
 ==============  =================================================================================  =========
 
+Combinations (what the single-term variants cannot show: each zeroes the other coefficient):
+
+=======================  ======================================================================  =========
+term                     materials                                                               max_depth
+=======================  ======================================================================  =========
+``reflection+refraction`` made when a material has kr > 0 and kt > 0: those keep ``kr`` and ``kt`` scene's
+                         together, mirrors ``kr``, other glass ``kt``, the rest ``ka, kd, ks``.
+                         This is where total internal reflection with kr > 0 happens (the TIR
+                         rule replaces kr·I_r + kt·I_t by one ray of weight 1: an engine weighting
+                         it kr or adding kr·I_r shows only here; ``reflection`` has no kt, so no
+                         TIR, and ``refraction`` has kr = 0)
+``shadow+reflection``    made when the scene has transparent shadows and a mirror: transparent    scene's
+                         materials keep ``kt`` (kr := 0), mirrors ``kr``, the rest ``kd``: a
+                         transparent blocker in front of a mirror (seen through, and its kt
+                         shadows seen in the mirror)
+=======================  ======================================================================  =========
+
+A variant whose render fails (in the reference or the engine) counts as a *failing* term ("render failed"),
+never as "no single term fails".
+
 ``attenuation`` is an *off* variant, made when the scene attenuates its lights: the whole scene with every
 light's ``attenuation = [1, 0, 0]`` (f_att = 1). When diffuse/specular variants fail but this variant passes,
 the difference disappears with f_att = 1, so the failing diffuse/specular terms are attributed to
@@ -39,7 +59,8 @@ from typing import Any
 from harness.scene import Scene, scene_from_dict
 from harness.thresholds import evaluate
 
-TERMS = ("ambient", "diffuse", "specular", "shadow", "reflection", "refraction", "attenuation")
+TERMS = ("ambient", "diffuse", "specular", "shadow", "reflection", "refraction", "reflection+refraction",
+         "shadow+reflection", "attenuation")
 #: The terms that f_att multiplies (an attenuation difference shows in these variants).
 _ATTENUATED = ("diffuse", "specular")
 
@@ -67,7 +88,7 @@ def variant_dicts(scene: Scene) -> dict[str, dict[str, Any]]:
 
     def make(term: str, depth1: bool, per_material) -> None:
         d = copy.deepcopy(base)
-        d["scene"]["name"] = f"{scene.name}--{term}"[:120]
+        d["scene"]["name"] = f"{scene.name}--{term.replace('+', '-and-')}"[:120]
         d["scene"]["description"] = f"{term} term of {scene.name}"
         if depth1:
             d["scene"]["max_depth"] = 1
@@ -100,6 +121,23 @@ def variant_dicts(scene: Scene) -> dict[str, dict[str, Any]]:
             else:
                 _zero(m, _LOCAL)
         make("refraction", False, refr)
+    if scene.max_depth > 1 and any(m.kr > 0 and m.kt > 0 for m in used.values()):
+        def both(_n: str, m: dict[str, Any]) -> None:
+            if m["kr"] > 0 or m["kt"] > 0:
+                _zero(m, ("kr", "kt"))
+            else:
+                _zero(m, _LOCAL)
+        make("reflection+refraction", False, both)
+    if (scene.max_depth > 1 and scene.uses_transparent_shadows and has_lights
+            and any(m.kr > 0 and m.kt == 0 for m in used.values())):
+        def blocker(_n: str, m: dict[str, Any]) -> None:
+            if m["kt"] > 0:
+                _zero(m, ("kt",))
+            elif m["kr"] > 0:
+                _zero(m, ("kr",))
+            else:
+                _zero(m, ("kd",))
+        make("shadow+reflection", False, blocker)
     return out
 
 
@@ -127,11 +165,12 @@ def summarize(term_metrics: Mapping[str, Mapping[str, Any] | None], thresholds: 
         if term not in term_metrics:
             continue
         m = term_metrics[term]
-        if m is None:
+        if m is None:  # a variant that could not be rendered fails: it proves nothing either way
             why = (errors or {}).get(term, "render failed")
             entries.append({"term": term, "status": "error", "reason": why,
-                            "psnr": None, "rmse": None, "flip_mean": None, "max_abs": None, "failing": [],
-                            "carrier": False})
+                            "psnr": None, "rmse": None, "flip_mean": None, "max_abs": None,
+                            "failing": ["render"], "carrier": False})
+            failing.append(term)
             continue
         verdict = evaluate(m, thresholds) if thresholds else None
         status = verdict.level if verdict else "measured"
@@ -156,6 +195,11 @@ def summarize(term_metrics: Mapping[str, Mapping[str, Any] | None], thresholds: 
     measured = [e for e in entries if e["status"] != "error" and e["term"] != "attenuation"]
     pool = [e for e in measured if e["term"] in failing] or measured
     summary = "no term variants (the scene exercises none)"
+    errored = [e["term"] for e in entries if e["status"] == "error"]
+    if errored and not [e for e in pool if e["term"] in failing]:
+        entries[[e["term"] for e in entries].index(errored[0])]["carrier"] = True
+        return entries, failing, (f"term variant{'s' if len(errored) > 1 else ''} {', '.join(errored)} failed to "
+                                  f"render (counted as failing); failing terms: {', '.join(failing)}")
     if pool:
         worst = min(pool, key=lambda e: _psnr(e) if not math.isnan(_psnr(e)) else math.inf)
         worst["carrier"] = True

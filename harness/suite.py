@@ -257,6 +257,11 @@ class _Cell:
     diag_errors: dict[str, str] = field(default_factory=dict)
     diag_expected: int = 0
     done: bool = False
+    #: the parts still running before the record is final ("diagnosis", "emulation")
+    pending: set[str] = field(default_factory=set)
+    verdict: Any = None
+    failing_terms: list[str] | None = None
+    emulation: Any = None
 
 
 def scale_scene(scene: Scene, factor: float) -> Scene:
@@ -344,22 +349,23 @@ class Suite:
         self.progress("scene-error", file=str(f), message=str(exc))
 
     # -- render requests ----------------------------------------------------------------------------------
-    def settings_for(self, renderer: str) -> dict[str, Any]:
-        """The RenderSettings (as a dict) of ``renderer``'s renders in this run."""
-        return {**self.settings, "options": dict(self.o.render_options.get(renderer, {}))}
+    def settings_for(self, renderer: str, options: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The RenderSettings (as a dict) of ``renderer``'s renders in this run (``options`` added to its
+        render options: the emulated reference's ``emulate``)."""
+        return {**self.settings, "options": {**self.o.render_options.get(renderer, {}), **(options or {})}}
 
-    def _job(self, scene: Scene, renderer: str, repeat: int) -> CellJob:
-        settings = self.settings_for(renderer)
+    def _job(self, scene: Scene, renderer: str, repeat: int, options: dict[str, Any] | None = None) -> CellJob:
+        settings = self.settings_for(renderer, options)
         key = render_key(scene.content_hash(), renderer, settings, repeat)
         return CellJob(key=key, scene_toml=scene.to_toml(), scene_label=str(scene.source or scene.name),
                        renderer=renderer, settings=settings, repeat=repeat,
                        adapter=self.o.adapters.get(renderer))
 
     def request(self, scene: Scene, renderer: str, callback: Callable[[RenderInfo], None],
-                repeat: int | None = None) -> str:
+                repeat: int | None = None, options: dict[str, Any] | None = None) -> str:
         """Get a render (from this run, the cache, or a new job); ``repeat`` defaults to ``--repeat``
-        (diagnosis variants use 1: only their image matters)."""
-        job = self._job(scene, renderer, self.o.repeat if repeat is None else repeat)
+        (diagnosis variants and emulated references use 1: only their image matters)."""
+        job = self._job(scene, renderer, self.o.repeat if repeat is None else repeat, options)
         key = job.key
         if key in self.renders:
             callback(self.renders[key])
@@ -510,7 +516,8 @@ class Suite:
                 "noise": None, "noise_vs_error": None, "diagnosis": None, "diagnosis_summary": None,
                 "images": {"exr": None, "png": None, "flip_map": None, "diff_map": None, "diff_scale": None},
                 "engine_inputs": {}, "engine": {"version": None, "variant": None}, "host": None,
-                "worker": None, "worst_pixel": None, "reproduce": None,
+                "worker": None, "worst_pixel": None, "reproduce": None, "emulation": None,
+                "probable_causes": [], "ray_check": None,
                 "settings": {**self.settings_for(renderer), "repeat": self.o.repeat},
                 "cache": {"key": None, "reused": False}}
 
@@ -652,14 +659,94 @@ class Suite:
         rec["cache"]["metrics_reused"] = c.pair["reused"]
         self._pair_files(rec, c.pair)
         verdict = evaluate(metrics, c.thresholds)
+        rec["ray_check"] = self._check_rays(verdict, c.test, c.ref)
+        c.verdict = verdict
         prelim = classify(verdict, rec["deviations"], None)
         rec["status"], rec["reason"], rec["matched_deviations"] = (prelim.status, prelim.reason,
                                                                    prelim.matched_deviations)
         c.done = True
-        if self.o.diagnose_all or prelim.status not in ("pass", "measured"):
+        from harness.emulation import emulation_edits
+
+        edits = emulation_edits(rec["deviations"])
+        emulate = bool(verdict.gated and verdict.failing and not verdict.broken and edits)
+        diagnose = self.o.diagnose_all or prelim.status not in ("pass", "measured")
+        c.pending = ({"emulation"} if emulate else set()) | ({"diagnosis"} if diagnose else set())
+        if not c.pending:
+            return self._finish(c, rec)
+        if emulate:
+            self._start_emulation(c, rec, edits)
+        if diagnose:
             self._start_diagnosis(c, rec, verdict)
-        else:
-            self._finish(c, rec)
+
+    def _check_rays(self, verdict: Any, test: RenderInfo, ref: RenderInfo) -> dict[str, Any] | None:
+        """Gate the ray counts of an engine that counts by the reference's rules (its render's
+        ``extra["ray_rules"] == "reference"``: Mitsuba lecture mode) on ``verdict``; the record's ``ray_check``
+        (None for an engine whose counts follow its own rules: POV-Ray's stay information)."""
+        from harness.thresholds import RAYS, check_rays
+
+        if (test.meta.get("extra") or {}).get("ray_rules") != "reference":
+            return None
+        check_rays(verdict, test.meta.get("rays"), ref.meta.get("rays"))
+        return {"rules": "reference", "reference": ref.meta.get("rays"), "status":
+                "fail" if RAYS in verdict.failing else "pass"}
+
+    # -- emulation ----------------------------------------------------------------------------------------
+    def _start_emulation(self, c: _Cell, rec: dict[str, Any], edits: list[dict[str, Any]]) -> None:
+        """Render the reference with every declared emulation of the cell switched on together and judge the
+        engine against it (:mod:`harness.emulation`, :func:`harness.thresholds.classify`)."""
+        from harness.emulation import OPTION, emulated_features
+
+        features = emulated_features(rec["deviations"])
+
+        def on_render(info: RenderInfo) -> None:
+            from harness.thresholds import EmulationCheck, evaluate
+
+            block: dict[str, Any] = {"deviations": features, "edits": edits, "status": "error", "reason": "",
+                                     "metrics": None, "images": {}, "psnr": None,
+                                     "psnr_lecture": (rec["metrics"] or {}).get("psnr")}
+            if info.outcome != "ok":
+                block["reason"] = f"emulated reference render failed: {info.message}"
+                c.emulation = EmulationCheck(features, None, error=info.message or "render failed")
+            else:
+                pair = self._pair(info, c.test, c)  # type: ignore[arg-type]
+                m = pair["metrics"]
+                v = evaluate(m, c.thresholds)
+                ray_check = self._check_rays(v, c.test, info)  # type: ignore[arg-type]
+                rel = Path("images") / rec["scene"]
+                for name, src in (("exr", "image.exr"), ("png", "image.png")):
+                    dst = rel / f"{rec['renderer']}.emulated-reference{Path(src).suffix}"
+                    copy_atomic(info.dir / src, self.outdir / dst)
+                    block["images"][name] = str(dst)
+                psnr = m.get("psnr")
+                if psnr is None and m.get("identical"):
+                    psnr = math.inf
+                block.update(status=v.level, reason="; ".join(v.notes) or "within thresholds", metrics=m,
+                             psnr=psnr, ray_check=ray_check)
+                c.emulation = EmulationCheck(features, v, psnr=psnr, image=block["images"]["exr"])
+            rec["emulation"] = block
+            self._part_done(c, rec, "emulation")
+
+        self.request(c.scene, REFERENCE, on_render, repeat=1, options={OPTION: edits})
+
+    def _part_done(self, c: _Cell, rec: dict[str, Any], part: str) -> None:
+        """One of the cell's parts (diagnosis, emulation) finished; the last one classifies and emits."""
+        c.pending.discard(part)
+        if c.pending:
+            return
+        from harness.emulation import unemulated_causes
+        from harness.thresholds import classify
+
+        verdict = c.verdict
+        if verdict.failing:
+            psnr = (rec["metrics"] or {}).get("psnr")
+            if psnr is None and (rec["metrics"] or {}).get("identical"):
+                psnr = math.inf
+            cl = classify(verdict, rec["deviations"], c.failing_terms, c.emulation, lecture_psnr=psnr)
+            rec["status"], rec["reason"] = cl.status, cl.reason
+            rec["matched_deviations"] = cl.matched_deviations
+            if cl.status == "fail":
+                rec["probable_causes"] = unemulated_causes(rec["deviations"])
+        self._finish(c, rec)
 
     def _pair_files(self, rec: dict[str, Any], pair: dict[str, Any]) -> None:
         rel = Path("images") / rec["scene"]
@@ -685,13 +772,13 @@ class Suite:
 
         try:
             variants = variant_scenes(c.scene)
-        except SceneError as exc:  # a variant the validator rejects: say so, keep the undiagnosed status
+        except SceneError as exc:  # a variant the validator rejects: say so (the status does not need it)
             rec["diagnosis_summary"] = f"diagnosis impossible: {exc}"
-            return self._finish(c, rec)
+            return self._part_done(c, rec, "diagnosis")
         if not variants:
             rec["diagnosis"] = []
             rec["diagnosis_summary"] = "no term variants (the scene exercises none)"
-            return self._finish(c, rec)
+            return self._part_done(c, rec, "diagnosis")
         c.diag_expected = len(variants)
         self.progress("diagnosis", scene=c.scene.name, renderer=c.renderer, terms=list(variants))
         for term, vscene in variants.items():
@@ -716,16 +803,12 @@ class Suite:
 
     def _finish_diagnosis(self, c: _Cell, rec: dict[str, Any], verdict: Any) -> None:
         from harness.diagnose import summarize
-        from harness.thresholds import classify
 
         entries, failing, summary = summarize(c.diag_terms, c.thresholds, c.diag_errors)
         rec["diagnosis"] = entries
         rec["diagnosis_summary"] = summary
-        if verdict.failing:
-            cl = classify(verdict, rec["deviations"], failing)
-            rec["status"], rec["reason"] = cl.status, cl.reason
-            rec["matched_deviations"] = cl.matched_deviations
-        self._finish(c, rec)
+        c.failing_terms = failing
+        self._part_done(c, rec, "diagnosis")
 
     # -- the run ------------------------------------------------------------------------------------------
     def run(self, files: list[Path]) -> dict[str, Any]:

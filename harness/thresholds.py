@@ -23,15 +23,16 @@ Status of a cell (:func:`classify`):
 1. not gated → ``measured`` (neutral: the figures are reported, nothing is judged), reason
    "measured, not gated";
 2. every threshold met → ``pass``; a warn level crossed → ``warn``;
-3. a fail level crossed → ``expected-deviation`` when the adapter declared deviations for this scene AND
-   (when the per-term diagnosis ran) every failing term is among the declared deviations' terms; the matched
-   deviations are those whose terms include a failing term (all declared ones when no diagnosis ran);
-   otherwise ``fail``.
-   The diagnosis terms are ambient, diffuse, specular, shadow, reflection, refraction: a deviation declared
-   only for ``geometry`` or ``sampling`` (:data:`GLOBAL_TERMS`) therefore never excuses a failing term (a
-   declared finite-plane approximation must not hide a shading bug). When the diagnosis finds no failing term
-   at all (the difference only appears in the full scene), the cell is ``expected-deviation`` only if such a
-   global deviation was declared, else ``fail``.
+3. a fail level crossed (or, for an engine whose rays follow the reference's rules, a ray count that
+   differs: :func:`check_rays`) → ``expected-deviation`` only when the failure is *proven* to be the declared
+   approximation: the reference tracer rendered the lecture model with every emulation the cell's deviations
+   declare switched on together (:mod:`harness.emulation`), and the engine meets the same thresholds (and
+   ray counts) against that emulated image (:class:`EmulationCheck`). The reason then names the emulated
+   image and both distances (to the lecture image and to the emulated one). Otherwise ``fail``: no
+   deviation declared; none that can be emulated (each one that names terms but cannot be emulated is listed
+   as a probable cause); the emulated render failed; or the engine misses the thresholds against the
+   emulated image too. A note with ``terms = ()`` (Mitsuba's ``float32``) never excuses anything. The per-term
+   diagnosis (``failing_terms``) no longer decides the status: it says which term carries the difference.
 """
 
 from __future__ import annotations
@@ -151,6 +152,51 @@ def evaluate(metrics: Mapping[str, Any], thresholds: Mapping[str, float] | None)
     return v
 
 
+#: The failing "metric" of a cell whose ray counts differ from the reference's (see :func:`check_rays`).
+RAYS = "rays"
+#: The ray kinds compared by :func:`check_rays` (``total`` follows from them).
+RAY_KINDS = ("primary", "shadow", "reflected", "refracted")
+
+
+def check_rays(verdict: Verdict, rays: Mapping[str, Any] | None, reference_rays: Mapping[str, Any] | None
+               ) -> Verdict:
+    """Add a ``rays`` failure to ``verdict`` when an engine that counts rays by the reference tracer's rules
+    (Mitsuba lecture mode: one shadow ray per light test where N·L > 0 and kd or ks > 0, a reflected ray where
+    kr > 0, a refracted one where kt > 0, the TIR mirror ray counted as reflected) counts differently for the
+    same scene and settings. Exact equality: both trace the same ray tree (no tolerance is needed on the
+    canonical scenes, and a ray spawned where kr = 0 gives the right image and the wrong work). Missing counts
+    on either side are a failure too (a gated count is never skipped). Returns ``verdict``."""
+    if rays is None or reference_rays is None:
+        verdict.failing.append(RAYS)
+        verdict.notes.append("ray counts missing (" + ("engine" if rays is None else "reference") + ")")
+        return verdict
+    diff = [f"{k} {int(rays.get(k) or 0)} ≠ {int(reference_rays.get(k) or 0)}" for k in RAY_KINDS
+            if int(rays.get(k) or 0) != int(reference_rays.get(k) or 0)]
+    if diff:
+        verdict.failing.append(RAYS)
+        verdict.notes.append("rays by kind differ from the reference's: " + ", ".join(diff))
+    return verdict
+
+
+@dataclass
+class EmulationCheck:
+    """The engine judged against the *emulated* reference image (:mod:`harness.emulation`): ``features`` =
+    the deviations emulated together, ``verdict`` = the same thresholds (and ray check) against that image
+    (None when its render failed: ``error``), ``psnr`` its PSNR, ``image`` its path in the results dir."""
+
+    features: list[str]
+    verdict: Verdict | None
+    psnr: float | None = None
+    image: str | None = None
+    error: str = ""
+
+
+def _db(p: float | None) -> str:
+    if p is None:
+        return "n/a"
+    return "∞ dB" if math.isinf(p) else f"{p:.1f} dB"
+
+
 @dataclass
 class Classification:
     status: str
@@ -159,9 +205,14 @@ class Classification:
 
 
 def classify(verdict: Verdict | None, deviations: Iterable[Mapping[str, Any]],
-             failing_terms: Iterable[str] | None = None) -> Classification:
-    """The cell's status from its verdict (None = not gated), the adapter's declared deviations (dicts with
-    ``feature`` and ``terms``) and, when the diagnosis ran, the lecture terms whose variants failed."""
+             failing_terms: Iterable[str] | None = None, emulation: EmulationCheck | None = None,
+             lecture_psnr: float | None = None) -> Classification:
+    """The cell's status from its verdict against the lecture image (None = not gated), the adapter's
+    declared deviations (dicts with ``feature``, ``terms``, ``emulation``), the lecture terms whose diagnosis
+    variants failed (information for the reason only) and the check against the emulated image (None when it
+    did not run). ``lecture_psnr`` is quoted in the reason of an expected deviation. See the module doc."""
+    from harness.emulation import emulated_features, unemulated_causes
+
     devs = list(deviations)
     if verdict is not None and verdict.broken:
         return Classification("fail", "; ".join(verdict.notes), [])
@@ -171,23 +222,32 @@ def classify(verdict: Verdict | None, deviations: Iterable[Mapping[str, Any]],
         status = verdict.level
         return Classification(status, "; ".join(verdict.notes) if verdict.notes else "within thresholds", [])
     why = "; ".join(verdict.notes)
+    terms = sorted(set(failing_terms)) if failing_terms is not None else None
+    if terms:
+        why += f" (failing terms: {', '.join(terms)})"
+    causes = unemulated_causes(devs)
+    cause_txt = (f"; probable cause: {', '.join(causes)} (declared, cannot be emulated, so it excuses nothing)"
+                 if causes else "")
     if not devs:
         return Classification("fail", why, [])
-    if failing_terms is None:
-        return Classification("expected-deviation", f"{why}; covered by declared deviations (not diagnosed)",
-                              list(dict.fromkeys(d["feature"] for d in devs)))
-    terms = set(failing_terms)
-    declared = {t for d in devs for t in d.get("terms", ())}
-    global_devs = list(dict.fromkeys(d["feature"] for d in devs if GLOBAL_TERMS & set(d.get("terms", ()))))
-    if not terms:
-        if global_devs:
-            return Classification("expected-deviation", f"{why}; no single term fails; covered by "
-                                  f"{', '.join(global_devs)}", global_devs)
-        return Classification("fail", f"{why}; no single lecture term carries the difference", [])
-    uncovered = sorted(terms - declared)
-    if uncovered:
-        return Classification(
-            "fail", f"{why}; terms not covered by a declared deviation: {', '.join(uncovered)}", [])
-    matched = list(dict.fromkeys(d["feature"] for d in devs if terms & set(d.get("terms", ()))))
+    emulable = emulated_features(devs)
+    if not emulable:
+        if causes:
+            return Classification("fail", why + cause_txt, [])
+        return Classification("fail", f"{why}; the declared deviations ({', '.join(d['feature'] for d in devs)}) "
+                              "excuse nothing", [])
+    if emulation is None:
+        return Classification("fail", f"{why}; not proven: the emulated reference ({', '.join(emulable)}) was "
+                              f"not rendered{cause_txt}", [])
+    if emulation.verdict is None:
+        return Classification("fail", f"{why}; the emulated reference ({', '.join(emulation.features)}) "
+                              f"failed to render: {emulation.error}{cause_txt}", [])
+    ev = emulation.verdict
+    if ev.failing or ev.broken:
+        return Classification("fail", f"{why} against the lecture image; against the emulated image "
+                              f"({', '.join(emulation.features)}) too: {'; '.join(ev.notes)}{cause_txt}", [])
+    where = f", {emulation.image}" if emulation.image else ""
     return Classification(
-        "expected-deviation", f"{why}; failing terms {', '.join(sorted(terms))} are declared", matched)
+        "expected-deviation",
+        f"{why} against the lecture image (PSNR {_db(lecture_psnr)}); matches the emulated image "
+        f"({', '.join(emulation.features)}{where}) at PSNR {_db(emulation.psnr)}", list(emulation.features))

@@ -65,7 +65,18 @@ class _Base:
 
 
 class FakeReference(_Base):
+    """Honours the reference adapter's ``emulate`` option (harness.emulation) like the real one."""
+
     name = "reference"
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        edits = (settings.options or {}).get("emulate")
+        if edits:
+            from harness.emulation import apply_emulation
+            from harness.scene import scene_from_dict
+
+            scene = scene_from_dict(apply_emulation(scene.to_dict(), edits), "emulated")
+        return super().render(scene, settings)
 
 
 class FakeExact(_Base):
@@ -110,8 +121,41 @@ class FakeSpecularBias(_Base):
 
 
 class FakeSpecularBiasDeclared(FakeSpecularBias):
+    """Declares its 20 % brighter highlight *with its emulation* (ks × 1.2 on every material): proven."""
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        out = super().render(scene, settings)
+        out.deviations = [Deviation(
+            feature="fake-highlight", engine="povray", why="test", expected_effect="brighter", terms=("specular",),
+            scope={"materials": [m.name for m in scene.used_materials() if m.ks > 0]},
+            emulation=[{"material": m.name, "set": {"ks": m.ks * (1.0 + self.bias)}}
+                       for m in scene.used_materials() if m.ks > 0])]
+        return out
+
+
+class FakeSpecularBiasUnproven(FakeSpecularBias):
+    """Declares the right term but no emulation: the deviation cannot excuse anything."""
+
     deviations = [Deviation(feature="fake-highlight", engine="povray", why="test", expected_effect="brighter",
                             terms=("specular",))]
+
+
+class FakeSpecularBiasUnderEmulated(FakeSpecularBias):
+    """Declares an emulation of a 5 % brighter highlight while rendering 20 %: the size is checked."""
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        out = super().render(scene, settings)
+        out.deviations = [Deviation(
+            feature="fake-highlight", engine="povray", why="test", expected_effect="brighter", terms=("specular",),
+            emulation=[{"material": m.name, "set": {"ks": m.ks * 1.05}} for m in scene.used_materials()
+                       if m.ks > 0])]
+        return out
+
+
+class FakeFloat32Note(FakeSpecularBias):
+    """Declares only a note (terms = ()): it excuses nothing."""
+
+    deviations = [Deviation(feature="float32", engine="povray", why="test", expected_effect="none")]
 
 
 class FakeSpecularBiasWrongDeclared(FakeSpecularBias):

@@ -50,10 +50,38 @@ def test_summarize_names_the_carrier():
         {"ambient": {**OK, "psnr": None, "identical": True}, "diffuse": {**OK, "psnr": 90.0},
          "specular": {**OK, "psnr": 50.0, "rmse": 0.003}, "reflection": None},
         t, {"reflection": "boom"})
-    assert failing == ["specular"]
+    assert failing == ["specular", "reflection"]  # a variant that could not render counts as failing
     assert [e["term"] for e in entries if e["carrier"]] == ["specular"]
     assert "specular" in summary and "50.0" in summary
     assert [e for e in entries if e["term"] == "reflection"][0]["reason"] == "boom"
+
+
+def test_a_variant_that_errors_is_never_no_single_term_fails():
+    """Issue 13: a diagnosis that could not run was read as "no single term fails"."""
+    t = thresholds_for("mitsuba")
+    entries, failing, summary = summarize({"diffuse": {**OK, "psnr": 130.0}, "refraction": None}, t,
+                                          {"refraction": "worker died"})
+    assert failing == ["refraction"] and "no single term fails" not in summary
+    assert "refraction" in summary and "failed to render" in summary
+
+
+def test_combination_variants():
+    """kr and kt together on one material (where TIR with kr > 0 happens) and a transparent blocker in front
+    of a mirror: what the single-term variants (each zeroing the other coefficient) cannot show."""
+    scene = load_scene(SCENES / "glass-sphere.toml")  # glass with kr 0.05 and kt 0.85
+    d = variant_dicts(scene)
+    both = d["reflection+refraction"]
+    glass = both["material"]["glass"]
+    assert glass["kr"] > 0 and glass["kt"] > 0 and glass["ka"] == glass["kd"] == glass["ks"] == 0
+    assert all(m["kr"] == m["kt"] == 0 for n, m in both["material"].items() if n != "glass")
+    assert both["scene"]["max_depth"] == scene.max_depth
+    assert "shadow+reflection" not in d  # no mirror in this scene
+    w = load_scene(SCENES / "whitted-1980.toml")
+    if w.uses_transparent_shadows and any(m.kr > 0 and m.kt == 0 for m in w.used_materials()):
+        sr = variant_dicts(w)["shadow+reflection"]
+        for m in sr["material"].values():
+            assert sum(m[k] > 0 for k in ("ka", "kd", "ks", "kr", "kt")) <= 1
+    variant_scenes(scene)
 
 
 def test_summarize_without_thresholds_reports_largest():

@@ -44,6 +44,12 @@ def test_statuses_files_and_warm_reuse(tmp_path):
     assert mit["status"] == "pass" and mit["metrics"]["identical"] is True
     assert pov["status"] == "expected-deviation" and pov["matched_deviations"] == ["fake-highlight"]
     assert [d["term"] for d in pov["diagnosis"] if d["carrier"]] == ["specular"]
+    # proven: the emulated reference is named, with both distances
+    emu = pov["emulation"]
+    assert emu["deviations"] == ["fake-highlight"] and emu["status"] == "pass" and emu["psnr"] == float("inf")
+    assert emu["psnr_lecture"] < 75 and (tmp_path / emu["images"]["exr"]).exists()
+    assert emu["images"]["exr"] in pov["reason"] and "PSNR ∞ dB" in pov["reason"]
+    assert pov["deviations"][0]["emulation"] and pov["deviations"][0]["scope"]["materials"]
     assert phy["status"] == "measured" and phy["reason"] == "measured, not gated" and phy["noise"]["rmse"] > 0
     assert exit_code(doc) == 0
     for rec in (pov, mit):
@@ -108,6 +114,20 @@ def test_diagnosis_decides_fail_versus_expected_deviation(tmp_path):
     _, by = _run(tmp_path / "b", {"povray": "FakeSpecularBias"})
     assert by[("hard-shadows", "povray")]["status"] == "fail"
     assert "specular" in by[("hard-shadows", "povray")]["diagnosis_summary"]
+
+
+@pytest.mark.parametrize("fake, says", [
+    ("FakeSpecularBiasUnproven", "cannot be emulated"),  # the right term, declared, but not proven
+    ("FakeSpecularBiasUnderEmulated", "against the emulated image"),  # proven too small: the size is checked
+    ("FakeFloat32Note", "excuse nothing"),  # a note excuses nothing, diagnosed or not
+])
+def test_an_unproven_deviation_excuses_nothing(tmp_path, fake, says):
+    _, by = _run(tmp_path, {"povray": fake})
+    pov = by[("hard-shadows", "povray")]
+    assert pov["status"] == "fail" and pov["matched_deviations"] == [], pov["reason"]
+    assert says in pov["reason"]
+    if fake == "FakeSpecularBiasUnproven":
+        assert pov["probable_causes"] == ["fake-highlight"] and pov["emulation"] is None
 
 
 def test_diagnose_all_runs_on_passing_cells(tmp_path):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from harness.thresholds import DEFAULTS, classify, evaluate, thresholds_for
+from harness.thresholds import DEFAULTS, EmulationCheck, check_rays, classify, evaluate, thresholds_for
 
 SPEC = {"feature": "highlight", "terms": ["specular"]}
 GEOM = {"feature": "plane-as-box", "terms": ["geometry"]}
@@ -88,18 +88,49 @@ def test_classify_rules():
     assert classify(None, [SPEC]).status == "measured" and classify(None, []).reason == "measured, not gated"
     assert classify(ok, [SPEC]).status == "pass"
     assert classify(failing, []).status == "fail"
-    # declared deviation, no diagnosis: expected-deviation naming all declared features
-    c = classify(failing, [SPEC])
-    assert c.status == "expected-deviation" and c.matched_deviations == ["highlight"]
-    # diagnosis: failing term covered → expected-deviation; uncovered → fail
-    c = classify(failing, [SPEC], ["specular"])
-    assert c.status == "expected-deviation" and c.matched_deviations == ["highlight"]
-    c = classify(failing, [SPEC], ["specular", "diffuse"])
-    assert c.status == "fail" and "diffuse" in c.reason
-    # no single term fails: fail unless a global (geometry/sampling) deviation is declared
-    assert classify(failing, [SPEC], []).status == "fail"
-    assert classify(failing, [GEOM], []).status == "expected-deviation"
-    # a geometry deviation does not excuse a failing shading term
-    assert classify(failing, [GEOM, SPEC], ["diffuse"]).status == "fail"
-    c = classify(failing, [GEOM, SPEC], ["specular"])
-    assert c.status == "expected-deviation" and c.matched_deviations == ["highlight"]
+    # a declared deviation without an emulation excuses nothing, diagnosed or not: a probable cause
+    for terms in (None, ["specular"], []):
+        c = classify(failing, [SPEC], terms)
+        assert c.status == "fail" and "probable cause: highlight" in c.reason and c.matched_deviations == []
+    assert classify(failing, [GEOM], []).status == "fail"  # no "global" excuse for "no single term fails"
+
+
+FADE = {"feature": "attenuation", "terms": ["attenuation"], "scope": {"lights": [1]},
+        "emulation": [{"light": 1, "set": {"attenuation_law": "unclamped"}}]}
+F32 = {"feature": "float32", "terms": [], "emulation": None}
+
+
+def test_classify_needs_the_emulated_image():
+    t = thresholds_for("povray")
+    failing = evaluate({**OK, "psnr": 50.0}, t)
+    # declared with an emulation, but the emulated image was not rendered (or failed): not proven
+    assert classify(failing, [FADE]).status == "fail"
+    assert "not proven" in classify(failing, [FADE]).reason
+    c = classify(failing, [FADE], None, EmulationCheck(["attenuation"], None, error="boom"))
+    assert c.status == "fail" and "boom" in c.reason
+    # the engine also fails against the emulated image: the size of the error is checked
+    bad = evaluate({**OK, "psnr": 60.0}, t)
+    c = classify(failing, [FADE, SPEC], ["attenuation"], EmulationCheck(["attenuation"], bad, psnr=60.0))
+    assert c.status == "fail" and "emulated image" in c.reason and "probable cause: highlight" in c.reason
+    # passes against the emulated image: expected-deviation naming the image and both distances
+    good = evaluate({**OK, "psnr": 95.0}, t)
+    c = classify(failing, [FADE, F32], ["attenuation"],
+                 EmulationCheck(["attenuation"], good, psnr=95.0, image="images/a/povray.emulated-reference.exr"),
+                 lecture_psnr=50.0)
+    assert c.status == "expected-deviation" and c.matched_deviations == ["attenuation"]
+    assert "PSNR 50.0 dB" in c.reason and "PSNR 95.0 dB" in c.reason and "povray.emulated-reference.exr" in c.reason
+    # the float32 note alone excuses nothing
+    c = classify(failing, [F32])
+    assert c.status == "fail" and "excuse nothing" in c.reason
+
+
+def test_ray_counts_are_gated_exactly():
+    t = thresholds_for("mitsuba")
+    ref = {"primary": 100, "shadow": 80, "reflected": 10, "refracted": 0, "total": 190}
+    v = check_rays(evaluate({**OK, "psnr": None, "identical": True}, t), dict(ref), ref)
+    assert v.level == "pass"
+    # reflection rays spawned where kr = 0: the right image, the wrong work
+    v = check_rays(evaluate({**OK, "psnr": None, "identical": True}, t), {**ref, "reflected": 30}, ref)
+    assert v.failing == ["rays"] and "reflected 30 ≠ 10" in v.notes[-1]
+    assert classify(v, [F32]).status == "fail"
+    assert check_rays(evaluate({**OK, "psnr": 120.0}, t), None, ref).failing == ["rays"]
