@@ -31,6 +31,9 @@ secondary/shadow ray origin     hit point moved clear of its surface by a float3
                                 ray by at most 2× that bound, the rest along the normal (not ``spawn_ray``)
 ==============================  =================================================================================
 
+Rays by kind (``RenderOutput.rays``) come from the integrator's AOVs, counted by the reference tracer's rules
+(``extra["ray_rules"] = "reference"``): the suite fails a cell whose counts differ from the reference's.
+
 Known deviations: float32 arithmetic (relative error ~1e-6: > 130 dB PSNR against the reference tracer on
 every canonical scene at 320×240, so it is declared with no lecture terms); planes are finite rectangles of
 1e4 × the scene extent.
@@ -49,6 +52,20 @@ from harness.adapters.mitsuba_runner import engine_info, run_job, worker_extra
 from harness.converters.mitsuba_dict import ENGINE_LECTURE, lecture_scene
 from harness.images import box_downsample
 from harness.scene import Scene
+
+#: Ray kinds of the lecture integrator's AOVs ``rays_<kind>`` (the reference tracer's kinds).
+RAY_KINDS = ("primary", "shadow", "reflected", "refracted")
+
+
+def ray_counts(aovs: dict[str, float]) -> dict[str, int] | None:
+    """Rays by kind from the integrator's summed ray AOVs (``rays_<kind>``,
+    :data:`harness.adapters.mitsuba_whitted.RAY_AOVS`; counted by the reference tracer's
+    rules, so the suite gates them against the reference's counts), or None when the film had none."""
+    if not all(f"rays_{kind}" in aovs for kind in RAY_KINDS):
+        return None
+    rays = {kind: int(round(aovs[f"rays_{kind}"])) for kind in RAY_KINDS}
+    rays["total"] = sum(rays.values())
+    return rays
 
 
 class MitsubaLectureAdapter:
@@ -91,9 +108,10 @@ class MitsubaLectureAdapter:
             extra = {"variant": rep["variant"], "llvm_path": choice.llvm_path if choice else None,
                      "variant_reason": choice.reason if choice else "", "kernels": r["kernels"],
                      "kernel_cache_hits": r["cache_hits"], "film": [ms.width * ms.samples, ms.height * ms.samples],
-                     "worker": worker_extra(rep)}
+                     "worker": worker_extra(rep), "ray_rules": "reference"}
             outs.append(RenderOutput(image=image, timing=timing, engine=engine_info(self.name, choice),
-                                     deviations=ms.deviations, engine_inputs=inputs, log=result.log, extra=extra))
+                                     deviations=ms.deviations, rays=ray_counts(r.get("aovs") or {}),
+                                     engine_inputs=inputs, log=result.log, extra=extra))
         return outs
 
     def quality_knobs(self) -> list[QualityKnob]:

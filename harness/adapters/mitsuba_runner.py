@@ -31,7 +31,8 @@ Timing (every figure in seconds, per job; see also the adapters)
                 worker (a warm engine, the normal case in a suite) ``wall_s = load + render``
 renders         per render: ``call_s`` (``mi.render`` to image in host memory), ``compile_s`` (JIT compile
                 time of kernels not compiled earlier in this worker or found in drjit's disk cache),
-                ``render_s = call_s - compile_s``
+                ``render_s = call_s - compile_s``, ``aovs`` (each AOV channel summed over the film: the
+                lecture integrator's rays by kind)
 ==============  ================================================================================================
 """
 
@@ -355,7 +356,8 @@ def run_job(engine_inputs: dict[str, str], mode: str, renders: list[dict[str, An
               "startup_s": worker.startup_s, "import_s": worker.hello.get("import_s", 0.0), "load_s": load,
               "fresh": fresh, "pid": worker.hello.get("pid"), "jobs_served": worker.jobs_served,
               "worker_starts": worker.starts,
-              "renders": [{k: r[k] for k in keys} for r in replies if r.get("event") == "image"]}
+              "renders": [{**{k: r[k] for k in keys}, "aovs": r.get("aovs") or {}}
+                          for r in replies if r.get("event") == "image"]}
     if fresh:
         wall += worker.startup_s
     return WorkerResult(images, report, wall, log, choice)

@@ -61,6 +61,15 @@ OFFSET_REL = 16 * 2.0**-24
 ALONG_MAX = 2.0
 
 _MATERIAL_KEYS = ("ka", "kd", "ks", "n", "kr", "kt", "ior")
+#: The integrator's AOVs: rays traced per film sample, by kind, counted by the reference tracer's rules
+#: (reference_tracer/whitted.py): one primary; one shadow ray per light test (light with non-zero intensity,
+#: N·L > 0, kd > 0 or ks > 0), however many transparent crossings it walks; a reflected ray where kr > 0
+#: and generation < max_depth, plus the TIR mirror ray; a refracted ray where kt > 0 without TIR. The film
+#: holds them as extra channels after RGB (box filter, 1 sample per film pixel: the per-pixel value is the
+#: exact integer count); the worker sums them (RAY_KINDS order).
+#: ``rays_<kind>`` for harness.adapters.mitsuba_lecture.RAY_KINDS (that module reads them in the parent process,
+#: which never imports this one).
+RAY_AOVS = ("rays_primary", "rays_shadow", "rays_reflected", "rays_refracted")
 
 
 def _prop_vec(props: mi.Properties, key: str, default: tuple[float, float, float]) -> tuple[float, ...]:
@@ -191,20 +200,27 @@ class WhittedIntegrator(mi.SamplingIntegrator):
 
     def _local(self, scene: mi.Scene, p: mi.Point3f, d: mi.Vector3f, nrm: mi.Normal3f, ng: mi.Normal3f,
                delta: mi.Float, color: mi.Color3f, ka_kd_ks: mi.Color3f, n_kr_kt: mi.Color3f,
-               hit: mi.Bool) -> mi.Color3f:
+               hit: mi.Bool) -> tuple[mi.Color3f, mi.Float]:
         """Ambient + Σ lights of the lecture model at a hit (N already faces the ray; ``ng``, ``delta``: the
-        geometric normal and the error bound for spawning the shadow rays)."""
+        geometric normal and the error bound for spawning the shadow rays), and the number of shadow rays
+        traced: one per light with non-zero intensity and N·L > 0 on a surface with kd > 0 or ks > 0 (the
+        reference tracer's rule: no shadow ray where nothing would be lit)."""
         ka, kd, ks = ka_kd_ks.x, ka_kd_ks.y, ka_kd_ks.z
         shininess = n_kr_kt.x
         result = self.ambient * ka * color
+        shadow_rays = mi.Float(0.0)
         view = -d
+        shades = hit & ((kd > 0.0) | (ks > 0.0))
         for pos, inten, att in self.lights:
+            if not any(c != 0.0 for c in inten):
+                continue
             light = mi.Point3f(*pos)
             lvec = light - p
             dist = dr.norm(lvec)
             ldir = lvec / dist
             n_dot_l = dr.dot(nrm, ldir)
-            lit = hit & (n_dot_l > 0.0)
+            lit = shades & (n_dot_l > 0.0)
+            shadow_rays = shadow_rays + dr.select(lit, 1.0, 0.0)
             s = self._transmission(scene, p, ng, delta, light, ldir, lit)
             c1, c2, c3 = att
             f_att = dr.minimum(1.0, 1.0 / (c1 + c2 * dist + c3 * dist * dist))
@@ -213,7 +229,7 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             spec = ks * dr.power(n_dot_h, shininess) if self.jit else ks * (n_dot_h ** shininess)
             term = (kd * color * n_dot_l + spec) * mi.Color3f(*inten) * (s * f_att)
             result = result + dr.select(lit, term, 0.0)
-        return result
+        return result, shadow_rays
 
     # -- the ray tree --------------------------------------------------------------------------------
     @dr.syntax
@@ -231,6 +247,10 @@ class WhittedIntegrator(mi.SamplingIntegrator):
         top = dr.select(active, mi.UInt32(1), mi.UInt32(0))
         radiance = mi.Color3f(0.0)
         max_depth = mi.UInt32(self.max_depth)
+        # rays by kind, counted by the reference tracer's rules (see RAY_AOVS)
+        n_shadow = mi.Float(0.0)
+        n_reflected = mi.Float(0.0)
+        n_refracted = mi.Float(0.0)
 
         while top > 0:
             top = top - 1
@@ -249,7 +269,8 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             entering = dr.dot(d, ng) < 0.0
             nrm = dr.select(entering, ng, -ng)
             delta = self._delta(p, o, si.t)
-            local = self._local(scene, p, d, nrm, ng, delta, color, ka_kd_ks, n_kr_kt, hit)
+            local, shadow_rays = self._local(scene, p, d, nrm, ng, delta, color, ka_kd_ks, n_kr_kt, hit)
+            n_shadow = n_shadow + shadow_rays
             radiance = radiance + w * dr.select(hit, local, self.background)
 
             kr, kt = n_kr_kt.y, n_kr_kt.z
@@ -277,10 +298,13 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             st_w = _write(st_w, top, w * kr, jit)
             st_g = _write(st_g, top, g + 1, jit)
             top = dr.select(push_r, top + 1, top)
-        return radiance, mi.Bool(True), []
+            n_reflected = n_reflected + dr.select(push_r | (push_t & tir), 1.0, 0.0)
+            n_refracted = n_refracted + dr.select(push_t & no_tir, 1.0, 0.0)
+        primary = dr.select(active, 1.0, 0.0)
+        return radiance, mi.Bool(True), [mi.Float(primary), n_shadow, n_reflected, n_refracted]
 
     def aov_names(self) -> list[str]:
-        return []
+        return list(RAY_AOVS)
 
     def to_string(self) -> str:
         return f"WhittedIntegrator[max_depth={self.max_depth}, lights={len(self.lights)}]"

@@ -16,7 +16,8 @@ stderr so that anything Mitsuba or Dr.Jit prints cannot corrupt the protocol):
 * request ``{"id", "op": "render", "dir", "mode": "lecture"|"physical", "threads", "renders": [{"seed",
   "spp"}, ...]}``: ``DIR`` holds ``scene.xml`` (+ PLY files). Replies: ``{"id", "event": "loaded",
   "load_s"}``, then per render ``{"id", "event": "image", "index", "path", "call_s", "compile_s",
-  "render_s", "kernels", "cache_hits"}`` (the film, float32, saved as ``DIR/render_<k>.npy``), then
+  "render_s", "kernels", "cache_hits", "aovs"}`` (the film's RGB, float32, saved as ``DIR/render_<k>.npy``;
+  ``aovs`` = each AOV channel summed over the film, e.g. the lecture integrator's ray counts), then
   ``{"id", "event": "done"}``; an exception (e.g. an unknown plugin in the XML) is ``{"id", "event":
   "error", "error", "traceback"}`` and the worker stays up;
 * ``{"op": "ping"}`` → ``{"event": "pong"}``; test hooks ``{"op": "sleep", "seconds"}`` (a render that hangs)
@@ -99,8 +100,12 @@ class Engine:
             compile_s = min(compile_s, call)
             path = job_dir / f"render_{k}.npy"
             np.save(path, np.ascontiguousarray(arr[..., :3]))
+            # AOV channels after RGB (the lecture integrator's ray counts per film pixel): summed exactly
+            names = list(scene.integrator().aov_names()) if arr.shape[-1] > 3 else []
+            sums = arr[..., 3:3 + len(names)].astype(np.float64).sum(axis=(0, 1)) if names else []
             emit({"event": "image", "index": k, "path": str(path), "call_s": call, "compile_s": compile_s,
-                  "render_s": call - compile_s, "kernels": kernels, "cache_hits": hits})
+                  "render_s": call - compile_s, "kernels": kernels, "cache_hits": hits,
+                  "aovs": {n: float(v) for n, v in zip(names, sums, strict=True)}})
         del scene
         gc.collect()
 

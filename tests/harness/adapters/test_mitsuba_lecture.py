@@ -27,6 +27,7 @@ FEATURES = {
     "facing-mirrors": "reflection, max_depth 8",
     "glass-sphere": "refraction",
     "total-internal-reflection": "TIR convention",
+    "tir-reflective-prism": "TIR with kr > 0 (one mirror ray of weight 1)",
     "whitted-1980": "reflection + refraction branching, background",
     "attenuation": "f_att",
 }
@@ -57,6 +58,10 @@ def test_lecture_mode_matches_reference(adapter: MitsubaLectureAdapter, name: st
     assert set(out.timing) >= {"render_s", "wall_s", "startup_s", "compile_s"}
     assert out.timing["wall_s"] >= out.timing["render_s"] >= 0.0
     assert "scene.xml" in out.engine_inputs
+    # rays by kind, counted by the reference's rules: equal to the reference's, exactly (the suite gates them)
+    rt = pytest.importorskip("reference_tracer")
+    assert out.extra["ray_rules"] == "reference"
+    assert out.rays == rt.render(scene.to_dict(), threads=1).rays, name
 
 
 ASYM = {
