@@ -325,6 +325,25 @@ def transparent_shadow() -> dict[str, Any]:
 
 
 def total_internal_reflection() -> dict[str, Any]:
+    return _prism_scene(
+        "total-internal-reflection",
+        "A right-angle glass prism (ior 1.5) shows its hypotenuse: in the middle band rays meet both legs "
+        "beyond the 41.8° critical angle, and two total internal reflections (each one mirror ray of weight 1) "
+        "show the orange wall behind the camera; nearer the sides they refract out through a leg.",
+        mat([1.0, 1.0, 1.0], ka=0.0, kd=0.0, ks=0.2, n=200.0, kr=0.0, kt=0.9, ior=1.5))
+
+
+def tir_reflective_prism() -> dict[str, Any]:
+    return _prism_scene(
+        "tir-reflective-prism",
+        "The total-internal-reflection prism in glass that also reflects (kr 0.3, kt 0.6, ior 1.5): where "
+        "Snell's law has no solution the surface reflects everything, ONE mirror ray of weight 1 replacing "
+        "kr·I_r + kt·I_t (not kr·I_r added to it, not weight kr); elsewhere kr·I_r + kt·I_t, so the hypotenuse "
+        "also mirrors the sky and the stripes. POV-Ray 3.7 and Mitsuba lecture mode must agree with it.",
+        mat([1.0, 1.0, 1.0], ka=0.0, kd=0.0, ks=0.2, n=200.0, kr=0.3, kt=0.6, ior=1.5))
+
+
+def _prism_scene(name: str, description: str, glass: dict[str, Any]) -> dict[str, Any]:
     stripes = []
     w = 0.75
     colours = ("stripe_a", "stripe_b", "stripe_c")
@@ -336,15 +355,12 @@ def total_internal_reflection() -> dict[str, Any]:
     # shows it
     backdrop = quad(v(-6.0, 0.0, 9.0), v(-6.0, 5.0, 9.0), v(6.0, 5.0, 9.0), v(6.0, 0.0, 9.0), "backdrop")
     return scene(
-        "total-internal-reflection",
-        "A right-angle glass prism (ior 1.5) shows its hypotenuse: in the middle band rays meet both legs "
-        "beyond the 41.8° critical angle, and two total internal reflections (each one mirror ray of weight 1) "
-        "show the orange wall behind the camera; nearer the sides they refract out through a leg.",
+        name, description,
         max_depth=5, ambient=[0.2, 0.2, 0.2], background=[0.35, 0.45, 0.6],
         eye=[0.3, 1.25, 6.0], look_at=[0.0, 1.2, 0.0], fov=32.0,
         lights=[light([3.0, 8.0, 6.0], [0.9, 0.9, 0.9])],
         materials={
-            "glass": mat([1.0, 1.0, 1.0], ka=0.0, kd=0.0, ks=0.2, n=200.0, kr=0.0, kt=0.9, ior=1.5),
+            "glass": glass,
             "stripe_a": mat([0.85, 0.2, 0.15], ka=0.3, kd=0.7),
             "stripe_b": mat([0.85, 0.85, 0.8], ka=0.3, kd=0.7),
             "stripe_c": mat([0.15, 0.45, 0.2], ka=0.3, kd=0.7),
@@ -432,7 +448,8 @@ def whitted_1980() -> dict[str, Any]:
 
 
 SCENES = [ambient_diffuse, blinn_phong_exponents, hard_shadows, coloured_lights, attenuation, facing_mirrors,
-          glass_sphere, transparent_shadow, total_internal_reflection, polygons, cornell_box, whitted_1980]
+          glass_sphere, transparent_shadow, total_internal_reflection, tir_reflective_prism, polygons, cornell_box,
+          whitted_1980]
 
 
 def render_text(d: dict[str, Any]) -> str:

@@ -34,7 +34,8 @@ LABEL = "test.toml"
 
 REQUIRED_SCENES = {"ambient-diffuse", "blinn-phong-exponents", "hard-shadows", "coloured-lights",
                    "attenuation", "facing-mirrors", "glass-sphere", "transparent-shadow",
-                   "total-internal-reflection", "polygons", "cornell-box", "whitted-1980"}
+                   "total-internal-reflection", "tir-reflective-prism", "polygons", "cornell-box",
+                   "whitted-1980"}
 
 
 def base() -> dict[str, Any]:
@@ -701,8 +702,11 @@ def test_canonical_scenes_exercise_their_features() -> None:
     assert clamps, "some light must have c1 + c2 d + c3 d² < 1 near it (the min(1, ·) clamp)"
     assert by["transparent-shadow"].uses_transparent_shadows and by["transparent-shadow"].max_depth == 1
     assert by["facing-mirrors"].uses_reflection and by["facing-mirrors"].max_depth >= 8
-    for name in ("glass-sphere", "cornell-box", "whitted-1980", "total-internal-reflection"):
+    for name in ("glass-sphere", "cornell-box", "whitted-1980", "total-internal-reflection",
+                 "tir-reflective-prism"):
         assert by[name].uses_refraction, name
+    # TIR with kr > 0: glass that reflects too (issue 13: no canonical scene exercised it)
+    assert any(m.kr > 0 and m.kt > 0 and m.ior > 1 for m in by["tir-reflective-prism"].used_materials())
     amb = by["ambient-diffuse"]
     assert all(m.ks == 0 and m.kr == 0 and m.kt == 0 for m in amb.used_materials())
     assert sorted(m.n for m in by["blinn-phong-exponents"].used_materials()) == [5, 20, 50, 150, 500]
