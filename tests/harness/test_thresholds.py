@@ -134,3 +134,19 @@ def test_ray_counts_are_gated_exactly():
     assert v.failing == ["rays"] and "reflected 30 ≠ 10" in v.notes[-1]
     assert classify(v, [F32]).status == "fail"
     assert check_rays(evaluate({**OK, "psnr": 120.0}, t), None, ref).failing == ["rays"]
+
+
+def test_finite_plane_does_not_cover_a_tir_bug():
+    """Issue 13: an engine adding kr·I_r at total internal reflection was "covered by finite-plane" (no
+    single-term variant failed). Now: the kr+kt variant fails, and against the emulated rectangle the engine
+    still fails, so the cell fails with the emulated distance in the reason."""
+    t = thresholds_for("mitsuba")
+    plane = {"feature": "finite-plane", "terms": ["geometry"], "scope": {"objects": [0]},
+             "emulation": [{"object": 0, "replace": {"type": "polygon", "material": "floor", "vertices": []}}]}
+    lecture = evaluate({**OK, "psnr": 62.0}, t)
+    against_emulated = evaluate({**OK, "psnr": 62.0}, t)
+    c = classify(lecture, [plane, F32], ["reflection+refraction"],
+                 EmulationCheck(["finite-plane"], against_emulated, psnr=62.0))
+    assert c.status == "fail" and "reflection+refraction" in c.reason and "emulated image" in c.reason
+    # the same failure with no diagnosis at all (it could not run) is still not excused
+    assert classify(lecture, [plane, F32], None, None).status == "fail"

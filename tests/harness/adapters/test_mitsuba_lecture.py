@@ -199,3 +199,19 @@ def test_worker_abort_and_timeout_are_render_errors(adapter: MitsubaLectureAdapt
         worker.request({"op": "sleep", "seconds": 60}, 0.5)
     assert info.value.timed_out and not worker.alive()
     assert worker.ensure(120) and worker.pid not in (pid, None)
+
+
+def test_finite_plane_emulation_matches_mitsuba(adapter: MitsubaLectureAdapter) -> None:
+    """The finite-plane deviation's emulation (the plane as Mitsuba's rectangle, a 4-vertex polygon in the
+    reference tracer) is an image Mitsuba matches as closely as the lecture one: the proof is sound."""
+    from harness.adapters.reference import ReferenceAdapter
+    from harness.emulation import emulation_edits
+
+    scene = load_scene(SCENES / "hard-shadows.toml").with_camera(width=W, height=H)
+    out = adapter.render(scene, RenderSettings())
+    edits = emulation_edits([d.to_dict() for d in out.deviations])
+    assert [e["object"] for e in edits] == [k for k, o in enumerate(scene.to_dict()["object"])
+                                           if o["type"] == "plane"]
+    emu = ReferenceAdapter().render(scene, RenderSettings(threads=1, options={"emulate": edits}))
+    assert psnr(emu.image, out.image) >= 100.0
+    assert emu.rays == out.rays
