@@ -7,8 +7,15 @@ Work split (so a cell can run on another machine with no shared filesystem):
   It never raises for engine problems: ``EngineUnavailable`` → ``skipped``, ``RenderError`` and anything
   else → ``error`` with the message;
 * **client side** — :class:`Suite`: cache look-ups, submission (reference renders of a scene first), files,
-  metrics, thresholds, per-term diagnosis, and ``results.json`` rewritten atomically after every finished
-  cell.
+  metrics, thresholds, ray-count gate, per-term diagnosis, emulated references, and ``results.json``
+  rewritten atomically after every finished cell.
+
+A cell that fails its thresholds against the lecture image and declares emulated deviations gets one more
+reference render: the scene with every declared emulation switched on (render option ``emulate``,
+:mod:`harness.emulation`, ``repeat = 1``); the engine is judged against it with the same thresholds (and ray
+counts), the record's ``emulation`` block keeps that image and both distances, and
+:func:`harness.thresholds.classify` decides. The record is emitted when its parts (diagnosis, emulation) are
+both done.
 
 Timing conventions (per cell, ``repeat`` = N renders in one worker): run 1 is *cold* (it pays JIT
 compilation, first-touch file caches); ``compile_s`` comes only from run 1;

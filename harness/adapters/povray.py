@@ -51,11 +51,34 @@ transmissive polygons           one ``union`` per material with ONE interior: PO
 Known deviations (reported by ``convert`` only when the scene needs them)
 =========================================================================
 
-* attenuation with both c2 and c3, or where the ``min(1, ·)`` clamp is active at the scene's distances
-  (POV's fade has one power term and no clamp) — ``terms=("attenuation",)``;
-* transmissive planes/polygons and overlapping transmissive spheres (POV tracks inside/outside with a stack of
-  interiors, not with the geometric normal) — ``terms=("refraction",)``;
-* ``+FE`` writes half floats: an agreement floor of ≈ 8e-5 RMSE (≈ 81 dB) against a float64 reference.
+Each deviation names its scope (the lights / objects / materials it applies to) and, where the reference tracer
+can render the approximation, its emulation (:mod:`harness.emulation`); only an emulated deviation can make a
+failing cell ``expected-deviation`` (the engine must pass against the emulated image).
+
+=============================  ===================================  ====================================================
+deviation                      scope                                emulation
+=============================  ===================================  ====================================================
+``attenuation`` (clamp)        ``{"lights": [i]}``: one per light   that light with ``attenuation_law = "unclamped"``:
+  the ``min(1, ·)`` clamp is     whose clamp is active at the        1/(c1 + c2 d + c3 d²) from the scene's own
+  active at the scene's          scene's distances                   coefficients (not from the converter's fade)
+  distances; POV's fade has
+  none
+``attenuation`` (two terms)    ``{"lights": [i]}``                  ``attenuation_law = "povray-fade"`` with the fitted
+  c2 and c3 both ≠ 0: a fitted                                       scale, fade_distance, fade_power
+  one-term fade
+``attenuation`` ([0, 0, 0])    ``{"lights": [i]}``                  that light unattenuated (``[1, 0, 0]``)
+``refraction-interface``       ``{"materials": [...]}``             none (no interior stack in the reference): a
+  transmissive planes/polygons                                       probable cause, never an excuse
+  that are not one closed solid
+``refraction-nested``          ``{"objects": [...]}``               none (POV-Ray refracts by the ratio of the two
+  overlapping/nested                                                 interiors' iors): a probable cause, never an excuse
+  transmissive objects of any
+  kind (spheres, planes as
+  half-spaces, polygon solids)
+=============================  ===================================  ====================================================
+
+``+FE`` writes half floats: an agreement floor of ≈ 8e-5 RMSE (≈ 81 dB) against a float64 reference (the 75 dB
+threshold's reason, not a deviation).
 
 Quality knobs (``RenderSettings.options``): ``antialias`` (None = ``-A`` + the supersampling rule, or a
 threshold 0.0–0.3 for ``+A``), ``antialias_method`` (1|2, ``+AM``), ``antialias_depth`` (``+R``),

@@ -122,7 +122,18 @@ def normalize_record(raw: Any, version: Any = SCHEMA_VERSION) -> dict[str, Any]:
         deviations.append({"feature": str(d.get("feature") or ""), "engine": str(d.get("engine") or ""),
                            "why": str(d.get("why") or ""),
                            "expected_effect": str(d.get("expected_effect") or ""),
-                           "terms": [str(t) for t in _list(d.get("terms"))]})
+                           "terms": [str(t) for t in _list(d.get("terms"))],
+                           "scope": {str(k): [str(x) for x in _list(v)] for k, v in _dict(d.get("scope")).items()},
+                           "emulated": bool(d.get("emulation"))})
+    emu = _dict(r.get("emulation"))
+    emulation = None
+    if emu:
+        emulation = {"deviations": [str(f) for f in _list(emu.get("deviations"))],
+                     "status": str(emu.get("status") or ""), "reason": str(emu.get("reason") or ""),
+                     "psnr": number(emu.get("psnr")), "psnr_lecture": number(emu.get("psnr_lecture")),
+                     "images": {k: v for k, v in _dict(emu.get("images")).items() if isinstance(v, str) and v}}
+        if emulation["psnr"] is None and _dict(emu.get("metrics")).get("identical"):
+            emulation["psnr"] = math.inf
     rays = r.get("rays") if isinstance(r.get("rays"), dict) else None
     return {
         "scene": str(r.get("scene") if r.get("scene") is not None else "?"),
@@ -136,6 +147,8 @@ def normalize_record(raw: Any, version: Any = SCHEMA_VERSION) -> dict[str, Any]:
         "rays": {str(k): v for k, v in rays.items() if number(v) is not None} if rays else None,
         "deviations": deviations,
         "matched_deviations": [str(f) for f in _list(r.get("matched_deviations"))],
+        "emulation": emulation,
+        "probable_causes": [str(f) for f in _list(r.get("probable_causes"))],
         "noise": r.get("noise") if isinstance(r.get("noise"), dict) else None,
         "diagnosis": r.get("diagnosis") if isinstance(r.get("diagnosis"), list | dict | str) else None,
         "images": {k: v for k, v in _dict(r.get("images")).items() if isinstance(v, str) and v},

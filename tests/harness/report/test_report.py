@@ -124,6 +124,31 @@ def test_v2_statuses_headline_scale_fit_and_reproduce(results_dir: Path) -> None
     assert 's-measured">measured</span>' in legend and 's-reference">reference</span>' in legend
 
 
+def test_expected_deviation_shows_both_distances_and_the_emulated_image(results_dir: Path) -> None:
+    """Issue 13: an expected deviation names the emulated image it matched and both PSNRs; a failed cell lists
+    the declared deviations that cannot be emulated as probable causes; deviations show scope and emulation."""
+    doc = json.loads((results_dir / "results.json").read_text())
+    doc["schema_version"] = 2
+    rec = next(r for r in doc["records"] if r["renderer"] == "povray")
+    rec["status"] = "expected-deviation"
+    rec["deviations"] = [{"feature": "attenuation", "engine": "povray", "why": "light[1]: clamp",
+                          "expected_effect": "brighter", "terms": ["attenuation"], "scope": {"lights": [1]},
+                          "emulation": [{"light": 1, "set": {"attenuation_law": "unclamped"}}]}]
+    rec["matched_deviations"] = ["attenuation"]
+    rec["emulation"] = {"deviations": ["attenuation"], "status": "pass", "reason": "within thresholds",
+                        "psnr": 83.78, "psnr_lecture": 20.3, "metrics": {"psnr": 83.78},
+                        "images": {"exr": "images/x/povray.emulated-reference.exr",
+                                   "png": "images/x/povray.emulated-reference.png"}}
+    other = next(r for r in doc["records"] if r["renderer"] == "mitsuba" and r is not rec)
+    other["status"], other["probable_causes"] = "fail", ["refraction-nested"]
+    (results_dir / "results.json").write_text(json.dumps(doc))
+    html = build_report(results_dir, strict=True).read_text()
+    assert "against the emulated reference (attenuation" in html and "83.8 dB" in html and "20.3 dB" in html
+    assert 'href="images/x/povray.emulated-reference.png"' in html
+    assert "probable cause (declared, not emulated): refraction-nested" in html
+    assert "lights 1" in html
+
+
 def test_scene_blocks_show_images_maps_metrics_deviations_timing_rays_inputs(built: tuple[Path, str]) -> None:
     d, html = built
     block = html[html.index('id="scene-glass-sphere"') :]
