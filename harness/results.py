@@ -22,7 +22,11 @@ Version 2 (issue 13, "verdicts that cannot be fooled") over version 1:
   ``metrics.scale_fit`` / ``metrics.psnr_scaled`` (least-squares scale of the test image to the reference
   and PSNR after it);
 * ``worst_pixel`` (``[x, y]``) and ``reproduce`` (the ``rtbench compare … --force`` command that re-renders
-  exactly that cell).
+  exactly that cell);
+* added later in version 2 (no existing field changed meaning; absent in older files = null / []):
+  ``deviations[].scope`` and ``deviations[].emulation``, ``emulation`` (the engine against the emulated
+  reference: its deviations, image, metrics, ``psnr`` and ``psnr_lecture``), ``probable_causes`` and
+  ``ray_check`` (docs/TEAM.md).
 
 :func:`load_results` reads both versions and returns version 2 (:func:`upgrade`).
 
@@ -163,6 +167,7 @@ CSV_COLUMNS = [
     "timing.startup_s.median", "timing.compile_s.median", "timing.warm_runs", "timing.cold_only",
     "metrics.nonfinite_pixels", "metrics.scale_fit", "metrics.psnr_scaled", "worst_pixel", "reproduce",
     "rays.total", "noise.rmse", "matched_deviations", "deviations", "diagnosis.carrier",
+    "emulation.status", "emulation.psnr", "emulation.psnr_lecture", "probable_causes", "ray_check.status",
     "engine.version", "engine.variant", "host", "worker", "settings.threads", "cache.key", "cache.reused",
     "images.exr", "images.png", "images.flip_map", "images.diff_map", "images.diff_scale",
 ]
@@ -188,8 +193,8 @@ def flatten_record(rec: Mapping[str, Any]) -> dict[str, Any]:
             v = pix[0 if col.endswith("_x") else 1] if pix else None
         elif col == "deviations":
             v = ";".join(d.get("feature", "") for d in rec.get("deviations") or [])
-        elif col == "matched_deviations":
-            v = ";".join(rec.get("matched_deviations") or [])
+        elif col in ("matched_deviations", "probable_causes"):
+            v = ";".join(rec.get(col) or [])
         elif col == "diagnosis.carrier":
             diag = rec.get("diagnosis") or []
             worst = [d for d in diag if d.get("carrier")]

@@ -58,6 +58,7 @@ DEFAULTS: dict[str, dict[str, float]] = {
 DEFAULT_PIXEL_THRESHOLD = 0.01
 
 #: Deviation terms that affect every lecture term (a geometry or sampling difference shows in all of them).
+#: Kept for readers; no longer part of the status rule (only an emulated image can excuse a failure).
 GLOBAL_TERMS = frozenset({"geometry", "sampling"})
 
 #: fail key → (warn key, "min" when larger is better else "max").
