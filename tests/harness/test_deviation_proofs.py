@@ -20,10 +20,10 @@ pytestmark = [pytest.mark.povray, pytest.mark.slow,
               pytest.mark.skipif(shutil.which("povray") is None, reason="povray not installed")]
 
 
-def _run(out: Path, scene: str) -> dict:
+def _run(out: Path, scene: str | Path) -> dict:
     opts = SuiteOptions(outdir=out, renderers=["reference", "povray"], repeat=1, size_scale=0.25,
                         executor_factory=lambda _spec, _jobs: ThreadPoolExecutor(max_workers=1))
-    doc = Suite(opts).run([SCENES / f"{scene}.toml"])
+    doc = Suite(opts).run([scene if isinstance(scene, Path) else SCENES / f"{scene}.toml"])
     return {r["renderer"]: r for r in doc["records"]}["povray"]
 
 
@@ -56,3 +56,16 @@ def test_c1_only_light_37_percent_too_dark_is_a_fail(tmp_path, monkeypatch):
     assert rec["status"] == "fail", rec["reason"]
     assert rec["emulation"]["status"] == "fail" and "against the emulated image" in rec["reason"]
     assert rec["matched_deviations"] == []
+
+
+def test_fitted_fade_and_unclamped_light_are_emulated_together(tmp_path):
+    """Light 1 with two distance terms (POV-Ray gets a fitted one-term fade: emulated by that fade) and light 2
+    with an active clamp (emulated unclamped): both laws in one emulated image, which POV-Ray matches."""
+    text = (SCENES / "attenuation.toml").read_text(encoding="utf-8")
+    text = text.replace("attenuation = [0.25, 0.25, 0.0]", "attenuation = [0.3, 0.4, 0.1]")
+    f = tmp_path / "attenuation-fit.toml"
+    f.write_text(text.replace('name = "attenuation"', 'name = "attenuation-fit"'), encoding="utf-8")
+    rec = _run(tmp_path / "out", f)
+    assert rec["status"] == "expected-deviation", rec["reason"]
+    laws = [e["set"]["attenuation_law"] for d in rec["deviations"] for e in d["emulation"] or []]
+    assert laws == ["povray-fade", "unclamped"] and rec["emulation"]["psnr"] >= 75.0
