@@ -204,3 +204,22 @@ class FakeSlow(_Base):
 class FakeBug(_Base):
     def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
         raise ZeroDivisionError("adapter bug")
+
+
+class FakeReferenceRules(_Base):
+    """An engine counting rays by the reference's rules (``extra["ray_rules"]``), exact image and counts."""
+
+    name = "mitsuba"
+    extra_reflected = 0
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        out = super().render(scene, settings)
+        out.extra["ray_rules"] = "reference"
+        out.rays = {**(out.rays or {}), "reflected": self.extra_reflected}
+        return out
+
+
+class FakeRaysWhereKrIsZero(FakeReferenceRules):
+    """The right image and the wrong work: reflection rays spawned where kr = 0."""
+
+    extra_reflected = 17

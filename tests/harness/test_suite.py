@@ -323,3 +323,17 @@ def test_real_engines_small(tmp_path):
     phy = by["mitsuba-physical"]
     if phy["status"] != "skipped":
         assert phy["reason"] == "measured, not gated" and phy["noise"] and phy["noise_vs_error"]
+
+
+def test_ray_counts_by_the_reference_rules_are_gated(tmp_path):
+    """Issue 13: rays are part of the verdict for an engine that counts by the reference's rules; the same
+    image with reflection rays spawned where kr = 0 fails."""
+    _, by = _run(tmp_path, {"mitsuba": "FakeReferenceRules"})
+    ok = by[("hard-shadows", "mitsuba")]
+    assert ok["status"] == "pass" and ok["ray_check"]["status"] == "pass"
+    _, by = _run(tmp_path / "b", {"mitsuba": "FakeRaysWhereKrIsZero"})
+    bad = by[("hard-shadows", "mitsuba")]
+    assert bad["status"] == "fail" and "reflected 17 ≠ 0" in bad["reason"] and bad["metrics"]["identical"]
+    assert bad["ray_check"]["status"] == "fail"
+    _, by = _run(tmp_path / "c", {"povray": "FakeExact"})  # counts by its own rules: information only
+    assert by[("hard-shadows", "povray")]["ray_check"] is None
