@@ -28,7 +28,6 @@ MATERIAL_SIZE = 10
 #: Light row layout: position (0:3), intensity I_p (3:6), attenuation coefficients c1, c2, c3 (6:9), the
 #: attenuation law's code (9, see :data:`ATTENUATION_LAWS` and :func:`~.shading.f_att`).
 LIGHT_SIZE = 10
-L_LAW = 9
 #: ``light.attenuation_law`` (optional, default ``"lecture"``) → code in the light row. Runtime data, not a
 #: compiled variant: the same kernel evaluates every law (one branch per light and hit).
 #:
