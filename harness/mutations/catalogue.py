@@ -26,12 +26,6 @@ EXPECTED = "fail"
 #: Image size factor of the mutant and clean cells (320×240 scenes → 80×60: every term still covers pixels).
 DEFAULT_SIZE_SCALE = 0.25
 
-_RAYS_HOLE = ("rays by kind are not yet part of the Mitsuba lecture-mode verdict (issue 13): the image is right, "
-              "only the work is wrong")
-_SCOPE_HOLE = ("a deviation declared for one light excuses the term `attenuation` for the whole scene (issue 13: "
-               "deviations are not yet proven by emulation)")
-
-
 @dataclass(frozen=True)
 class Patch:
     """Replace ``old`` by ``new`` in ``file`` (a path relative to the repository root, under ``harness/``);
@@ -110,7 +104,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("povray-attenuation-c1-squared", "a c1-only light's f_att written as 1/c1² (37 % too dark at c1 = 1.6)",
            "povray", "attenuation",
            (Patch(_POV, "return Fade(min(1.0, 1.0 / c1)), None", "return Fade(min(1.0, 1.0 / c1 ** 2)), None"),),
-           clean_statuses=("expected-deviation",), known_hole=_SCOPE_HOLE),
+           clean_statuses=("expected-deviation",), quick=True),
     # -- Mitsuba lecture mode: the scene converter, the adapter and the Whitted integrator ---------------------
     Mutant("mitsuba-light-intensity-x1.01", "a light's intensity off by a factor (× 1.01)", "mitsuba",
            "hard-shadows",
@@ -131,8 +125,11 @@ MUTANTS: tuple[Mutant, ...] = (
            "hard-shadows", (Patch(_MI_DICT, 's("fov_axis", "y")', 's("fov_axis", "x")'),), quick=True),
     Mutant("mitsuba-reflection-rays-where-kr-0", "reflection rays spawned where kr = 0 (right image, wrong rays)",
            "mitsuba", "glass-sphere",
-           (Patch(_MI_INT, "push_r = can_branch & (kr > 0.0) & no_tir", "push_r = can_branch & no_tir"),),
-           known_hole=_RAYS_HOLE),
+           (Patch(_MI_INT, "push_r = can_branch & (kr > 0.0) & no_tir", "push_r = can_branch & no_tir"),)),
+    Mutant("mitsuba-tir-adds-kr", "total internal reflection adds kr·I_r to the weight-1 mirror ray", "mitsuba",
+           "tir-reflective-prism",
+           (Patch(_MI_INT, "push_r = can_branch & (kr > 0.0) & no_tir", "push_r = can_branch & (kr > 0.0)"),),
+           quick=True),
     Mutant("mitsuba-nan-pixel", "one NaN pixel in the image (a 0/0 in a port's normalisation)", "mitsuba",
            "hard-shadows",
            (Patch(_MI_ADAPTER, 'image = box_downsample(result.images[0], ms.samples).astype("float32")\n',
