@@ -367,7 +367,7 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
     if base:
         verdict = "[red]FAILED[/]" if n_fail else "[green]passed[/]"
         console.print(f"gate {verdict}: {n_fail} failing of {len(table)} ({gated} gated on × base; "
-                      f"regression = time ratio ≥ {1 + bench_stats.MIN_EFFECT:.2f} with Mann–Whitney p ≤ "
+                      f"regression = time ratio ≥ {1 + bench_stats.MIN_EFFECT:.2f} with signed-rank p ≤ "
                       f"{bench_stats.ALPHA}, improvement likewise) against {escape(base.get('ref', ''))} = "
                       f"{base.get('commit', '')[:12]} «{escape(base.get('subject', ''))}» on "
                       f"{escape(str(block.get('cpu')))}")

@@ -6,8 +6,11 @@ in one run on one machine (``tests/bench/abdriver.py``). Output (:func:`ab_verdi
 * ``ratio`` = median over rounds of ``h_r / b_r`` — the time ratio (> 1: the head is slower);
 * ``ci`` = the 95 % bootstrap confidence interval of that median (:data:`BOOTSTRAP` resamples of the rounds,
   a fixed seed so that a verdict is reproducible from the stored times);
-* ``p`` = the two-sided Mann–Whitney U p-value of the head's times against the base's (scipy): does one side
-  tend to take longer at all, whatever the pairing;
+* ``p`` = the two-sided Wilcoxon signed-rank p-value of the rounds' log ratios ``log(h_r / b_r)`` (scipy,
+  exact for these round counts): is the head consistently slower or faster *in the same round*? A paired test,
+  because the rounds are paired — the machine's speed drifts between rounds (another user's load, seen here as
+  ±50 % in CPU time on a pinned thread), and an unpaired test (Mann–Whitney U, the first version of this gate)
+  lost a real 1.3× slowdown in that drift (p 0.003–0.02 over 9 rounds) while every round still showed it;
 * ``status``: ``regressed`` when ``ratio ≥ 1 + MIN_EFFECT`` *and* ``p ≤ ALPHA`` *and* the interval lies above 1;
   ``improved`` in the mirror case (``ratio ≤ 1 / (1 + MIN_EFFECT)``): a faster head also stops the gate, since
   an old baseline would let a later regression hide inside an earlier speed-up; ``ok`` otherwise.
@@ -71,12 +74,15 @@ def bootstrap_median_ci(values: np.ndarray, resamples: int = BOOTSTRAP, confiden
     return float(lo), float(hi)
 
 
-def mann_whitney_p(head_s: list[float], base_s: list[float]) -> float:
-    from scipy.stats import mannwhitneyu
+def signed_rank_p(ratios: np.ndarray) -> float:
+    """Two-sided Wilcoxon signed-rank p-value of ``log(ratios)`` against 0 (1.0 when it cannot be computed:
+    fewer than 2 rounds, or every ratio exactly 1)."""
+    from scipy.stats import wilcoxon
 
-    if len(head_s) < 2 or len(base_s) < 2:
+    d = np.log(ratios)
+    if d.size < 2 or not np.any(d != 0):
         return 1.0
-    return float(mannwhitneyu(head_s, base_s, alternative="two-sided").pvalue)
+    return float(wilcoxon(d, alternative="two-sided").pvalue)
 
 
 def ab_verdict(head_s: list[float], base_s: list[float], min_effect: float = MIN_EFFECT,
@@ -87,7 +93,7 @@ def ab_verdict(head_s: list[float], base_s: list[float], min_effect: float = MIN
         return ABVerdict(math.nan, math.nan, math.nan, 1.0, int(r.size), "ok", min_effect, alpha)
     ratio = float(np.median(r))
     lo, hi = bootstrap_median_ci(r)
-    p = mann_whitney_p(head_s, base_s)
+    p = signed_rank_p(r)
     status = "ok"
     if ratio >= 1 + min_effect and p <= alpha and lo > 1:
         status = "regressed"

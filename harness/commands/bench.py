@@ -106,8 +106,8 @@ def run(args: argparse.Namespace) -> int:
     data["rtbench"] = block
     bench.print_tables(table, block, console)
     setup_s = sum(float((b.get("extra_info") or {}).get("base_setup_s") or 0) for b in data.get("benchmarks", []))
-    console.print(f"bench wall time {block['wall_s']:.0f} s (of which base setup, compile included: "
-                  f"{setup_s:.0f} s)")
+    console.print(f"bench wall time {block['wall_s']:.0f} s (of which setting up head and base side by side, "
+                  f"numba compiles included: {setup_s:.0f} s)")
     print("history record: " + json.dumps(record, separators=(",", ":")))
     console.print(f"history: appended to {history_path}")
 

@@ -10,9 +10,9 @@ peer — per thread configuration (see :meth:`ABSession.worker`). Each benchmark
    head use the same ``reps``;
 4. ``rounds`` rounds; in each, ``SUBSAMPLES`` samples per side alternating A B, B A, … and the round's figure
    of each side is the minimum of its samples (interference only adds time); the peer is sampled in the same
-   round. Rounds (9 quick): a 1.3× change then shows as a median ratio ≥ 1.2 with Mann–Whitney p ≈ 4·10⁻⁴
-   (all 9 pairs ordered); same-commit rounds stay within ±6 % (harness/bench_stats.py) — no more rounds
-   than that are needed;
+   round. Rounds (11 quick, see ``ROUNDS``): a 1.3× change shows in every round, signed-rank p = 2/2¹¹ ≈ 10⁻³,
+   and still p < 0.01 with a round or two reversed by a burst of load; same-commit rounds stay within ±6 %
+   (harness/bench_stats.py);
 5. the outputs are checked: the head's and the base's kernels against the oracle (:mod:`oracle`) on a sample
    of the timed rays; a frame's image and rays by kind against the base's.
 
@@ -53,12 +53,13 @@ LONG_SAMPLE_S = 0.2
 LONG_SUBSAMPLES = 3
 #: the Mitsuba peer's samples per round (information, not gated)
 PEER_SUBSAMPLES = 3
-#: rounds per benchmark and thread configuration. Quick: 9 rounds detect a 1.3× change with the gate's
-#: significance test (Mann–Whitney U, two-sided p ≤ 0.01 needs ≥ 5 rounds fully separated, and the paired
-#: median of 9 rounds stays within ±4 % on same-commit runs here, see harness/bench.py); full: 15.
-ROUNDS = {"quick": 9, "full": 15}
-#: frame renders are long: fewer rounds
-FRAME_ROUNDS = {"quick": 7, "full": 7}
+#: rounds per benchmark and thread configuration (see step 4 of the module docstring). The two-sided exact
+#: signed-rank test over n paired rounds has its smallest p at 2/2ⁿ: 7 rounds can never reach p ≤ 0.01, 9 reach
+#: it only when at most the round of rank 1 is reversed (W ≤ 1), 11 allow reversed rounds of rank sum W ≤ 5 (of
+#: 66). 11 rounds: one or two rounds spoilt by a burst of load do not hide a 1.3× slowdown. Full: 15 (W ≤ 25).
+ROUNDS = {"quick": 11, "full": 15}
+#: frames are long (~30 ms quick, ~1 s full at 512²): 9 rounds, the fewest that can reach p ≤ 0.01
+FRAME_ROUNDS = {"quick": 9, "full": 9}
 #: PSNR (peak 1) of the head's frame against the base's that counts as the same image: the lecture-mode gate
 #: of Mitsuba against the reference (100 dB), i.e. the level at which two implementations of the same model agree
 FRAME_PSNR_DB = 100.0
@@ -87,7 +88,15 @@ class Worker:
         self.hello = hello
 
     def call(self, verb: str, **kwargs: Any) -> dict[str, Any]:
+        self.send(verb, **kwargs)
+        return self.receive(verb)
+
+    def send(self, verb: str, **kwargs: Any) -> None:
+        """Send a request without waiting for its reply (:meth:`receive` it later): two workers can compile
+        at the same time, one per core."""
         write_message(self.proc.stdin, (verb, kwargs))  # type: ignore[arg-type]
+
+    def receive(self, verb: str) -> dict[str, Any]:
         try:
             reply = read_message(self.proc.stdout)  # type: ignore[arg-type]
         except EOFError as exc:
@@ -192,13 +201,17 @@ class ABSession:
         base_w = self.worker("base", threads)
         peer_w = self.worker("mitsuba", threads) if bench.peer is not None else None
         assert head_w is not None
-        head = head_w.call("setup", **setup)
+        # head and base set up (compile on a cold cache) at the same time, each on its own core
+        t0 = time.perf_counter()
+        head_w.send("setup", **setup)
+        if base_w is not None:
+            base_w.send("setup", **setup)
+        head = head_w.receive("setup")
         info["head_warmup_s"] = head["warmup_s"]
         info["head_input_hash"] = head["input_hash"]
         base_ok = False
         if base_w is not None:
-            t0 = time.perf_counter()
-            base = base_w.call("setup", **setup)
+            base = base_w.receive("setup")
             info["base_setup_s"] = time.perf_counter() - t0
             base_ok = bool(base["supported"])
             if base_ok:

@@ -6,7 +6,7 @@ patched copies of ``reference_tracer`` (timed as the head with ``rtbench bench -
 committed baseline commit) that the gate must catch:
 
     wrong hits, fast        the robust float32 sphere kernel returns the far root     → wrong-output    (CI)
-    a 1.3× slowdown         the same kernel also re-intersects 30 % of the rays       → regressed       (CI)
+    a 1.3× slowdown         the closest-hit kernel also re-traces 30 % of the rays    → regressed       (CI)
     lost parallelism        its ``prange`` became ``range``                           → regressed @all  (CI)
     twice the rays          every shadow ray of a frame is traced twice               → rays-changed    (opt-in)
 
@@ -52,6 +52,19 @@ def test_a_1_3x_slowdown_regresses_and_a_speed_up_stops_the_gate_too() -> None:
     assert bench_stats.ab_verdict(_times(1.3, seed=1), _times(1.0, seed=2)).status == "regressed"
     v = bench_stats.ab_verdict(_times(1.0, seed=1), _times(1.4, seed=2))
     assert v.status == "improved" and v.ci_high < 1
+
+
+def test_a_slowdown_inside_machine_drift_is_found_by_the_paired_test() -> None:
+    """The machine's speed drifts ±50 % between rounds (both sides alike): an unpaired test loses a 1.3× slowdown
+    in that spread, the paired one does not."""
+    drift = np.array([1.0, 1.5, 1.1, 1.45, 0.9, 1.3, 1.0, 1.4, 0.95, 1.2, 1.05])
+    base = list(1e-3 * drift)
+    head = list(1.3e-3 * drift * (1 + 0.02 * np.random.default_rng(1).standard_normal(drift.size)))
+    v = bench_stats.ab_verdict(head, base)
+    assert v.status == "regressed" and v.p < 0.01
+    from scipy.stats import mannwhitneyu
+
+    assert mannwhitneyu(head, base).pvalue > 0.01  # what the unpaired test would have said
 
 
 def test_below_the_minimum_effect_is_not_a_regression_even_if_significant() -> None:
@@ -219,15 +232,18 @@ WHITTED = "reference_tracer/whitted.py"
 
 FAR_ROOT = [(BATCH, "        num = cc if use_a else q\n        den = q if use_a else a\n",
              "        num = q if use_a else cc\n        den = a if use_a else q\n")]
-_ROBUST_F32_CALL = ("        _sphere_kernel_robust_f32(origins.reshape(-1), dirs.reshape(-1), np.asarray(center, dt), "
-                    "dt(radius),\n                                  out_t)\n")
-SLOWER_1_3 = [(BATCH, _ROBUST_F32_CALL, _ROBUST_F32_CALL + """        k = (3 * origins.shape[0]) // 10
-        _sphere_kernel_robust_f32(origins[:k].reshape(-1), dirs[:k].reshape(-1), np.asarray(center, dt),
-                                  dt(radius), np.empty(k, dt))
+# The slowdown and the serial kernel are planted in the closest-hit kernel (64 k rays against 100 spheres, BVH):
+# compute-bound and long enough per call (~7 ms on one core) to scale on every core, unlike the 1-sphere kernel,
+# whose quick-configuration call (~0.7 ms of cache-resident rays) gains nothing from a second thread here.
+_CLOSEST_CALL = ("    _closest_kernel(ps, origins.reshape(-1), dirs.reshape(-1), _interval(tmin, n, dt), "
+                 "_interval(tmax, n, dt),\n                    quadratic == \"textbook\", out_t, out_obj)\n")
+SLOWER_1_3 = [(BATCH, _CLOSEST_CALL, _CLOSEST_CALL + """    k = (3 * n) // 10
+    _closest_kernel(ps, origins[:k].reshape(-1), dirs[:k].reshape(-1), _interval(tmin, k, dt),
+                    _interval(tmax, k, dt), quadratic == "textbook", np.empty(k, dt), np.empty(k, np.int32))
 """)]
-_ROBUST_F32_LOOP = ("    for i in {}(out_t.shape[0]):\n        j = np.uint64(i) * np.uint64(3)\n"
-                    "        fx = origins[j] - cx")
-SERIAL = [(BATCH, _ROBUST_F32_LOOP.format("prange"), _ROBUST_F32_LOOP.format("range"))]
+_CLOSEST_LOOP = ("textbook: bool, out_t: np.ndarray, out_obj: np.ndarray) -> None:\n    n = out_t.shape[0]\n"
+                 "    n_chunks = (n + CHUNK - 1) // CHUNK\n    for ch in {}(n_chunks):\n")
+SERIAL = [(BATCH, _CLOSEST_LOOP.format("prange"), _CLOSEST_LOOP.format("range"))]
 TWICE_THE_SHADOW_RAYS = [
     (WHITTED, "        counts[RAY_SHADOW] += 1\n", "        counts[RAY_SHADOW] += 2\n"),
     (WHITTED, "            s = transmittance(ps, so, sd, tmin, tmax, self_obj, inward, textbook)\n",
@@ -268,6 +284,7 @@ def _gate(tmp_path: Path, tree: Path, select: str, threads: str = "1,all") -> tu
 
 
 SPHERE_F32 = "sphere and robust and float32"
+CLOSEST_100 = "closest and 100 and not 1000"
 
 
 @pytest.mark.slow
@@ -281,10 +298,10 @@ def test_gate_catches_a_fast_kernel_with_wrong_hits(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_gate_catches_a_1_3x_slowdown(tmp_path: Path) -> None:
-    rc, rows, log = _gate(tmp_path, mutant_tree(SLOWER_1_3), SPHERE_F32)
+    rc, rows, log = _gate(tmp_path, mutant_tree(SLOWER_1_3), CLOSEST_100)
     assert rc == 1, log
     for cfg in ("1", "all") if os.cpu_count() and os.cpu_count() > 1 else ("1",):
-        row = rows[f"sphere[robust-float32]@{cfg}"]
+        row = rows[f"closest-hit[100]@{cfg}"]
         assert row["status"] == "regressed", (row, log)
         assert 1.15 < row["verdict"]["ratio"] < 1.6, row["verdict"]
 
@@ -292,10 +309,10 @@ def test_gate_catches_a_1_3x_slowdown(tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="one core: a serial kernel is as fast as a parallel one")
 def test_gate_catches_a_kernel_that_lost_its_parallelism(tmp_path: Path) -> None:
-    rc, rows, log = _gate(tmp_path, mutant_tree(SERIAL), SPHERE_F32)
+    rc, rows, log = _gate(tmp_path, mutant_tree(SERIAL), CLOSEST_100)
     assert rc == 1, log
-    assert rows["sphere[robust-float32]@all"]["status"] == "regressed", (rows, log)
-    assert rows["sphere[robust-float32]@1"]["status"] == "ok", (rows, log)  # one thread cannot see it
+    assert rows["closest-hit[100]@all"]["status"] == "regressed", (rows, log)
+    assert rows["closest-hit[100]@1"]["status"] == "ok", (rows, log)  # one thread cannot see it
 
 
 @pytest.mark.slow
