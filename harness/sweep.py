@@ -13,8 +13,13 @@ engine              main axis       one at a time, around
 reference           samples n (n×n) precision, max_depth, resolution_scale — at samples = the scene's
 povray              antialias (+A)  antialias_method, antialias_depth at +A0.1; max_trace_level at -A
 mitsuba             samples n (n×n) max_depth at the scene's samples
-mitsuba-physical    spp             max_depth at the default spp (64)
+mitsuba-physical    spp             max_depth at the default spp (64); the whole spp axis again per
+                                    non-default ``integrator`` (``ptracer``: forward particle tracing)
 ==================  ==============  =============================================================================
+
+A *series* knob (:attr:`AxisSpec.series`) is not varied one at a time: every one of its values gets the whole
+main axis (its own error–time curve, ``axis = "main"``, ``Cell.series`` = the value), so that two methods can be
+compared at equal error (:func:`forward_vs_backward`). The budget treats each series as its own group.
 
 Depth knobs take only values *below* the scene's ``max_depth`` (the truths are at the scene's depth; deeper
 values only cost time), thinned to at most :data:`MAX_KNOB_VALUES`. Main-axis values are capped below the
@@ -29,6 +34,18 @@ Against what — two ground truths
    :data:`TRUTH_SHARE` of the budget, at the sweep resolution. Every cell of every engine is measured against it,
    so the lecture model (any engine, any setting) is a point on the physical plane next to path tracing at rising
    spp. Its own noise (``sigma``, two-seed estimate) is the floor of that plane.
+
+Forward vs backward (the lecture's "forward ray tracing … Expensive!")
+=====================================================================
+On the physical plane, per scene, :func:`forward_vs_backward` compares Mitsuba's particle tracer (``ptracer``,
+forward from the lights) with its path tracer (``path``, backward from the camera), both on their spp axis at
+the scene's depth: the error target is the smallest RMSE both curves reach (RMSE, not FLIP: Monte Carlo error
+falls as 1/√spp in RMSE until bias stops it, FLIP saturates), the time each needs to reach it is interpolated
+log–log between the two cells that bracket it, and the ratio is t_forward / t_backward, with its spread from
+the cells' min–max render times over their runs. A scene with a delta BSDF in physical mode (mirror, smooth
+glass, smooth coating: :func:`harness.converters.mitsuba_dict.delta_materials`) has no ratio: a particle
+cannot be connected from a delta BSDF to a pinhole camera, so the forward image converges to a different
+(biased) image; its plateau (the forward error by spp, beside the backward one) is shown instead.
 
 Cost model and budget
 =====================
@@ -108,13 +125,15 @@ class AxisSpec:
     pivot: dict[str, Any] = field(default_factory=dict)
     #: knob → the pivot used for it instead of ``pivot`` (POV-Ray's depth knob is swept without +A)
     pivot_for: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: a knob whose every non-default value gets the whole main axis (its own curve), not one cell
+    series: str | None = None
 
 
 ENGINE_AXES: dict[str, AxisSpec] = {
     "reference": AxisSpec("samples"),
     "povray": AxisSpec("antialias", {"antialias": 0.1}, {"max_trace_level": {"antialias": None}}),
     "mitsuba": AxisSpec("samples"),
-    "mitsuba-physical": AxisSpec("spp"),
+    "mitsuba-physical": AxisSpec("spp", series="integrator"),
 }
 
 #: Knobs the sweep itself adds (when the adapter does not declare them).
@@ -154,6 +173,8 @@ class Cell:
     axis: str
     role: str = "cell"
     label: str = ""
+    #: the value of the engine's series knob (:attr:`AxisSpec.series`) when not its default, else ""
+    series: str = ""
     settings: dict[str, Any] = field(default_factory=dict)
     resolution_scale: float = 1.0
     work: float = 0.0
@@ -330,10 +351,17 @@ def grid_for(scene: Scene, renderer: str, knobs: list[QualityKnob], *, physical_
 
     for v in values_of(main):
         add({main: v}, "main")
+    series = spec.series if spec.series in defs else None
+    if series is not None:
+        for sv in overrides.get(series, defs[series].values):
+            if sv == _default_of(defs[series], scene, renderer):
+                continue
+            for v in values_of(main):
+                add({main: v, series: sv}, "main")
     if not one_at_a_time:
         return out, out_axes, notes
     for knob in knobs:
-        if knob.name == main:
+        if knob.name in (main, series):
             continue
         pivot = dict(spec.pivot_for.get(knob.name, spec.pivot) or {main: main_default})
         pivot.setdefault(main, main_default)
@@ -387,15 +415,15 @@ def fit_cost(points: list[tuple[float, float, float, float]]) -> CostModel:
 
 def drop_order(cells: list[Cell]) -> list[Cell]:
     """The planned grid cells in the order the budget drops them (first = dropped first): repeatedly the most
-    expensive cell of the (scene, engine) group with the largest estimated total, one-knob cells before
+    expensive cell of the (scene, engine, series) group with the largest estimated total, one-knob cells before
     main-axis cells, each group's cheapest main-axis cell only when nothing else is left; cells that cost
     nothing (cached) last. The sweep renders in the reverse order."""
     live = [c for c in cells if c.status == "planned" and c.role == "cell"]
     order: list[Cell] = []
     while live:
-        groups: dict[tuple[str, str], list[Cell]] = {}
+        groups: dict[tuple[str, str, str], list[Cell]] = {}
         for c in live:
-            groups.setdefault((c.scene, c.renderer), []).append(c)
+            groups.setdefault((c.scene, c.renderer, c.series), []).append(c)
         protected = set()
         for g in groups.values():
             mains = [x for x in g if x.axis == "main"]
@@ -410,8 +438,8 @@ def drop_order(cells: list[Cell]) -> list[Cell]:
                 break
             victim = max(candidates, key=lambda c: (c.est_s, c.label))
         else:
-            victim = max(candidates, key=lambda c: (totals[(c.scene, c.renderer)], c.axis != "main", c.est_s,
-                                                    c.label))
+            victim = max(candidates, key=lambda c: (totals[(c.scene, c.renderer, c.series)], c.axis != "main",
+                                                    c.est_s, c.label))
         live.remove(victim)
         order.append(victim)
     return order
@@ -543,9 +571,12 @@ class Sweep:
         defs = {k.name: k for k in self.knobs.get(renderer, [])}
         settings, scale = settings_for(renderer, knobs, scene, self.base_settings, defs,
                                        self.harness_owned.get(renderer, set()))
+        spec = ENGINE_AXES.get(renderer)
+        series = spec.series if spec is not None else None
         c = Cell(scene=scene.name, renderer=renderer, knobs=dict(knobs), axis=axis, role=role,
                  label=cell_label(knobs) or "defaults", settings=settings, resolution_scale=scale,
-                 work=work_units(renderer, knobs, scene), runs=runs or self.o.repeat)
+                 work=work_units(renderer, knobs, scene), runs=runs or self.o.repeat,
+                 series=fmt_value(knobs[series]) if series and series in knobs else "")
         job_scene = self._job_scene(scene, scale)
         if job_scene is None:
             c.status, c.reason = "skipped", (f"resolution_scale {scale:g} does not divide "
@@ -907,6 +938,8 @@ class Sweep:
         hosts = sorted({c.meta.get("host") for c in self.all_cells() if c.meta.get("host")})
         prov["hosts"] = hosts
         prov["engines"] = self.engine_info
+        from harness.converters.mitsuba_dict import delta_materials
+
         scenes_doc: dict[str, Any] = {}
         for s in self.scenes:
             truths = {}
@@ -925,6 +958,7 @@ class Sweep:
             scenes_doc[s.name] = {"file": str(s.source) if s.source else None, "hash": s.content_hash(),
                                   "width": s.camera.width, "height": s.camera.height, "max_depth": s.max_depth,
                                   "samples": s.camera.samples, "truths": truths,
+                                  "delta_bsdfs": delta_materials(s),
                                   "cells": [cell_dict(c, self.o.time_metric) for c in self.cells
                                             if c.scene == s.name]}
         doc = {
@@ -1003,7 +1037,7 @@ def cell_dict(c: Cell, time_metric: str = "render_s") -> dict[str, Any]:
     """A cell as JSON (the ``cells`` entries of sweep.json)."""
     t = c.timing or {}
     return {"id": c.id, "renderer": c.renderer, "label": c.label, "knobs": c.knobs, "axis": c.axis,
-            "role": c.role, "status": c.status, "reason": c.reason, "settings": c.settings,
+            "series": c.series, "role": c.role, "status": c.status, "reason": c.reason, "settings": c.settings,
             "resolution_scale": c.resolution_scale, "runs": c.runs,
             "time": (t.get(time_metric) or None), "timing": t or None, "est_s": c.est_s,
             "errors": {p: c.errors.get(p) for p in PLANES}, "host": c.meta.get("host"),
@@ -1059,6 +1093,7 @@ def analyse(doc: dict[str, Any]) -> None:
                 table[r] = row
             s["time_to_reach"][plane] = table
         s["lecture_vs_path"] = lecture_vs_path(s)
+        s["forward_vs_backward"] = forward_vs_backward(s)
     doc["front_counts"] = {
         plane: sorted(({"renderer": r, "label": lbl, "count": len(sc), "scenes": sc}
                        for (r, lbl), sc in counts[plane].items()),
@@ -1086,6 +1121,91 @@ def lecture_vs_path(scene: dict[str, Any]) -> dict[str, Any] | None:
                                                          "flip_mean": first["errors"]["physical"]["flip_mean"]},
             "path_best": {"label": best_path["label"], "time": _t(best_path),
                           "flip_mean": best_path["errors"]["physical"]["flip_mean"]}}
+
+
+#: The error the forward/backward comparison equalises (module doc: RMSE follows 1/√spp, FLIP saturates).
+FVB_METRIC = "rmse"
+FORWARD, BACKWARD = "ptracer", "path"
+
+
+def _fvb_curve(scene: dict[str, Any], integrator: str, metric: str) -> list[dict[str, Any]]:
+    """The physical-mode main-axis cells of one integrator with their error against the physical truth,
+    by time (main-axis cells only: a one-knob cell changes the depth, i.e. the image it converges to)."""
+    pts = []
+    for c in scene.get("cells", []):
+        if c["renderer"] != PHYSICAL_TRUTH_RENDERER or c.get("role") != "cell" or c.get("axis") != "main":
+            continue
+        if (c.get("knobs") or {}).get("integrator", BACKWARD) != integrator or c.get("status") != "ok":
+            continue
+        e = ((c.get("errors") or {}).get("physical") or {}).get(metric)
+        t = c.get("time") or {}
+        if e is None or t.get("median") is None:
+            continue
+        pts.append({"label": c["label"], "spp": (c.get("knobs") or {}).get("spp"), "error": float(e),
+                    "time": {k: float(t.get(k) or t["median"]) for k in ("median", "min", "max")}})
+    return sorted(pts, key=lambda p: p["time"]["median"])
+
+
+def time_at_error(points: list[dict[str, Any]], target: float, which: str = "median") -> float | None:
+    """When an error–time curve (points by time) first reaches ``target``: log–log interpolation between the
+    last point above it and the first at or below it (the first point's own time when that one is already at
+    or below: the curve reached it no later); ``which`` picks the cells' ``median``/``min``/``max`` time. None
+    when it never does."""
+    prev: dict[str, Any] | None = None
+    for p in points:
+        if p["error"] <= target:
+            t1 = p["time"][which]
+            if prev is None or target <= 0 or p["error"] <= 0:
+                return float(t1)
+            t0 = prev["time"][which]
+            f = (math.log(target) - math.log(prev["error"])) / (math.log(p["error"]) - math.log(prev["error"]))
+            return float(math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0))))
+        prev = p
+    return None
+
+
+def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict[str, Any]:
+    """Particle tracing (forward) vs path tracing (backward) on the physical plane (module doc). ``status``:
+    ``ratio`` (``ratio`` = t_forward / t_backward at the ``target`` error, ``spread`` [lo, hi] from the cells'
+    min–max times: forward min / backward max … forward max / backward min), ``no-ratio`` (delta BSDFs:
+    ``reason`` and ``plateau``) or ``missing`` (a curve was not measured: ``reason``)."""
+    fwd = _fvb_curve(scene, FORWARD, metric)
+    bwd = _fvb_curve(scene, BACKWARD, metric)
+    out: dict[str, Any] = {"metric": metric, "forward": fwd, "backward": bwd, "ratio": None, "spread": None,
+                           "target": None, "times": None, "plateau": None, "reason": ""}
+    delta = scene.get("delta_bsdfs") or []
+    if delta:
+        out["status"] = "no-ratio"
+        out["reason"] = (f"delta BSDFs ({', '.join(delta)}: mirror, smooth glass or smooth coating in physical "
+                         "mode): a light path cannot be connected from a delta BSDF to a pinhole camera, so "
+                         "particle tracing converges to another image (what is seen in or through them is "
+                         "missing)")
+        if fwd:
+            by_spp = sorted(fwd, key=lambda p: p["spp"] or 0)
+            out["plateau"] = {"forward_first": by_spp[0], "forward_last": by_spp[-1],
+                              "forward_best": min(fwd, key=lambda p: p["error"]),
+                              "backward_best": min(bwd, key=lambda p: p["error"]) if bwd else None}
+        return out
+    if not fwd or not bwd:
+        missing = [n for n, c in ((FORWARD, fwd), (BACKWARD, bwd)) if not c]
+        out["status"] = "missing"
+        out["reason"] = (f"no measured {' and no '.join(missing)} cell (cut by the budget, failed, or not swept: "
+                         "see the cut list)")
+        return out
+    target = max(min(p["error"] for p in fwd), min(p["error"] for p in bwd))
+    times = {k: {"forward": time_at_error(fwd, target, k), "backward": time_at_error(bwd, target, k)}
+             for k in ("median", "min", "max")}
+    tf, tb = times["median"]["forward"], times["median"]["backward"]
+    out["target"], out["times"] = target, times
+    if tf is None or tb is None or tb <= 0:
+        out["status"], out["reason"] = "missing", "a curve does not reach the common error"
+        return out
+    out["status"], out["ratio"] = "ratio", tf / tb
+    f_lo, f_hi = times["min"]["forward"], times["max"]["forward"]
+    b_lo, b_hi = times["min"]["backward"], times["max"]["backward"]
+    if f_lo and f_hi and b_lo and b_hi:
+        out["spread"] = [f_lo / b_hi, f_hi / b_lo]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -1172,5 +1292,6 @@ def load_scenes(files: Iterable[Path], size_scale: float) -> list[Scene]:
 
 
 __all__ = ["Cell", "CostModel", "Sweep", "SweepOptions", "analyse", "cell_label", "engine_knobs", "fit_cost",
-           "grid_for", "lecture_vs_path", "load_scenes", "plan_cuts", "register_section", "settings_for",
-           "to_csv", "upscale", "work_units", "write_sweep"]
+           "forward_vs_backward", "grid_for", "lecture_vs_path", "load_scenes", "plan_cuts", "register_section",
+           "settings_for",
+           "time_at_error", "to_csv", "upscale", "work_units", "write_sweep"]

@@ -9,7 +9,10 @@ Mapping (lecture term → Mitsuba 3)
 ==============================  =================================================================================
 lecture                         Mitsuba 3
 ==============================  =================================================================================
-Whitted, max_depth              ``path`` integrator, ``max_depth = max_depth + 1``
+Whitted, max_depth              ``path`` integrator, ``max_depth = max_depth + 1``; knob ``integrator =
+                                ptracer``: Mitsuba's particle tracer (forward: light paths from the emitters,
+                                every vertex connected to the camera and splatted; spp × pixels paths; the same
+                                ``max_depth`` convention, 2 = direct light; delta BSDFs cannot be connected)
 point light I_p                 ``point`` emitter, ``intensity = I_p·π·d_ref²``, d_ref = |light − look_at|
                                 (physical 1/d², no f_att; see ``point-light-falloff``)
 kd O_d (Lambert)                ``diffuse`` (kd O_d / π)
@@ -49,7 +52,13 @@ from harness.adapters.base import (
     RenderSettings,
 )
 from harness.adapters.mitsuba_runner import engine_info, run_job, worker_extra
-from harness.converters.mitsuba_dict import DEFAULT_SPP, ENGINE_PHYSICAL, physical_scene
+from harness.converters.mitsuba_dict import (
+    DEFAULT_INTEGRATOR,
+    DEFAULT_SPP,
+    ENGINE_PHYSICAL,
+    INTEGRATORS,
+    physical_scene,
+)
 from harness.scene import Scene
 
 
@@ -125,4 +134,7 @@ class MitsubaPhysicalAdapter:
                         "grows linearly", default=DEFAULT_SPP),
             QualityKnob("max_depth", (1, 2, 3, 4, 6, 8), "lecture ray generations (path max_depth = this + 1)",
                         default=None),
+            QualityKnob("integrator", INTEGRATORS, "path: backward from the camera; ptracer: forward from the "
+                        "lights (the lecture's forward ray tracing), blind to mirrors and smooth glass",
+                        default=DEFAULT_INTEGRATOR),
         ]

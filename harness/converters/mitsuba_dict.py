@@ -327,6 +327,12 @@ def _lecture_bsdf(m: Material, mid: str) -> Node:
 
 #: Default samples per pixel of the physical mode.
 DEFAULT_SPP = 64
+#: The physical mode's integrators (``RenderSettings.options["integrator"]``): ``path`` traces backward from
+#: the camera (the default), ``ptracer`` forward from the emitters (light paths splatted onto the film).
+INTEGRATORS = ("path", "ptracer")
+DEFAULT_INTEGRATOR = "path"
+#: Physical BSDFs that are Dirac deltas: a light path cannot be connected from them to a pinhole camera.
+DELTA_BSDFS = ("conductor", "dielectric", "plastic")
 
 
 def blinn_phong_alpha(n: float) -> float:
@@ -354,9 +360,14 @@ def physical_scene(scene: Scene, settings: RenderSettings, spp: int | None = Non
     otherwise                           ``diffuse``, ``reflectance = kd O_d``
     ambient, background                 not emitted (no physical counterpart)
     pixel                               ``independent`` sampler, ``spp``, seed per render, box filter
+    ``options["integrator"]``           ``path`` (default, backward) or ``ptracer`` (forward particle
+                                        tracing: spp × pixels light paths from the emitters, each vertex
+                                        connected to the camera and splatted; same ``max_depth`` convention
+                                        as ``path``: 2 = direct light only)
     ==================================  ============================================================
     """
     spp = int(spp if spp is not None else (settings.spp if settings.spp is not None else DEFAULT_SPP))
+    integrator = physical_integrator(settings)
     depth = effective_max_depth(scene, settings)
     _, extent = scene_extent(scene)
     E = ENGINE_PHYSICAL
@@ -367,7 +378,15 @@ def physical_scene(scene: Scene, settings: RenderSettings, spp: int | None = Non
                   "(reported as noise)", ("diffuse", "specular", "reflection", "refraction", "sampling")),
     ]
     root = Node("scene", {"version": "3.0.0"})
-    root.add(obj("integrator", "path", i("max_depth", depth + 1),
+    if integrator == "ptracer":
+        delta = delta_materials(scene)
+        devs.append(Deviation("particle-tracing", E, "forward (particle) tracing: light paths start at the "
+                              "emitters and each vertex is connected to the pinhole camera; a delta BSDF "
+                              "(mirror, smooth glass, smooth coating) cannot be connected to a point camera",
+                              "noisier than path tracing at equal spp"
+                              + (f"; what is seen through {', '.join(delta)} is missing (black)" if delta else ""),
+                              ("sampling", "reflection", "refraction") if delta else ("sampling",)))
+    root.add(obj("integrator", integrator, i("max_depth", depth + 1),
                  comment=f"lecture max_depth {depth} → {depth + 1} (Mitsuba counts the emitter segment)"))
     sampler = obj("sampler", "independent", i("sample_count", spp), i("seed", settings.seed))
     root.add(_sensor(scene, scene.camera.width, scene.camera.height, sampler, extent))
@@ -408,6 +427,29 @@ def physical_scene(scene: Scene, settings: RenderSettings, spp: int | None = Non
     devs += [Deviation(d.feature, E, d.why, d.expected_effect, d.terms) for d in gdevs]
     return MitsubaScene(root, files, devs, "physical", depth, spp=spp, width=scene.camera.width,
                         height=scene.camera.height)
+
+
+def physical_integrator(settings: RenderSettings) -> str:
+    """The physical mode's integrator from ``settings.options["integrator"]`` (one of :data:`INTEGRATORS`)."""
+    name = str((settings.options or {}).get("integrator") or DEFAULT_INTEGRATOR)
+    if name not in INTEGRATORS:
+        raise ValueError(f"options.integrator: expected one of {', '.join(INTEGRATORS)}, got {name!r}")
+    return name
+
+
+def physical_bsdf_type(m: Material) -> str:
+    """The Mitsuba plugin :func:`_physical_bsdf` maps ``m`` to (same decision order)."""
+    if m.kt > 0:
+        return "dielectric"
+    if m.kr > 0:
+        return "conductor" if m.kr >= m.kd else "plastic"
+    return "roughplastic" if m.ks > 0 else "diffuse"
+
+
+def delta_materials(scene: Scene) -> list[str]:
+    """Names of the scene's used materials whose physical BSDF is a Dirac delta (:data:`DELTA_BSDFS`): the
+    surfaces particle tracing cannot connect to a pinhole camera, nor see anything through."""
+    return [m.name for m in scene.used_materials() if physical_bsdf_type(m) in DELTA_BSDFS]
 
 
 def _clip_rgb(v: Any) -> tuple[float, ...]:

@@ -25,11 +25,13 @@ from harness.sweep import (
     analyse,
     drop_order,
     fit_cost,
+    forward_vs_backward,
     grid_for,
     load_scenes,
     plan_cuts,
     register_section,
     settings_for,
+    time_at_error,
     to_csv,
     upscale,
     work_units,
@@ -78,6 +80,26 @@ def test_reference_grid_caps_samples_below_the_truth_and_physical_spp_at_a_quart
     cells, axes, notes = grid_for(scene, "mitsuba-physical", phys, physical_truth_spp=1024)
     assert [c["spp"] for c in cells] == [1, 4, 16, 64, 256]
     assert any("truth spp/4" in n for n in notes)
+
+
+PHYS_KNOBS = [QualityKnob("spp", (1, 4, 16, 64, 256, 1024), "", default=64),
+              QualityKnob("max_depth", (1, 2, 3, 4, 6, 8), "", default=None),
+              QualityKnob("integrator", ("path", "ptracer"), "", default="path")]
+
+
+def test_physical_grid_sweeps_the_whole_spp_axis_per_integrator():
+    scene = load_scene(DEEP)
+    cells, axes, _ = grid_for(scene, "mitsuba-physical", PHYS_KNOBS, physical_truth_spp=1024)
+    main = [c for c, a in zip(cells, axes, strict=True) if a == "main"]
+    assert [c["spp"] for c in main if "integrator" not in c] == [1, 4, 16, 64, 256]
+    assert [c["spp"] for c in main if c.get("integrator") == "ptracer"] == [1, 4, 16, 64, 256]
+    assert "integrator" not in axes  # a series knob is never a one-knob cell
+    assert all("integrator" not in c for c, a in zip(cells, axes, strict=True) if a == "max_depth")
+    s, _ = settings_for("mitsuba-physical", {"spp": 64, "integrator": "ptracer"}, scene, BASE,
+                        {k.name: k for k in PHYS_KNOBS})
+    assert s["options"] == {"integrator": "ptracer"} and s["spp"] is None  # default spp: compare's key
+    s, _ = settings_for("mitsuba-physical", {"spp": 64}, scene, BASE, {k.name: k for k in PHYS_KNOBS})
+    assert s["options"] == {}
 
 
 def test_settings_at_the_defaults_equal_compare_settings():
@@ -132,6 +154,16 @@ def _cell(scene: str, renderer: str, label: str, est: float, axis: str = "main")
     c = Cell(scene=scene, renderer=renderer, knobs={}, axis=axis, label=label)
     c.est_s = est
     return c
+
+
+def test_each_series_keeps_its_cheapest_cell():
+    cells = [_cell("a", "mitsuba-physical", "spp=1", 1), _cell("a", "mitsuba-physical", "spp=64", 20)]
+    fwd = [_cell("a", "mitsuba-physical", "spp=1 integrator=ptracer", 1.5),
+           _cell("a", "mitsuba-physical", "spp=64 integrator=ptracer", 25)]
+    for c in fwd:
+        c.series = "ptracer"
+    plan_cuts(cells + fwd, budget_s=3)
+    assert [c.label for c in cells + fwd if c.status != "cut"] == ["spp=1", "spp=1 integrator=ptracer"]
 
 
 def test_plan_cuts_most_expensive_first_and_keeps_each_curve_alive():
@@ -192,6 +224,40 @@ def test_analyse_fronts_time_to_reach_and_lecture_vs_path():
     assert cells[3]["on_front"]["lecture"] is True and cells[1]["on_front"]["lecture"] is False
 
 
+def _fvb_cell(integrator: str, spp: int, t: float, rmse: float, axis: str = "main") -> dict:
+    knobs = {"spp": spp} if integrator == "path" else {"spp": spp, "integrator": integrator}
+    c = _doc_cell(f"{integrator}{spp}", "mitsuba-physical", t, None, rmse, axis)
+    return {**c, "knobs": knobs}
+
+
+def test_time_at_error_interpolates_log_log():
+    pts = [{"error": 0.4, "time": {"median": 1.0}}, {"error": 0.1, "time": {"median": 16.0}}]
+    assert time_at_error(pts, 0.2) == pytest.approx(4.0)  # error ∝ t^(-1/2): half the error at 4× the time
+    assert time_at_error(pts, 0.5) == 1.0 and time_at_error(pts, 0.05) is None
+
+
+def test_forward_vs_backward_ratio_reason_and_missing():
+    # backward error ∝ 1/sqrt(t); forward needs 4× the time for the same error: ratio 4 at every error
+    bwd = [_fvb_cell("path", 4, 1.0, 0.4), _fvb_cell("path", 16, 4.0, 0.2), _fvb_cell("path", 64, 16.0, 0.1)]
+    fwd = [_fvb_cell("ptracer", 4, 1.0, 0.8), _fvb_cell("ptracer", 16, 4.0, 0.4),
+           _fvb_cell("ptracer", 64, 16.0, 0.2)]
+    other = _fvb_cell("path", 64, 8.0, 0.01, axis="max_depth")  # another depth: not on the curve
+    scene = {"cells": [*bwd, *fwd, other], "truths": {}, "delta_bsdfs": []}
+    r = forward_vs_backward(scene)
+    assert r["status"] == "ratio" and r["target"] == pytest.approx(0.2)
+    assert r["ratio"] == pytest.approx(4.0)
+    lo, hi = r["spread"]  # times ±10 %: 0.9/1.1 … 1.1/0.9 of the ratio
+    assert lo == pytest.approx(4.0 * 0.9 / 1.1) and hi == pytest.approx(4.0 * 1.1 / 0.9)
+    delta = forward_vs_backward({**scene, "delta_bsdfs": ["mirror"]})
+    assert delta["status"] == "no-ratio" and delta["ratio"] is None and "mirror" in delta["reason"]
+    assert delta["plateau"]["forward_last"]["spp"] == 64 and delta["plateau"]["backward_best"]["error"] == 0.1
+    missing = forward_vs_backward({"cells": bwd, "truths": {}, "delta_bsdfs": []})
+    assert missing["status"] == "missing" and "ptracer" in missing["reason"]
+    doc = {"scenes": {"s": scene}}
+    analyse(doc)
+    assert doc["scenes"]["s"]["forward_vs_backward"]["ratio"] == pytest.approx(4.0)
+
+
 # -- files -----------------------------------------------------------------------------------------------------
 
 
@@ -219,8 +285,9 @@ def tiny_sweep(tmp_path_factory):
     return out, doc
 
 
-def _series(doc: dict, renderer: str, plane: str, metric: str) -> list[float]:
-    cells = [c for c in doc["scenes"]["hard-shadows"]["cells"] if c["renderer"] == renderer]
+def _series(doc: dict, renderer: str, plane: str, metric: str, series: str = "") -> list[float]:
+    cells = [c for c in doc["scenes"]["hard-shadows"]["cells"] if c["renderer"] == renderer
+             and c["series"] == series]
     assert all(c["status"] == "ok" for c in cells), [(c["label"], c["reason"]) for c in cells]
     return [c["errors"][plane][metric] for c in cells]
 
@@ -244,6 +311,11 @@ def test_error_falls_as_samples_rise(tiny_sweep):
     assert s["truths"]["lecture"]["errors"]["physical"]["flip_mean"] is not None
     assert s["fronts"]["lecture"]["flip_mean"] and s["fronts"]["physical"]["flip_mean"]
     assert doc["truths"]["physical"]["spp"] == 1024 and doc["truths"]["lecture"]["samples"] == 16
+    # forward (ptracer) on the same spp axis: its error falls too, and this diffuse scene has a ratio
+    fwd = _series(doc, "mitsuba-physical", "physical", "rmse", "ptracer")
+    assert len(fwd) == 4 and fwd[0] > fwd[-1], fwd
+    fvb = s["forward_vs_backward"]
+    assert fvb["status"] == "ratio" and fvb["ratio"] > 0 and fvb["spread"][0] <= fvb["ratio"] <= fvb["spread"][1]
 
 
 @pytest.mark.mitsuba
@@ -271,6 +343,7 @@ def test_files_cache_and_report(tiny_sweep):
     index = build_report(out, strict=True)
     html = index.read_text()
     assert 'id="sec-sweep"' in html and "comparable only inside this one run" in html
+    assert "Forward vs backward" in html and "t_forward / t_backward" in html
     svgs = list(out.glob("plot-*sweep-hard-shadows.svg"))
     assert svgs and "<svg" in svgs[0].read_text()
 

@@ -4,7 +4,9 @@ Data: ``sweep.json`` (schema ``rtbench.sweep`` v1, written by :mod:`harness.swee
 ``"sections": {"sweep": "sweep.json"}``. One SVG per scene (``plot-sweep-<scene id>.svg`` beside index.html)
 with two panels: against the lecture truth (lecture-model engines) and against the physical truth (every
 engine; the lecture truth as a star). Time on x (log), mean FLIP on y (log), horizontal bars min–max of the
-runs, the FLIP Pareto front as a black step line.
+runs, the FLIP Pareto front as a black step line; a series (``Cell.series``, e.g. ``ptracer``) is its own curve
+(dashed). The forward-vs-backward table (:func:`harness.sweep.forward_vs_backward`) lists every scene: the
+time-to-equal-error ratio t_forward / t_backward with its spread, or why there is none and the plateau.
 """
 
 from __future__ import annotations
@@ -47,8 +49,10 @@ def _plane_axis(ax: Any, scene: dict[str, Any], plane: str, colours: dict[str, s
         return False
     engines = [r for r in ENGINE_ORDER if any(c["renderer"] == r for c in cells)]
     engines += sorted({c["renderer"] for c in cells} - set(engines))
-    for r in engines:
-        mine = [c for c in cells if c["renderer"] == r]
+    for r, series in [(r, sv) for r in engines
+                      for sv in dict.fromkeys(c.get("series", "") for c in cells if c["renderer"] == r)]:
+        mine = [c for c in cells if c["renderer"] == r and c.get("series", "") == series]
+        name = f"{r} {series}" if series else r
         for axis_kind, filled in (("main", True), ("other", False)):
             sel = [c for c in mine if (c["axis"] == "main") == (axis_kind == "main")]
             if not sel:
@@ -57,9 +61,10 @@ def _plane_axis(ax: Any, scene: dict[str, Any], plane: str, colours: dict[str, s
             ys = [max(FLOOR, _flip(c, plane)) for c in sel]  # type: ignore[type-var]
             lo = [max(0.0, x - max(FLOOR, _t(c)["min"] or x)) for x, c in zip(xs, sel, strict=True)]
             hi = [max(0.0, max(FLOOR, _t(c)["max"] or x) - x) for x, c in zip(xs, sel, strict=True)]
-            ax.errorbar(xs, ys, xerr=[lo, hi], fmt="o-" if filled else "o", ms=4 if filled else 4.5,
+            fmt = ("s--" if series else "o-") if filled else "o"
+            ax.errorbar(xs, ys, xerr=[lo, hi], fmt=fmt, ms=4 if filled else 4.5,
                         lw=1.0 if filled else 0, elinewidth=0.8, capsize=1.5, color=colours[r],
-                        mfc=colours[r] if filled else "white", label=r if filled else None, alpha=0.95)
+                        mfc=colours[r] if filled else "white", label=name if filled else None, alpha=0.95)
     for t in extra:
         ax.plot([max(FLOOR, _t(t)["median"] or FLOOR)], [max(FLOOR, _flip(t, plane))], "*", ms=10,  # type: ignore[type-var]
                 color="#444444", label="lecture truth")
@@ -97,6 +102,26 @@ def _fmt_ms(v: Any) -> str:
     if x is None:
         return "—"
     return f"{x * 1000:.3g} ms" if x < 1 else f"{x:.3g} s"
+
+
+def _fvb_row(sname: str, f: dict[str, Any] | None) -> dict[str, Any]:
+    """One row of the forward-vs-backward table (see :func:`harness.sweep.forward_vs_backward`)."""
+    if not f:
+        return {"scene": sname, "status": "missing", "reason": "not analysed (an older sweep.json)"}
+    row: dict[str, Any] = {"scene": sname, "status": f.get("status"), "reason": f.get("reason", ""),
+                           "metric": f.get("metric", "rmse"), "ratio": f.get("ratio"), "spread": f.get("spread"),
+                           "target": f.get("target"), "t_fwd": None, "t_bwd": None, "plateau": None,
+                           "curve": ", ".join(f"{p['spp']}: {p['error']:.3g}" for p in
+                                              sorted(f.get("forward") or [], key=lambda p: p["spp"] or 0))}
+    times = (f.get("times") or {}).get("median") or {}
+    row["t_fwd"], row["t_bwd"] = _fmt_ms(times.get("forward")), _fmt_ms(times.get("backward"))
+    pl = f.get("plateau")
+    if pl:
+        bb = pl.get("backward_best")
+        row["plateau"] = {"last": pl["forward_last"], "first": pl["forward_first"], "backward": bb,
+                          "last_time": _fmt_ms(pl["forward_last"]["time"]["median"]),
+                          "backward_time": _fmt_ms(bb["time"]["median"]) if bb else "—"}
+    return row
 
 
 def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None:
@@ -137,6 +162,7 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
                            "beat": lv["path_beats_it"],
                            "beat_time": _fmt_ms((lv["path_beats_it"] or {}).get("time")),
                            "best": lv["path_best"], "best_time": _fmt_ms(lv["path_best"]["time"])}})
+    fvb = [_fvb_row(sname, s.get("forward_vs_backward")) for sname, s in (data.get("scenes") or {}).items()]
     counts = {p: (data.get("front_counts") or {}).get(p, []) for p in ("lecture", "physical")}
     n_scenes = len(scenes)
     hosts = (data.get("provenance") or {}).get("hosts") or []
@@ -152,4 +178,4 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
     return {"cfg": cfg, "truths_doc": data.get("truths") or {}, "scenes": scenes, "targets": targets,
             "counts": counts, "n_scenes": n_scenes, "cut": (data.get("plan") or {}).get("cut", []),
             "plan": data.get("plan") or {}, "notes": data.get("notes") or [], "run": data.get("run") or {},
-            "hosts": hosts, "engines": engines, "fmt_ms": _fmt_ms}
+            "hosts": hosts, "engines": engines, "fmt_ms": _fmt_ms, "fvb": fvb}
