@@ -1107,7 +1107,9 @@ def lecture_vs_path(scene: dict[str, Any]) -> dict[str, Any] | None:
     accuracy than the lecture model"."""
     pts = _points(scene, "physical")
     lecture = [c for c in pts if c["renderer"] != PHYSICAL_TRUTH_RENDERER]
-    path = [c for c in pts if c["renderer"] == PHYSICAL_TRUTH_RENDERER and c.get("role") == "cell"]
+    # backward path tracing only: a series cell (ptracer) converges elsewhere where a BSDF is a delta
+    path = [c for c in pts if c["renderer"] == PHYSICAL_TRUTH_RENDERER and c.get("role") == "cell"
+            and not c.get("series")]
     if not lecture or not path:
         return None
     best = min(lecture, key=lambda c: (c["errors"]["physical"]["flip_mean"], _t(c) or math.inf))
