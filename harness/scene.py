@@ -13,7 +13,7 @@ Conventions (decided once, see README "Conventions"):
 
 The file format (fields fixed by the scene-format contract; unknown keys are errors)::
 
-    [scene]   name, description, max_depth, ambient, background
+    [scene]   name, description, max_depth, ambient, background, ray_attenuation = [c1, c2, c3] (optional)
     [camera]  eye, look_at, up, fov, width, height, samples
     [[light]] position, intensity, attenuation = [c1, c2, c3]   # f_att = min(1, 1/(c1 + c2 d + c3 d²))
     [material.NAME] color, ka, kd, ks, n, kr (= ks), kt, ior
@@ -207,6 +207,10 @@ class Scene:
     background: Vec3 = (0.0, 0.0, 0.0)
     thresholds: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     source: Path | None = None
+    #: ``[scene] ray_attenuation = [c1, c2, c3]``: the radiance a reflected or refracted ray returns is weighted
+    #: by ``w(d) = min(1, 1/(c1 + c2 d + c3 d²))`` (d its segment length to its hit; a miss is at d = ∞:
+    #: :func:`ray_attenuation_at_infinity`); primary and shadow rays are not. None (the default): off.
+    ray_attenuation: Vec3 | None = None
 
     # -- what the scene requires (converters and tracers model only this) ------------------------------
     def used_materials(self) -> list[Material]:
@@ -230,6 +234,11 @@ class Scene:
     @property
     def uses_attenuation(self) -> bool:
         return any(tuple(light.attenuation) != (1.0, 0.0, 0.0) for light in self.lights)
+
+    @property
+    def uses_ray_attenuation(self) -> bool:
+        """Secondary rays are distance-attenuated (``ray_attenuation`` set and some reflection/refraction)."""
+        return self.ray_attenuation is not None and (self.uses_reflection or self.uses_refraction)
 
     # -- serialisation -----------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -257,6 +266,8 @@ class Scene:
                                   "kr": m.kr, "kt": m.kt, "ior": m.ior} for m in self.materials.values()},
             "object": objects,
         }
+        if self.ray_attenuation is not None:  # absent when off: every existing scene keeps its dict and hash
+            d["scene"]["ray_attenuation"] = list(self.ray_attenuation)
         if self.thresholds:
             d["thresholds"] = {k: dict(v) for k, v in self.thresholds.items()}
         return d
@@ -439,7 +450,8 @@ class _Validator:
         self.unknown_keys(data, ["scene", "camera", "light", "material", "object", "thresholds"], "")
 
         s = self.table(data, "scene", required=False) or {}
-        self.unknown_keys(s, ["name", "description", "max_depth", "ambient", "background"], "scene")
+        self.unknown_keys(s, ["name", "description", "max_depth", "ambient", "background", "ray_attenuation"],
+                          "scene")
         name = self.string(s, "name", "scene", default=default_name)
         if name is None:
             self.err("scene.name", "missing (and no file stem to default to); expected [a-z0-9-]+")
@@ -449,6 +461,12 @@ class _Validator:
         max_depth = self.integer(s, "max_depth", "scene", 4, 1, MAX_DEPTH)
         ambient = self.vec3(s, "ambient", "scene", (0.0, 0.0, 0.0), non_negative=True)
         background = self.vec3(s, "background", "scene", (0.0, 0.0, 0.0), non_negative=True)
+        ray_att = None
+        if "ray_attenuation" in s:
+            ray_att = self.vec3(s, "ray_attenuation", "scene", None, non_negative=True)
+            if ray_att is not None and ray_att == (0.0, 0.0, 0.0):
+                self.err("scene.ray_attenuation", "expected [c1, c2, c3] not all zero "
+                         "(w(d) = min(1, 1/(c1 + c2 d + c3 d²)) on reflected and refracted rays)")
 
         camera = self.camera(self.table(data, "camera", required=True))
         lights = self.lights(data.get("light", []))
@@ -462,7 +480,7 @@ class _Validator:
         scene = Scene(name=name, description=description, max_depth=max_depth,
                       ambient=ambient or (0.0, 0.0, 0.0), background=background or (0.0, 0.0, 0.0),
                       camera=camera, lights=tuple(lights), materials=materials, objects=tuple(objects),
-                      thresholds=thresholds)
+                      thresholds=thresholds, ray_attenuation=ray_att)
         bound, where = radiance_bound(scene)
         if not bound <= MAX_RADIANCE:
             self.err("scene", f"the lecture model can reach radiance {bound:.3g} in this scene (largest at "
@@ -662,6 +680,22 @@ class _Validator:
                         vals[key] = x
             out[renderer] = vals
         return out
+
+
+def ray_attenuation_weight(c: Vec3, d: float) -> float:
+    """``w(d) = min(1, 1/(c1 + c2 d + c3 d²))``, the lights' f_att form, for a secondary ray's segment ``d``;
+    ``d = inf`` (a miss) gives :func:`ray_attenuation_at_infinity`."""
+    if math.isinf(d):
+        return ray_attenuation_at_infinity(c)
+    denom = c[0] + c[1] * d + c[2] * d * d
+    return 1.0 if denom <= 1.0 else 1.0 / denom
+
+
+def ray_attenuation_at_infinity(c: Vec3) -> float:
+    """The weight of a secondary ray that misses (d = ∞): 0 when c2 or c3 > 0, else min(1, 1/c1)."""
+    if c[1] > 0 or c[2] > 0:
+        return 0.0
+    return 1.0 if c[0] <= 1.0 else 1.0 / c[0]
 
 
 def radiance_bound(scene: Scene) -> tuple[float, str]:

@@ -58,12 +58,23 @@ class PackedScene(NamedTuple):
     bvh_prims: np.ndarray  # (·,) int32: object ids in leaf order
     use_bvh: bool
     transparent: bool  # some object's material has kt > 0: shadow rays walk transmittance
+    ray_att: np.ndarray  # (4,) float: [scene] ray_attenuation c1, c2, c3 and w(∞) (see ray_attenuation_row)
+    ray_attenuated: bool  # ray_attenuation set: reflected/refracted rays are weighted by w(d)
 
 
 def _material_row(m: Mapping[str, Any]) -> list[float]:
     ks = float(m.get("ks", 0.0))
     return [*map(float, m["color"]), float(m.get("ka", 0.1)), float(m.get("kd", 0.7)), ks,
             float(m.get("n", 10.0)), float(m.get("kr", ks)), float(m.get("kt", 0.0)), float(m.get("ior", 1.0))]
+
+
+def ray_attenuation_row(c: Any) -> list[float]:
+    """``[c1, c2, c3, w(∞)]`` for ``[scene] ray_attenuation = [c1, c2, c3]``: a secondary ray's radiance is
+    weighted by ``w(d) = min(1, 1/(c1 + c2 d + c3 d²))``; a miss is at d = ∞, ``w(∞) = 0`` when c2 or c3 > 0,
+    else ``min(1, 1/c1)``. ``None`` (off) packs as ``[1, 0, 0, 1]``."""
+    c1, c2, c3 = (1.0, 0.0, 0.0) if c is None else map(float, c)
+    w_inf = 0.0 if (c2 > 0.0 or c3 > 0.0) else (1.0 if c1 <= 1.0 else 1.0 / c1)
+    return [c1, c2, c3, w_inf]
 
 
 def newell_normal(verts: np.ndarray) -> np.ndarray:
@@ -161,6 +172,7 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
 
     transparent = bool(any(materials[m, M_KT] > 0.0 for m in obj_mat))
     sc = scene.get("scene", {})
+    ray_att = sc.get("ray_attenuation")
     return PackedScene(
         obj_type=np.asarray(obj_type, np.int32), obj_index=np.asarray(obj_index, np.int32),
         obj_mat=np.asarray(obj_mat, np.int32), obj_scale=np.asarray(obj_scale, np.float64).astype(dt),
@@ -176,4 +188,6 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
         node_bounds=np.ascontiguousarray(node_bounds, dt), node_child=np.ascontiguousarray(node_child, np.int32),
         node_count=np.ascontiguousarray(node_count, np.int32),
         bvh_prims=np.ascontiguousarray(bvh_prims, np.int32), use_bvh=bool(use_bvh), transparent=transparent,
+        ray_att=np.asarray(ray_attenuation_row(ray_att), np.float64).astype(dt),
+        ray_attenuated=ray_att is not None,
     )

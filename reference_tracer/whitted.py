@@ -9,6 +9,11 @@ weights ``w·kr`` (mirror) and ``w·kt`` (refraction). Under total internal refl
 
     I = I_a ka O_d + Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n] + kr I_r + kt I_t
 
+With ``[scene] ray_attenuation = [c1, c2, c3]`` (``ps.ray_attenuated``) the radiance a reflected or refracted
+ray returns (its whole subtree) is weighted by ``w(d) = min(1, 1/(c1 + c2 d + c3 d²))``, d = its segment length
+to its hit (``t``: the directions are unit), ``w(∞)`` on a miss (:func:`~.pack.ray_attenuation_row`); primary
+and shadow rays are not. It is one branch per popped ray, on a scene constant: no other kernel, and off it
+costs a predicted compare next to a closest-hit query.
 Only what the scene needs is traced: a reflection ray only where ``kr > 0``, a refraction ray only where
 ``kt > 0``, children only while ``depth < max_depth`` (the primary ray is generation 1), a shadow ray only for
 a light with ``N·L > 0`` on a surface with ``kd > 0`` or ``ks > 0``; shadow rays are an any-hit query unless
@@ -187,6 +192,8 @@ def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps:
         tmin = sf[sp, 7]
         depth = si[sp, 0]
         t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook)
+        if ps.ray_attenuated and depth > 1:
+            w = w * (ps.ray_att[3] if obj < 0 else f_att(ps.ray_att[0], ps.ray_att[1], ps.ray_att[2], t))
         if obj < 0:
             ar += w * ps.background[0]
             ag += w * ps.background[1]

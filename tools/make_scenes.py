@@ -281,6 +281,17 @@ def facing_mirrors() -> dict[str, Any]:
     )
 
 
+def facing_mirrors_attenuated() -> dict[str, Any]:
+    # the facing mirrors with [scene] ray_attenuation: each mirror segment is ≥ 5 units (the mirrors' gap), so
+    # w(d) = 1/(1 + 0.1 d) ≤ 2/3 per bounce on top of kr = 0.85; a ray that escapes returns nothing (w(∞) = 0)
+    d = facing_mirrors()
+    d["scene"]["name"] = "facing-mirrors-attenuated"
+    d["scene"]["description"] = ("The facing mirrors with ray_attenuation = [1, 0.1, 0]: every reflected ray is "
+                                 "weighted by 1/(1 + 0.1 d), so each bounce down the corridor is visibly dimmer.")
+    d["scene"]["ray_attenuation"] = [1.0, 0.1, 0.0]
+    return d
+
+
 def glass_sphere() -> dict[str, Any]:
     stripes = []
     n, w = 10, 0.8
@@ -432,7 +443,8 @@ def whitted_1980() -> dict[str, Any]:
 
 
 SCENES = [ambient_diffuse, blinn_phong_exponents, hard_shadows, coloured_lights, attenuation, facing_mirrors,
-          glass_sphere, transparent_shadow, total_internal_reflection, polygons, cornell_box, whitted_1980]
+          facing_mirrors_attenuated, glass_sphere, transparent_shadow, total_internal_reflection, polygons,
+          cornell_box, whitted_1980]
 
 
 def render_text(d: dict[str, Any]) -> str:

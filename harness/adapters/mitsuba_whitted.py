@@ -10,7 +10,7 @@ plugin                      role
 ==========================  ===================================================================================
 ``rtbench_whitted``         integrator: properties ``max_depth``, ``ambient`` (I_a), ``background``,
                             ``light_count`` and per light ``light_<i>_position`` / ``_intensity`` /
-                            ``_attenuation`` (c1, c2, c3)
+                            ``_attenuation`` (c1, c2, c3); optional ``ray_attenuation`` (c1, c2, c3)
 ``rtbench_lecture_material``  BSDF that only *carries* a lecture material (``color`` O_d, ``ka``, ``kd``,
                             ``ks``, ``n``, ``kr``, ``kt``, ``ior``); the integrator reads them per hit with
                             ``si.bsdf().eval_attribute_3/1`` (a virtual call, so they follow the hit shape)
@@ -29,7 +29,11 @@ for spheres, right-hand rule for meshes; shading normals are never used):
   (``d·n_g < 0``) and ``eta = ior`` leaving, weight ``kt``; on total internal reflection (POV-Ray 3.7's rule,
   the team convention) the surface reflects everything: ``kr I_r + kt I_t`` becomes one mirror ray of weight 1;
   secondary rays only while generation < ``max_depth``;
-* a ray that misses returns ``background``.
+* a ray that misses returns ``background``;
+* with ``ray_attenuation`` (the scene's ``[scene] ray_attenuation``), a reflected or refracted ray's radiance
+  (its whole subtree) is weighted by ``w(d) = min(1, 1/(c1 + c2 d + c3 d²))``, d = ``si.t`` (unit directions),
+  and by ``w(∞)`` (0 when c2 or c3 > 0, else min(1, 1/c1)) on a miss; primary and shadow rays are not.
+  Without the property the traced kernel is the unchanged one (:meth:`WhittedIntegrator._ray_weight`).
 
 The ray tree is evaluated depth-first with an explicit stack of ``max_depth + 2`` slots (loop-state variables
 indexed by select chains in JIT variants, a Python list in scalar variants) inside one loop, so any
@@ -139,6 +143,8 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             inten = _prop_vec(props, f"light_{i}_intensity", (1.0, 1.0, 1.0))
             att = _prop_vec(props, f"light_{i}_attenuation", (1.0, 0.0, 0.0))
             self.lights.append((pos, inten, att))
+        self.ray_att = (_prop_vec(props, "ray_attenuation", (1.0, 0.0, 0.0))
+                        if props.has_property("ray_attenuation") else None)
         self.jit = dr.is_jit_v(mi.Float)
 
     # -- helpers ---------------------------------------------------------------------------------------
@@ -152,6 +158,18 @@ class WhittedIntegrator(mi.SamplingIntegrator):
         if self.jit:
             return si.bsdf().eval_attribute_1(name, si, hit)
         return si.bsdf().eval_attribute_1(name, si, hit) if hit else mi.Float(0.0)
+
+    def _ray_weight(self, w: mi.Float, g: mi.UInt32, hit: mi.Bool, t: mi.Float) -> mi.Float:
+        """``w`` × the distance attenuation of a secondary ray (generation ``g`` > 1) whose segment to its hit
+        is ``t`` (module docstring); ``w`` itself when the scene has no ``ray_attenuation`` (decided here, in
+        Python, so that such a scene traces exactly the kernel it always did)."""
+        if self.ray_att is None:
+            return w
+        c1, c2, c3 = self.ray_att
+        w_inf = 0.0 if (c2 > 0.0 or c3 > 0.0) else min(1.0, 1.0 / c1)
+        t_hit = dr.select(hit, t, 0.0)  # a miss's t is inf: keep inf·0 (NaN) out of the unselected branch
+        w_hit = 1.0 / dr.maximum(c1 + c2 * t_hit + c3 * t_hit * t_hit, 1.0)  # = min(1, 1/denominator)
+        return w * dr.select(g > 1, dr.select(hit, w_hit, w_inf), 1.0)
 
     @staticmethod
     def _delta(p: mi.Point3f, o: mi.Point3f, t: mi.Float) -> mi.Float:
@@ -240,6 +258,7 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             g = _read(st_g, top, jit)
             si = scene.ray_intersect(mi.Ray3f(o, d))
             hit = si.is_valid()
+            w = self._ray_weight(w, g, hit, si.t)
             p = o + d * si.t  # not si.p: the rectangle rebuilds si.p from its uv (too coarse when huge)
             color = self._attr3(si, "color", hit)
             ka_kd_ks = self._attr3(si, "ka_kd_ks", hit)

@@ -55,6 +55,9 @@ Known deviations (reported by ``convert`` only when the scene needs them)
   (POV's fade has one power term and no clamp) — ``terms=("attenuation",)``;
 * transmissive planes/polygons and overlapping transmissive spheres (POV tracks inside/outside with a stack of
   interiors, not with the geometric normal) — ``terms=("refraction",)``;
+* ``[scene] ray_attenuation`` (distance attenuation of reflected/refracted rays): no exact mapping (POV's
+  ``fog`` is exponential and includes the primary ray), not converted — ``feature="ray-attenuation"``,
+  ``terms=("reflection", "refraction")`` as the scene uses them; POV-Ray renders the scene without it;
 * ``+FE`` writes half floats: an agreement floor of ≈ 8e-5 RMSE (≈ 81 dB) against a float64 reference.
 
 Quality knobs (``RenderSettings.options``): ``antialias`` (None = ``-A`` + the supersampling rule, or a

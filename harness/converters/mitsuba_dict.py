@@ -277,6 +277,8 @@ def lecture_scene(scene: Scene, settings: RenderSettings) -> MitsubaScene:
         integ.add(point(f"light_{k}_position", li.position), vector(f"light_{k}_intensity", li.intensity))
         if tuple(li.attenuation) != (1.0, 0.0, 0.0):
             integ.add(vector(f"light_{k}_attenuation", li.attenuation))
+    if scene.ray_attenuation is not None:  # only then: a scene without it traces the unchanged kernel
+        integ.add(vector("ray_attenuation", scene.ray_attenuation))
     root.add(integ)
 
     sampler = obj("sampler", "stratified", i("sample_count", 1), b("jitter", False))

@@ -337,6 +337,26 @@ def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
 # the conversion
 
 
+def ray_attenuation_deviation(scene: Scene) -> Deviation:
+    """``[scene] ray_attenuation`` has no exact POV-Ray mapping: POV's ``fog`` (and media) attenuate
+    exponentially, ``exp(−d/distance)``, and the primary ray too, where the lecture line is the rational
+    ``min(1, 1/(c1 + c2 d + c3 d²))`` on reflected and refracted rays only. The converter writes nothing for it,
+    so POV-Ray renders the scene as if the setting were off; the reference renders exactly that image when
+    given the scene without ``ray_attenuation`` (the emulation a proof can render)."""
+    used = scene.used_materials()
+    terms = tuple(t for t, on in (("reflection", any(m.kr > 0 for m in used) or any(m.kt > 0 for m in used)),
+                                  ("refraction", any(m.kt > 0 for m in used))) if on)
+    c1, c2, c3 = scene.ray_attenuation or (1.0, 0.0, 0.0)
+    return Deviation(
+        feature="ray-attenuation", engine=ENGINE,
+        why=(f"scene.ray_attenuation = [{c1:g}, {c2:g}, {c3:g}]: POV-Ray 3.7 has no rational distance "
+             "attenuation of reflected/refracted rays (its fog is exponential and also dims the primary ray), "
+             "so the setting is not converted: POV-Ray renders the scene without it"),
+        expected_effect=("reflections and refractions brighter than the lecture model's by 1/w(d) per "
+                         "secondary segment (rays that escape show the background instead of w(∞)·background)"),
+        terms=terms)
+
+
 def _camera_block(scene: Scene, ws: float = 1.0) -> str:
     cam = scene.camera
     eye = cam.eye
@@ -434,6 +454,8 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
                      + f"\n  texture {{ rtb_tex{k} }} interior {{ rtb_int{k} }}\n}}")
 
     deviations.extend(refraction_deviations(scene, depth))
+    if scene.ray_attenuation is not None and depth > 1 and scene.uses_ray_attenuation:
+        deviations.append(ray_attenuation_deviation(scene))
     if extra_sdl:
         lines.append("")
         lines.append(extra_sdl)

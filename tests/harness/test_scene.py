@@ -34,7 +34,8 @@ LABEL = "test.toml"
 
 REQUIRED_SCENES = {"ambient-diffuse", "blinn-phong-exponents", "hard-shadows", "coloured-lights",
                    "attenuation", "facing-mirrors", "glass-sphere", "transparent-shadow",
-                   "total-internal-reflection", "polygons", "cornell-box", "whitted-1980"}
+                   "total-internal-reflection", "polygons", "cornell-box", "whitted-1980",
+                   "facing-mirrors-attenuated"}
 
 
 def base() -> dict[str, Any]:
@@ -687,7 +688,7 @@ def test_canonical_scene_validates(path: Path) -> None:
     assert s.name == path.stem
     assert s.description and "\n" not in s.description
     assert (s.camera.width, s.camera.height) == (320, 240)
-    assert s.max_depth <= 5 or s.name == "facing-mirrors"
+    assert s.max_depth <= 5 or s.name.startswith("facing-mirrors")
     assert len(s.objects) <= 80  # the checkerboards stay ≤ 64 quads
     for m in s.materials.values():  # kr never falls back to ks silently: every file writes kr
         assert "kr" in path.read_text(encoding="utf-8")
@@ -701,6 +702,9 @@ def test_canonical_scenes_exercise_their_features() -> None:
     assert clamps, "some light must have c1 + c2 d + c3 d² < 1 near it (the min(1, ·) clamp)"
     assert by["transparent-shadow"].uses_transparent_shadows and by["transparent-shadow"].max_depth == 1
     assert by["facing-mirrors"].uses_reflection and by["facing-mirrors"].max_depth >= 8
+    att = by["facing-mirrors-attenuated"]
+    assert att.uses_ray_attenuation and att.ray_attenuation == (1.0, 0.1, 0.0)
+    assert [n for n, s in by.items() if s.ray_attenuation is not None] == ["facing-mirrors-attenuated"]
     for name in ("glass-sphere", "cornell-box", "whitted-1980", "total-internal-reflection"):
         assert by[name].uses_refraction, name
     amb = by["ambient-diffuse"]
@@ -715,3 +719,34 @@ def test_make_scenes_reproduces_the_files() -> None:
     proc = subprocess.run([sys.executable, str(ROOT / "tools" / "make_scenes.py"), "--check"],
                           capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_ray_attenuation_is_optional_and_off_by_default() -> None:
+    """Off: absent from the canonical dict, so every existing scene keeps its dict and content hash."""
+    off = scene_from_dict(base(), LABEL)
+    assert off.ray_attenuation is None and "ray_attenuation" not in off.to_dict()["scene"]
+    on = scene_from_dict(set_path(base(), "scene.ray_attenuation", [1.0, 0.2, 0.05]), LABEL)
+    assert on.ray_attenuation == (1.0, 0.2, 0.05) and on.content_hash() != off.content_hash()
+    back = parse_scene(on.to_toml(), LABEL)
+    assert back.ray_attenuation == on.ray_attenuation and back.content_hash() == on.content_hash()
+    assert not on.uses_ray_attenuation  # base() has no kr/kt: nothing to attenuate
+    mirror = set_path(set_path(base(), "scene.ray_attenuation", [1.0, 0.2, 0.0]), "material.m.kr", 0.5)
+    assert scene_from_dict(mirror, LABEL).uses_ray_attenuation
+
+
+@pytest.mark.parametrize("value,expected", [
+    ([1.0, 0.0], "array of 3 numbers"), ([1.0, -0.1, 0.0], "≥ 0"), ([0.0, 0.0, 0.0], "not all zero"),
+    ("far", "array of 3 numbers")])
+def test_ray_attenuation_validation_names_file_and_field(value: Any, expected: str) -> None:
+    errs = errors_of(set_path(base(), "scene.ray_attenuation", value))
+    assert errs and all(e.file == LABEL for e in errs)
+    assert any(e.field.startswith("scene.ray_attenuation") and expected in e.message for e in errs), errs
+
+
+def test_ray_attenuation_weight() -> None:
+    from harness.scene import ray_attenuation_at_infinity, ray_attenuation_weight
+
+    assert ray_attenuation_weight((1.0, 0.1, 0.0), 5.0) == pytest.approx(1 / 1.5)
+    assert ray_attenuation_weight((0.5, 0.0, 0.0), 3.0) == 1.0  # min(1, ·)
+    assert ray_attenuation_weight((1.0, 0.0, 0.01), math.inf) == 0.0
+    assert ray_attenuation_at_infinity((4.0, 0.0, 0.0)) == 0.25 and ray_attenuation_at_infinity((0.5, 0, 0)) == 1.0

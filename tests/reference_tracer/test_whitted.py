@@ -194,3 +194,62 @@ def test_options_are_validated() -> None:
     res = rt.render(sc, quadratic="textbook", offset="fixed")
     assert res.image.shape == (3, 4, 3) and math.isfinite(float(res.image.sum()))
     assert set(res.timing) == {"render_s", "compile_s", "pack_s"}
+
+
+def _attenuated_mirror_scene(ray_attenuation: list[float] | None, back_plane: bool = True) -> dict:
+    """Eye at z = 5 looks at a mirror plane z = 0 (ka 0.2, kr 0.5); behind the eye a purely ambient plane
+    z = 8 facing −z (ka 1, colour ``BACK``) that primary rays never see. Ambient 0.5, no lights, depth 2."""
+    mats = {"mirror": material((1.0, 1.0, 1.0), ka=0.2, kd=0.0, ks=0.0, kr=0.5),
+            "back": material(BACK, ka=1.0, kd=0.0, ks=0.0, kr=0.0)}
+    objs = [plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), "mirror")]
+    if back_plane:
+        objs.append(plane((0.0, 0.0, 8.0), (0.0, 0.0, -1.0), "back"))
+    sc = scene(objs, mats, [], eye=(0.0, 0.0, 5.0), width=5, height=3, fov=40.0, ambient=(0.5, 0.5, 0.5),
+               background=(0.2, 0.4, 0.6), max_depth=2)
+    if ray_attenuation is not None:
+        sc["scene"]["ray_attenuation"] = ray_attenuation
+    return sc
+
+
+BACK = (0.3, 0.6, 0.9)
+
+
+@pytest.mark.parametrize("precision,rtol", [("float64", 1e-12), ("float32", 2e-6)])
+def test_ray_attenuation_weights_the_reflected_ray_by_its_segment_length(precision: str, rtol: float) -> None:
+    """``[scene] ray_attenuation = [1, 0.1, 0.02]``, by hand at two pixels.
+
+    The primary ray (direction (x, y, −1)/|·|, x, y from the camera convention) hits the mirror after
+    5·√(x²+y²+1), unattenuated: local 0.2·0.5. The mirror ray travels z = 0 → 8: d = 8·√(x²+y²+1), and
+    returns the back plane's ambient 0.5·BACK weighted by kr·w(d), w(d) = min(1, 1/(1 + 0.1 d + 0.02 d²)).
+    Centre pixel (2, 1): d = 8, w = 1/3.08. Corner pixel (0, 0): x = −0.6·tan20°·5/3, y = (2/3)·tan20°."""
+    c = (1.0, 0.1, 0.02)
+    img = rt.render(_attenuated_mirror_scene(list(c)), precision=precision).image.astype(np.float64)
+    tan = math.tan(math.radians(20.0))
+    for px, py in ((2, 1), (0, 0)):
+        x = (2 * (px + 0.5) / 5 - 1) * tan * 5 / 3
+        y = (1 - 2 * (py + 0.5) / 3) * tan
+        d = 8.0 * math.sqrt(x * x + y * y + 1.0)
+        w = min(1.0, 1.0 / (c[0] + c[1] * d + c[2] * d * d))
+        expected = 0.2 * 0.5 + 0.5 * w * 0.5 * np.array(BACK)
+        np.testing.assert_allclose(img[py, px], expected, rtol=rtol)
+    assert 1 / 3.08 == pytest.approx(min(1.0, 1.0 / (1 + 0.1 * 8 + 0.02 * 64)))
+
+
+def test_ray_attenuation_off_and_neutral_and_misses() -> None:
+    """Off (no key) and [1, 0, 0] render the same image bit for bit; a secondary miss is at d = ∞: w = 0 when
+    c2 or c3 > 0, min(1, 1/c1) otherwise; a primary miss is never attenuated."""
+    off = rt.render(_attenuated_mirror_scene(None)).image
+    neutral = rt.render(_attenuated_mirror_scene([1.0, 0.0, 0.0])).image
+    assert np.array_equal(off, neutral)
+    bg = np.array([0.2, 0.4, 0.6])
+    far = rt.render(_attenuated_mirror_scene([1.0, 0.1, 0.0], back_plane=False)).image
+    np.testing.assert_allclose(far[1, 2], [0.1, 0.1, 0.1], rtol=1e-14)  # 0.2·0.5 + 0.5·0·bg
+    half = rt.render(_attenuated_mirror_scene([2.0, 0.0, 0.0], back_plane=False)).image
+    np.testing.assert_allclose(half[1, 2], 0.1 + 0.5 * 0.5 * bg, rtol=1e-14)
+    mats = {"m": material((0.5, 0.5, 0.5), ka=1.0, kd=0.0, ks=0.0, kr=0.7)}
+    sc = scene([sphere((0.0, 0.0, 0.0), 1.0, "m")], mats, [], width=11, height=11, ambient=(0.1, 0.1, 0.1),
+               background=tuple(bg), max_depth=2)
+    sc["scene"]["ray_attenuation"] = [1.0, 1.0, 0.0]
+    img = rt.render(sc).image
+    np.testing.assert_allclose(img[0, 0], bg)  # the corner's primary ray misses: background, unweighted
+    np.testing.assert_allclose(centre(img), 0.1 * 0.5 * np.ones(3), rtol=1e-14)  # its mirror ray misses: w = 0

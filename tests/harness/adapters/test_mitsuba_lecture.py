@@ -29,6 +29,7 @@ FEATURES = {
     "total-internal-reflection": "TIR convention",
     "whitted-1980": "reflection + refraction branching, background",
     "attenuation": "f_att",
+    "facing-mirrors-attenuated": "ray_attenuation: w(d) on every reflected ray, w(∞) = 0 on escaping ones",
 }
 W, H = 48, 36
 

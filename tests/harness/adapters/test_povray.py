@@ -177,6 +177,10 @@ def neutralise(scene: Scene, deviations) -> Scene:
     A deviation feature without a neutraliser here fails the agreement test: each one must be explained."""
     lights = list(scene.lights)
     for dev in deviations:
+        if dev.feature == "ray-attenuation":
+            # not converted: POV-Ray renders the scene without it (povray_sdl.ray_attenuation_deviation)
+            scene = replace(scene, ray_attenuation=None)
+            continue
         if dev.feature != "attenuation":
             raise AssertionError(f"no neutraliser for deviation {dev.feature!r}: explain it in this test")
         i = int(re.match(r"light\[(\d+)\]", dev.why).group(1))
@@ -328,3 +332,20 @@ def test_statistics_parsing():
     assert parse_rays(log) == {"primary": 2560, "shadow": 4782, "reflected": 1656, "refracted": 1656,
                                "total": 5872 + 4782}
     assert parse_times(log) == {"parse_s": 0.001, "trace_s": 1.25}
+
+
+def test_ray_attenuation_is_a_declared_deviation_and_pov_renders_it_off(pov):
+    """``[scene] ray_attenuation`` has no exact POV-Ray mapping: the converter writes nothing for it and declares
+    ``ray-attenuation`` (reflection terms); POV-Ray's image is then the reference's image of the same scene with
+    the setting off (≥ 75 dB, the POV-Ray threshold), and differs from the attenuated reference."""
+    ref = _reference()
+    on = replace(feature_scene("reflection"), ray_attenuation=(1.0, 0.3, 0.0))
+    off = feature_scene("reflection")
+    conv = povray_sdl.convert(on)
+    assert conv.text == povray_sdl.convert(off).text
+    devs = [d for d in conv.deviations if d.feature == "ray-attenuation"]
+    assert len(devs) == 1 and devs[0].terms == ("reflection",) and devs[0].engine == "povray"
+    assert not any(d.feature == "ray-attenuation" for d in povray_sdl.convert(off).deviations)
+    a = pov.render(on, RenderSettings(threads=1))
+    assert psnr(a.image, ref.render(off, RenderSettings(threads=1)).image) >= 75.0
+    assert psnr(a.image, ref.render(on, RenderSettings(threads=1)).image) < 60.0
