@@ -499,6 +499,26 @@ def _refract(d: np.ndarray, n: np.ndarray, eta: float) -> tuple[np.ndarray, np.n
     return np.where(tir[..., None], mirror, t), tir
 
 
+def ray_attenuation_expectation(scene: Scene) -> Expectation:
+    """The ray-attenuation scene (:func:`~harness.stability.generators.ray_attenuation_scene`): every pixel
+    sees the mirror z = 0 from z = s/2, its mirror ray travels d = s/|d_z| to the backdrop z = s, and the pixel
+    is ``kr·w(d)·O_back`` (backdrop ambient 1·ka·O_back), w(d) = min(1, 1/(c1 + c2 d + c3 d²)), in float64.
+    ``extra["segment"]``: d per pixel; ``extra["w"]``: w(d)."""
+    from harness.scene import ray_attenuation_weight
+
+    mirror, back = scene.objects
+    s = float(back.point[2])
+    c = scene.ray_attenuation or (1.0, 0.0, 0.0)
+    kr = scene.materials[mirror.material].kr
+    o_back = np.asarray(scene.materials[back.material].color, dtype=np.float64)
+    dz = np.abs(primary_dirs(scene.camera)[..., 2])
+    seg = s / dz
+    w = np.vectorize(lambda x: ray_attenuation_weight(c, float(x)))(seg)
+    expected = kr * w[..., None] * o_back
+    return Expectation(classes=np.ones(seg.shape, dtype=np.int64), labels={1: "mirrored backdrop"},
+                       expected=expected, extra={"segment": seg, "w": w})
+
+
 def refraction_expectation(scene: Scene) -> Expectation:
     """Glass sphere (object 0) before a square (object 1): class 1 when the ray — refracted in (eta = 1/ior),
     across the sphere (exit at t = −2 (p − c)·d, exact for a point on the sphere) and out (eta = ior) — hits

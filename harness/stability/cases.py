@@ -49,6 +49,12 @@ TRANSLATIONS = tuple(10.0**k for k in range(2, 7))
 COVERAGE_RATIOS = tuple(10.0**-k for k in range(2, 9))
 SILHOUETTE_SPANS = (1e-3, 1e-6)
 REFRACTION_SCALES = (1e-6, 1e-3, 1.0, 1e3, 1e6)
+#: Mirror-ray segment lengths of the ray-attenuation family (w(d) from 1 − 1e-7 to ~1e-11).
+RAY_ATTENUATION_SEGMENTS = (1e-6, 1e-3, 1.0, 1e3, 1e6)
+#: Engines that declare ``ray_attenuation`` a deviation (their converter leaves it out): the family's cases are
+#: measured but reported ``skipped`` with the declared deviation and the figure, not as a numerical failure.
+RAY_ATTENUATION_DEVIATIONS = {"povray": "declared deviation ray-attenuation (not converted, "
+                                        "harness/converters/povray_sdl.py)"}
 COPLANAR_DELTAS = (1e-3, 1e-6, 1e-9, 0.0)
 
 QUICK_SCALES = (1e-6, 1e-4, 1.0, 1e4, 1e6)
@@ -271,6 +277,30 @@ def measure_tir(image: np.ndarray, e: A.Expectation, baseline: np.ndarray | None
     return Measurement(base.passed, base.error, metrics, summary)
 
 
+def measure_ray_attenuation(image: np.ndarray, e: A.Expectation, baseline: np.ndarray | None) -> Measurement:
+    """Relative error of every pixel against ``kr·w(d)·O_back`` (never 0 at a finite segment, so relative is
+    meaningful down to w ~ 1e-11); passes at :data:`MAX_REL_ERR`, with no NaN. ``deviation_explains``: the image
+    is instead the setting-off image ``kr·O_back`` within the same tolerance (what an engine that declares the
+    deviation renders; anything else is a numerical failure even there)."""
+    img = np.asarray(image, dtype=np.float64)
+    assert e.expected is not None
+    nan = nan_mask(img)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rel = np.abs(img / e.expected - 1.0).max(axis=-1)
+    max_rel = float("inf") if nan.any() else float(rel.max())
+    off = e.expected / e.extra["w"][..., None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rel_off = float(np.abs(img / off - 1.0).max()) if not nan.any() else float("inf")
+    seg, w = e.extra["segment"], e.extra["w"]
+    metrics = {"max_rel_err": max_rel, "nan_pixels": int(nan.sum()), "segment_range": [float(seg.min()),
+               float(seg.max())], "w_range": [float(w.min()), float(w.max())], "max_rel_err_if_off": rel_off,
+               "deviation_explains": bool(rel_off <= MAX_REL_ERR)}
+    passed = max_rel <= MAX_REL_ERR and not nan.any()
+    summary = (f"segments {seg.min():.3g}…{seg.max():.3g}, w {w.min():.3g}…{w.max():.3g}: max rel err "
+               f"{_fmt(max_rel)}, NaN {int(nan.sum())}")
+    return Measurement(passed, max_rel, metrics, summary)
+
+
 def measure_plane_view(image: np.ndarray, e: A.Expectation, baseline: np.ndarray | None) -> Measurement:
     """Along a plane: classes per row; with the eye in the plane, every pixel a palette colour and rows uniform."""
     if not e.extra.get("in_plane"):
@@ -384,6 +414,23 @@ def all_cases() -> list[Case]:
                 expect=A.refraction_expectation,
                 measure=measure_classes,
                 quick=s in (1e-6, 1.0, 1e6),
+            )
+        )
+    for seg in RAY_ATTENUATION_SEGMENTS:
+        cases.append(
+            Case(
+                id=f"ray-attenuation-{seg:.0e}",
+                family="ray-attenuation",
+                param=seg,
+                param_name="segment",
+                description=f"mirror ray attenuated by w(d) over segments {seg:g}/|d_z| (ray_attenuation)",
+                tolerance={"max_rel_err": MAX_REL_ERR},
+                error_metric="max_rel_err",
+                build=(lambda s=seg: G.ray_attenuation_scene(s)),
+                expect=A.ray_attenuation_expectation,
+                measure=measure_ray_attenuation,
+                quick=seg in (1e-6, 1.0, 1e6),
+                extra={"declared_deviations": dict(RAY_ATTENUATION_DEVIATIONS)},
             )
         )
     cases.append(

@@ -12,6 +12,10 @@ scene passes the same validation as a file and :func:`write_scene` writes it as 
 * **flat scenes** (coverage, silhouette, planes, coplanar, cracks, refraction backdrop): materials with
   ``ka = 1, kd = 0`` under ambient ``I_a = 1`` and no light, so a hit pixel is exactly ``O_d`` and a miss is the
   background: coverage is a pixel count.
+* **ray-attenuation scene** (segment length sweep): a mirror plane z = 0 (kr = 1, no local shading), the eye at
+  z = s/2 looking down at it, and a flat ambient backdrop plane z = s facing it (behind the eye, seen only in the
+  mirror), ``ray_attenuation`` :data:`RAY_ATTENUATION` fixed: the mirror ray's segment is s/|d_z|, so s from
+  1e-6 to 1e6 takes w(d) from 1 − 1e-7 down to ~1e-11 (pixel = w(d)·O_back, no cancellation).
 * **degenerate inputs** are TOML *text* (NaN and inf are TOML literals) that validation must reject.
 """
 
@@ -227,6 +231,29 @@ def silhouette_scene(span_rel: float, width: int = 64, height: int = 8) -> Scene
 REFRACTION_IOR = 1.5
 BACKDROP_Z = -4.0
 BACKDROP_HALF = 1.5
+
+
+#: ``[scene] ray_attenuation`` of the ray-attenuation family: all three terms matter somewhere in the sweep.
+RAY_ATTENUATION: Vec3 = (1.0, 0.1, 0.02)
+
+
+def ray_attenuation_scene(segment: float = 1.0, width: int = 48, height: int = 36) -> Scene:
+    """A mirror reflecting a flat backdrop over a segment of ``segment``/|d_z| (module docstring)."""
+    s = float(segment)
+    name = _name("stab-rayatt", s)
+    d = {
+        "scene": {"name": name, "max_depth": 2, "ambient": [1.0, 1.0, 1.0], "background": list(BACKGROUND),
+                  "description": f"mirror rays attenuated over segments of {s:g}/|d_z|",
+                  "ray_attenuation": list(RAY_ATTENUATION)},
+        "camera": {"eye": [0.0, 0.0, 0.5 * s], "look_at": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
+                   "width": width, "height": height, "samples": 1},
+        "material": {"mirror": {"color": [1.0, 1.0, 1.0], "ka": 0.0, "kd": 0.0, "ks": 0.0, "kr": 1.0,
+                                "kt": 0.0},
+                     "back": _flat(FLAT_BACK)},
+        "object": [{"type": "plane", "point": [0.0, 0.0, 0.0], "normal": [0.0, 0.0, 1.0], "material": "mirror"},
+                   {"type": "plane", "point": [0.0, 0.0, s], "normal": [0.0, 0.0, -1.0], "material": "back"}],
+    }
+    return scene_from_dict(d, f"<{name}>")
 
 
 def refraction_scene(scale: float = 1.0, width: int = 48, height: int = 48) -> Scene:

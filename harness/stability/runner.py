@@ -364,6 +364,12 @@ def run_stability(
                 rel_img = None
                 if write_images:
                     rel_img = _write_png(output, v, c.id, r["image"])
+                declared = (c.extra.get("declared_deviations") or {}).get(v.engine)
+                if declared and not m.passed and m.metrics.get("deviation_explains"):
+                    # the engine declares it cannot render this, and renders exactly the setting-off image
+                    results.append(_result(c, v, "skipped", f"{declared}; measured: {m.summary}", m,
+                                           r["render_s"], rel_img, r["wall_s"]))
+                    continue
                 results.append(
                     _result(c, v, "pass" if m.passed else "fail", "", m, r["render_s"], rel_img, r["wall_s"])
                 )

@@ -6,6 +6,7 @@ import json
 import math
 import sys
 from concurrent.futures import Executor, Future
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ from harness.stability.envelope import contiguous
 from harness.stability.runner import Variant, register_in_results, run_stability
 
 sys.path.insert(0, str(Path(__file__).parent))
-from fake_engines import FakeStabilityEngine, analytic_image  # noqa: E402
+from fake_engines import FakeStabilityEngine, analytic_image, expectation_for  # noqa: E402
 
 
 class SyncExecutor(Executor):
@@ -334,3 +335,50 @@ def test_command_rejects_unknown_renderer(tmp_path, capsys):
 
     assert main(["stability", "--renderers", "nope", "--output", str(tmp_path)]) == 2
     assert "unknown renderer 'nope'" in capsys.readouterr().err
+
+
+def test_ray_attenuation_expectation_by_hand():
+    """Centre pixel of the 48×36 view (between pixel centres: use the 4 around it): d = s/|d_z|; at s = 1 the
+    mirror ray of the pixel nearest the axis is ~1 long: w ≈ 1/(1 + 0.1 + 0.02)."""
+    from harness.stability.generators import FLAT_BACK, RAY_ATTENUATION, ray_attenuation_scene
+
+    for s in (1e-6, 1.0, 1e6):
+        sc = ray_attenuation_scene(s)
+        e = A.ray_attenuation_expectation(sc)
+        seg = e.extra["segment"]
+        assert seg.min() >= s and seg.max() < 1.2 * s  # fov 40°: |d_z| ≥ cos of the corner angle
+        c1, c2, c3 = RAY_ATTENUATION
+        d = float(seg[18, 24])
+        w = min(1.0, 1.0 / (c1 + c2 * d + c3 * d * d))
+        np.testing.assert_allclose(e.expected[18, 24], np.array(FLAT_BACK) * w, rtol=1e-12)
+    assert A.ray_attenuation_expectation(ray_attenuation_scene(1e6)).extra["w"].max() < 1e-10
+
+
+def test_ray_attenuation_family_reference_both_precisions_and_declared_pov(tmp_path, monkeypatch):
+    """The reference passes the family in float64 and float32; an engine that declares the deviation and renders
+    the setting off (a fake POV-Ray: the image without w) is reported skipped with the declared deviation."""
+    pytest.importorskip("reference_tracer")
+    cases = [c for c in C.all_cases() if c.family == "ray-attenuation"]
+    assert [c.param for c in cases] == [1e-6, 1e-3, 1.0, 1e3, 1e6]
+    variants = [Variant("reference", "float64/robust/scale-aware", "float64", "robust", "scale-aware"),
+                Variant("reference", "float32/robust/scale-aware", "float32", "robust", "scale-aware")]
+    monkeypatch.setattr(C, "all_cases", lambda: cases)
+    doc = run_stability(tmp_path, ["reference"], executor=SyncExecutor(), variants=variants, write_images=False)
+    bad = [f"{r['variant']} {r['case']}: {r['summary']}" for r in doc["results"] if r["status"] != "pass"]
+    assert not bad, "\n".join(bad)
+
+    import harness.adapters as adapters
+
+    class Unattenuated(FakeStabilityEngine):
+        def render(self, scene, settings):
+            out = super().render(scene, settings)
+            w = expectation_for(scene).extra["w"][..., None]
+            return replace(out, image=(out.image / w).astype(np.float32))
+
+    monkeypatch.setattr(adapters, "get_adapter", lambda name: Unattenuated(name))
+    doc = run_stability(tmp_path / "pov", ["povray"], executor=SyncExecutor(), variants=[Variant("povray")],
+                        write_images=False)
+    res = {r["case"]: r for r in doc["results"]}
+    assert res["ray-attenuation-1e-06"]["status"] == "pass"  # w = 1 − 1e-7: nothing to see
+    assert res["ray-attenuation-1e+00"]["status"] == "skipped"
+    assert "declared deviation ray-attenuation" in res["ray-attenuation-1e+00"]["reason"]
