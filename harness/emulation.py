@@ -22,6 +22,10 @@ edit                                                    effect on the scene dict
 ``{"object": k, "replace": {object dict}}``             ``object[k]`` replaced (e.g. an infinite plane by
                                                         the finite rectangle an engine renders, as a
                                                         4-vertex polygon)
+``{"scene": {"remove": [field, ...]}}``                  ``scene[field]`` removed (back to its default);
+                                                        fields :data:`SCENE_REMOVABLE` (e.g. a setting an
+                                                        engine does not convert: POV-Ray renders the
+                                                        scene without ``ray_attenuation``)
 =====================================================  ===============================================
 
 Examples: POV-Ray's fade without the lecture's clamp → ``{"light": 1, "set": {"attenuation_law":
@@ -43,6 +47,8 @@ OPTION = "emulate"
 LIGHT_FIELDS = frozenset({"attenuation", "attenuation_law"})
 MATERIAL_FIELDS = frozenset({"color", "ka", "kd", "ks", "n", "kr", "kt", "ior"})
 _LAWS = ("lecture", "unclamped", "povray-fade")
+#: ``[scene]`` settings an edit may remove.
+SCENE_REMOVABLE = frozenset({"ray_attenuation"})
 
 
 class EmulationError(ValueError):
@@ -63,10 +69,19 @@ def apply_emulation(scene: Mapping[str, Any], edits: Sequence[Mapping[str, Any]]
     for k, e in enumerate(edits):
         if not isinstance(e, Mapping):
             raise _fail(k, "", "an object", e)
-        targets = [t for t in ("light", "object", "material") if t in e]
+        targets = [t for t in ("light", "object", "material", "scene") if t in e]
         if len(targets) != 1:
-            raise _fail(k, "", "exactly one of light, object, material", sorted(e))
+            raise _fail(k, "", "exactly one of light, object, material, scene", sorted(e))
         t = targets[0]
+        if t == "scene":
+            spec = e["scene"]
+            fields_ = spec.get("remove") if isinstance(spec, Mapping) else None
+            if not isinstance(fields_, Sequence) or isinstance(fields_, str) or not fields_ \
+                    or not set(fields_) <= SCENE_REMOVABLE:
+                raise _fail(k, "scene.remove", f"a non-empty list of {sorted(SCENE_REMOVABLE)}", fields_)
+            for name in fields_:
+                (d.get("scene") or {}).pop(name, None)
+            continue
         if t == "object":
             i = e["object"]
             if not isinstance(i, int) or not 0 <= i < len(objects):

@@ -30,6 +30,7 @@ FEATURES = {
     "tir-reflective-prism": "TIR with kr > 0 (one mirror ray of weight 1)",
     "whitted-1980": "reflection + refraction branching, background",
     "attenuation": "f_att",
+    "facing-mirrors-attenuated": "ray_attenuation: w(d) on every reflected ray, w(∞) = 0 on escaping ones",
 }
 W, H = 48, 36
 
