@@ -193,7 +193,7 @@ def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps:
         depth = si[sp, 0]
         t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook)
         if ps.ray_attenuated and depth > 1:
-            w = w * (ps.ray_att[3] if obj < 0 else f_att(ps.ray_att[0], ps.ray_att[1], ps.ray_att[2], t))
+            w = w * (ps.ray_att[3] if obj < 0 else f_att(ps.ray_att[0], ps.ray_att[1], ps.ray_att[2], lit(0.0, t), t))
         if obj < 0:
             ar += w * ps.background[0]
             ag += w * ps.background[1]
