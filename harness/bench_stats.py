@@ -24,11 +24,13 @@ real regression does.
 **Where the numbers come from.** ``ALPHA = 0.01``: two-sided, with ~28 gated figures per run, a 1 % test keeps
 the chance of one false alarm from significance alone near 25 % — so significance is never enough on its own:
 the effect must also exceed ``MIN_EFFECT``. ``MIN_EFFECT = 0.15`` (a time ratio of 1.15): same-commit (A/A)
-runs — ``rtbench bench --quick --compare-ref HEAD``, the head against a materialised copy of itself — gave
-median ratios within ±6 % on every benchmark in 5 runs on this 2-core machine while another user's tests ran
-on the other core (the record is in the closing note of the issue that introduced the gate); 0.15 is 2.5× that
-spread and half of the 1.3× slowdown the gate must catch, which then exceeds the threshold by 0.15 even at the
-edge of the observed noise.
+runs — the head against a materialised copy of the same kernels (``rtbench bench --quick --compare-ref HEAD``,
+or the committed ref while it has the head's kernels) — gave, on this 2-core machine with the machine otherwise
+quiet, median ratios within 0.93–1.08 on every one of the 28 figures (the largest offsets are systematic per
+process, e.g. code placement of the JIT-compiled polygon kernel, ±7 %); under load average 3.5–5.4 from other
+users' test suites, 12 consecutive runs kept the median |ratio − 1| over the figures at 0.8–2 %, with single
+all-cores figures off by up to ×1.7 but never significant and confirmed. 0.15 is twice the quiet systematic
+spread and half the 1.3× slowdown the gate must catch (measured at ×1.31 one thread, ×1.34–1.40 all cores).
 """
 
 from __future__ import annotations
