@@ -49,6 +49,19 @@ def write_message(stream: BinaryIO, obj: Any) -> None:
     stream.flush()
 
 
+#: the CPUs this process may use, as it was started
+_ALLOWED = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+
+
+def pinned(on: bool) -> None:
+    """Pin this process to ``RTBENCH_BENCH_PIN_CPU`` (the one-thread configuration: head and base on the same
+    CPU while they are timed, so they share its conditions) or release it to every CPU (while compiling:
+    two workers compiling at once must not share one CPU)."""
+    pin = os.environ.get("RTBENCH_BENCH_PIN_CPU", "")
+    if pin and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {int(pin)} if on else _ALLOWED)
+
+
 class KernelWorker:
     """Times a ``reference_tracer`` tree's kernels through its ``bench_entry``."""
 
@@ -87,10 +100,12 @@ class KernelWorker:
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
         self.clock = time.process_time if clock == "cpu" else time.perf_counter
         self.inputs = catalogue.make_inputs(name, config, frame_scene=frame_scene, threads=threads)
+        pinned(False)
         self.fn = self.entry.prepare(bench.kernel, self.inputs)
         t0 = time.perf_counter()
         self.fn()  # compile (or load numba's disk cache) and warm up: never timed
         warm_s = time.perf_counter() - t0
+        pinned(True)
         return {"supported": True, "input_hash": catalogue.input_hash(self.inputs),
                 "rays": catalogue.n_rays(name, self.inputs), "warmup_s": warm_s,
                 "threads": numba.get_num_threads()}
@@ -180,6 +195,7 @@ class MitsubaWorker:
         else:
             return {"supported": False, "reason": f"unknown peer {bench.peer!r}"}
         self.fn()
+        pinned(True)
         del B
         return {"supported": True, "input_hash": catalogue.input_hash(inputs), "rays": catalogue.n_rays(name, inputs)}
 
@@ -195,9 +211,6 @@ def main() -> int:
     parser.add_argument("--role", choices=("head", "base", "mitsuba"), required=True)
     parser.add_argument("--tree", type=Path)
     args = parser.parse_args()
-    pin = os.environ.get("RTBENCH_BENCH_PIN_CPU", "")
-    if pin:  # the one-thread configuration: every worker on the same CPU, so they share its conditions
-        os.sched_setaffinity(0, {int(pin)})
     channel_in = sys.stdin.buffer
     channel_out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints (numba, drjit) must not corrupt the pipe
