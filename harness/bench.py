@@ -371,19 +371,3 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
                       f"{bench_stats.ALPHA}, improvement likewise) against {escape(base.get('ref', ''))} = "
                       f"{base.get('commit', '')[:12]} «{escape(base.get('subject', ''))}» on "
                       f"{escape(str(block.get('cpu')))}")
-
-
-def write_json_atomic(path: Path, data: Any) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=_jsonable), encoding="utf-8")
-    tmp.replace(path)
-
-
-def _jsonable(value: Any) -> Any:
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

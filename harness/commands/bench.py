@@ -111,11 +111,12 @@ def run(args: argparse.Namespace) -> int:
     print("history record: " + json.dumps(record, separators=(",", ":")))
     console.print(f"history: appended to {history_path}")
 
+    from harness.results import register_section, write_json
+
     if args.json:
-        bench.write_json_atomic(args.json, data)
+        write_json(args.json, data)
     if args.output:
-        bench.write_json_atomic(Path(args.output) / "bench.json", data)
-        from harness.results import register_section
+        write_json(Path(args.output) / "bench.json", data)
 
         if register_section(Path(args.output), "bench", "bench.json"):
             from harness.report import build_report
