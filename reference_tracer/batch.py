@@ -201,32 +201,47 @@ def intersect_triangle_batch(origins: np.ndarray, dirs: np.ndarray, a: Any, b: A
     return out_t
 
 
+@njit(**KERNEL_OPTIONS)
+def _closest_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
+                   textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, ch: int) -> None:
+    """Rays ``ch·CHUNK … (ch + 1)·CHUNK − 1`` of :func:`_closest_kernel` (the query is inlined here, outside the
+    parfor, for the reason given in :func:`~.whitted.render_row`)."""
+    n = out_t.shape[0]
+    for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
+        j = np.uint64(i) * np.uint64(3)
+        o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
+        d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
+        t, obj = closest_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook)
+        out_obj[i] = obj
+        out_t[i] = t if obj >= 0 else lit(np.inf, t)
+
+
 @njit(parallel=True, **KERNEL_OPTIONS)
 def _closest_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
                     textbook: bool, out_t: np.ndarray, out_obj: np.ndarray) -> None:
-    n = out_t.shape[0]
-    n_chunks = (n + CHUNK - 1) // CHUNK
+    n_chunks = (out_t.shape[0] + CHUNK - 1) // CHUNK
     for ch in prange(n_chunks):
-        for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
-            j = np.uint64(i) * np.uint64(3)
-            o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
-            d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
-            t, obj = closest_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook)
-            out_obj[i] = obj
-            out_t[i] = t if obj >= 0 else lit(np.inf, t)
+        _closest_chunk(ps, origins, dirs, tmin, tmax, textbook, out_t, out_obj, np.int64(ch))
+
+
+@njit(**KERNEL_OPTIONS)
+def _any_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
+               textbook: bool, out: np.ndarray, ch: int) -> None:
+    """Rays of chunk ``ch`` of :func:`_any_kernel` (see :func:`_closest_chunk`)."""
+    n = out.shape[0]
+    for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
+        j = np.uint64(i) * np.uint64(3)
+        o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
+        d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
+        out[i] = any_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook)
 
 
 @njit(parallel=True, **KERNEL_OPTIONS)
 def _any_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
                 textbook: bool, out: np.ndarray) -> None:
-    n = out.shape[0]
-    n_chunks = (n + CHUNK - 1) // CHUNK
+    n_chunks = (out.shape[0] + CHUNK - 1) // CHUNK
     for ch in prange(n_chunks):
-        for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
-            j = np.uint64(i) * np.uint64(3)
-            o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
-            d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
-            out[i] = any_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook)
+        _any_chunk(ps, origins, dirs, tmin, tmax, textbook, out, np.int64(ch))
 
 
 def _interval(x: Any, n: int, dt: type[np.floating]) -> np.ndarray:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from reference_tracer.precision import BUILD_OPTIONS, JIT_OPTIONS
+from reference_tracer.precision import JIT_OPTIONS
 
 MAX_LEAF = 4
 N_BINS = 12
@@ -39,74 +39,136 @@ def _area(lo0: float, lo1: float, lo2: float, hi0: float, hi1: float, hi2: float
     return 2.0 * (dx * dy + dy * dz + dz * dx)
 
 
-@njit(**BUILD_OPTIONS)
 def build_bvh(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Build a binned-SAH BVH over primitive boxes ``bounds`` (N, 6) float64 = (lo, hi).
 
     Returns ``(node_bounds (M, 6) float64, node_info (M, 3) int32, prims (N,) int32)`` with ``M ≤ 2N − 1``.
-    """
+    The arrays are allocated here and filled by :func:`_build_kernel` (no allocation inside numba: the
+    builders' compile time was mostly numba compiling numpy's allocation, sorting and error-message code)."""
+    bounds = np.ascontiguousarray(bounds, np.float64)
     n = bounds.shape[0]
     max_nodes = max(2 * n - 1, 1)
     node_bounds = np.empty((max_nodes, 6), np.float64)
     node_info = np.zeros((max_nodes, 3), np.int32)
-    prims = np.arange(n).astype(np.int32)
-    cent = np.empty((n, 3), np.float64)
+    prims = np.arange(n, dtype=np.int32)
+    n_nodes = _build_kernel(bounds, node_bounds, node_info, prims, np.empty((n, 3), np.float64),
+                            np.empty((n + 2, 4), np.int64), np.empty(N_BINS, np.int64),
+                            np.empty((N_BINS, 6), np.float64), np.empty(N_BINS, np.float64),
+                            np.empty(N_BINS, np.int64), np.empty(12, np.float64), np.empty(n, np.int32),
+                            np.empty(n, np.float64), np.empty(n, np.float64))
+    return node_bounds[:n_nodes].copy(), node_info[:n_nodes].copy(), prims
+
+
+@njit(**JIT_OPTIONS)
+def _sort_by_key(prims: np.ndarray, s: int, e: int, key: np.ndarray, tmp_p: np.ndarray, tmp_k: np.ndarray,
+                 keys: np.ndarray) -> None:
+    """Sort ``prims[s:e]`` by ``key[prims[i]]``, stable (ties keep their order): bottom-up merge sort with the
+    scratch arrays ``tmp_p``, ``tmp_k``, ``keys`` (≥ e − s entries each)."""
+    m = e - s
+    for i in range(m):
+        keys[i] = key[prims[s + i]]
+    width = 1
+    while width < m:
+        lo = 0
+        while lo < m:
+            mid = min(lo + width, m)
+            hi = min(lo + 2 * width, m)
+            a = lo
+            b = mid
+            k = lo
+            while a < mid and b < hi:
+                if keys[b] < keys[a]:
+                    tmp_k[k] = keys[b]
+                    tmp_p[k] = prims[s + b]
+                    b += 1
+                else:
+                    tmp_k[k] = keys[a]
+                    tmp_p[k] = prims[s + a]
+                    a += 1
+                k += 1
+            while a < mid:
+                tmp_k[k] = keys[a]
+                tmp_p[k] = prims[s + a]
+                a += 1
+                k += 1
+            while b < hi:
+                tmp_k[k] = keys[b]
+                tmp_p[k] = prims[s + b]
+                b += 1
+                k += 1
+            lo = hi
+        for i in range(m):
+            keys[i] = tmp_k[i]
+            prims[s + i] = tmp_p[i]
+        width *= 2
+
+
+@njit(**JIT_OPTIONS)
+def _build_kernel(bounds: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, prims: np.ndarray,
+                  cent: np.ndarray, stack: np.ndarray, bin_count: np.ndarray, bin_bounds: np.ndarray,
+                  left_area: np.ndarray, left_count: np.ndarray, box: np.ndarray, tmp_p: np.ndarray,
+                  tmp_k: np.ndarray, keys: np.ndarray) -> int:
+    """The builder of :func:`build_bvh` on preallocated arrays (its scratch: ``cent`` (N, 3), ``stack``
+    (N + 2, 4), the bins, ``box`` (12,) = node lo, hi, centroid lo, hi; the sort scratch); returns the node
+    count."""
+    n = bounds.shape[0]
     for i in range(n):
         for k in range(3):
             cent[i, k] = 0.5 * (bounds[i, k] + bounds[i, k + 3])
-    stack = np.empty((n + 2, 4), np.int64)
     stack[0, 0] = 0
     stack[0, 1] = 0
     stack[0, 2] = n
     stack[0, 3] = 0
     sp = 1
     n_nodes = 1
-    bin_count = np.zeros(N_BINS, np.int64)
-    bin_bounds = np.empty((N_BINS, 6), np.float64)
-    left_area = np.empty(N_BINS, np.float64)
-    left_count = np.empty(N_BINS, np.int64)
     while sp > 0:
         sp -= 1
         node = stack[sp, 0]
         s = stack[sp, 1]
         e = stack[sp, 2]
         depth = stack[sp, 3]
-        lo = np.full(3, np.inf)
-        hi = np.full(3, -np.inf)
-        clo = np.full(3, np.inf)
-        chi = np.full(3, -np.inf)
+        for k in range(3):
+            box[k] = np.inf  # lo
+            box[3 + k] = -np.inf  # hi
+            box[6 + k] = np.inf  # centroid lo
+            box[9 + k] = -np.inf  # centroid hi
         for i in range(s, e):
             p = prims[i]
             for k in range(3):
-                lo[k] = min(lo[k], bounds[p, k])
-                hi[k] = max(hi[k], bounds[p, k + 3])
-                clo[k] = min(clo[k], cent[p, k])
-                chi[k] = max(chi[k], cent[p, k])
-        for k in range(3):
-            node_bounds[node, k] = lo[k]
-            node_bounds[node, k + 3] = hi[k]
+                box[k] = min(box[k], bounds[p, k])
+                box[3 + k] = max(box[3 + k], bounds[p, k + 3])
+                box[6 + k] = min(box[6 + k], cent[p, k])
+                box[9 + k] = max(box[9 + k], cent[p, k])
+        for k in range(6):
+            node_bounds[node, k] = box[k]
         count = e - s
         axis = 0
-        ext = chi - clo
-        if ext[1] > ext[axis]:
+        ext0 = box[9] - box[6]
+        ext1 = box[10] - box[7]
+        ext2 = box[11] - box[8]
+        ext = ext0
+        if ext1 > ext:
             axis = 1
-        if ext[2] > ext[axis]:
+            ext = ext1
+        if ext2 > ext:
             axis = 2
-        if count <= 2 or ext[axis] <= 0.0:
+            ext = ext2
+        clo = box[6 + axis]
+        if count <= 2 or ext <= 0.0:
             node_info[node, 0] = s
             node_info[node, 1] = count
             node_info[node, 2] = axis
             continue
         # Binned SAH along `axis`.
-        bin_count[:] = 0
         for b in range(N_BINS):
+            bin_count[b] = 0
             for k in range(3):
                 bin_bounds[b, k] = np.inf
                 bin_bounds[b, k + 3] = -np.inf
-        inv = N_BINS / ext[axis]
+        inv = N_BINS / ext
         for i in range(s, e):
             p = prims[i]
-            b = min(int((cent[p, axis] - clo[axis]) * inv), N_BINS - 1)
+            b = min(int((cent[p, axis] - clo) * inv), N_BINS - 1)
             bin_count[b] += 1
             for k in range(3):
                 bin_bounds[b, k] = min(bin_bounds[b, k], bounds[p, k])
@@ -152,7 +214,7 @@ def build_bvh(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             if cost < best_cost:
                 best_cost = cost
                 best_split = b
-        node_area = _area(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2])
+        node_area = _area(box[0], box[1], box[2], box[3], box[4], box[5])
         leaf_cost = count * node_area
         # Traversal cost ≈ one primitive test per node visited (relative cost 1 vs 1 + SAH/area).
         if count <= MAX_LEAF and (best_split < 0 or node_area + best_cost >= leaf_cost):
@@ -167,7 +229,7 @@ def build_bvh(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             j = e - 1
             while i <= j:
                 p = prims[i]
-                b = min(int((cent[p, axis] - clo[axis]) * inv), N_BINS - 1)
+                b = min(int((cent[p, axis] - clo) * inv), N_BINS - 1)
                 if b < best_split:
                     i += 1
                 else:
@@ -177,8 +239,7 @@ def build_bvh(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             mid = i
         if mid == s or mid == e:
             # Median split by centroid.
-            order = np.argsort(cent[prims[s:e], axis])
-            prims[s:e] = prims[s:e][order]
+            _sort_by_key(prims, s, e, cent[:, axis], tmp_p, tmp_k, keys)
             mid = (s + e) // 2
         left = n_nodes
         n_nodes += 2
@@ -194,7 +255,7 @@ def build_bvh(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         stack[sp + 1, 2] = mid
         stack[sp + 1, 3] = depth + 1
         sp += 2
-    return node_bounds[:n_nodes].copy(), node_info[:n_nodes].copy(), prims
+    return n_nodes
 
 
 #: Children per node of the wide BVH the kernels traverse.
@@ -204,7 +265,6 @@ WIDTH = 8
 STACK_SIZE = (WIDTH - 1) * (SAH_DEPTH + 32) + 1
 
 
-@njit(**BUILD_OPTIONS)
 def collapse_bvh(node_bounds: np.ndarray, node_info: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Collapse the binary BVH into a :data:`WIDTH`-wide one (Wald et al., *Getting rid of packets*, 2008):
     each wide node takes its binary node's children and keeps splitting the interior child of largest surface
@@ -223,15 +283,23 @@ def collapse_bvh(node_bounds: np.ndarray, node_info: np.ndarray) -> tuple[np.nda
     wb[:, 3:, :] = -np.inf
     wc = np.zeros((max_wide, WIDTH), np.int32)
     wn = np.full((max_wide, WIDTH), -1, np.int32)
+    n_wide = _collapse_kernel(np.ascontiguousarray(node_bounds, np.float64), np.ascontiguousarray(node_info),
+                              wb, wc, wn, np.empty(max_wide, np.int64), np.empty(max_wide, np.int64),
+                              np.empty(WIDTH, np.int64))
+    return wb[:n_wide].copy(), wc[:n_wide].copy(), wn[:n_wide].copy()
+
+
+@njit(**JIT_OPTIONS)
+def _collapse_kernel(node_bounds: np.ndarray, node_info: np.ndarray, wb: np.ndarray, wc: np.ndarray,
+                     wn: np.ndarray, q_bin: np.ndarray, q_wide: np.ndarray, kids: np.ndarray) -> int:
+    """The collapse of :func:`collapse_bvh` into its preallocated outputs (``wb`` filled with empty boxes, ``wn``
+    with −1) and queues; returns the wide node count."""
     # queue of (binary node, wide node) pairs to fill
-    q_bin = np.empty(max_wide, np.int64)
-    q_wide = np.empty(max_wide, np.int64)
     q_bin[0] = 0
     q_wide[0] = 0
     head = 0
     tail = 1
     n_wide = 1
-    kids = np.empty(WIDTH, np.int64)
     while head < tail:
         b = q_bin[head]
         w = q_wide[head]
@@ -276,4 +344,4 @@ def collapse_bvh(node_bounds: np.ndarray, node_info: np.ndarray) -> tuple[np.nda
                 q_wide[tail] = n_wide
                 tail += 1
                 n_wide += 1
-    return wb[:n_wide].copy(), wc[:n_wide].copy(), wn[:n_wide].copy()
+    return n_wide

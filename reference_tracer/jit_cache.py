@@ -1,47 +1,124 @@
-"""Keep numba's on-disk cache consistent with the package source.
+"""Keep numba's on-disk cache consistent with the package source, one module at a time.
 
 Numba (``cache=True``) invalidates a cached function only when *its own* source file changes; a kernel whose
-callee lives in another module keeps its stale machine code after that module is edited. On import we hash all
-module sources of this package and, when the hash differs from the one stored beside the cache, delete the
-package's cache files (``__pycache__/*.nbi``, ``*.nbc``) so that everything recompiles once.
+callee lives in another module keeps its stale machine code after that module is edited (the callee's code is
+linked, or inlined at numba-IR level, into the caller's cache entry). So each kernel module's cache entries are
+stamped with the **closure hash** of the module: SHA-256 over its own source and the sources of every package
+module it imports, transitively (static ``import``/``from`` statements, read with :mod:`ast`; nothing is
+imported). On import, :func:`ensure_consistent_cache` deletes the cache files (``<module>.*.nbi``, ``*.nbc``)
+of exactly the modules whose closure hash changed: editing ``shading.py`` recompiles the kernels that use it
+(``whitted``, ``batch``, ``bench_entry``, …) but not the BVH builders or the camera.
+
+Cache directories: the package's ``__pycache__`` (numba's default) and, when ``NUMBA_CACHE_DIR`` is set, the
+directory numba derives from it for this package (numba's ``_UserProvidedCacheLocator`` rule).
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import json
+import os
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-STAMP_NAME = "rtbench_numba_source.sha256"
+PACKAGE = PACKAGE_DIR.name
+STAMP_NAME = "rtbench_numba_source.json"
 #: Modules without numba kernels (or types/constants they freeze in): editing them needs no recompilation.
-NOT_JITTED = frozenset({"__init__.py", "api.py", "jit_cache.py"})
+NOT_JITTED = frozenset({"__init__", "api", "jit_cache", "compile_report"})
 
 
-def source_hash() -> str:
-    """SHA-256 over the names and contents of the package's kernel modules (``*.py`` minus NOT_JITTED)."""
-    h = hashlib.sha256()
-    for path in sorted(PACKAGE_DIR.glob("*.py")):
-        if path.name in NOT_JITTED:
+def _module_sources() -> dict[str, bytes]:
+    return {p.stem: p.read_bytes() for p in sorted(PACKAGE_DIR.glob("*.py"))}
+
+
+def package_imports(source: bytes) -> set[str]:
+    """The names of this package's modules that ``source`` imports statically (``from reference_tracer.x import
+    …``, ``import reference_tracer.x``, ``from . import x``, ``from .x import …``)."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[0] == PACKAGE and len(parts) > 1:
+                    found.add(parts[1])
+        elif isinstance(node, ast.ImportFrom):
+            parts = (node.module or "").split(".") if node.module else []
+            if node.level == 0 and parts and parts[0] == PACKAGE:
+                if len(parts) > 1:
+                    found.add(parts[1])
+                else:
+                    found.update(a.name for a in node.names)
+            elif node.level == 1:
+                if parts:
+                    found.add(parts[0])
+                else:
+                    found.update(a.name for a in node.names)
+    return found
+
+
+def closure_hashes(sources: dict[str, bytes] | None = None) -> dict[str, str]:
+    """``{module: SHA-256 of its source and of every package module it imports, transitively}`` for the
+    kernel modules (all but :data:`NOT_JITTED`)."""
+    sources = _module_sources() if sources is None else sources
+    direct = {m: package_imports(src) & sources.keys() for m, src in sources.items()}
+    out: dict[str, str] = {}
+    for module in sources:
+        if module in NOT_JITTED:
             continue
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()
+        seen = {module}
+        todo = [module]
+        while todo:
+            for dep in direct[todo.pop()]:
+                if dep not in seen:
+                    seen.add(dep)
+                    todo.append(dep)
+        h = hashlib.sha256()
+        for dep in sorted(seen):
+            h.update(dep.encode() + b"\0" + sources[dep] + b"\0")
+        out[module] = h.hexdigest()
+    return out
 
 
-def ensure_consistent_cache() -> bool:
-    """Drop stale numba cache files; returns True when it did. Never raises (a read-only install just
-    recompiles in memory)."""
-    cache_dir = PACKAGE_DIR / "__pycache__"
-    stamp = cache_dir / STAMP_NAME
-    current = source_hash()
+def cache_dirs() -> list[Path]:
+    """Where numba keeps this package's cache files: ``__pycache__`` and, with ``NUMBA_CACHE_DIR``, its
+    per-directory subfolder there (``<dir name>_<sha1 of the absolute directory path>``, numba's rule)."""
+    dirs = [PACKAGE_DIR / "__pycache__"]
+    root = os.environ.get("NUMBA_CACHE_DIR", "")
+    if root:
+        dirs.append(Path(root) / f"{PACKAGE_DIR.name}_{hashlib.sha1(str(PACKAGE_DIR).encode()).hexdigest()}")
+    return dirs
+
+
+def _read_stamp(path: Path) -> dict[str, str]:
     try:
-        if stamp.is_file() and stamp.read_text().strip() == current:
-            return False
-        cache_dir.mkdir(exist_ok=True)
-        for pattern in ("*.nbi", "*.nbc"):
-            for f in cache_dir.glob(pattern):
-                f.unlink(missing_ok=True)
-        stamp.write_text(current + "\n")
-        return True
-    except OSError:
-        return False
+        data = json.loads(path.read_text())
+        return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
+    except (OSError, ValueError):
+        return {}
+
+
+def ensure_consistent_cache() -> list[str]:
+    """Drop the cache files of every module whose closure hash changed since they were written; returns those
+    modules (empty when nothing was stale). Never raises: a read-only install just recompiles in memory."""
+    current = closure_hashes()
+    dropped: set[str] = set()
+    for cache_dir in cache_dirs():
+        stamp_path = cache_dir / STAMP_NAME
+        try:
+            cache_dir.mkdir(parents=True, exist_ok=True)
+            (cache_dir / "rtbench_numba_source.sha256").unlink(missing_ok=True)  # the whole-package stamp of old
+            stamp = _read_stamp(stamp_path)
+            stale = [m for m, h in current.items() if stamp.get(m) != h]
+            for module in stale:
+                for pattern in (f"{module}.*.nbi", f"{module}.*.nbc"):
+                    for f in cache_dir.glob(pattern):
+                        f.unlink(missing_ok=True)
+            if stale or set(stamp) != set(current):
+                tmp = stamp_path.with_suffix(".tmp")
+                tmp.write_text(json.dumps(current, indent=1, sort_keys=True) + "\n")
+                tmp.replace(stamp_path)
+            dropped.update(stale)
+        except OSError:
+            continue
+    return sorted(dropped)

@@ -28,8 +28,6 @@ INLINE_OPTIONS: dict[str, Any] = {**JIT_OPTIONS, "inline": "always"}
 #: The top-level parallel kernels: no reference counting either (all scratch memory is allocated by their
 #: Python wrappers), so nothing inlined into them does atomic refcount traffic.
 KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
-#: Pack-time builders that allocate (BVH): reference counting on.
-BUILD_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
 
 DTYPES: dict[str, type[np.floating]] = {"float32": np.float32, "float64": np.float64}
 

@@ -98,7 +98,7 @@ def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: fl
     kind = ps.obj_type[obj]
     idx = ps.obj_index[obj]
     if kind == SPHERE:
-        return sphere_hit(ps.spheres, idx, o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+        return sphere_hit(ps.spheres, U(idx), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
     if obj == self_obj:
         return lit(np.inf, tmax)
     return flat_hit(kind, idx, ps.planes, ps.poly_start, ps.poly_verts, ps.poly_normal, o, d, rs, tmin, tmax)
@@ -207,7 +207,7 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
         for k in range(prims.shape[0]):
             obj = prims[k]
             if otype[obj] == SPHERE:
-                t = sphere_hit(sph, oidx[obj], o, d, tmin, best, textbook, obj == self_obj, self_inward)
+                t = sphere_hit(sph, U(oidx[obj]), o, d, tmin, best, textbook, obj == self_obj, self_inward)
             elif obj != self_obj:
                 t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
             else:
@@ -293,7 +293,7 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
         for k in range(prims.shape[0]):
             obj = prims[k]
             if otype[obj] == SPHERE:
-                t = sphere_hit(sph, oidx[obj], o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+                t = sphere_hit(sph, U(oidx[obj]), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
             elif obj != self_obj:
                 t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
             else:
@@ -383,7 +383,7 @@ def transmittance(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, sel
     while sp > 0:
         sp -= 1
         node = stack[sp]
-        mask = node_mask(nb, count, node, o, inv, tmin, tmax, fs, tb)
+        mask = node_mask(nb, count, U(node), o, inv, tmin, tmax, fs, tb)
         while mask != 0:
             c = lowest_bit(mask)
             mask &= mask - 1

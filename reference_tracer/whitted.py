@@ -168,108 +168,116 @@ def _push(sf: np.ndarray, si: np.ndarray, sp: int, o: Vec, d: Vec, w: float, tmi
     return sp + 1
 
 
-@njit(**INLINE_OPTIONS)
-def trace_ray(ps: PackedScene, o: Vec, d: Vec, max_depth: int, fixed: bool, eps: float, textbook: bool,
-              sf: np.ndarray, si: np.ndarray, counts: np.ndarray) -> Vec:
-    """Radiance along the primary ray ``o + t d`` (unit ``d``): the whole Whitted tree, depth-first.
+@njit(**KERNEL_OPTIONS)
+def render_row(ps: PackedScene, cam: np.ndarray, width: int, height: int, samples: int, max_depth: int,
+               fixed: bool, eps: float, textbook: bool, image: np.ndarray, counts: np.ndarray,
+               ray_f: np.ndarray, ray_i: np.ndarray, py: int) -> None:
+    """Render image row ``py`` into ``image[py]`` and ``counts[py]`` (the arguments of :func:`render_kernel`).
 
-    ``sf`` (≥ max_depth + 1, 8) and ``si`` (≥ max_depth + 1, 3) are the caller's ray stack, ``counts`` this
-    row's ray counters (reflected/refracted are counted here). (The BVH traversal scratch lives on the machine
-    stack, see :mod:`.stackmem`.)"""
+    Each pixel averages its ``samples × samples`` grid of sub-pixel centres ``((i + ½)/n, (j + ½)/n)``, so
+    memory is bounded by the image, not by the sample count. For each primary ray ``eye + t d`` the whole
+    Whitted tree is walked depth-first on the row's ray stack (``sf`` (max_depth + 2, 8) float, ``si`` (·, 3)
+    int: origin, direction, weight, tmin | depth, self_obj, self_inward; module docstring).
+
+    Compile time shapes this function (issue 17's measurements, ``rtbench bench --cold-start``): the ray-tree
+    walk is written here, not in a helper inlined at numba-IR level, because numba copies an inlined callee's
+    IR block by block together with its whole variable scope (O(blocks × variables)), which for the walk and
+    everything inlined into it cost ~15 s per precision; and it is an ordinary function called once per row
+    by :func:`render_kernel`, because numba's parfor passes over a ``prange`` body that held all of this cost
+    another ~45 s. The scene queries and :func:`direct_light` are still inlined (a call passing the packed
+    scene by value costs ~80 ns per ray)."""
     zero = lit(0.0, eps)
     one = lit(1.0, eps)
     inf = lit(np.inf, eps)
+    half = lit(0.5, eps)
+    inv_ns = one / lit(samples, eps)
+    inv_n2 = inv_ns * inv_ns
     mat = ps.materials
-    ar = zero
-    ag = zero
-    ab = zero
-    sp = _push(sf, si, 0, o, d, one, zero, 1, -1, False)
-    while sp > 0:
-        sp -= 1
-        ro = (sf[sp, 0], sf[sp, 1], sf[sp, 2])
-        rd = (sf[sp, 3], sf[sp, 4], sf[sp, 5])
-        w = sf[sp, 6]
-        tmin = sf[sp, 7]
-        depth = si[sp, 0]
-        t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook)
-        if ps.ray_attenuated and depth > 1:
-            w = w * (ps.ray_att[3] if obj < 0 else f_att(ps.ray_att[0], ps.ray_att[1], ps.ray_att[2], lit(0.0, t), t))
-        if obj < 0:
-            ar += w * ps.background[0]
-            ag += w * ps.background[1]
-            ab += w * ps.background[2]
-            continue
-        p, n_geo, err = surface_point(ps, obj, ro, rd, t, not fixed)
-        m = ps.obj_mat[obj]
-        n = facing_normal(n_geo, rd)
-        v = neg(rd)
-        ka = mat[m, M_KA]
-        lr, lg, lb = direct_light(ps, obj, p, err, n_geo, n, v, fixed, eps, textbook, counts)
-        ar += w * (ps.ambient[0] * ka * mat[m, 0] + lr)
-        ag += w * (ps.ambient[1] * ka * mat[m, 1] + lg)
-        ab += w * (ps.ambient[2] * ka * mat[m, 2] + lb)
-        if depth >= max_depth:
-            continue
-        child_tmin = eps if fixed else zero
-        kt = mat[m, M_KT]
-        kr = mat[m, M_KR]
-        if kt > zero:
-            td, tir = refract(rd, n_geo, mat[m, M_IOR])
-            to = p if fixed else offset_ray_origin(p, err, n_geo, td)
-            if tir:
-                # POV-Ray 3.7 / TEAM.md: the surface reflects everything; ONE mirror ray of weight 1 replaces
-                # both kr·I_r and kt·I_t at this hit (``td`` is then the mirror direction).
-                counts[RAY_REFLECTED] += 1
-                sp = _push(sf, si, sp, to, td, w, child_tmin, depth + 1, -1 if fixed else obj,
-                           dot(td, n_geo) < zero)
-                continue
-            counts[RAY_REFRACTED] += 1
-            sp = _push(sf, si, sp, to, td, w * kt, child_tmin, depth + 1, -1 if fixed else obj,
-                       dot(td, n_geo) < zero)
-        if kr > zero:
-            rdir = reflect(rd, n)
-            ro2 = p if fixed else offset_ray_origin(p, err, n_geo, rdir)
-            counts[RAY_REFLECTED] += 1
-            sp = _push(sf, si, sp, ro2, rdir, w * kr, child_tmin, depth + 1, -1 if fixed else obj,
-                       dot(rdir, n_geo) < zero)
-    return (ar, ag, ab)
+    sf = ray_f[py]
+    si = ray_i[py]
+    crow = counts[py]
+    eye = (cam[0], cam[1], cam[2])
+    for px in range(width):
+        ar = zero
+        ag = zero
+        ab = zero
+        for j in range(samples):
+            fy = lit(py, eps) + (lit(j, eps) + half) * inv_ns
+            for i in range(samples):
+                fx = lit(px, eps) + (lit(i, eps) + half) * inv_ns
+                crow[RAY_PRIMARY] += 1
+                sr = zero  # this sample's radiance (summed per sample, then into the pixel)
+                sg = zero
+                sb = zero
+                sp = _push(sf, si, 0, eye, primary_direction(cam, width, height, fx, fy), one, zero, 1, -1, False)
+                while sp > 0:
+                    sp -= 1
+                    ro = (sf[sp, 0], sf[sp, 1], sf[sp, 2])
+                    rd = (sf[sp, 3], sf[sp, 4], sf[sp, 5])
+                    w = sf[sp, 6]
+                    tmin = sf[sp, 7]
+                    depth = si[sp, 0]
+                    t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook)
+                    if ps.ray_attenuated and depth > 1:
+                        w = w * (ps.ray_att[3] if obj < 0 else
+                                 f_att(ps.ray_att[0], ps.ray_att[1], ps.ray_att[2], lit(0.0, t), t))
+                    if obj < 0:
+                        sr += w * ps.background[0]
+                        sg += w * ps.background[1]
+                        sb += w * ps.background[2]
+                        continue
+                    p, n_geo, err = surface_point(ps, obj, ro, rd, t, not fixed)
+                    m = ps.obj_mat[obj]
+                    n = facing_normal(n_geo, rd)
+                    v = neg(rd)
+                    ka = mat[m, M_KA]
+                    lr, lg, lb = direct_light(ps, obj, p, err, n_geo, n, v, fixed, eps, textbook, crow)
+                    sr += w * (ps.ambient[0] * ka * mat[m, 0] + lr)
+                    sg += w * (ps.ambient[1] * ka * mat[m, 1] + lg)
+                    sb += w * (ps.ambient[2] * ka * mat[m, 2] + lb)
+                    if depth >= max_depth:
+                        continue
+                    child_tmin = eps if fixed else zero
+                    kt = mat[m, M_KT]
+                    kr = mat[m, M_KR]
+                    if kt > zero:
+                        td, tir = refract(rd, n_geo, mat[m, M_IOR])
+                        to = p if fixed else offset_ray_origin(p, err, n_geo, td)
+                        if tir:
+                            # POV-Ray 3.7 / TEAM.md: the surface reflects everything; ONE mirror ray of weight 1
+                            # replaces both kr·I_r and kt·I_t at this hit (``td`` is then the mirror direction).
+                            crow[RAY_REFLECTED] += 1
+                            sp = _push(sf, si, sp, to, td, w, child_tmin, depth + 1, -1 if fixed else obj,
+                                       dot(td, n_geo) < zero)
+                            continue
+                        crow[RAY_REFRACTED] += 1
+                        sp = _push(sf, si, sp, to, td, w * kt, child_tmin, depth + 1, -1 if fixed else obj,
+                                   dot(td, n_geo) < zero)
+                    if kr > zero:
+                        rdir = reflect(rd, n)
+                        ro2 = p if fixed else offset_ray_origin(p, err, n_geo, rdir)
+                        crow[RAY_REFLECTED] += 1
+                        sp = _push(sf, si, sp, ro2, rdir, w * kr, child_tmin, depth + 1, -1 if fixed else obj,
+                                   dot(rdir, n_geo) < zero)
+                ar += sr
+                ag += sg
+                ab += sb
+        image[py, px, 0] = ar * inv_n2
+        image[py, px, 1] = ag * inv_n2
+        image[py, px, 2] = ab * inv_n2
 
 
 @njit(parallel=True, **KERNEL_OPTIONS)
 def render_kernel(ps: PackedScene, cam: np.ndarray, width: int, height: int, samples: int, max_depth: int,
                   fixed: bool, eps: float, textbook: bool, image: np.ndarray, counts: np.ndarray,
                   ray_f: np.ndarray, ray_i: np.ndarray) -> None:
-    """Render into ``image`` (H, W, 3) and ``counts`` (H, N_RAY_KINDS) int64, parallel over rows.
-
-    Each pixel averages its ``samples × samples`` grid of sub-pixel centres ``((i + ½)/n, (j + ½)/n)``
-    inside the kernel, so memory is bounded by the image, not by the sample count. Per-row scratch (no
-    allocation in the kernel): ray stacks ``ray_f`` (H, max_depth + 2, 8) float and ``ray_i`` (H, ·, 3) int64
-    (see :func:`scratch`)."""
-    half = lit(0.5, eps)
-    inv_ns = lit(1.0, eps) / lit(samples, eps)
-    inv_n2 = inv_ns * inv_ns
+    """Render into ``image`` (H, W, 3) and ``counts`` (H, N_RAY_KINDS) int64, parallel over rows
+    (:func:`render_row`). Per-row scratch (no allocation in the kernel): ray stacks ``ray_f`` (H, max_depth + 2,
+    8) float and ``ray_i`` (H, ·, 3) int64 (see :func:`scratch`)."""
     for py in prange(height):
-        sf = ray_f[py]
-        si = ray_i[py]
-        crow = counts[py]
-        eye = (cam[0], cam[1], cam[2])
-        for px in range(width):
-            ar = lit(0.0, eps)
-            ag = lit(0.0, eps)
-            ab = lit(0.0, eps)
-            for j in range(samples):
-                fy = lit(py, eps) + (lit(j, eps) + half) * inv_ns
-                for i in range(samples):
-                    fx = lit(px, eps) + (lit(i, eps) + half) * inv_ns
-                    d = primary_direction(cam, width, height, fx, fy)
-                    crow[RAY_PRIMARY] += 1
-                    r, g, b = trace_ray(ps, eye, d, max_depth, fixed, eps, textbook, sf, si, crow)
-                    ar += r
-                    ag += g
-                    ab += b
-            image[py, px, 0] = ar * inv_n2
-            image[py, px, 1] = ag * inv_n2
-            image[py, px, 2] = ab * inv_n2
+        # int64: the prange index is typed unsigned inside the parfor, which would compile render_row twice
+        render_row(ps, cam, width, height, samples, max_depth, fixed, eps, textbook, image, counts, ray_f, ray_i,
+                   np.int64(py))
 
 
 def scratch(height: int, max_depth: int, dtype: type[np.floating]) -> tuple[np.ndarray, ...]:

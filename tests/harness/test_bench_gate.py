@@ -241,8 +241,8 @@ SLOWER_1_3 = [(BATCH, _CLOSEST_CALL, _CLOSEST_CALL + """    k = (3 * n) // 10
     _closest_kernel(ps, origins[:k].reshape(-1), dirs[:k].reshape(-1), _interval(tmin, k, dt),
                     _interval(tmax, k, dt), quadratic == "textbook", np.empty(k, dt), np.empty(k, np.int32))
 """)]
-_CLOSEST_LOOP = ("textbook: bool, out_t: np.ndarray, out_obj: np.ndarray) -> None:\n    n = out_t.shape[0]\n"
-                 "    n_chunks = (n + CHUNK - 1) // CHUNK\n    for ch in {}(n_chunks):\n")
+_CLOSEST_LOOP = ("textbook: bool, out_t: np.ndarray, out_obj: np.ndarray) -> None:\n"
+                 "    n_chunks = (out_t.shape[0] + CHUNK - 1) // CHUNK\n    for ch in {}(n_chunks):\n")
 SERIAL = [(BATCH, _CLOSEST_LOOP.format("prange"), _CLOSEST_LOOP.format("range"))]
 TWICE_THE_SHADOW_RAYS = [
     (WHITTED, "        counts[RAY_SHADOW] += 1\n", "        counts[RAY_SHADOW] += 2\n"),
