@@ -318,6 +318,7 @@ class Suite:
         self.records_expected = 0
         self.t0 = time.perf_counter()
         self.stats = {"rendered": 0, "reused": 0, "metrics_computed": 0, "metrics_reused": 0}
+        self.reference_compiled = False
 
     # -- scenes -------------------------------------------------------------------------------------------
     def load(self, files: list[Path]) -> list[Scene]:
@@ -440,9 +441,32 @@ class Suite:
             return
         # reference renders first (they are queued first per scene; keep that order across scenes too)
         self.queue.sort(key=lambda j: j.renderer != REFERENCE)
+        if self.queue and self.queue[0].renderer == REFERENCE:
+            self._compile_reference(self.queue[0])
         while self.queue:
             job = self.queue.pop(0)
             self.pending[self.executor.submit(render_cell, job)] = job
+
+    def _compile_reference(self, job: CellJob) -> None:
+        """Compile (or load) the reference kernels once, here, before the first reference render is sent to
+        the local pool: otherwise every worker compiles the same kernels side by side on a cold numba cache
+        (~40 s each per precision), and the run shows no progress meanwhile. The ``compile`` progress events
+        say what is compiling and for how long. Not for Dask (remote workers have their own caches) nor for a
+        test's substitute reference adapter."""
+        if self.o.executor != "local" or job.adapter or self.reference_compiled:
+            return
+        self.reference_compiled = True
+        from harness.adapters import get_adapter
+        from harness.adapters.base import EngineUnavailable
+
+        adapter = get_adapter(job.renderer)
+        if not hasattr(adapter, "warm_up"):
+            return
+        try:
+            adapter.warm_up(str(job.settings.get("precision") or "float64"),
+                            notify=lambda message: self.progress("compile", message=message))
+        except EngineUnavailable:
+            return  # the reference cells report the missing engine themselves
 
     def _watchdog_limit(self) -> float:
         return self.o.repeat * (self.o.timeout_s + 10.0) + 30.0

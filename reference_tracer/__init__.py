@@ -27,11 +27,14 @@ bvh_threshold=8) -> TraceResult``
     "reflected", "refracted", "total"}; ``timing`` {"render_s", "compile_s", "pack_s"} seconds; ``info``
     {"bvh", "bvh_nodes", "transparent_shadows", "samples", "max_depth", "threads"}.
 
-``compile_kernels(precision="float64", *, batch=False) -> float``
+``compile_kernels(precision="float64", *, batch=False, bvh=False, notify=None) -> float``
     Compile (numba ``cache=True``: the first process compiles and writes the on-disk cache, later ones load it)
-    the render kernel of that precision only, and with ``batch`` also the batch kernels and the BVH builders;
-    returns the seconds spent, 0.0 if this process already did. ``render`` calls it (and loads the BVH builders
-    when the scene needs a BVH) and reports the time as ``compile_s``, never inside ``render_s``.
+    the render kernel of that precision only, with ``bvh`` also the BVH builders, with ``batch`` also them and
+    the batch kernels; returns the seconds spent, 0.0 if this process already did. ``notify(line)`` hears about
+    a compile that outlasts a cache load (what, where it is cached, the elapsed time). ``render`` calls it (and
+    loads the BVH builders when the scene needs a BVH; its ``on_compile`` is the ``notify``) and reports the
+    time as ``compile_s``, never inside ``render_s``. ``python -m reference_tracer.compile_report`` measures
+    where the compile time goes.
 
 ``pack_scene(scene: dict, precision="float64", accel="auto", bvh_threshold=8) -> PackedScene``
     The scene as flat arrays (+ BVH); reusable for the batch kernels.

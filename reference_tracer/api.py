@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import threading
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -12,6 +13,7 @@ import numba
 import numpy as np
 
 from reference_tracer.camera import camera_array
+from reference_tracer.jit_cache import cache_dirs
 from reference_tracer.offset import OFFSET_MODES
 from reference_tracer.pack import BVH_THRESHOLD, pack_scene
 from reference_tracer.precision import dtype_of
@@ -30,6 +32,14 @@ QUADRATICS = ("robust", "textbook")
 ROW_CHUNK = 1
 
 _compiled: dict[str, float] = {}
+#: A compile that has not finished after this many seconds is announced (a load from numba's on-disk cache takes
+#: 0.2–0.6 s here, a compile 10–80 s).
+NOTICE_AFTER_S = 1.5
+#: While compiling, the elapsed time is repeated this often.
+NOTICE_EVERY_S = 15.0
+
+#: Called with one line of text: ``compiling reference kernels (…)``, the elapsed time, ``… compiled in … s``.
+CompileNotice = Callable[[str], None]
 
 
 @dataclass
@@ -60,6 +70,43 @@ def _warmup_scene() -> dict[str, Any]:
     }
 
 
+def kernel_cache_dir() -> str:
+    """Where numba writes the compiled kernels of this package (``NUMBA_CACHE_DIR``'s folder when set)."""
+    return str(cache_dirs()[-1])
+
+
+@contextmanager
+def _announced(what: str, notify: CompileNotice | None) -> Iterator[None]:
+    """Run the body (a compile or a cache load); when it takes longer than :data:`NOTICE_AFTER_S`, tell
+    ``notify`` that ``what`` is compiling, where it will be cached, the elapsed time every
+    :data:`NOTICE_EVERY_S`, and the total at the end. A load from the cache says nothing."""
+    if notify is None:
+        yield
+        return
+    t0 = time.perf_counter()
+    done = threading.Event()
+    announced = threading.Event()
+
+    def watch() -> None:
+        if done.wait(NOTICE_AFTER_S):
+            return
+        announced.set()
+        notify(f"compiling {what} (not in numba's cache yet: first run on this machine, or the kernels changed; "
+               f"cached in {kernel_cache_dir()})")
+        while not done.wait(NOTICE_EVERY_S):
+            notify(f"compiling {what}: {time.perf_counter() - t0:.0f} s")
+
+    watcher = threading.Thread(target=watch, name="rtbench-compile-notice", daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        done.set()
+        watcher.join()
+        if announced.is_set():
+            notify(f"compiled {what} in {time.perf_counter() - t0:.1f} s")
+
+
 @contextmanager
 def _threads(threads: int | None) -> Iterator[int]:
     """Run with ``threads`` numba threads (None/0 = all), restoring the previous setting afterwards."""
@@ -72,37 +119,43 @@ def _threads(threads: int | None) -> Iterator[int]:
         numba.set_num_threads(previous)
 
 
-def compile_kernels(precision: str = "float64", *, batch: bool = False) -> float:
-    """JIT-compile (or load from numba's on-disk cache) the render kernel for ``precision``; with ``batch``
-    also the batch kernels of :mod:`reference_tracer.batch` and the BVH builders (which :func:`render` otherwise
-    loads on first need, counted in its ``compile_s``). Returns the seconds spent (0.0 when this process
-    has already done it), so that compile time is reported apart from render time."""
+def compile_kernels(precision: str = "float64", *, batch: bool = False, bvh: bool = False,
+                    notify: CompileNotice | None = None) -> float:
+    """JIT-compile (or load from numba's on-disk cache) the render kernel for ``precision``; with ``bvh`` also
+    the BVH builders, with ``batch`` also them and the batch kernels of :mod:`reference_tracer.batch` (which
+    :func:`render` otherwise loads on first need, counted in its ``compile_s``). Returns the seconds spent (0.0
+    when this process has already done it), so that compile time is reported apart from render time.
+    ``notify`` hears about a compile that takes longer than a cache load (:func:`_announced`)."""
     key = f"{precision}:{'batch' if batch else 'render'}"
     if key in _compiled:
-        return 0.0
+        return _compile_bvh(notify) if bvh else 0.0
     t0 = time.perf_counter()
     if f"{precision}:render" not in _compiled:
         # One call loads the one render kernel of this precision (a BVH scene has the same argument types).
         # The BVH builders are loaded only when a scene needs them (:func:`_compile_bvh`): process start-up of
         # a small scene pays for nothing else.
-        _render(_warmup_scene(), precision=precision, quadratic="robust", offset="scale-aware",
-                fixed_epsilon=1e-4, samples=1, max_depth=None, accel="none")
+        with _announced(f"the reference render kernel ({precision})", notify):
+            _render(_warmup_scene(), precision=precision, quadratic="robust", offset="scale-aware",
+                    fixed_epsilon=1e-4, samples=1, max_depth=None, accel="none")
         _compiled[f"{precision}:render"] = time.perf_counter() - t0
+    if bvh or batch:
+        _compile_bvh(notify)
     if batch:
         from reference_tracer import batch as b
 
-        _compile_bvh()
-        b.warm_up(precision)
+        with _announced(f"the reference batch kernels ({precision})", notify):
+            b.warm_up(precision)
         _compiled[key] = time.perf_counter() - t0
     return time.perf_counter() - t0
 
 
-def _compile_bvh() -> float:
+def _compile_bvh(notify: CompileNotice | None = None) -> float:
     """Load (or compile) the BVH builders (float64, shared by both precisions); seconds spent, 0.0 if done."""
     if "bvh" in _compiled:
         return 0.0
     t0 = time.perf_counter()
-    pack_scene(_warmup_scene(), "float64", accel="bvh")
+    with _announced("the BVH builders", notify):
+        pack_scene(_warmup_scene(), "float64", accel="bvh")
     _compiled["bvh"] = time.perf_counter() - t0
     return _compiled["bvh"]
 
@@ -152,16 +205,18 @@ def _render(scene: Mapping[str, Any], *, precision: str, quadratic: str, offset:
 def render(scene: Mapping[str, Any], *, precision: str = "float64", quadratic: str = "robust",
            offset: str = "scale-aware", fixed_epsilon: float = 1e-4, samples: int | None = None,
            max_depth: int | None = None, threads: int | None = None, accel: str = "auto",
-           bvh_threshold: int = BVH_THRESHOLD) -> TraceResult:
+           bvh_threshold: int = BVH_THRESHOLD, on_compile: CompileNotice | None = None) -> TraceResult:
     """Render the canonical scene dict with the lecture model (see the package docstring).
 
     ``samples``/``max_depth`` override the scene's values; ``threads`` None or 0 = all numba threads;
-    ``accel`` ``"auto"`` (BVH above ``bvh_threshold`` spheres+polygons) | ``"bvh"`` | ``"none"``.
+    ``accel`` ``"auto"`` (BVH above ``bvh_threshold`` spheres+polygons) | ``"bvh"`` | ``"none"``;
+    ``on_compile`` is told when the kernels this render needs are being compiled (not when they load from the
+    cache), with the elapsed time.
     """
     with _threads(threads) as n_threads:
-        compile_s = compile_kernels(precision)
+        compile_s = compile_kernels(precision, notify=on_compile)
         if _needs_bvh(scene, accel, bvh_threshold):
-            compile_s += _compile_bvh()
+            compile_s += _compile_bvh(on_compile)
         result = _render(scene, precision=precision, quadratic=quadratic, offset=offset,
                          fixed_epsilon=fixed_epsilon, samples=samples, max_depth=max_depth, accel=accel,
                          bvh_threshold=bvh_threshold)

@@ -12,6 +12,7 @@ Timing: ``render_s`` is the kernel alone; ``compile_s`` the JIT compile or on-di
 
 from __future__ import annotations
 
+import sys
 import time
 from typing import Any
 
@@ -32,6 +33,12 @@ from harness.scene import Scene
 
 NAME = "reference"
 INSTALL_COMMAND = "pip install -e .  (numba ≥ 0.60)"
+
+
+def compile_notice(message: str) -> None:
+    """Where the reference's "compiling kernels" lines go: stderr, one line each, so that a first run on a new
+    machine says why it waits (``rtbench: compiling the reference render kernel (float64) …``)."""
+    print(f"rtbench: {message}", file=sys.stderr, flush=True)
 
 
 def _upscale(image: np.ndarray, k: int) -> np.ndarray:
@@ -89,7 +96,7 @@ class ReferenceAdapter:
                 d, precision=settings.precision, quadratic=str(opts.get("quadratic", "robust")),
                 offset=str(opts.get("offset", "scale-aware")), fixed_epsilon=float(opts.get("fixed_epsilon", 1e-4)),
                 samples=settings.samples, max_depth=settings.max_depth, threads=settings.threads or None,
-                accel=str(opts.get("accel", "auto")))
+                accel=str(opts.get("accel", "auto")), on_compile=compile_notice)
         except (ValueError, KeyError, TypeError) as exc:
             raise RenderError(f"reference tracer: {exc}") from None
         image = np.ascontiguousarray(res.image, dtype=np.float32)
@@ -101,6 +108,18 @@ class ReferenceAdapter:
                  "resolution_scale": scale}
         return RenderOutput(image=image, timing=timing, engine=info, deviations=[], rays=dict(res.rays),
                             extra=extra)
+
+    def warm_up(self, precision: str = "float64", *, bvh: bool = True, batch: bool = False,
+                notify: Any = None) -> float:
+        """Compile (or load from numba's on-disk cache) the kernels a render in ``precision`` needs (with
+        ``bvh`` the BVH builders, with ``batch`` the batch kernels too); ``notify(line)`` hears about a compile
+        that outlasts a cache load (default: :func:`compile_notice`). Returns the seconds spent."""
+        try:
+            import reference_tracer
+        except ImportError as exc:
+            raise EngineUnavailable(f"cannot import the reference tracer: {exc}", INSTALL_COMMAND) from None
+        return reference_tracer.compile_kernels(precision, bvh=bvh, batch=batch,
+                                                notify=compile_notice if notify is None else notify)
 
     def quality_knobs(self) -> list[QualityKnob]:
         return [

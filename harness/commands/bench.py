@@ -47,6 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--output", metavar="DIR", type=Path, default=Path("reports/latest"),
                         help="results directory: bench.json is written there and registered in results.json "
                              "'sections' if that exists (default reports/latest)")
+    parser.add_argument("--cold-start", action="store_true",
+                        help="instead of the throughput benchmarks: the reference kernels' compile time on an "
+                             "empty numba cache, the first render, the warm start, against issue 17's targets "
+                             "(harness/cold_start.py; several minutes)")
     parser.add_argument("-k", dest="select", metavar="EXPR",
                         help="only benchmarks matching this pytest -k expression (e.g. 'sphere and float32')")
 
@@ -56,12 +60,31 @@ def _usage(message: str) -> int:
     return 2
 
 
+def _cold_start(console: Any, json_path: Path | None) -> int:
+    from harness import cold_start
+    from harness.results import write_json
+
+    console.print("cold start: compiling the reference kernels on an empty numba cache (a few minutes)…")
+    try:
+        measured = cold_start.measure()
+    except cold_start.ColdStartError as exc:
+        print(f"rtbench bench --cold-start: {exc}", file=sys.stderr)
+        return 1
+    cold_start.print_report(measured, console)
+    if json_path is not None:
+        write_json(json_path, {"rtbench": {"cold_start": measured.to_json()}})
+        console.print(f"written: {json_path}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from harness import bench, bench_history, bench_ref
 
     console = Console(width=None if sys.stdout.isatty() else 200)
+    if getattr(args, "cold_start", False):
+        return _cold_start(console, args.json)
     started = time.perf_counter()
     head_tree = bench.ROOT
     if args.head_tree is not None:

@@ -198,6 +198,10 @@ def _run_with_progress(console: Any, suite_cls: Any, opts: Any, files: list[Path
                 rec = info["record"]
                 progress.update(task, advance=1, description=f"{rec['scene']} / {rec['renderer']}: "
                                                              f"{rec['status']}")
+            elif event == "compile":
+                progress.update(task, description=info["message"])
+                if info["message"].startswith("compiled "):
+                    console.print(f"rtbench compare: {info['message']}", highlight=False, soft_wrap=True)
             elif event == "diagnosis":
                 progress.update(task, description=f"diagnosing {info['scene']} / {info['renderer']} "
                                                   f"({', '.join(info['terms'])})")

@@ -5,6 +5,11 @@ variant chosen by a child-process probe and why, the LLVM library Dr.Jit loads),
 browser test of the HTML report). Each missing piece is printed with the command that installs it.
 Exit status 0 when everything is found, 1 otherwise. ``--json`` prints the same as one JSON object;
 ``--refresh`` re-runs the Mitsuba variant probe instead of using its cache.
+
+``--warm`` then compiles every reference kernel the default suite uses (the render kernel in float64 and
+float32, the BVH builders, the batch kernels of the stability suite and the benchmarks), so that a CI image or
+a Dask worker pays numba's compile time at set-up, not in its first render; it prints each stage and its time
+(a stage already in numba's on-disk cache takes well under a second).
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import argparse
 import json
 import shutil
 import subprocess
+import sys
 from typing import Any
 
 CHROMIUM_CANDIDATES = ("chromium", "chromium-browser", "google-chrome")
@@ -21,6 +27,9 @@ CHROMIUM_CANDIDATES = ("chromium", "chromium-browser", "google-chrome")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
     parser.add_argument("--refresh", action="store_true", help="re-probe the Mitsuba variant (ignore its cache)")
+    parser.add_argument("--warm", action="store_true",
+                        help="also compile every reference kernel the default suite uses into numba's on-disk "
+                             "cache (set-up time for a CI image or a Dask worker)")
 
 
 def _item(name: str, found: bool, version: str = "", detail: str = "", install: str = "",
@@ -107,11 +116,43 @@ def collect(refresh: bool = False) -> list[dict[str, Any]]:
     return items
 
 
+#: What ``--warm`` compiles, in order: (label, precision, compile_kernels keyword arguments).
+WARM_STAGES: tuple[tuple[str, str, dict[str, bool]], ...] = (
+    ("render kernel", "float64", {}),
+    ("render kernel", "float32", {}),
+    ("BVH builders", "float64", {"bvh": True}),
+    ("batch kernels", "float64", {"batch": True}),
+    ("batch kernels", "float32", {"batch": True}),
+)
+
+
+def warm(say: Any = print) -> list[dict[str, Any]]:
+    """Compile (or load) the kernels of :data:`WARM_STAGES`; returns ``[{stage, precision, seconds}]``."""
+    import time
+
+    from harness.adapters import get_adapter
+
+    reference = get_adapter("reference")
+    say("warming the reference kernels (numba's on-disk cache)")
+    done = []
+    for label, precision, kwargs in WARM_STAGES:
+        t0 = time.perf_counter()
+        reference.warm_up(precision, notify=lambda m: say(f"  {m}"), **{"bvh": False, **kwargs})
+        seconds = time.perf_counter() - t0
+        say(f"  {label:<14} {precision}: {seconds:6.1f} s")
+        done.append({"stage": label, "precision": precision, "seconds": seconds})
+    return done
+
+
 def run(args: argparse.Namespace) -> int:
     items = collect(refresh=getattr(args, "refresh", False))
     ok = all(i["found"] for i in items)
+    warmed: list[dict[str, Any]] = []
+    if getattr(args, "warm", False) and items[0]["found"]:
+        warmed = warm(say=(lambda m: print(m, file=sys.stderr)) if getattr(args, "json", False) else print)
     if getattr(args, "json", False):
-        print(json.dumps({"ok": ok, "items": items}, indent=1, default=str))
+        print(json.dumps({"ok": ok, "items": items, **({"warmed": warmed} if warmed else {})}, indent=1,
+                         default=str))
         return 0 if ok else 1
     for i in items:
         mark = "ok     " if i["found"] else "MISSING"

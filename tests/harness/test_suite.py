@@ -337,3 +337,32 @@ def test_ray_counts_by_the_reference_rules_are_gated(tmp_path):
     assert bad["ray_check"]["status"] == "fail"
     _, by = _run(tmp_path / "c", {"povray": "FakeExact"})  # counts by its own rules: information only
     assert by[("hard-shadows", "povray")]["ray_check"] is None
+
+
+def test_reference_kernels_compile_once_in_the_parent_with_progress(tmp_path, monkeypatch) -> None:
+    """Before the first reference render goes to the local pool the suite compiles the kernels itself (so the
+    workers load them instead of compiling side by side) and forwards the compile notices as progress."""
+    import reference_tracer
+    from harness.suite import CellJob, Suite, SuiteOptions
+
+    calls: list[tuple[str, dict]] = []
+
+    def fake_compile(precision: str, **kwargs) -> float:
+        calls.append((precision, kwargs))
+        kwargs["notify"]("compiling the reference render kernel (float32)")
+        return 0.0
+
+    monkeypatch.setattr(reference_tracer, "compile_kernels", fake_compile)
+    events: list[tuple[str, dict]] = []
+    suite = Suite(SuiteOptions(outdir=tmp_path), progress=lambda e, **i: events.append((e, i)))
+    job = CellJob(key="k", scene_toml="", scene_label="s", renderer="reference", settings={"precision": "float32"})
+    suite._compile_reference(job)
+    suite._compile_reference(job)  # once per run
+    assert [(p, k.get("bvh")) for p, k in calls] == [("float32", True)]
+    assert events == [("compile", {"message": "compiling the reference render kernel (float32)"})]
+    dask = Suite(SuiteOptions(outdir=tmp_path, executor="dask"), progress=lambda e, **i: events.append((e, i)))
+    dask._compile_reference(job)
+    substitute = CellJob(key="k", scene_toml="", scene_label="s", renderer="reference", settings={},
+                         adapter="tests.harness.fake_adapters:Fake")
+    Suite(SuiteOptions(outdir=tmp_path))._compile_reference(substitute)
+    assert len(calls) == 1  # neither for Dask workers nor for a substitute reference adapter

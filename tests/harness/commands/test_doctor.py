@@ -27,3 +27,19 @@ def test_doctor_text(capsys) -> None:
     assert "mitsuba" in out and "chromium" in out and "variant" in out
     assert code in (0, 1)
     assert ("everything found" in out) == (code == 0)
+
+
+def test_doctor_warm_compiles_every_stage_of_the_default_suite(capsys) -> None:
+    from harness.commands.doctor import WARM_STAGES
+
+    code = main(["doctor", "--warm", "--json"])
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert code == (0 if data["ok"] else 1)
+    warmed = [(w["stage"], w["precision"]) for w in data["warmed"]]
+    assert warmed == [(label, precision) for label, precision, _ in WARM_STAGES]
+    assert all(w["seconds"] >= 0 for w in data["warmed"])
+    assert "warming the reference kernels" in captured.err  # progress on stderr, JSON on stdout
+    import reference_tracer.api as api
+
+    assert {"float64:render", "float32:render", "bvh", "float64:batch", "float32:batch"} <= set(api._compiled)
