@@ -91,7 +91,7 @@ def _largest(x):
     return impl
 
 
-@njit(**JIT_OPTIONS)
+@njit(**INLINE_OPTIONS)  # inlined: its callers pass n as a literal, which would compile it once per value
 def gamma(n: int, x: float) -> float:
     """pbrt's γ(n) = nε/(1 − nε) in the float type of ``x``: the relative error bound of n rounded operations."""
     ne = lit(n, x) * half_ulp(x)

@@ -121,7 +121,7 @@ def direct_light(ps: PackedScene, obj: int, p: Vec, err: float, n_geo: Vec, n: V
             sd = l_dir
             tmin = eps
             tmax = dist
-            self_obj = -1
+            self_obj = np.int64(-1)  # not the literal -1: a literal argument compiles callees once more
         else:
             so = offset_ray_origin(p, err, n_geo, l_dir)
             sv = sub(lp, so)
@@ -192,6 +192,11 @@ def render_row(ps: PackedScene, cam: np.ndarray, width: int, height: int, sample
     half = lit(0.5, eps)
     inv_ns = one / lit(samples, eps)
     inv_n2 = inv_ns * inv_ns
+    # typed (not literal) constants: a call with a literal argument compiles its callee once more
+    empty = np.int64(0)
+    generation_1 = np.int64(1)
+    no_object = np.int64(-1)
+    not_inward = np.bool_(False)
     mat = ps.materials
     sf = ray_f[py]
     si = ray_i[py]
@@ -209,7 +214,8 @@ def render_row(ps: PackedScene, cam: np.ndarray, width: int, height: int, sample
                 sr = zero  # this sample's radiance (summed per sample, then into the pixel)
                 sg = zero
                 sb = zero
-                sp = _push(sf, si, 0, eye, primary_direction(cam, width, height, fx, fy), one, zero, 1, -1, False)
+                sp = _push(sf, si, empty, eye, primary_direction(cam, width, height, fx, fy), one, zero, generation_1,
+                           no_object, not_inward)
                 while sp > 0:
                     sp -= 1
                     ro = (sf[sp, 0], sf[sp, 1], sf[sp, 2])
@@ -238,6 +244,7 @@ def render_row(ps: PackedScene, cam: np.ndarray, width: int, height: int, sample
                     if depth >= max_depth:
                         continue
                     child_tmin = eps if fixed else zero
+                    child_self = no_object if fixed else np.int64(obj)  # the object a child ray leaves (offset mode)
                     kt = mat[m, M_KT]
                     kr = mat[m, M_KR]
                     if kt > zero:
@@ -247,17 +254,17 @@ def render_row(ps: PackedScene, cam: np.ndarray, width: int, height: int, sample
                             # POV-Ray 3.7 / TEAM.md: the surface reflects everything; ONE mirror ray of weight 1
                             # replaces both kr·I_r and kt·I_t at this hit (``td`` is then the mirror direction).
                             crow[RAY_REFLECTED] += 1
-                            sp = _push(sf, si, sp, to, td, w, child_tmin, depth + 1, -1 if fixed else obj,
+                            sp = _push(sf, si, sp, to, td, w, child_tmin, depth + 1, child_self,
                                        dot(td, n_geo) < zero)
                             continue
                         crow[RAY_REFRACTED] += 1
-                        sp = _push(sf, si, sp, to, td, w * kt, child_tmin, depth + 1, -1 if fixed else obj,
+                        sp = _push(sf, si, sp, to, td, w * kt, child_tmin, depth + 1, child_self,
                                    dot(td, n_geo) < zero)
                     if kr > zero:
                         rdir = reflect(rd, n)
                         ro2 = p if fixed else offset_ray_origin(p, err, n_geo, rdir)
                         crow[RAY_REFLECTED] += 1
-                        sp = _push(sf, si, sp, ro2, rdir, w * kr, child_tmin, depth + 1, -1 if fixed else obj,
+                        sp = _push(sf, si, sp, ro2, rdir, w * kr, child_tmin, depth + 1, child_self,
                                    dot(rdir, n_geo) < zero)
                 ar += sr
                 ag += sg
