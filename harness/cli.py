@@ -21,6 +21,7 @@ VERBS: dict[str, str] = {
     "stability": "run the numerical-stability suite at extreme scales, distances and angles",
     "bench": "run the intersection-throughput benchmarks (pytest-benchmark) and the CI gate",
     "selftest": "plant known engine-port bugs in copies of the harness; print the mutation score",
+    "trace": "the reference's ray tree for one pixel, term by term, beside every engine's value there",
 }
 
 EXIT_OK = 0
