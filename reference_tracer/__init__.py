@@ -36,6 +36,13 @@ bvh_threshold=8) -> TraceResult``
 ``pack_scene(scene: dict, precision="float64", accel="auto", bvh_threshold=8) -> PackedScene``
     The scene as flat arrays (+ BVH); reusable for the batch kernels.
 
+One pixel explained
+-------------------
+``reference_tracer.pixel_trace.trace_pixel(scene, x, y, **render_options) -> PixelTrace``
+    the pixel's Whitted tree term by term (hits, per-light N·L, N·H, S_i with its blockers, f_att, diffuse and
+    specular terms, kr·I_r, kt·I_t, TIR, ray attenuation), in plain Python with the kernel's own helpers and
+    scene queries: its ``value`` is ``render``'s pixel, bit for bit (``rtbench trace``).
+
 Batch kernels (parallel over rays; ``origins``, ``dirs`` (N, 3) C-contiguous float32 or float64, AoS; all
 other floats are cast to their dtype; ``t`` is +inf on a miss)
 -----------------------------------------------------------------------------------------------------------------

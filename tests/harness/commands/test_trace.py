@@ -55,6 +55,10 @@ def test_text_trace_beside_the_engines(results: Path, capsys: Cap) -> None:
         assert text in out, text
     povray = next(line for line in out.splitlines() if line.strip().startswith("povray"))
     assert "fail" in povray and "nan" in povray
+    assert main(["trace", str(SCENE), "--pixel", str(x), str(y), "--results", str(results), "--json"]) == 0
+    engines = {e["renderer"]: e for e in json.loads(capsys.readouterr().out)["results"]["engines"]}
+    assert engines["povray"]["worst_pixel"] and engines["povray"]["value"][0] is None  # NaN → null
+    assert engines["reference"]["delta"] == [0.0, 0.0, 0.0]
     assert main(["trace", str(SCENE), "--pixel", *SHADOW_PIXEL, "--results", str(results)]) == 0
     out = capsys.readouterr().out
     for text in ("hit object[1] plane 'floor'", "N_geo = (0, 1, 0)", "N (shading, faces the ray) = (0, 1, 0)",
