@@ -1,5 +1,7 @@
-"""Per scene: description, images side by side (swap with the reference, wipe between two), FLIP and |Δ|
-maps, metrics, declared deviations, timing bars (per host), rays by kind, diagnosis, engine inputs."""
+"""Per scene: description, images side by side (swap with the reference, wipe between two), the pixel
+inspector (every engine's linear value at a clicked pixel, exposure in stops; data in pixels/<id>.js, see
+:mod:`harness.report.pixels`), FLIP and |Δ| maps, metrics, declared deviations, timing bars (per host), rays by
+kind, diagnosis, engine inputs."""
 
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from harness.report.model import (
     safe_relpath,
     scene_ids,
 )
+from harness.report.pixels import scene_payload, write_scene_script
 
 name = "scenes"
 title = "Scenes"
@@ -143,6 +146,18 @@ def _inputs(results_dir: Path, recs: list[dict[str, Any]]) -> list[dict[str, Any
     return out
 
 
+def _inspector(results_dir: Path, results: dict[str, Any], scene: str, key: str,
+               ref: str | None) -> dict[str, Any] | None:
+    """The pixel inspector of a scene: its data script (written here) and what the controls list."""
+    payload = scene_payload(results_dir, results, scene, ref)
+    if payload is None:
+        return None
+    return {"script": write_scene_script(results_dir, key, payload), "key": key,
+            "width": payload["width"], "height": payload["height"],
+            "engines": [e["renderer"] for e in payload["engines"]],
+            "worst": [{"renderer": w["renderer"], "x": w["pixel"][0], "y": w["pixel"][1]} for w in payload["worst"]]}
+
+
 def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None:
     """One entry per scene with everything its block shows."""
     ref = reference_renderer(results)
@@ -165,6 +180,7 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
             "multi_host": len({r["host"] for r in recs}) > 1,
             "rays": _rays(recs),
             "inputs": _inputs(results_dir, recs),
+            "inspector": _inspector(results_dir, results, scene, ids[scene], ref),
             # a metric no engine reported (e.g. HDR-FLIP when not computed) is left out of the table
             "metric_columns": [c for c in METRIC_COLUMNS
                                if any(r["metrics"] and r["metrics"].get(c[0]) is not None for r in recs)]

@@ -1,7 +1,11 @@
 /* rtbench report — vanilla JS, no dependencies, works from file://.
    1. filters: all / failures / deviations + scene-name text filter, applied to every [data-filter-row]
    2. swap: click an engine's image to show the reference's in its place (and back)
-   3. wipe: a slider that reveals image B over image A */
+   3. wipe: a slider that reveals image B over image A
+   4. pixel inspector: on opening, loads pixels/<scene id>.js (every engine's linear image as float16,
+      harness/report/pixels.py); a click on its canvas shows every engine's value at that pixel and the
+      difference to the reference; the canvas shows one engine's image at an exposure of ±stops; the worst
+      pixel of each failed cell is a button, and its values are shown exactly */
 (function () {
   "use strict";
 
@@ -73,6 +77,139 @@
     });
   }
 
-  function init() { initFilters(); initSwap(); initWipe(); }
+  function half(h) {
+    var s = (h & 0x8000) ? -1 : 1, e = (h >> 10) & 0x1f, f = h & 0x3ff;
+    if (e === 0) { return s * Math.pow(2, -14) * (f / 1024); }
+    if (e === 31) { return f ? NaN : s * Infinity; }
+    return s * Math.pow(2, e - 15) * (1 + f / 1024);
+  }
+
+  function decodeF16(b64) {
+    var bin = atob(b64), n = bin.length >> 1, out = new Float32Array(n);
+    for (var i = 0; i < n; i += 1) { out[i] = half(bin.charCodeAt(2 * i) | (bin.charCodeAt(2 * i + 1) << 8)); }
+    return out;
+  }
+
+  function srgb8(v) {
+    if (!(v > 0)) { return 0; }
+    if (v >= 1) { return 255; }
+    var e = v <= 0.0031308 ? 12.92 * v : 1.055 * Math.pow(v, 1 / 2.4) - 0.055;
+    return Math.round(255 * e);
+  }
+
+  function fmt(v) {
+    if (typeof v === "string") { return v; }
+    if (v === null || v === undefined) { return "—"; }
+    if (!isFinite(v)) { return String(v); }
+    return Number(v.toPrecision(4)).toString();
+  }
+
+  function cell(tr, text, tag) {
+    var c = document.createElement(tag || "td");
+    c.textContent = text;
+    tr.appendChild(c);
+    return c;
+  }
+
+  function setupInspector(box, data) {
+    var canvas = box.querySelector("[data-inspect-canvas]");
+    var sel = box.querySelector("[data-inspect-engine]");
+    var range = box.querySelector("[data-inspect-exposure]");
+    var stopsOut = box.querySelector("[data-inspect-stops]");
+    var table = box.querySelector("[data-inspect-table]");
+    var status = box.querySelector("[data-inspect-status]");
+    var w = data.width, h = data.height, px = {};
+    data.engines.forEach(function (e) { px[e.renderer] = decodeF16(e.f16); });
+    canvas.width = w;
+    canvas.height = h;
+    var ctx = canvas.getContext("2d");
+
+    function draw() {
+      var stops = Number(range.value), k = Math.pow(2, stops), src = px[sel.value];
+      stopsOut.textContent = (stops >= 0 ? "+" : "") + stops;
+      if (!src) { return; }
+      var img = ctx.createImageData(w, h), d = img.data;
+      for (var i = 0, j = 0; i < w * h; i += 1, j += 3) {
+        d[4 * i] = srgb8(src[j] * k);
+        d[4 * i + 1] = srgb8(src[j + 1] * k);
+        d[4 * i + 2] = srgb8(src[j + 2] * k);
+        d[4 * i + 3] = 255;
+      }
+      ctx.putImageData(img, 0, 0);
+      box.dataset.drawnStops = String(stops);
+      box.dataset.drawnEngine = sel.value;
+    }
+
+    function show(x, y) {
+      var worst = data.worst.filter(function (q) { return q.pixel[0] === x && q.pixel[1] === y; })[0];
+      var ref = data.reference ? px[data.reference] : null, o = 3 * (y * w + x);
+      table.textContent = "";
+      var cap = document.createElement("caption");
+      cap.textContent = "pixel (" + x + ", " + y + ")" + (worst ? " — the worst pixel of " + worst.renderer
+        + " (" + worst.status + "): exact float32 values" : " — float16 values");
+      table.appendChild(cap);
+      var head = document.createElement("tr");
+      ["engine", "status", "R", "G", "B", "Δ R", "Δ G", "Δ B"].forEach(function (t) { cell(head, t, "th"); });
+      table.appendChild(head);
+      data.engines.forEach(function (e) {
+        var tr = document.createElement("tr"), v, r;
+        tr.dataset.renderer = e.renderer;
+        if (worst) {
+          v = worst.values[e.renderer];
+          r = data.reference ? worst.values[data.reference] : null;
+        } else {
+          v = [px[e.renderer][o], px[e.renderer][o + 1], px[e.renderer][o + 2]];
+          r = ref ? [ref[o], ref[o + 1], ref[o + 2]] : null;
+        }
+        cell(tr, e.renderer + (e.renderer === data.reference && e.renderer !== "reference" ? " (reference)" : ""));
+        cell(tr, e.status || "");
+        for (var c = 0; c < 3; c += 1) { cell(tr, fmt(v ? v[c] : null)).dataset.value = String(v ? v[c] : ""); }
+        for (c = 0; c < 3; c += 1) {
+          var dv = (v && r && typeof v[c] === "number" && typeof r[c] === "number") ? v[c] - r[c] : null;
+          cell(tr, e.renderer === data.reference ? "" : fmt(dv));
+        }
+        table.appendChild(tr);
+      });
+      box.dataset.pixel = x + "," + y;
+    }
+
+    canvas.addEventListener("click", function (ev) {
+      var rect = canvas.getBoundingClientRect();
+      var x = Math.min(w - 1, Math.max(0, Math.floor((ev.clientX - rect.left) * w / rect.width)));
+      var y = Math.min(h - 1, Math.max(0, Math.floor((ev.clientY - rect.top) * h / rect.height)));
+      show(x, y);
+    });
+    box.querySelectorAll("[data-inspect-goto]").forEach(function (b) {
+      b.addEventListener("click", function () {
+        var xy = b.dataset.inspectGoto.split(",").map(Number);
+        show(xy[0], xy[1]);
+      });
+    });
+    range.addEventListener("input", draw);
+    sel.addEventListener("change", draw);
+    draw();
+    status.textContent = "click a pixel; " + data.engines.length + " engine images (" + w + "×" + h + ")";
+    box.dataset.ready = "true";
+  }
+
+  function initInspectors() {
+    document.querySelectorAll("[data-inspector]").forEach(function (box) {
+      box.addEventListener("toggle", function () {
+        if (!box.open || box.dataset.loading) { return; }
+        box.dataset.loading = "true";
+        var key = box.dataset.key, store = window.RTBENCH_PIXELS || {};
+        if (store[key]) { setupInspector(box, store[key]); return; }
+        var s = document.createElement("script");
+        s.src = box.dataset.script;
+        s.onload = function () { setupInspector(box, (window.RTBENCH_PIXELS || {})[key]); };
+        s.onerror = function () {
+          box.querySelector("[data-inspect-status]").textContent = "cannot load " + box.dataset.script;
+        };
+        document.head.appendChild(s);
+      });
+    });
+  }
+
+  function init() { initFilters(); initSwap(); initWipe(); initInspectors(); }
   if (document.readyState === "loading") { document.addEventListener("DOMContentLoaded", init); } else { init(); }
 })();

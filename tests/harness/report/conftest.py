@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from harness.images import write_png, write_png8
+from harness.images import write_exr, write_png, write_png8
 
 W, H = 64, 48
 RENDERERS = ["reference", "povray", "mitsuba", "mitsuba-physical"]
@@ -176,6 +176,7 @@ def make_results_dir(
                 continue
             img = ref_img if renderer == "reference" else _render(si, ri)
             write_png(rdir / "render.png", img)
+            write_exr(rdir / "render.exr", img)  # the pixel inspector's linear values
             rec["images"] = {
                 "exr": f"scenes/s{si}/{renderer}/render.exr",
                 "png": f"scenes/s{si}/{renderer}/render.png",
@@ -223,6 +224,8 @@ def make_results_dir(
                 "fail_fraction": 0.001 * ri,
             }
             rec["thresholds"] = {"psnr_min": 40.0, "flip_mean_max": 0.02}
+            if status in ("fail", "expected-deviation"):
+                rec["worst_pixel"] = [12 + ri, 30]
             if renderer == "povray":
                 (rdir / "scene.pov").write_text(POV.format(scene=name, w=W, h=H))
                 rec["engine_inputs"] = {

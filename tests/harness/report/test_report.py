@@ -398,3 +398,38 @@ def test_safe_relpath_refuses_escapes(tmp_path: Path) -> None:
     assert safe_relpath(tmp_path, "../a.png") is None
     assert safe_relpath(tmp_path, str(tmp_path / "a.png")) is None
     assert safe_relpath(tmp_path, "b.png") is None and safe_relpath(tmp_path, None) is None
+
+
+def _pixel_payload(d: Path, key: str) -> dict:
+    text = (d / "pixels" / f"{key}.js").read_text(encoding="utf-8")
+    prefix = f'(window.RTBENCH_PIXELS = window.RTBENCH_PIXELS || {{}})["{key}"] = '
+    assert text.startswith(prefix) and text.endswith(";\n")
+    return json.loads(text[len(prefix):-2])
+
+
+def test_pixel_inspector_data_is_every_engines_image_as_float16(built: tuple[Path, str]) -> None:
+    """pixels/<scene id>.js: every readable EXR as float16 (row 0 top, RGB), the worst pixels exactly."""
+    import base64
+
+    import numpy as np
+
+    from harness.images import read_image
+
+    d, html = built
+    assert 'data-script="pixels/scene-mirror-spheres.js"' in html and 'data-inspect-goto="13,30"' in html
+    data = _pixel_payload(d, "scene-mirror-spheres")
+    assert (data["width"], data["height"], data["reference"]) == (64, 48, "reference")
+    assert [e["renderer"] for e in data["engines"]] == ["reference", "povray", "mitsuba"]  # physical: skipped
+    for e in data["engines"]:
+        img = read_image(d / e["image"])
+        got = np.frombuffer(base64.b64decode(e["f16"]), "<f2").reshape(img.shape)
+        np.testing.assert_array_equal(got, img.astype(np.float16))
+    (worst,) = data["worst"]  # the failed povray cell
+    assert worst["renderer"] == "povray" and worst["pixel"] == [13, 30]
+    for name, values in worst["values"].items():
+        img = read_image(d / next(e["image"] for e in data["engines"] if e["renderer"] == name))
+        assert values == [float(v) for v in img[30, 13]]
+    # glass-sphere: mitsuba errored (no image), mitsuba-physical's EXR is there though its PNG is not
+    glass = _pixel_payload(d, "scene-glass-sphere")
+    assert [e["renderer"] for e in glass["engines"]] == ["reference", "povray", "mitsuba-physical"]
+    assert [w["renderer"] for w in glass["worst"]] == ["povray"]  # expected-deviation

@@ -170,3 +170,71 @@ def test_hostile_scene_name_stays_text(browser: Any, tmp_path: Path) -> None:
     finally:
         p.page.close()
         shutil.rmtree(d, ignore_errors=True)
+
+
+def _srgb8(v: float) -> int:
+    if not v > 0:
+        return 0
+    if v >= 1:
+        return 255
+    return round(255 * (12.92 * v if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055))
+
+
+def test_pixel_inspector(browser: Any, report_url: str) -> None:
+    """Open a scene's inspector, click a pixel: every engine's linear value (float16) and its Δ to the
+    reference; exposure ±stops redraws the canvas; the failed cell's worst pixel shows exact values."""
+    import numpy as np
+
+    from harness.images import read_image
+
+    results_dir = Path(report_url.removeprefix("file://")).parent
+    imgs = {r: read_image(results_dir / f"scenes/s1/{r}/render.exr") for r in ("reference", "povray", "mitsuba")}
+    p = Page(browser, report_url, 1280)
+    try:
+        box = p.page.locator("#scene-mirror-spheres details.inspect-box")
+        box.locator("summary").click()
+        p.page.wait_for_function("() => document.querySelector('#scene-mirror-spheres .inspect-box')"
+                                 ".dataset.ready === 'true'")
+        canvas = box.locator("[data-inspect-canvas]")
+        bb = canvas.bounding_box()
+        assert bb is not None and bb["width"] > 64  # shown enlarged
+        x, y = 20, 10
+        canvas.click(position={"x": (x + 0.5) * bb["width"] / 64, "y": (y + 0.5) * bb["height"] / 48})
+        assert box.get_attribute("data-pixel") == f"{x},{y}"
+        assert "pixel (20, 10) — float16 values" in box.locator("caption").inner_text()
+        for name, img in imgs.items():
+            row = box.locator(f'tr[data-renderer="{name}"] td')
+            shown = [float(row.nth(2 + c).get_attribute("data-value")) for c in range(3)]
+            np.testing.assert_array_equal(shown, img[y, x].astype(np.float16).astype(np.float64))
+            if name != "reference":
+                delta = [float(row.nth(5 + c).inner_text()) for c in range(3)]
+                expected = img[y, x].astype(np.float16).astype(np.float64) - imgs["reference"][y, x].astype(
+                    np.float16).astype(np.float64)
+                np.testing.assert_allclose(delta, expected, rtol=1e-3, atol=1e-6)
+
+        def canvas_pixel() -> list[int]:
+            return p.js(f"""() => Array.from(document.querySelector('#scene-mirror-spheres [data-inspect-canvas]')
+                              .getContext('2d').getImageData({x}, {y}, 1, 1).data.slice(0, 3))""")
+
+        v = imgs["reference"][y, x].astype(np.float16).astype(np.float64)
+        assert canvas_pixel() == [_srgb8(c) for c in v]
+        box.locator("[data-inspect-exposure]").fill("-2")
+        assert box.get_attribute("data-drawn-stops") == "-2"
+        assert box.locator("[data-inspect-stops]").inner_text() == "-2"
+        assert canvas_pixel() == [_srgb8(c / 4) for c in v]
+        box.locator("[data-inspect-engine]").select_option("povray")
+        assert box.get_attribute("data-drawn-engine") == "povray"
+        assert canvas_pixel() == [_srgb8(c / 4) for c in imgs["povray"][y, x].astype(np.float16).astype(np.float64)]
+
+        box.locator("button.inspect-worst", has_text="worst pixel of povray (13, 30)").click()
+        assert "the worst pixel of povray (fail): exact float32 values" in box.locator("caption").inner_text()
+        for name, img in imgs.items():
+            row = box.locator(f'tr[data-renderer="{name}"] td')
+            assert [float(row.nth(2 + c).get_attribute("data-value")) for c in range(3)] == [
+                float(c) for c in img[30, 13]]
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        box.screenshot(path=str(ARTIFACTS / "pixel-inspector.png"))
+        assert p.errors == [], p.errors
+        assert all(u.startswith("file://") for u in p.requests)
+    finally:
+        p.page.close()

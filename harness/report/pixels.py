@@ -1,0 +1,89 @@
+"""The pixel inspector's data: every engine's linear image of a scene, as float16, in a script beside index.html.
+
+One file per scene, ``pixels/<scene id>.js``, loaded by ``static/report.js`` only when the scene's inspector is
+opened (a ``<script>`` element: it works from ``file://``, where ``fetch`` does not)::
+
+    (window.RTBENCH_PIXELS = window.RTBENCH_PIXELS || {})["<scene id>"] = {
+      "width": W, "height": H, "reference": "reference",
+      "engines": [{"renderer", "status", "image": "<exr path>", "f16": base64 of H·W·3 little-endian float16,
+                   row 0 at the top, RGB interleaved}],
+      "worst": [{"renderer", "status", "pixel": [x, y], "values": {renderer: [r, g, b] | null}}]}
+
+float16 (3 significant digits, range ±65504) is enough to read a value and a difference by eye and costs
+6 bytes a pixel (base64: 8); the worst pixel of each failed or expected-deviation cell is given exactly (the
+EXR's float32 values, non-finite as the strings "nan", "inf", "-inf"). An image that cannot be read, or whose
+size is not the scene's, is left out (the inspector names the engines it has).
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.report.model import record_for, safe_relpath
+
+#: the directory the scripts are written to, inside the results directory
+PIXELS_OUT = "pixels"
+#: statuses whose worst pixel is given exactly
+WORST_STATUSES = ("fail", "expected-deviation")
+
+
+def _exact(v: float) -> float | str:
+    return float(v) if math.isfinite(v) else str(float(v))
+
+
+def scene_payload(results_dir: Path, results: dict[str, Any], scene: str, ref: str | None) -> dict[str, Any] | None:
+    """The inspector's data for ``scene`` (None when no engine's EXR can be read)."""
+    from harness.images import read_image
+
+    engines: list[dict[str, Any]] = []
+    images: dict[str, np.ndarray] = {}
+    shape = None
+    for renderer in results["renderers"]:
+        rec = record_for(results, scene, renderer)
+        src = safe_relpath(results_dir, rec["images"].get("exr")) if rec else None
+        if rec is None or src is None:
+            continue
+        try:
+            img = read_image(results_dir / src)
+        except OSError:
+            continue
+        if shape is None:
+            shape = img.shape
+        if img.shape != shape:
+            continue
+        images[renderer] = img
+        engines.append({"renderer": renderer, "status": rec["status"], "image": src,
+                        "f16": base64.b64encode(img.astype("<f2").tobytes()).decode("ascii")})
+    if shape is None:
+        return None
+    h, w = shape[:2]
+    worst = []
+    for renderer in results["renderers"]:
+        rec = record_for(results, scene, renderer)
+        pix = rec["worst_pixel"] if rec else None
+        if rec is None or rec["status"] not in WORST_STATUSES or not pix:
+            continue
+        x, y = int(pix[0]), int(pix[1])
+        if not (0 <= x < w and 0 <= y < h):
+            continue
+        worst.append({"renderer": renderer, "status": rec["status"], "pixel": [x, y],
+                      "values": {name: [_exact(v) for v in img[y, x]] for name, img in images.items()}})
+    return {"width": w, "height": h, "reference": ref if ref in images else None, "engines": engines,
+            "worst": worst}
+
+
+def write_scene_script(results_dir: Path, key: str, payload: dict[str, Any]) -> str:
+    """Write ``pixels/<key>.js``; returns its path relative to the results directory."""
+    from harness.results import atomic_write_text
+
+    rel = f"{PIXELS_OUT}/{key}.js"
+    text = ("(window.RTBENCH_PIXELS = window.RTBENCH_PIXELS || {})[" + json.dumps(key) + "] = "
+            + json.dumps(payload, separators=(",", ":"), allow_nan=False) + ";\n")
+    atomic_write_text(results_dir / rel, text)
+    return rel
