@@ -1,7 +1,9 @@
 """rtbench report — rebuild the HTML report (index.html, plots, static/) of a results directory.
 
 Reads RESULTS_DIR/results.json only (the file `rtbench compare` writes) and the images and engine inputs it
-names; writes RESULTS_DIR/index.html (atomically), the plot SVGs beside it and RESULTS_DIR/static/.
+names (and, for the worst pixels' ray trees, the scene files it names when they are unchanged); writes
+RESULTS_DIR/index.html (atomically), the plot SVGs beside it, RESULTS_DIR/static/ and the pixel inspector's
+data RESULTS_DIR/pixels/.
 Open index.html in any browser; it works offline from file://.
 
 Exit codes: 0 report written; 2 RESULTS_DIR or its results.json missing or unreadable.

@@ -4,7 +4,9 @@
 docs/TEAM.md) and nothing else from the suite: ``rtbench compare`` calls it at the end of a run and
 ``rtbench report RESULTS_DIR`` calls it to rebuild. The output is self-contained and works offline from
 ``file://``: no CDN, no network, images are the PNG files already in the results directory (referenced by
-relative paths, never base64), plots are SVG files beside ``index.html``, ``static/`` is copied in. Templates
+relative paths, never base64), plots are SVG files beside ``index.html``, ``static/`` is copied in; the pixel
+inspector's linear values are ``pixels/<scene id>.js`` scripts (float16, :mod:`harness.report.pixels`), loaded
+only when a scene's inspector is opened, so ``index.html`` stays small. Templates
 are Jinja2 with autoescaping on: every string from results.json is text, never markup.
 
 Sections (the plug-in interface)

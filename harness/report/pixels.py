@@ -7,12 +7,17 @@ opened (a ``<script>`` element: it works from ``file://``, where ``fetch`` does 
       "width": W, "height": H, "reference": "reference",
       "engines": [{"renderer", "status", "image": "<exr path>", "f16": base64 of H·W·3 little-endian float16,
                    row 0 at the top, RGB interleaved}],
-      "worst": [{"renderer", "status", "pixel": [x, y], "values": {renderer: [r, g, b] | null}}]}
+      "worst": [{"renderer", "status", "pixel": [x, y], "values": {renderer: [r, g, b] | null},
+                 "trace": the reference's ray tree at that pixel as text | null, "trace_note": why not}]}
 
 float16 (3 significant digits, range ±65504) is enough to read a value and a difference by eye and costs
 6 bytes a pixel (base64: 8); the worst pixel of each failed or expected-deviation cell is given exactly (the
 EXR's float32 values, non-finite as the strings "nan", "inf", "-inf"). An image that cannot be read, or whose
 size is not the scene's, is left out (the inspector names the engines it has).
+
+The worst pixel's trace (:mod:`harness.tracing`, as ``rtbench trace --results``) is computed here, from the
+scene file the run names, at the run's size and reference settings — only when that file still has the run's
+content hash (otherwise it would explain another image; ``trace_note`` then says so).
 """
 
 from __future__ import annotations
@@ -72,10 +77,39 @@ def scene_payload(results_dir: Path, results: dict[str, Any], scene: str, ref: s
         x, y = int(pix[0]), int(pix[1])
         if not (0 <= x < w and 0 <= y < h):
             continue
+        trace, note = worst_trace(results_dir, results, scene, x, y)
         worst.append({"renderer": renderer, "status": rec["status"], "pixel": [x, y],
-                      "values": {name: [_exact(v) for v in img[y, x]] for name, img in images.items()}})
+                      "values": {name: [_exact(v) for v in img[y, x]] for name, img in images.items()},
+                      "trace": trace, "trace_note": note})
     return {"width": w, "height": h, "reference": ref if ref in images else None, "engines": engines,
             "worst": worst}
+
+
+def worst_trace(results_dir: Path, results: dict[str, Any], scene: str, x: int, y: int) -> tuple[str | None, str]:
+    """The reference's trace of pixel (x, y) of the run's ``scene`` as text, or (None, why not)."""
+    from harness.scene import SceneError, load_scene
+    from harness.tracing import format_text, resolve_settings, run_settings, trace_document
+
+    info = results["scenes"].get(scene) or {}
+    file = info.get("file") or ""
+    found = next((p for p in (Path(file), results_dir / file) if file and p.is_file()), None)
+    if found is None:
+        return None, f"no trace: the scene file {file or '(none named)'} is not here"
+    try:
+        sc = load_scene(found)
+    except SceneError:
+        return None, f"no trace: {file} is no longer a valid scene"
+    w, h = info.get("width"), info.get("height")
+    if isinstance(w, int) and isinstance(h, int) and (w, h) != (sc.camera.width, sc.camera.height):
+        sc = sc.with_camera(width=w, height=h)
+    if sc.content_hash() != info.get("hash"):
+        return None, f"no trace: {file} has changed since the run (content hash)"
+    records = [r for r in results["records"] if r["scene"] == scene]
+    try:
+        doc = trace_document(sc, x, y, resolve_settings({}, run_settings(records)), file=file)
+    except (ValueError, ImportError) as exc:
+        return None, f"no trace: {exc}"
+    return format_text(doc), ""
 
 
 def write_scene_script(results_dir: Path, key: str, payload: dict[str, Any]) -> str:

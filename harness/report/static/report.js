@@ -5,7 +5,7 @@
    4. pixel inspector: on opening, loads pixels/<scene id>.js (every engine's linear image as float16,
       harness/report/pixels.py); a click on its canvas shows every engine's value at that pixel and the
       difference to the reference; the canvas shows one engine's image at an exposure of ±stops; the worst
-      pixel of each failed cell is a button, and its values are shown exactly */
+      pixel of each failed cell is a button: its values exactly and the reference's ray tree there */
 (function () {
   "use strict";
 
@@ -170,6 +170,9 @@
         }
         table.appendChild(tr);
       });
+      var pre = box.querySelector("[data-inspect-trace]");
+      pre.hidden = !worst;
+      pre.textContent = worst ? (worst.trace || worst.trace_note || "") : "";
       box.dataset.pixel = x + "," + y;
     }
 

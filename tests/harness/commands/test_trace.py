@@ -131,3 +131,17 @@ def test_results_dir_without_results_json_exits_2(tmp_path: Path, capsys: Cap) -
 def test_size_other_than_the_runs_exits_2(results: Path, capsys: Cap) -> None:
     assert main(["trace", str(SCENE), "--pixel", "1", "1", "--results", str(results), "--width", "64"]) == 2
     assert "the --results run rendered hard-shadows at 32×24" in capsys.readouterr().err
+
+
+def test_the_report_records_the_failed_cells_worst_pixel_trace(results: Path) -> None:
+    """The report's pixel inspector data holds the trace of the failed povray cell's worst pixel."""
+    from harness.report import build_report
+
+    build_report(results)
+    text = (results / "pixels" / "scene-hard-shadows.js").read_text(encoding="utf-8")
+    data = json.loads(text[text.index("] = ") + 4:-2])
+    (worst,) = data["worst"]
+    assert worst["renderer"] == "povray" and worst["pixel"] == list(NAN_PIXEL) and worst["trace_note"] == ""
+    assert worst["trace"].startswith(f"trace hard-shadows pixel ({NAN_PIXEL[0]}, {NAN_PIXEL[1]}) of 32×24: float64")
+    assert "miss → background (0, 0, 0)" in worst["trace"]
+    assert worst["values"]["povray"][0] == "nan"

@@ -232,9 +232,48 @@ def test_pixel_inspector(browser: Any, report_url: str) -> None:
             row = box.locator(f'tr[data-renderer="{name}"] td')
             assert [float(row.nth(2 + c).get_attribute("data-value")) for c in range(3)] == [
                 float(c) for c in img[30, 13]]
+        note = box.locator("[data-inspect-trace]")
+        assert note.is_visible()
+        assert "no trace: the scene file scenes/mirror-spheres.toml is not here" in note.inner_text()
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         box.screenshot(path=str(ARTIFACTS / "pixel-inspector.png"))
         assert p.errors == [], p.errors
         assert all(u.startswith("file://") for u in p.requests)
+    finally:
+        p.page.close()
+
+
+def test_pixel_inspector_shows_the_worst_pixels_ray_tree(browser: Any, tmp_path: Path) -> None:
+    """With the run's scene file at hand (same content hash), the worst pixel's button shows the reference's
+    ray tree there (harness.tracing.format_text, as `rtbench trace`)."""
+    import json
+
+    from harness.scene import load_scene
+
+    d = make_results_dir(tmp_path / "traced")
+    scene_file = Path(__file__).resolve().parents[3] / "scenes" / "hard-shadows.toml"
+    doc = json.loads((d / "results.json").read_text())
+    doc["scenes"]["hard-shadows"]["file"] = str(scene_file)
+    doc["scenes"]["hard-shadows"]["hash"] = load_scene(scene_file).with_camera(width=64, height=48).content_hash()
+    (d / "results.json").write_text(json.dumps(doc))
+    p = Page(browser, build_report(d, strict=True).resolve().as_uri(), 1280)
+    try:
+        box = p.page.locator("#scene-hard-shadows details.inspect-box")
+        box.locator("summary").click()
+        p.page.wait_for_function("() => document.querySelector('#scene-hard-shadows .inspect-box')"
+                                 ".dataset.ready === 'true'")
+        pre = box.locator("[data-inspect-trace]")
+        assert not pre.is_visible()
+        box.locator("button.inspect-worst", has_text="worst pixel of mitsuba-physical (15, 30)").click()
+        text = pre.inner_text()
+        assert pre.is_visible() and text.startswith("trace hard-shadows pixel (15, 30) of 64×48: float64")
+        assert "2×2 samples, max_depth 5" in text  # the run's reference settings (the fixture's)
+        for part in ("sample 4/4", "gen 1 primary", "hit object[", "N·L = ", "pixel = mean of the samples = "):
+            assert part in text, part
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        box.screenshot(path=str(ARTIFACTS / "pixel-inspector-trace.png"))
+        box.locator("canvas").click(position={"x": 5, "y": 5})
+        assert not pre.is_visible()
+        assert p.errors == [], p.errors
     finally:
         p.page.close()
