@@ -1,8 +1,10 @@
 """The pixel trace (reference_tracer/pixel_trace.py) equals the render kernel's pixel, and its tree is the formula.
 
-Every canonical scene at 64×48: 200 pixels drawn with a fixed seed, plus the corners, the centre and the pixels
-of largest local contrast (silhouettes and shadow edges, where offsets and grazing rays matter); each trace must
-equal ``reference_tracer.render``'s pixel to 1e-12 (in practice: bit for bit). The scenes' glass, mirrors,
+Every canonical scene at 64×48: 200 pixels drawn with a fixed seed, plus the corners, the centre, the pixels
+of largest local contrast (silhouettes and shadow edges, where offsets and grazing rays matter) and the worst
+pixel of the float32 reference against the float64 one (where the arithmetic matters most; the worst pixels of
+a compare run's failed cells are traced by tests/harness/commands/test_trace.py); each trace must equal
+``reference_tracer.render``'s pixel to 1e-12 (in practice: bit for bit). The scenes' glass, mirrors,
 shadows, total internal reflection and ray attenuation must be among the traced trees (checked, not hoped).
 """
 
@@ -87,8 +89,9 @@ def _check_blockers(trace: Any) -> None:
                 assert prod == pytest.approx(float(li.s), rel=TOL, abs=0.0), (n, li)
 
 
-def _pixels(image: np.ndarray) -> list[tuple[int, int]]:
-    """The deterministic pixel set: seeded random, corners, centre, the 8 of largest local contrast."""
+def _pixels(image: np.ndarray, image32: np.ndarray) -> list[tuple[int, int]]:
+    """The deterministic pixel set: seeded random, corners, centre, the 8 of largest local contrast, the worst
+    of ``image32`` against ``image``."""
     h, w, _ = image.shape
     rng = np.random.default_rng(14)
     picks = [(int(i % w), int(i // w)) for i in rng.choice(w * h, N_RANDOM, replace=False)]
@@ -99,14 +102,24 @@ def _pixels(image: np.ndarray) -> list[tuple[int, int]]:
     contrast[1:, :] = np.maximum(contrast[1:, :], np.abs(np.diff(lum, axis=0)))
     for i in np.argsort(contrast, axis=None)[::-1][:8]:
         picks.append((int(i % w), int(i // w)))
+    picks.append(_worst(image, image32))
     return list(dict.fromkeys(picks))
+
+
+def _worst(image: np.ndarray, other: np.ndarray) -> tuple[int, int]:
+    """The pixel (x, y) of largest |other − image|."""
+    i = int(np.argmax(np.abs(other.astype(np.float64) - image).max(axis=2)))
+    return i % image.shape[1], i // image.shape[1]
 
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
 def test_trace_equals_the_kernel_pixel_on_every_canonical_scene(path: Path) -> None:
     sc = load_scene(path).with_camera(width=W, height=H).to_dict()
     image = rt.render(sc).image
-    pixels = _pixels(image)
+    image32 = rt.render(sc, precision="float32").image
+    pixels = _pixels(image, image32)
+    x32, y32 = _worst(image, image32)  # the float32 cell's worst pixel, traced in float32 too
+    np.testing.assert_array_equal(np.asarray(trace_pixel(sc, x32, y32, precision="float32").value), image32[y32, x32])
     assert len(pixels) >= N_RANDOM
     seen: set[str] = set()
     for x, y in pixels:
