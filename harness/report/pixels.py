@@ -5,15 +5,19 @@ opened (a ``<script>`` element: it works from ``file://``, where ``fetch`` does 
 
     (window.RTBENCH_PIXELS = window.RTBENCH_PIXELS || {})["<scene id>"] = {
       "width": W, "height": H, "reference": "reference",
-      "engines": [{"renderer", "status", "image": "<exr path>", "f16": base64 of H·W·3 little-endian float16,
-                   row 0 at the top, RGB interleaved}],
+      "engines": [{"renderer", "status", "image": "<exr path>", "encoding": "value" | "delta",
+                   "f16": base64 of H·W·3 little-endian float16, row 0 at the top, RGB interleaved}],
       "worst": [{"renderer", "status", "pixel": [x, y], "values": {renderer: [r, g, b] | null},
                  "trace": the reference's ray tree at that pixel as text | null, "trace_note": why not}]}
 
-float16 (3 significant digits, range ±65504) is enough to read a value and a difference by eye and costs
-6 bytes a pixel (base64: 8); the worst pixel of each failed or expected-deviation cell is given exactly (the
-EXR's float32 values, non-finite as the strings "nan", "inf", "-inf"). An image that cannot be read, or whose
-size is not the scene's, is left out (the inspector names the engines it has).
+float16 (3 significant digits, range ±65504) is enough to read a value by eye and costs 6 bytes a pixel
+(base64: 8). The reference's image is stored as values ("value"), every other engine's as its difference to the
+reference ("delta", engine − reference in float32, then float16): a passing engine differs by ~1e-5, far below
+a float16 step of the value (~1e-4 at 0.3), but its difference keeps 3 significant digits (float16 subnormals
+reach 6e-8); the page adds it to the reference's values to show the engine's. The worst pixel of each failed
+or expected-deviation cell is given exactly (the EXR's float32 values, non-finite as the strings "nan", "inf",
+"-inf"). An image that cannot be read, or whose size is not the scene's, is left out (the inspector names the
+engines it has).
 
 The worst pixel's trace (:mod:`harness.tracing`, as ``rtbench trace --results``) is computed here, from the
 scene file the run names, at the run's size and reference settings — only when that file still has the run's
@@ -63,10 +67,17 @@ def scene_payload(results_dir: Path, results: dict[str, Any], scene: str, ref: s
         if img.shape != shape:
             continue
         images[renderer] = img
-        engines.append({"renderer": renderer, "status": rec["status"], "image": src,
-                        "f16": base64.b64encode(img.astype("<f2").tobytes()).decode("ascii")})
+        engines.append({"renderer": renderer, "status": rec["status"], "image": src})
     if shape is None:
         return None
+    base = images.get(ref) if ref is not None else None
+    for e in engines:
+        img = images[e["renderer"]]
+        delta = base is not None and e["renderer"] != ref
+        with np.errstate(invalid="ignore", over="ignore"):
+            data = (img - base) if delta else img
+        e["encoding"] = "delta" if delta else "value"
+        e["f16"] = base64.b64encode(data.astype("<f2").tobytes()).decode("ascii")
     h, w = shape[:2]
     worst = []
     for renderer in results["renderers"]:
@@ -120,4 +131,5 @@ def write_scene_script(results_dir: Path, key: str, payload: dict[str, Any]) -> 
     text = ("(window.RTBENCH_PIXELS = window.RTBENCH_PIXELS || {})[" + json.dumps(key) + "] = "
             + json.dumps(payload, separators=(",", ":"), allow_nan=False) + ";\n")
     atomic_write_text(results_dir / rel, text)
+    (results_dir / rel).chmod(0o644)  # readable like the report's other files (mkstemp makes 0600)
     return rel

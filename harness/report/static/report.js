@@ -101,6 +101,7 @@
     if (typeof v === "string") { return v; }
     if (v === null || v === undefined) { return "—"; }
     if (!isFinite(v)) { return String(v); }
+    if (v !== 0 && Math.abs(v) < 1e-3) { return v.toExponential(3); }
     return Number(v.toPrecision(4)).toString();
   }
 
@@ -118,8 +119,16 @@
     var stopsOut = box.querySelector("[data-inspect-stops]");
     var table = box.querySelector("[data-inspect-table]");
     var status = box.querySelector("[data-inspect-status]");
-    var w = data.width, h = data.height, px = {};
-    data.engines.forEach(function (e) { px[e.renderer] = decodeF16(e.f16); });
+    var w = data.width, h = data.height, px = {}, delta = {}, ref = null;
+    data.engines.forEach(function (e) { if (e.encoding !== "delta") { px[e.renderer] = decodeF16(e.f16); } });
+    if (data.reference) { ref = px[data.reference]; }
+    data.engines.forEach(function (e) {
+      if (e.encoding !== "delta") { return; }
+      var d = decodeF16(e.f16), v = new Float32Array(d.length);
+      for (var i = 0; i < d.length; i += 1) { v[i] = ref[i] + d[i]; }
+      delta[e.renderer] = d;
+      px[e.renderer] = v;
+    });
     canvas.width = w;
     canvas.height = h;
     var ctx = canvas.getContext("2d");
@@ -142,7 +151,7 @@
 
     function show(x, y) {
       var worst = data.worst.filter(function (q) { return q.pixel[0] === x && q.pixel[1] === y; })[0];
-      var ref = data.reference ? px[data.reference] : null, o = 3 * (y * w + x);
+      var o = 3 * (y * w + x);
       table.textContent = "";
       var cap = document.createElement("caption");
       cap.textContent = "pixel (" + x + ", " + y + ")" + (worst ? " — the worst pixel of " + worst.renderer
@@ -152,21 +161,26 @@
       ["engine", "status", "R", "G", "B", "Δ R", "Δ G", "Δ B"].forEach(function (t) { cell(head, t, "th"); });
       table.appendChild(head);
       data.engines.forEach(function (e) {
-        var tr = document.createElement("tr"), v, r;
+        var tr = document.createElement("tr"), v, dv = null, c;
         tr.dataset.renderer = e.renderer;
         if (worst) {
           v = worst.values[e.renderer];
-          r = data.reference ? worst.values[data.reference] : null;
+          var r = data.reference ? worst.values[data.reference] : null;
+          if (v && r) {
+            dv = [0, 1, 2].map(function (k) {
+              return (typeof v[k] === "number" && typeof r[k] === "number") ? v[k] - r[k] : null;
+            });
+          }
         } else {
           v = [px[e.renderer][o], px[e.renderer][o + 1], px[e.renderer][o + 2]];
-          r = ref ? [ref[o], ref[o + 1], ref[o + 2]] : null;
+          if (delta[e.renderer]) { dv = [delta[e.renderer][o], delta[e.renderer][o + 1], delta[e.renderer][o + 2]]; }
         }
         cell(tr, e.renderer + (e.renderer === data.reference && e.renderer !== "reference" ? " (reference)" : ""));
         cell(tr, e.status || "");
-        for (var c = 0; c < 3; c += 1) { cell(tr, fmt(v ? v[c] : null)).dataset.value = String(v ? v[c] : ""); }
+        for (c = 0; c < 3; c += 1) { cell(tr, fmt(v ? v[c] : null)).dataset.value = String(v ? v[c] : ""); }
         for (c = 0; c < 3; c += 1) {
-          var dv = (v && r && typeof v[c] === "number" && typeof r[c] === "number") ? v[c] - r[c] : null;
-          cell(tr, e.renderer === data.reference ? "" : fmt(dv));
+          var dc = cell(tr, e.renderer === data.reference ? "" : fmt(dv ? dv[c] : null));
+          dc.dataset.value = String(dv && dv[c] !== null ? dv[c] : "");
         }
         table.appendChild(tr);
       });

@@ -420,10 +420,13 @@ def test_pixel_inspector_data_is_every_engines_image_as_float16(built: tuple[Pat
     data = _pixel_payload(d, "scene-mirror-spheres")
     assert (data["width"], data["height"], data["reference"]) == (64, 48, "reference")
     assert [e["renderer"] for e in data["engines"]] == ["reference", "povray", "mitsuba"]  # physical: skipped
+    ref = read_image(d / data["engines"][0]["image"])
+    assert [e["encoding"] for e in data["engines"]] == ["value", "delta", "delta"]
     for e in data["engines"]:
         img = read_image(d / e["image"])
         got = np.frombuffer(base64.b64decode(e["f16"]), "<f2").reshape(img.shape)
-        np.testing.assert_array_equal(got, img.astype(np.float16))
+        want = img if e["encoding"] == "value" else img - ref  # the others: their difference to the reference
+        np.testing.assert_array_equal(got, want.astype(np.float16))
     (worst,) = data["worst"]  # the failed povray cell
     assert worst["renderer"] == "povray" and worst["pixel"] == [13, 30]
     for name, values in worst["values"].items():

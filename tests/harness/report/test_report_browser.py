@@ -202,15 +202,19 @@ def test_pixel_inspector(browser: Any, report_url: str) -> None:
         canvas.click(position={"x": (x + 0.5) * bb["width"] / 64, "y": (y + 0.5) * bb["height"] / 48})
         assert box.get_attribute("data-pixel") == f"{x},{y}"
         assert "pixel (20, 10) — float16 values" in box.locator("caption").inner_text()
+        ref16 = imgs["reference"][y, x].astype(np.float16).astype(np.float64)
         for name, img in imgs.items():
             row = box.locator(f'tr[data-renderer="{name}"] td')
             shown = [float(row.nth(2 + c).get_attribute("data-value")) for c in range(3)]
-            np.testing.assert_array_equal(shown, img[y, x].astype(np.float16).astype(np.float64))
-            if name != "reference":
-                delta = [float(row.nth(5 + c).inner_text()) for c in range(3)]
-                expected = img[y, x].astype(np.float16).astype(np.float64) - imgs["reference"][y, x].astype(
-                    np.float16).astype(np.float64)
-                np.testing.assert_allclose(delta, expected, rtol=1e-3, atol=1e-6)
+            if name == "reference":
+                np.testing.assert_array_equal(shown, ref16)
+                continue
+            # an engine's Δ is stored as float16 on its own (exact to 3 digits however small), its value is
+            # the reference's float16 value plus that Δ
+            d16 = (img[y, x] - imgs["reference"][y, x]).astype(np.float16).astype(np.float64)
+            assert [float(row.nth(5 + c).get_attribute("data-value")) for c in range(3)] == list(d16)
+            np.testing.assert_array_equal(shown, (ref16 + d16).astype(np.float32))
+            np.testing.assert_allclose(shown, img[y, x], rtol=2e-3)
 
         def canvas_pixel() -> list[int]:
             return p.js(f"""() => Array.from(document.querySelector('#scene-mirror-spheres [data-inspect-canvas]')
@@ -224,7 +228,8 @@ def test_pixel_inspector(browser: Any, report_url: str) -> None:
         assert canvas_pixel() == [_srgb8(c / 4) for c in v]
         box.locator("[data-inspect-engine]").select_option("povray")
         assert box.get_attribute("data-drawn-engine") == "povray"
-        assert canvas_pixel() == [_srgb8(c / 4) for c in imgs["povray"][y, x].astype(np.float16).astype(np.float64)]
+        povray = (ref16 + (imgs["povray"][y, x] - imgs["reference"][y, x]).astype(np.float16)).astype(np.float32)
+        assert canvas_pixel() == [_srgb8(float(c) / 4) for c in povray]
 
         box.locator("button.inspect-worst", has_text="worst pixel of povray (13, 30)").click()
         assert "the worst pixel of povray (fail): exact float32 values" in box.locator("caption").inner_text()
