@@ -5,7 +5,8 @@
    4. pixel inspector: on opening, loads pixels/<scene id>.js (every engine's linear image as float16,
       harness/report/pixels.py); a click on its canvas shows every engine's value at that pixel and the
       difference to the reference; the canvas shows one engine's image at an exposure of ±stops; the worst
-      pixel of each failed cell is a button: its values exactly and the reference's ray tree there */
+      pixel of each failed cell is a button: its values exactly and the reference's ray tree there; a click
+      on an engine's FLIP or |Δ| map opens the inspector at that pixel */
 (function () {
   "use strict";
 
@@ -204,9 +205,33 @@
     });
     range.addEventListener("input", draw);
     sel.addEventListener("change", draw);
+    box.rtInspect = function (engine, x, y) {
+      if (engine && px[engine]) { sel.value = engine; }
+      draw();
+      show(x, y);
+    };
     draw();
     status.textContent = "click a pixel; " + data.engines.length + " engine images (" + w + "×" + h + ")";
     box.dataset.ready = "true";
+    if (box.rtPending) { box.rtInspect.apply(null, box.rtPending); box.rtPending = null; }
+  }
+
+  function initMapClicks() {
+    // a click on an engine's FLIP or |Δ| map opens the scene's inspector at that pixel, with that engine shown
+    document.querySelectorAll("[data-inspect-from] img").forEach(function (img) {
+      img.style.cursor = "crosshair";
+      img.addEventListener("click", function (ev) {
+        var scene = img.closest("article.scene"), box = scene && scene.querySelector("[data-inspector]");
+        if (!box) { return; }
+        var rect = img.getBoundingClientRect(), w = img.naturalWidth, h = img.naturalHeight;
+        var x = Math.min(w - 1, Math.max(0, Math.floor((ev.clientX - rect.left) * w / rect.width)));
+        var y = Math.min(h - 1, Math.max(0, Math.floor((ev.clientY - rect.top) * h / rect.height)));
+        var engine = img.closest("[data-inspect-from]").dataset.inspectFrom;
+        if (box.dataset.ready === "true") { box.rtInspect(engine, x, y); } else { box.rtPending = [engine, x, y]; }
+        box.open = true;
+        box.scrollIntoView({block: "nearest"});
+      });
+    });
   }
 
   function initInspectors() {
@@ -227,6 +252,6 @@
     });
   }
 
-  function init() { initFilters(); initSwap(); initWipe(); initInspectors(); }
+  function init() { initFilters(); initSwap(); initWipe(); initInspectors(); initMapClicks(); }
   if (document.readyState === "loading") { document.addEventListener("DOMContentLoaded", init); } else { init(); }
 })();

@@ -282,3 +282,26 @@ def test_pixel_inspector_shows_the_worst_pixels_ray_tree(browser: Any, tmp_path:
         assert p.errors == [], p.errors
     finally:
         p.page.close()
+
+
+def test_a_click_on_a_difference_map_opens_the_inspector_there(browser: Any, report_url: str) -> None:
+    p = Page(browser, report_url, 1280)
+    try:
+        _check_loaded(p)
+        diff = p.page.locator('#scene-mirror-spheres [data-inspect-from="mitsuba"] img').nth(1)
+        bb = diff.bounding_box()
+        assert bb is not None
+        x, y = 40, 20
+        diff.click(position={"x": (x + 0.5) * bb["width"] / 64, "y": (y + 0.5) * bb["height"] / 48})
+        box = p.page.locator("#scene-mirror-spheres details.inspect-box")
+        p.page.wait_for_function("() => document.querySelector('#scene-mirror-spheres .inspect-box')"
+                                 ".dataset.pixel === '40,20'")
+        assert box.get_attribute("open") is not None
+        assert box.get_attribute("data-drawn-engine") == "mitsuba"
+        assert "pixel (40, 20)" in box.locator("caption").inner_text()
+        # already open: a second click goes straight there
+        diff.click(position={"x": 3.5 * bb["width"] / 64, "y": 2.5 * bb["height"] / 48})
+        assert box.get_attribute("data-pixel") == "3,2"
+        assert p.errors == [], p.errors
+    finally:
+        p.page.close()
