@@ -118,8 +118,8 @@ def worst_trace(results_dir: Path, results: dict[str, Any], scene: str, x: int, 
     records = [r for r in results["records"] if r["scene"] == scene]
     try:
         doc = trace_document(sc, x, y, resolve_settings({}, run_settings(records)), file=file)
-    except (ValueError, ImportError) as exc:
-        return None, f"no trace: {exc}"
+    except Exception as exc:  # noqa: BLE001 — a trace that fails must not take the scenes section with it
+        return None, f"no trace: {type(exc).__name__}: {exc}"
     return format_text(doc), ""
 
 
