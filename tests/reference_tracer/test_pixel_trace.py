@@ -29,6 +29,19 @@ SCENES = sorted((ROOT / "scenes").glob("*.toml"))
 W, H = 64, 48
 N_RANDOM = 200
 TOL = 1e-12
+#: float32 traces: a few ulps (today they are bit for bit; a render kernel that sums in another order may
+#: differ by rounding, and that is no disagreement about the lecture model).
+TOL32 = {"rtol": 1e-6, "atol": 1e-7}
+
+
+def assert_same_pixel(traced: Any, kernel: np.ndarray, msg: str = "") -> None:
+    """The traced pixel equals the kernel's: ≤ 1e-12 in float64, a few ulps in float32."""
+    value = np.asarray(traced)
+    assert value.dtype == kernel.dtype, msg
+    if kernel.dtype == np.float64:
+        np.testing.assert_allclose(value, kernel, rtol=0, atol=TOL, err_msg=msg)
+    else:
+        np.testing.assert_allclose(value, kernel, err_msg=msg, **TOL32)
 
 #: What the traced pixels of a scene must show, beyond what its materials imply (see :func:`_implied`).
 EXPECTED_EXTRA = {
@@ -119,7 +132,7 @@ def test_trace_equals_the_kernel_pixel_on_every_canonical_scene(path: Path) -> N
     image32 = rt.render(sc, precision="float32").image
     pixels = _pixels(image, image32)
     x32, y32 = _worst(image, image32)  # the float32 cell's worst pixel, traced in float32 too
-    np.testing.assert_array_equal(np.asarray(trace_pixel(sc, x32, y32, precision="float32").value), image32[y32, x32])
+    assert_same_pixel(trace_pixel(sc, x32, y32, precision="float32").value, image32[y32, x32], path.stem)
     assert len(pixels) >= N_RANDOM
     seen: set[str] = set()
     for x, y in pixels:
@@ -136,14 +149,13 @@ def test_trace_equals_the_kernel_pixel_on_every_canonical_scene(path: Path) -> N
     {"max_depth": 2}, {"accel": "bvh"}, {"precision": "float32"},
     {"precision": "float32", "offset": "fixed", "samples": 2}], ids=str)
 def test_trace_equals_the_kernel_with_every_render_option(options: dict[str, Any]) -> None:
-    """Precision, quadratic, offset strategy, samples (each sub-pixel ray traced), depth, BVH: bit for bit."""
+    """Precision, quadratic, offset strategy, samples (each sub-pixel ray traced), depth, BVH."""
     sc = three_spheres(16, 12)
     image = rt.render(sc, **options).image
     for y in range(12):
         for x in range(16):
             tr = trace_pixel(sc, x, y, **options)
-            assert np.asarray(tr.value).dtype == image.dtype
-            np.testing.assert_array_equal(np.asarray(tr.value), image[y, x], err_msg=f"{options} ({x}, {y})")
+            assert_same_pixel(tr.value, image[y, x], f"{options} ({x}, {y})")
             assert len(tr.samples) == options.get("samples", 1) ** 2
 
 

@@ -72,7 +72,7 @@ def test_json_trace_equals_the_reference_image(results: Path, capsys: Cap) -> No
     assert main(["trace", str(SCENE), "--pixel", str(x), str(y), "--results", str(results), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert (doc["width"], doc["height"]) == (32, 24)  # the run's size, not the scene file's
-    np.testing.assert_array_equal(doc["value"], _reference_pixel(x, y, 32, 24))
+    np.testing.assert_allclose(doc["value"], _reference_pixel(x, y, 32, 24), rtol=0, atol=1e-12)
     root = doc["samples"][0]["root"]
     assert root["kind"] == "primary" and root["hit"]["object"] == 1  # the plane
     light = root["lights"][0]
@@ -93,7 +93,7 @@ def test_options_change_the_traced_pixel(capsys: Cap) -> None:
     assert len(doc["samples"]) == 4 and doc["rays"]["primary"] == 4
     sc = load_scene(SCENE).with_camera(width=16, height=12).to_dict()
     img = rt.render(sc, samples=2, precision="float32", offset="fixed", quadratic="textbook").image
-    np.testing.assert_array_equal(np.asarray(doc["value"], np.float32), img[4, 5])
+    np.testing.assert_allclose(np.asarray(doc["value"], np.float32), img[4, 5], rtol=1e-6, atol=1e-7)
     assert doc["settings"] | {"precision": "float32", "offset": "fixed", "quadratic": "textbook"} == doc["settings"]
 
 
