@@ -170,3 +170,138 @@ def test_hostile_scene_name_stays_text(browser: Any, tmp_path: Path) -> None:
     finally:
         p.page.close()
         shutil.rmtree(d, ignore_errors=True)
+
+
+def _srgb8(v: float) -> int:
+    if not v > 0:
+        return 0
+    if v >= 1:
+        return 255
+    return round(255 * (12.92 * v if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055))
+
+
+def test_pixel_inspector(browser: Any, report_url: str) -> None:
+    """Open a scene's inspector, click a pixel: every engine's linear value (float16) and its Δ to the
+    reference; exposure ±stops redraws the canvas; the failed cell's worst pixel shows exact values."""
+    import numpy as np
+
+    from harness.images import read_image
+
+    results_dir = Path(report_url.removeprefix("file://")).parent
+    imgs = {r: read_image(results_dir / f"scenes/s1/{r}/render.exr") for r in ("reference", "povray", "mitsuba")}
+    p = Page(browser, report_url, 1280)
+    try:
+        box = p.page.locator("#scene-mirror-spheres details.inspect-box")
+        box.locator("summary").click()
+        p.page.wait_for_function("() => document.querySelector('#scene-mirror-spheres .inspect-box')"
+                                 ".dataset.ready === 'true'")
+        canvas = box.locator("[data-inspect-canvas]")
+        bb = canvas.bounding_box()
+        assert bb is not None and bb["width"] > 64  # shown enlarged
+        x, y = 20, 10
+        canvas.click(position={"x": (x + 0.5) * bb["width"] / 64, "y": (y + 0.5) * bb["height"] / 48})
+        assert box.get_attribute("data-pixel") == f"{x},{y}"
+        assert "pixel (20, 10) — float16 values" in box.locator("caption").inner_text()
+        ref16 = imgs["reference"][y, x].astype(np.float16).astype(np.float64)
+        for name, img in imgs.items():
+            row = box.locator(f'tr[data-renderer="{name}"] td')
+            shown = [float(row.nth(2 + c).get_attribute("data-value")) for c in range(3)]
+            if name == "reference":
+                np.testing.assert_array_equal(shown, ref16)
+                continue
+            # an engine's Δ is stored as float16 on its own (exact to 3 digits however small), its value is
+            # the reference's float16 value plus that Δ
+            d16 = (img[y, x] - imgs["reference"][y, x]).astype(np.float16).astype(np.float64)
+            assert [float(row.nth(5 + c).get_attribute("data-value")) for c in range(3)] == list(d16)
+            np.testing.assert_array_equal(shown, (ref16 + d16).astype(np.float32))
+            np.testing.assert_allclose(shown, img[y, x], rtol=2e-3)
+
+        def canvas_pixel() -> list[int]:
+            return p.js(f"""() => Array.from(document.querySelector('#scene-mirror-spheres [data-inspect-canvas]')
+                              .getContext('2d').getImageData({x}, {y}, 1, 1).data.slice(0, 3))""")
+
+        v = imgs["reference"][y, x].astype(np.float16).astype(np.float64)
+        assert canvas_pixel() == [_srgb8(c) for c in v]
+        box.locator("[data-inspect-exposure]").fill("-2")
+        assert box.get_attribute("data-drawn-stops") == "-2"
+        assert box.locator("[data-inspect-stops]").inner_text() == "-2"
+        assert canvas_pixel() == [_srgb8(c / 4) for c in v]
+        box.locator("[data-inspect-engine]").select_option("povray")
+        assert box.get_attribute("data-drawn-engine") == "povray"
+        povray = (ref16 + (imgs["povray"][y, x] - imgs["reference"][y, x]).astype(np.float16)).astype(np.float32)
+        assert canvas_pixel() == [_srgb8(float(c) / 4) for c in povray]
+
+        box.locator("button.inspect-worst", has_text="worst pixel of povray (13, 30)").click()
+        assert "the worst pixel of povray (fail): exact float32 values" in box.locator("caption").inner_text()
+        for name, img in imgs.items():
+            row = box.locator(f'tr[data-renderer="{name}"] td')
+            assert [float(row.nth(2 + c).get_attribute("data-value")) for c in range(3)] == [
+                float(c) for c in img[30, 13]]
+        note = box.locator("[data-inspect-trace]")
+        assert note.is_visible()
+        assert "no trace: the scene file scenes/mirror-spheres.toml is not here" in note.inner_text()
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        box.screenshot(path=str(ARTIFACTS / "pixel-inspector.png"))
+        assert p.errors == [], p.errors
+        assert all(u.startswith("file://") for u in p.requests)
+    finally:
+        p.page.close()
+
+
+def test_pixel_inspector_shows_the_worst_pixels_ray_tree(browser: Any, tmp_path: Path) -> None:
+    """With the run's scene file at hand (same content hash), the worst pixel's button shows the reference's
+    ray tree there (harness.tracing.format_text, as `rtbench trace`)."""
+    import json
+
+    from harness.scene import load_scene
+
+    d = make_results_dir(tmp_path / "traced")
+    scene_file = Path(__file__).resolve().parents[3] / "scenes" / "hard-shadows.toml"
+    doc = json.loads((d / "results.json").read_text())
+    doc["scenes"]["hard-shadows"]["file"] = str(scene_file)
+    doc["scenes"]["hard-shadows"]["hash"] = load_scene(scene_file).with_camera(width=64, height=48).content_hash()
+    (d / "results.json").write_text(json.dumps(doc))
+    p = Page(browser, build_report(d, strict=True).resolve().as_uri(), 1280)
+    try:
+        box = p.page.locator("#scene-hard-shadows details.inspect-box")
+        box.locator("summary").click()
+        p.page.wait_for_function("() => document.querySelector('#scene-hard-shadows .inspect-box')"
+                                 ".dataset.ready === 'true'")
+        pre = box.locator("[data-inspect-trace]")
+        assert not pre.is_visible()
+        box.locator("button.inspect-worst", has_text="worst pixel of mitsuba-physical (15, 30)").click()
+        text = pre.inner_text()
+        assert pre.is_visible() and text.startswith("trace hard-shadows pixel (15, 30) of 64×48: float64")
+        assert "2×2 samples, max_depth 5" in text  # the run's reference settings (the fixture's)
+        for part in ("sample 4/4", "gen 1 primary", "hit object[", "N·L = ", "pixel = mean of the samples = "):
+            assert part in text, part
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        box.screenshot(path=str(ARTIFACTS / "pixel-inspector-trace.png"))
+        box.locator("canvas").click(position={"x": 5, "y": 5})
+        assert not pre.is_visible()
+        assert p.errors == [], p.errors
+    finally:
+        p.page.close()
+
+
+def test_a_click_on_a_difference_map_opens_the_inspector_there(browser: Any, report_url: str) -> None:
+    p = Page(browser, report_url, 1280)
+    try:
+        _check_loaded(p)
+        diff = p.page.locator('#scene-mirror-spheres [data-inspect-from="mitsuba"] img').nth(1)
+        bb = diff.bounding_box()
+        assert bb is not None
+        x, y = 40, 20
+        diff.click(position={"x": (x + 0.5) * bb["width"] / 64, "y": (y + 0.5) * bb["height"] / 48})
+        box = p.page.locator("#scene-mirror-spheres details.inspect-box")
+        p.page.wait_for_function("() => document.querySelector('#scene-mirror-spheres .inspect-box')"
+                                 ".dataset.pixel === '40,20'")
+        assert box.get_attribute("open") is not None
+        assert box.get_attribute("data-drawn-engine") == "mitsuba"
+        assert "pixel (40, 20)" in box.locator("caption").inner_text()
+        # already open: a second click goes straight there
+        diff.click(position={"x": 3.5 * bb["width"] / 64, "y": 2.5 * bb["height"] / 48})
+        assert box.get_attribute("data-pixel") == "3,2"
+        assert p.errors == [], p.errors
+    finally:
+        p.page.close()
