@@ -18,8 +18,9 @@ camera             ``perspective`` sensor, ``fov_axis="y"``, ``to_world = lookat
 pixel centres      ``stratified`` sampler, ``sample_count=1``, ``jitter=false`` + ``box`` rfilter
 samples = n        the film is n·W × n·H; the adapter box-filters n×n blocks back (images.box_downsample)
 sphere             ``sphere`` (center, radius)
-plane              ``rectangle`` scaled to ``PLANE_SCALE`` × the scene's extent (finite: a Deviation,
-                   emulated by the same rectangle as a 4-vertex polygon in the reference tracer)
+plane              ``rectangle`` scaled to ``PLANE_SCALE`` × the scene's extent, at most
+                   ``RECTANGLE_HALF_MAX`` (float32 normals; finite: a Deviation, emulated by the same
+                   rectangle as a 4-vertex polygon in the reference tracer)
 polygon            ear-clipped triangles in a ``ply`` mesh, ``face_normals=true``, winding kept so the
                    normal follows the vertex order (right-hand rule)
 =================  ===================================================================================
@@ -38,8 +39,15 @@ from typing import Any
 from harness.adapters.base import Deviation, RenderSettings
 from harness.scene import Material, Plane, Polygon, Scene, Sphere
 
-#: A plane becomes a square rectangle of half-size PLANE_SCALE × (scene extent), centred on the camera's foot.
+#: A plane becomes a square rectangle of half-size PLANE_SCALE × (scene extent), centred on the camera's foot,
+#: but never larger than RECTANGLE_HALF_MAX.
 PLANE_SCALE = 1e4
+#: Largest half-size of a ``rectangle`` whose normal Mitsuba (float32 variants) still computes: it normalises
+#: ``dp_du × dp_dv`` with ``|dp_du| = |dp_dv| = 2h``, whose squared norm (2h)⁴ overflows FLT_MAX (3.4e38) from
+#: h ≈ 2.15e9 on — then ``si.n = 0``, the mirror direction is garbage and the reflected ray misses (measured with
+#: mitsuba 3.9.1 llvm_ad_rgb: n = (0, 0, 1) at h = 2.14e9, (0, 0, 0) at 2.16e9; the ray-attenuation stability
+#: case at segment 1e6 rendered black). 2³⁰ ≈ 1.07e9, half of that limit: (2h)⁴ = 2¹²⁴ ≈ FLT_MAX / 16.
+RECTANGLE_HALF_MAX = 2.0**30
 ENGINE_LECTURE = "mitsuba"
 ENGINE_PHYSICAL = "mitsuba-physical"
 
@@ -195,15 +203,21 @@ def _sensor(scene: Scene, film_w: int, film_h: int, sampler: Node, extent: float
     )
 
 
+def plane_half_size(extent: float) -> float:
+    """The half-size of the rectangle standing in for a plane in a scene of ``extent`` (RECTANGLE_HALF_MAX)."""
+    return min(PLANE_SCALE * extent, RECTANGLE_HALF_MAX)
+
+
 def _plane_frame(plane: Plane, centre: Vec, extent: float) -> tuple[Vec, Vec, Vec, Vec, float]:
     """``(origin, t, bt, n, half)``: the square rectangle standing in for ``plane``, centred on the projection
-    of the scene centre, half-size ``PLANE_SCALE · extent``, ``(t, bt, n)`` right-handed."""
+    of the scene centre, half-size ``min(PLANE_SCALE · extent, RECTANGLE_HALF_MAX)``, ``(t, bt, n)``
+    right-handed."""
     n = plane.normal
     t = _unit(_cross((0.0, 1.0, 0.0) if abs(n[1]) < 0.9 else (1.0, 0.0, 0.0), n))
     bt = _cross(n, t)  # (t, bt, n) right-handed: the rectangle's +z normal maps to n
     dist = sum((centre[k] - plane.point[k]) * n[k] for k in range(3))
     origin = tuple(centre[k] - dist * n[k] for k in range(3))
-    return origin, t, bt, n, PLANE_SCALE * extent  # type: ignore[return-value]
+    return origin, t, bt, n, plane_half_size(extent)  # type: ignore[return-value]
 
 
 def plane_rectangle_corners(plane: Plane, centre: Vec, extent: float) -> list[list[float]]:
@@ -263,8 +277,9 @@ def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict
     if planes:
         devs.append(Deviation(
             feature="finite-plane", engine="",
-            why=f"Mitsuba has no infinite plane; each plane is a rectangle of half-size {PLANE_SCALE:g} × the "
-                f"scene extent ({extent:.3g})",
+            why=f"Mitsuba has no infinite plane; each plane is a rectangle of half-size "
+                f"{plane_half_size(extent):.3g} (min of {PLANE_SCALE:g} × the scene extent {extent:.3g} and "
+                f"{RECTANGLE_HALF_MAX:.3g}, where float32 normals still exist)",
             expected_effect="identical except rays that would hit the plane farther than the rectangle's edge "
                             "(at most a pixel row at the horizon sees background instead)",
             terms=("geometry",), scope={"objects": [k for k, _ in planes]},

@@ -503,7 +503,10 @@ def ray_attenuation_expectation(scene: Scene) -> Expectation:
     """The ray-attenuation scene (:func:`~harness.stability.generators.ray_attenuation_scene`): every pixel
     sees the mirror z = 0 from z = s/2, its mirror ray travels d = s/|d_z| to the backdrop z = s, and the pixel
     is ``kr·w(d)·O_back`` (backdrop ambient 1·ka·O_back), w(d) = min(1, 1/(c1 + c2 d + c3 d²)), in float64.
-    ``extra["segment"]``: d per pixel; ``extra["w"]``: w(d)."""
+    ``extra["segment"]``: d per pixel; ``extra["w"]``: w(d); ``extra["primary_t"]``: the primary ray's distance
+    to the mirror (s/2/|d_z|), against which an engine's minimum hit distance is checked; ``palette``: the
+    background (class 0, what a pixel whose primary ray is lost shows) and the miss value of the mirror ray
+    ``kr·w(∞)·background`` (class 2, what a pixel whose reflected ray is lost shows)."""
     from harness.scene import ray_attenuation_weight
 
     mirror, back = scene.objects
@@ -515,8 +518,13 @@ def ray_attenuation_expectation(scene: Scene) -> Expectation:
     seg = s / dz
     w = np.vectorize(lambda x: ray_attenuation_weight(c, float(x)))(seg)
     expected = kr * w[..., None] * o_back
-    return Expectation(classes=np.ones(seg.shape, dtype=np.int64), labels={1: "mirrored backdrop"},
-                       expected=expected, extra={"segment": seg, "w": w})
+    w_miss = ray_attenuation_weight(c, math.inf)
+    palette = {0: tuple(scene.background), 2: tuple(kr * w_miss * b for b in scene.background)}
+    return Expectation(classes=np.ones(seg.shape, dtype=np.int64),
+                       labels={0: "background (primary ray lost)", 1: "mirrored backdrop",
+                               2: "mirror-ray miss (reflected ray lost)"},
+                       palette=palette, expected=expected,
+                       extra={"segment": seg, "w": w, "primary_t": 0.5 * s / dz})
 
 
 def refraction_expectation(scene: Scene) -> Expectation:

@@ -281,23 +281,36 @@ def measure_ray_attenuation(image: np.ndarray, e: A.Expectation, baseline: np.nd
     """Relative error of every pixel against ``kr·w(d)·O_back`` (never 0 at a finite segment, so relative is
     meaningful down to w ~ 1e-11); passes at :data:`MAX_REL_ERR`, with no NaN. ``deviation_explains``: the image
     is instead the setting-off image ``kr·O_back`` within the same tolerance (what an engine that declares the
-    deviation renders; anything else is a numerical failure even there)."""
+    deviation renders; anything else is a numerical failure even there). A pixel off by more than the tolerance
+    that shows the background counts in ``primary_lost_pixels`` (its primary ray found no mirror), one that shows
+    the mirror ray's miss value in ``reflected_lost_pixels``; ``primary_t_range`` is the primary rays' distance
+    to the mirror (the evidence :mod:`~harness.stability.mechanisms` weighs against a minimum hit distance)."""
     img = np.asarray(image, dtype=np.float64)
     assert e.expected is not None
     nan = nan_mask(img)
     with np.errstate(invalid="ignore", divide="ignore"):
         rel = np.abs(img / e.expected - 1.0).max(axis=-1)
     max_rel = float("inf") if nan.any() else float(rel.max())
+    off_tol = ~(rel <= MAX_REL_ERR)  # NaN pixels included
+    kind = classify(img, e.palette) if e.palette else np.full(rel.shape, OTHER)
     off = e.expected / e.extra["w"][..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
         rel_off = float(np.abs(img / off - 1.0).max()) if not nan.any() else float("inf")
     seg, w = e.extra["segment"], e.extra["w"]
+    t0 = e.extra.get("primary_t")
+    lost_primary = int((off_tol & (kind == 0)).sum())
+    lost_reflected = int((off_tol & (kind == 2)).sum())
     metrics = {"max_rel_err": max_rel, "nan_pixels": int(nan.sum()), "segment_range": [float(seg.min()),
                float(seg.max())], "w_range": [float(w.min()), float(w.max())], "max_rel_err_if_off": rel_off,
-               "deviation_explains": bool(rel_off <= MAX_REL_ERR)}
+               "deviation_explains": bool(rel_off <= MAX_REL_ERR), "pixels": int(rel.size),
+               "primary_lost_pixels": lost_primary, "reflected_lost_pixels": lost_reflected,
+               "primary_t_range": None if t0 is None else [float(t0.min()), float(t0.max())]}
     passed = max_rel <= MAX_REL_ERR and not nan.any()
     summary = (f"segments {seg.min():.3g}…{seg.max():.3g}, w {w.min():.3g}…{w.max():.3g}: max rel err "
-               f"{_fmt(max_rel)}, NaN {int(nan.sum())}")
+               f"{_fmt(max_rel)}, NaN {int(nan.sum())}"
+               + (f", {lost_primary} px background (primary ray lost)" if lost_primary else "")
+               + (f", {lost_reflected} px the mirror ray's miss value (reflected ray lost)"
+                  if lost_reflected else ""))
     return Measurement(passed, max_rel, metrics, summary)
 
 

@@ -19,7 +19,12 @@ Two kinds of evidence, tried in order:
      offset larger than the scene's features (size ∝ s); at a large distance T from the origin — an offset
      that grows with |p| (ε·(1 + |p|)) or the float precision ulp(T);
    * ``edge test`` (cracks), ``depth precision`` (near-coplanar), ``refraction precision`` (critical angle),
-     ``parallel-ray division`` (NaN looking along a plane).
+     ``parallel-ray division`` (NaN looking along a plane);
+   * ray-attenuation family: every pixel the background at a small segment — ``fixed epsilon``, *proven* when
+     every primary ray's hit on the mirror is nearer than the hits the same engine drops in its own scale
+     family (:func:`min_hit_distance`; POV-Ray drops hits nearer than ≈ 1e-4 units); pixels showing the mirror
+     ray's miss value ``kr·w(∞)·background`` — ``reflected ray lost`` (the geometry the ray should hit is
+     missing at that scale; the weight is not to blame).
 
 Each failing result gets ``result["mechanism"] = {"name", "figure", "evidence"}``; ``doc["mechanisms"]``
 groups them per (engine, variant, name): ``headline`` is the figure of the defining failure nearest the working
@@ -46,6 +51,7 @@ EDGE = "edge test (not watertight)"
 DEPTH = "depth precision"
 SNELL = "refraction precision"
 PARALLEL = "parallel-ray division"
+RAY_LOST = "reflected ray lost"
 UNEXPLAINED = "unexplained"
 
 #: Extent of the shadow scene at scale 1 (|coordinates| up to ≈ 5): used for ulp(|p|) figures.
@@ -94,6 +100,55 @@ def _differential(idx: dict[tuple[str, str, str], dict[str, Any]], r: dict[str, 
 
 def _m(r: dict[str, Any], key: str, default: Any = None) -> Any:
     return (r.get("metrics") or {}).get(key, default)
+
+
+def min_hit_distance(idx: dict[tuple[str, str, str], dict[str, Any]], eng: str, var: str) -> dict[str, Any] | None:
+    """What one engine variant's own scale family shows of an absolute minimum hit distance: ``dropped_up_to``,
+    the farthest lit plane hit it dropped in a case where every dropped hit is nearer than every drawn one (or
+    nothing was drawn), ``drawn_from``, the nearest hit it drew in such a case (None when none was drawn), and
+    the ``case`` of the farthest drop. None when no scale case shows that pattern."""
+    out: dict[str, Any] | None = None
+    drawn: list[float] = []
+    for (e, v, _c), x in idx.items():
+        if e != eng or v != var or x["family"] != "scale" or x["status"] != "fail":
+            continue
+        dark, fine = _m(x, "dark_t_range"), _m(x, "drawn_t_range")
+        if not dark or (fine and not dark[1] < fine[0]):
+            continue
+        if fine:
+            drawn.append(float(fine[0]))
+        if out is None or float(dark[1]) > out["dropped_up_to"]:
+            out = {"dropped_up_to": float(dark[1]), "case": x["case"]}
+    if out is not None:
+        out["drawn_from"] = min(drawn) if drawn else None
+    return out
+
+
+def _ray_attenuation_signature(r: dict[str, Any], idx: dict[tuple[str, str, str], dict[str, Any]]
+                               ) -> tuple[str, str] | None:
+    """Mechanisms of the ray-attenuation family (module docstring), or None."""
+    pixels, t0 = _m(r, "pixels"), _m(r, "primary_t_range")
+    if pixels and _m(r, "primary_lost_pixels", 0) == pixels and t0:
+        mh = min_hit_distance(idx, r["engine"], r["variant"])
+        if mh and t0[1] <= mh["dropped_up_to"]:
+            drawn = f", from t = {mh['drawn_from']:.4g} drawn" if mh["drawn_from"] else ""
+            return FIXED_EPSILON, (
+                f"every pixel is the background: every primary ray's hit on the mirror (t = {t0[0]:.3g}…"
+                f"{t0[1]:.3g}) is nearer than hits this engine drops in its scale family ({mh['case']}: hits up to "
+                f"t = {mh['dropped_up_to']:.4g} dropped{drawn}): an absolute minimum hit distance"
+            )
+        if float(r["param"]) < 1:
+            return FIXED_EPSILON, (
+                f"every pixel is the background at a small scale: the mirror (t = {t0[0]:.3g}…{t0[1]:.3g}) is "
+                "nearer than an absolute minimum hit distance (not cross-checked: no scale-family drop of this "
+                "engine variant to compare with)"
+            )
+    if _m(r, "reflected_lost_pixels", 0):
+        return RAY_LOST, (
+            f"{_m(r, 'reflected_lost_pixels')} of {pixels} px show the mirror ray's miss value kr·w(∞)·background: "
+            "the reflected ray hit no backdrop (geometry lost at this scale, not the weight w(d))"
+        )
+    return None
 
 
 def _figure(r: dict[str, Any], name: str, idx: dict[tuple[str, str, str], dict[str, Any]]) -> str:
@@ -207,6 +262,16 @@ def _figure(r: dict[str, Any], name: str, idx: dict[tuple[str, str, str], dict[s
             f"{_m(r, 'nan_pixels', 0)} NaN, {_m(r, 'misclassified_pixels', _m(r, 'garbage_pixels', 0))} wrong "
             "pixels looking along the plane"
         )
+    if fam == "ray-attenuation":
+        t0 = _m(r, "primary_t_range")
+        mh = min_hit_distance(idx, r["engine"], r["variant"]) if name == FIXED_EPSILON else None
+        tail = ""
+        if name == FIXED_EPSILON and t0:
+            tail = f"; mirror at t = {t0[0]:.3g}…{t0[1]:.3g} from the eye"
+            if mh:
+                drawn = "?" if mh["drawn_from"] is None else f"{mh['drawn_from']:.4g}"
+                tail += f", minimum hit distance in ({mh['dropped_up_to']:.4g}, {drawn}] ({mh['case']})"
+        return f"{r.get('summary') or ''}{tail}"
     return r.get("summary") or ""
 
 
@@ -237,6 +302,10 @@ def coverage_thresholds(
 def _signature(r: dict[str, Any], idx: dict[tuple[str, str, str], dict[str, Any]]) -> tuple[str, str]:
     fam, prm, eng, var = r["family"], float(r["param"]), r["engine"], r["variant"]
     prec = r.get("precision") or "float64"
+    if fam == "ray-attenuation":
+        found = _ray_attenuation_signature(r, idx)
+        if found:
+            return found
     r_lost, d_clip = coverage_thresholds(idx, eng, var)
     if fam == "coverage-far" and _m(r, "covered_pixels", -1) == 0 and d_clip is not None and 1.0 / prm >= d_clip:
         return CLIP, f"radius 1 vanishes from D = {d_clip:g} on, while the same r/D nearer is drawn or lost to size"
@@ -346,7 +415,7 @@ def _defining(name: str, family: str) -> int:
     if name in (THC2, CLIP):
         return 0 if family.startswith("coverage") else 1
     if name == FIXED_EPSILON:
-        return 0 if family in ("scale", "translation") else 1
+        return 0 if family in ("scale", "translation", "ray-attenuation") else 1
     return 0
 
 

@@ -216,3 +216,18 @@ def test_finite_plane_emulation_matches_mitsuba(adapter: MitsubaLectureAdapter) 
     emu = ReferenceAdapter().render(scene, RenderSettings(threads=1, options={"emulate": edits}))
     assert psnr(emu.image, out.image) >= 100.0
     assert emu.rays == out.rays
+
+
+def test_ray_attenuation_at_segment_1e6_sees_the_backdrop(adapter: MitsubaLectureAdapter) -> None:
+    """The stability case ray-attenuation-1e+06: every mirror ray travels 1e6 to the backdrop, w ≈ 4e-11. With
+    the plane stand-in's half-size at 1e10 Mitsuba's rectangle normal was 0 and every pixel black (the mirror
+    ray's miss value); capped at RECTANGLE_HALF_MAX the image matches the analytic one within 2 %."""
+    from harness.stability import analytic as A
+    from harness.stability.cases import MAX_REL_ERR
+    from harness.stability.generators import ray_attenuation_scene
+
+    scene = ray_attenuation_scene(1e6)
+    out = adapter.render(scene, RenderSettings(threads=1))
+    expected = A.ray_attenuation_expectation(scene).expected
+    rel = np.abs(np.asarray(out.image, dtype=np.float64) / expected - 1.0).max()
+    assert rel <= MAX_REL_ERR, f"max rel err {rel:.3g}"

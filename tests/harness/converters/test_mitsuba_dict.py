@@ -67,3 +67,32 @@ def test_point_light_scaled_by_pi_d_ref_squared() -> None:
             abs(g - c * math.pi * d2) <= 1e-9 * c * math.pi * d2 for g, c in zip(got, li.intensity, strict=True))
     dev = next(d for d in ms.deviations if d.feature == "point-light-falloff")
     assert "π·d_ref²" in dev.why and "f_att" in dev.expected_effect
+
+
+def test_plane_rectangle_half_size_keeps_float32_normals() -> None:
+    """Mitsuba normalises dp_du × dp_dv (|dp_du| = 2h) in float32: (2h)⁴ must stay below FLT_MAX or the
+    normal is 0 (the ray-attenuation stability scene at segment 1e6 has extent 1e6: PLANE_SCALE × extent = 1e10
+    would overflow). Small scenes keep PLANE_SCALE × extent, and the finite-plane emulation uses the same square."""
+    import re
+
+    from harness.converters.mitsuba_dict import (
+        PLANE_SCALE,
+        RECTANGLE_HALF_MAX,
+        lecture_scene,
+        plane_half_size,
+        scene_extent,
+    )
+    from harness.stability.generators import ray_attenuation_scene
+
+    flt_max = float(np.finfo(np.float32).max)
+    assert (2 * RECTANGLE_HALF_MAX) ** 4 <= flt_max / 8
+    assert plane_half_size(10.0) == PLANE_SCALE * 10.0
+    big = ray_attenuation_scene(1e6)
+    _, extent = scene_extent(big)
+    assert PLANE_SCALE * extent > RECTANGLE_HALF_MAX == plane_half_size(extent)
+    ms = lecture_scene(big, RenderSettings())
+    entries = [abs(float(x)) for m in re.findall(r'<matrix value="([^"]+)"', ms.xml()) for x in m.split()]
+    assert entries and max(entries) <= RECTANGLE_HALF_MAX
+    dev = next(d for d in ms.deviations if d.feature == "finite-plane")
+    corners = np.array([e["replace"]["vertices"] for e in dev.emulation])
+    assert np.abs(corners[..., :2]).max() == RECTANGLE_HALF_MAX

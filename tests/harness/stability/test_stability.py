@@ -382,3 +382,86 @@ def test_ray_attenuation_family_reference_both_precisions_and_declared_pov(tmp_p
     assert res["ray-attenuation-1e-06"]["status"] == "pass"  # w = 1 − 1e-7: nothing to see
     assert res["ray-attenuation-1e+00"]["status"] == "skipped"
     assert "declared deviation ray-attenuation" in res["ray-attenuation-1e+00"]["reason"]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# ray-attenuation failures: an engine limit is named and proven, never "unexplained"
+
+
+def _ray_att_result(engine: str, seg: float, image: np.ndarray) -> dict:
+    """The runner's result dict for one ray-attenuation case rendered as ``image``."""
+    case = next(c for c in C.all_cases() if c.id == f"ray-attenuation-{seg:.0e}")
+    m = case.measure(image, case.expect(case.build()), None)
+    return {"case": case.id, "family": case.family, "param": seg, "engine": engine, "variant": "default",
+            "precision": "float64", "status": "pass" if m.passed else "fail", "metrics": m.metrics,
+            "summary": m.summary}
+
+
+def _pov_scale_drop() -> dict:
+    """POV-Ray's measured scale-1e-05 result (its 1e-4 minimum hit distance: lit plane hits up to t = 9.996e-05
+    dropped, from t = 1.003e-4 drawn)."""
+    return {"case": "scale-1e-05", "family": "scale", "param": 1e-5, "engine": "povray", "variant": "default",
+            "precision": "float64", "status": "fail",
+            "metrics": {"leak_pixels": 0, "shadow_pixels": 73, "acne_pixels": 1930, "lit_pixels": 2873,
+                        "dark_lit_pixels": 1891, "lit_plane_pixels": 2834, "sphere_lost_fraction": 0.0,
+                        "dark_t_range": [3.956e-05, 9.996e-05], "drawn_t_range": [1.0027e-4, 3.727e-4]},
+            "summary": "acne"}
+
+
+def test_ray_attenuation_primary_lost_is_the_engines_minimum_hit_distance():
+    """All background at segment 1e-6 (POV-Ray: the mirror is 5e-7 from the eye, under its 1e-4 minimum hit
+    distance): fail, mechanism fixed epsilon, proven by the same engine's scale-family drop; without that
+    evidence still fixed epsilon at a small scale but marked not cross-checked."""
+    from harness.stability.mechanisms import FIXED_EPSILON, attach_mechanisms
+
+    sc = G.ray_attenuation_scene(1e-6)
+    bg = np.broadcast_to(np.asarray(sc.background, dtype=np.float32), (36, 48, 3)).copy()
+    r = _ray_att_result("povray", 1e-6, bg)
+    assert r["status"] == "fail" and r["metrics"]["primary_lost_pixels"] == 36 * 48
+    assert r["metrics"]["primary_t_range"][1] < 6e-7
+    doc = {"results": [r, _pov_scale_drop()]}
+    attach_mechanisms(doc)
+    mech = r["mechanism"]
+    assert mech["name"] == FIXED_EPSILON
+    assert "scale-1e-05" in mech["evidence"] and "9.996e-05" in mech["evidence"]
+    assert "minimum hit distance in (9.996e-05, 0.0001003]" in mech["figure"]
+    group = next(g for g in doc["mechanisms"] if g["mechanism"] == FIXED_EPSILON)
+    assert "ray-attenuation-1e-06" in group["cases"] and "ray-attenuation:" in group["figure"]
+
+    alone = {"results": [_ray_att_result("povray", 1e-6, bg)]}
+    attach_mechanisms(alone)
+    assert alone["results"][0]["mechanism"]["name"] == FIXED_EPSILON
+    assert "not cross-checked" in alone["results"][0]["mechanism"]["evidence"]
+
+
+def test_ray_attenuation_reflected_ray_lost_is_named():
+    """Black at segment 1e6 (the mirror ray's miss value w(∞)·background = 0, what Mitsuba rendered while its
+    stand-in rectangle had no normal): 'reflected ray lost', not float32 precision or unexplained — although
+    the expected pixels (~4e-11) are themselves within the black palette tolerance."""
+    from harness.stability.mechanisms import RAY_LOST, attach_mechanisms
+
+    r = _ray_att_result("mitsuba", 1e6, np.zeros((36, 48, 3), dtype=np.float32))
+    r["precision"] = "float32"
+    assert r["status"] == "fail" and r["metrics"]["reflected_lost_pixels"] == 36 * 48
+    attach_mechanisms({"results": [r]})
+    assert r["mechanism"]["name"] == RAY_LOST
+    ok = _ray_att_result("mitsuba", 1e6, A.ray_attenuation_expectation(G.ray_attenuation_scene(1e6))
+                         .expected.astype(np.float32))
+    assert ok["status"] == "pass" and ok["metrics"]["reflected_lost_pixels"] == 0
+
+
+@pytest.mark.povray
+@pytest.mark.skipif(__import__("shutil").which("povray") is None, reason="povray not installed")
+def test_real_povray_ray_attenuation_1e_6_is_its_minimum_hit_distance(tmp_path, monkeypatch):
+    """Real POV-Ray: ray-attenuation at segment 1e-6 fails (every pixel background) and is explained by the
+    minimum hit distance its own scale-1e-05 case shows — an explicit, proven engine limit."""
+    cases = [c for c in C.all_cases() if c.id in ("scale-1e-05", "ray-attenuation-1e-06")]
+    monkeypatch.setattr(C, "all_cases", lambda: cases)
+    doc = run_stability(tmp_path, ["povray"], executor=SyncExecutor(), variants=[Variant("povray")],
+                        write_images=False)
+    res = {r["case"]: r for r in doc["results"]}
+    r = res["ray-attenuation-1e-06"]
+    assert r["status"] == "fail", r["summary"]
+    assert r["metrics"]["primary_lost_pixels"] == r["metrics"]["pixels"]
+    assert r["mechanism"]["name"] == "fixed epsilon", r["mechanism"]
+    assert "scale-1e-05" in r["mechanism"]["evidence"]
