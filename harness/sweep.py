@@ -54,7 +54,8 @@ A calibration renders two probes per engine on the first scene (one run each, ca
 fixed per-run ``overhead`` = the smallest ``wall_s − render_s − compile_s`` of the probes (process start,
 parsing; what only a worker's first call pays — JIT compile, imports — is not per-run), plus the smallest
 ``compile_s`` (paid by every run where the engine starts a process per render). A cell costs
-``runs × (overhead + a + b·work)``; cached cells cost nothing. The budget drops cells in
+``runs × (overhead + a + b·work)`` plus the client's metrics time per truth pair (timed after one untimed
+warm-up call: :func:`time_metrics`); cached cells cost only their metrics. The budget drops cells in
 :func:`drop_order`: repeatedly the most expensive cell of the (scene, engine) group with the largest estimated
 total (one-knob cells before main-axis cells; each group keeps its cheapest main-axis cell as long as anything
 else can go). The grid is rendered in the reverse order (most important first) and a cell is rendered only while
@@ -782,12 +783,10 @@ class Sweep:
                 self.engine_info[r] = {**self.engine_info[r], "available": False, "reason": why}
         self.calibration_cells = probe_cells
         ok = [c for c in probe_cells if c.status == "ok"]
-        if len(ok) >= 2:  # time the metrics on two probe images of the first scene (the planner charges it)
-            for other in ok[1:3]:
-                t0 = time.perf_counter()
-                sweep_metrics(self._image(ok[0]), self._image(other))
-                self.metric_times.append(time.perf_counter() - t0)
-            self.metrics_cost_s = statistics.median(self.metric_times)
+        if len(ok) >= 2:  # time the metrics on probe images of the first scene (the planner charges it)
+            times = time_metrics(self._image(ok[0]), [self._image(o) for o in ok[1:3]])
+            self.metric_times.extend(times)
+            self.metrics_cost_s = statistics.median(times)
 
     def choose_physical_truth(self) -> None:
         """The physical truth's spp: fixed by the options, or the highest of :data:`PHYSICAL_TRUTH_SPP` whose
@@ -1003,7 +1002,8 @@ class Sweep:
                      "cut": [{"scene": c.scene, "renderer": c.renderer, "label": c.label, "axis": c.axis,
                               "est_s": c.est_s, "reason": c.reason} for c in self.cells if c.status == "cut"],
                      "estimated_s": sum(c.est_s for c in self.all_cells() if c.status not in ("cut",)),
-                     "calibration_scene": self.scenes[0].name if self.scenes else None},
+                     "calibration_scene": self.scenes[0].name if self.scenes else None,
+                     "metrics_s_per_pair": self.metrics_cost_s},
             "notes": list(self.notes),
             "run": {"wall_s": self.elapsed(), "complete": True, **self.stats},
         }
@@ -1012,6 +1012,22 @@ class Sweep:
 
 
 SWEEP_METRICS_VERSION = 1
+
+
+def time_metrics(ref: np.ndarray, tests: list[np.ndarray],
+                 fn: Callable[[np.ndarray, np.ndarray], Any] | None = None) -> list[float]:
+    """Seconds per :func:`sweep_metrics` call (``fn``) of ``ref`` against each of ``tests``, after one untimed
+    warm-up call: the first call in a process pays the imports and FLIP's set-up once (6.6 s against 0.15 s
+    for the next, 80×60, 2 loaded cores), and charging that to every one of the grid's ~1000 pairs made the
+    planner cut 9 cells in 10 — forward vs backward was left with one spp per integrator, or none."""
+    fn = fn or sweep_metrics
+    fn(ref, tests[0])
+    out = []
+    for t in tests:
+        t0 = time.perf_counter()
+        fn(ref, t)
+        out.append(time.perf_counter() - t0)
+    return out
 
 
 def sweep_metrics(ref: np.ndarray, test: np.ndarray) -> dict[str, Any]:
@@ -1187,6 +1203,9 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
             out["plateau"] = {"forward_first": by_spp[0], "forward_last": by_spp[-1],
                               "forward_best": min(fwd, key=lambda p: p["error"]),
                               "backward_best": min(bwd, key=lambda p: p["error"]) if bwd else None}
+        else:
+            out["reason"] += (f"; no plateau to show: no measured {FORWARD} cell (cut by the budget, failed, or "
+                              "not swept: see the cut list)")
         return out
     if not fwd or not bwd:
         missing = [n for n, c in ((FORWARD, fwd), (BACKWARD, bwd)) if not c]
@@ -1296,4 +1315,4 @@ def load_scenes(files: Iterable[Path], size_scale: float) -> list[Scene]:
 __all__ = ["Cell", "CostModel", "Sweep", "SweepOptions", "analyse", "cell_label", "engine_knobs", "fit_cost",
            "forward_vs_backward", "grid_for", "lecture_vs_path", "load_scenes", "plan_cuts", "register_section",
            "settings_for",
-           "time_at_error", "to_csv", "upscale", "work_units", "write_sweep"]
+           "time_at_error", "time_metrics", "to_csv", "upscale", "work_units", "write_sweep"]

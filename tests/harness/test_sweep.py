@@ -251,6 +251,11 @@ def test_forward_vs_backward_ratio_reason_and_missing():
     delta = forward_vs_backward({**scene, "delta_bsdfs": ["mirror"]})
     assert delta["status"] == "no-ratio" and delta["ratio"] is None and "mirror" in delta["reason"]
     assert delta["plateau"]["forward_last"]["spp"] == 64 and delta["plateau"]["backward_best"]["error"] == 0.1
+    assert "no plateau" not in delta["reason"]
+    # every forward cell cut: still the delta reason, and it says why no plateau is shown
+    cut = forward_vs_backward({"cells": bwd, "truths": {}, "delta_bsdfs": ["mirror"]})
+    assert cut["status"] == "no-ratio" and cut["plateau"] is None
+    assert "mirror" in cut["reason"] and "no plateau to show: no measured ptracer cell" in cut["reason"]
     missing = forward_vs_backward({"cells": bwd, "truths": {}, "delta_bsdfs": []})
     assert missing["status"] == "missing" and "ptracer" in missing["reason"]
     doc = {"scenes": {"s": scene}}
@@ -379,3 +384,58 @@ def test_cli_with_fake_engines(tmp_path):
     assert {c["renderer"] for c in cells} == {"reference", "povray"}
     assert all(c["status"] == "ok" for c in cells)
     assert "time (render_s, median) to reach FLIP" in p.stdout
+
+
+def test_time_metrics_leaves_out_the_first_calls_set_up():
+    """The first metrics call of a process pays imports and FLIP's set-up (seconds); the planner charges the
+    per-pair cost to every grid cell, so that one-off must not be in it."""
+    import time as _time
+
+    from harness.sweep import time_metrics
+
+    calls = []
+
+    def fake(ref, test):
+        calls.append(1)
+        _time.sleep(0.5 if len(calls) == 1 else 0.001)
+
+    times = time_metrics(None, [None, None], fn=fake)
+    assert len(calls) == 3 and len(times) == 2 and max(times) < 0.1
+
+
+def test_calibration_charges_warm_metrics(tmp_path, monkeypatch):
+    """In a real (in-process) sweep with fake engines, a metrics function whose first call costs 1 s is charged
+    at its warm cost (the plan records it): with the one-off in the median every cell looked seconds dearer and the
+    default budget cut the forward-vs-backward curves down to one spp each."""
+    import time as _time
+    from concurrent.futures import Executor, Future
+
+    import numpy as np
+
+    import harness.sweep as sw
+
+    monkeypatch.syspath_prepend(str(ROOT / "tests" / "harness"))
+
+    class Sync(Executor):
+        def submit(self, fn, /, *args, **kwargs):
+            f: Future = Future()
+            f.set_result(fn(*args, **kwargs))
+            return f
+
+    real, calls = sw.sweep_metrics, []
+
+    def slow_first(ref, test):
+        calls.append(1)
+        if len(calls) == 1:
+            _time.sleep(1.0)
+        return real(ref, test)
+
+    real(*(np.zeros((4, 4, 3), dtype=np.float32),) * 2)  # this process's own one-off, outside the measurement
+    monkeypatch.setattr(sw, "sweep_metrics", slow_first)
+    fakes = {"reference": "fake_adapters:FakeReference", "povray": "fake_adapters:FakeExact",
+             "mitsuba-physical": "fake_adapters:FakeExact"}
+    opts = SweepOptions(outdir=tmp_path, renderers=["reference", "povray"], repeat=1, size_scale=0.1,
+                        adapters=fakes, executor_factory=lambda spec, jobs: Sync())
+    doc = Sweep(opts).run(load_scenes([SCENE], 0.1))
+    assert calls, "the calibration timed no metrics"
+    assert doc["plan"]["metrics_s_per_pair"] < 0.4, doc["plan"]["metrics_s_per_pair"]
