@@ -42,7 +42,10 @@ forward from the lights) with its path tracer (``path``, backward from the camer
 the scene's depth: the error target is the smallest RMSE both curves reach (RMSE, not FLIP: Monte Carlo error
 falls as 1/√spp in RMSE until bias stops it, FLIP saturates), the time each needs to reach it is interpolated
 log–log between the two cells that bracket it, and the ratio is t_forward / t_backward, with its spread from
-the cells' min–max render times over their runs. A scene with a delta BSDF in physical mode (mirror, smooth
+the cells' min–max render times over their runs. When a curve's cheapest cell is already at or below the target
+(the curves do not overlap within the swept spp, e.g. path tracing at 1 spp beats particle tracing at its best),
+that curve's time is only an upper bound and the ratio is reported as one (``bound``: at least / at most).
+A scene with a delta BSDF in physical mode (mirror, smooth
 glass, smooth coating: :func:`harness.converters.mitsuba_dict.delta_materials`) has no ratio: a particle
 cannot be connected from a delta BSDF to a pinhole camera, so the forward image converges to a different
 (biased) image; its plateau (the forward error by spp, beside the backward one) is shown instead.
@@ -1185,12 +1188,14 @@ def time_at_error(points: list[dict[str, Any]], target: float, which: str = "med
 def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict[str, Any]:
     """Particle tracing (forward) vs path tracing (backward) on the physical plane (module doc). ``status``:
     ``ratio`` (``ratio`` = t_forward / t_backward at the ``target`` error, ``spread`` [lo, hi] from the cells'
-    min–max times: forward min / backward max … forward max / backward min), ``no-ratio`` (delta BSDFs:
-    ``reason`` and ``plateau``) or ``missing`` (a curve was not measured: ``reason``)."""
+    min–max times: forward min / backward max … forward max / backward min; ``bound`` None when both times are
+    interpolated, else ``lower``/``upper``/``unbracketed`` with ``note``: :func:`_fvb_bound`), ``no-ratio`` (delta
+    BSDFs: ``reason`` and ``plateau``) or ``missing`` (a curve was not measured: ``reason``)."""
     fwd = _fvb_curve(scene, FORWARD, metric)
     bwd = _fvb_curve(scene, BACKWARD, metric)
     out: dict[str, Any] = {"metric": metric, "forward": fwd, "backward": bwd, "ratio": None, "spread": None,
-                           "target": None, "times": None, "plateau": None, "reason": ""}
+                           "target": None, "times": None, "plateau": None, "reason": "", "bound": None,
+                           "note": ""}
     delta = scene.get("delta_bsdfs") or []
     if delta:
         out["status"] = "no-ratio"
@@ -1202,7 +1207,8 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
             by_spp = sorted(fwd, key=lambda p: p["spp"] or 0)
             out["plateau"] = {"forward_first": by_spp[0], "forward_last": by_spp[-1],
                               "forward_best": min(fwd, key=lambda p: p["error"]),
-                              "backward_best": min(bwd, key=lambda p: p["error"]) if bwd else None}
+                              "backward_best": min(bwd, key=lambda p: p["error"]) if bwd else None,
+                              **plateau_reached(by_spp)}
         else:
             out["reason"] += (f"; no plateau to show: no measured {FORWARD} cell (cut by the budget, failed, or "
                               "not swept: see the cut list)")
@@ -1226,7 +1232,50 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
     b_lo, b_hi = times["min"]["backward"], times["max"]["backward"]
     if f_lo and f_hi and b_lo and b_hi:
         out["spread"] = [f_lo / b_hi, f_hi / b_lo]
+    out["bound"], out["note"] = _fvb_bound(fwd, bwd, target)
     return out
+
+
+#: The forward curve has flattened when its last step fell by less than this share of the 1/√spp fall (in log).
+PLATEAU_FALL_SHARE = 0.5
+
+
+def plateau_reached(by_spp: list[dict[str, Any]]) -> dict[str, Any]:
+    """``reached``: whether the forward curve (points by spp) has stopped falling like Monte Carlo noise — its
+    last step's error fell by less than :data:`PLATEAU_FALL_SHARE` of the 1/√spp fall, in log — and ``fall``,
+    that share (None with fewer than two spp). A curve still falling at its last spp shows no plateau yet: the
+    bias is hidden under the noise there (the budget cut the higher spp)."""
+    pts = [p for p in by_spp if p.get("spp") and p["error"] > 0]
+    if len(pts) < 2 or pts[-1]["spp"] <= pts[-2]["spp"]:
+        return {"reached": None, "fall": None}
+    a, b = pts[-2], pts[-1]
+    fall = math.log(b["error"] / a["error"]) / math.log(math.sqrt(a["spp"] / b["spp"]))
+    return {"reached": bool(fall < PLATEAU_FALL_SHARE), "fall": fall}
+
+
+def _fvb_bound(fwd: list[dict[str, Any]], bwd: list[dict[str, Any]], target: float) -> tuple[str | None, str]:
+    """Whether the ratio is a time-to-equal-error ratio (None) or only a bound: a curve whose cheapest cell is
+    already at or below the target reached it no later than that cell, so its time is an upper bound —
+    ``"lower"`` (backward's is: t_forward / t_backward is at least the ratio), ``"upper"`` (forward's is: at
+    most) or ``"unbracketed"`` (both are: no bound either way). With ``note``, the sentence that says so."""
+    f0, b0 = fwd[0], bwd[0]
+    f_first, b_first = f0["error"] <= target, b0["error"] <= target
+    if not (f_first or b_first):
+        return None, ""
+
+    def cell(name: str, p: dict[str, Any]) -> str:
+        return f"{name}'s cheapest cell (spp={p['spp']}, {FVB_METRIC} {p['error']:.3g})"
+
+    if b_first and not f_first:
+        return "lower", (f"{cell(BACKWARD, b0)} is already at or below the target {target:.3g}: backward needs at "
+                         "most that cell's time, so forward is at least this many times slower (the curves do not "
+                         "overlap within the swept spp)")
+    if f_first and not b_first:
+        return "upper", (f"{cell(FORWARD, f0)} is already at or below the target {target:.3g}: forward needs at "
+                         "most that cell's time, so the ratio is at most this")
+    return "unbracketed", (f"both cheapest cells ({BACKWARD} {b0['error']:.3g}, {FORWARD} {f0['error']:.3g}) are "
+                           f"already at or below the target {target:.3g}: a ratio of two upper bounds, no bound "
+                           "either way")
 
 
 # ---------------------------------------------------------------------------------------------------------

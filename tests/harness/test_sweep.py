@@ -248,10 +248,16 @@ def test_forward_vs_backward_ratio_reason_and_missing():
     assert r["ratio"] == pytest.approx(4.0)
     lo, hi = r["spread"]  # times ±10 %: 0.9/1.1 … 1.1/0.9 of the ratio
     assert lo == pytest.approx(4.0 * 0.9 / 1.1) and hi == pytest.approx(4.0 * 1.1 / 0.9)
+    assert r["bound"] is None and r["note"] == ""  # both times interpolated: a time-to-equal-error ratio
     delta = forward_vs_backward({**scene, "delta_bsdfs": ["mirror"]})
     assert delta["status"] == "no-ratio" and delta["ratio"] is None and "mirror" in delta["reason"]
     assert delta["plateau"]["forward_last"]["spp"] == 64 and delta["plateau"]["backward_best"]["error"] == 0.1
     assert "no plateau" not in delta["reason"]
+    # 0.8 → 0.4 → 0.2 over spp 4, 16, 64: exactly the 1/√spp fall, so no plateau reached yet
+    assert delta["plateau"]["reached"] is False and delta["plateau"]["fall"] == pytest.approx(1.0)
+    flat = forward_vs_backward({"cells": [*bwd, *fwd[:2], _fvb_cell("ptracer", 64, 16.0, 0.38)], "truths": {},
+                                "delta_bsdfs": ["mirror"]})
+    assert flat["plateau"]["reached"] is True and flat["plateau"]["fall"] < 0.1
     # every forward cell cut: still the delta reason, and it says why no plateau is shown
     cut = forward_vs_backward({"cells": bwd, "truths": {}, "delta_bsdfs": ["mirror"]})
     assert cut["status"] == "no-ratio" and cut["plateau"] is None
@@ -439,3 +445,30 @@ def test_calibration_charges_warm_metrics(tmp_path, monkeypatch):
     doc = Sweep(opts).run(load_scenes([SCENE], 0.1))
     assert calls, "the calibration timed no metrics"
     assert doc["plan"]["metrics_s_per_pair"] < 0.4, doc["plan"]["metrics_s_per_pair"]
+
+
+def test_forward_vs_backward_without_overlap_is_a_bound():
+    """The default-budget sweep of ambient-diffuse (80×60): path at 1 spp (rmse 0.0208) already beats ptracer
+    at 4 spp (0.219, its best). Backward's time is then only an upper bound: the ratio is 'at least', not an
+    equal-error ratio; the mirror case (forward's cheapest cell already at the target) is 'at most'."""
+    bwd = [_fvb_cell("path", 1, 0.06, 0.0208), _fvb_cell("path", 4, 0.08, 0.0115)]
+    fwd = [_fvb_cell("ptracer", 1, 0.20, 0.312), _fvb_cell("ptracer", 4, 0.70, 0.2194)]
+    r = forward_vs_backward({"cells": [*bwd, *fwd], "truths": {}, "delta_bsdfs": []})
+    assert r["status"] == "ratio" and r["target"] == pytest.approx(0.2194)
+    assert r["ratio"] == pytest.approx(0.70 / 0.06) and r["bound"] == "lower"
+    assert "path's cheapest cell (spp=1, rmse 0.0208)" in r["note"] and "at least" in r["note"]
+    up = forward_vs_backward({"cells": [_fvb_cell("path", 1, 0.2, 0.3), _fvb_cell("path", 4, 0.7, 0.2),
+                                        _fvb_cell("ptracer", 1, 0.06, 0.02), _fvb_cell("ptracer", 4, 0.08, 0.01)],
+                              "truths": {}, "delta_bsdfs": []})
+    assert up["bound"] == "upper" and up["ratio"] == pytest.approx(0.06 / 0.7)
+
+
+def test_report_row_carries_bound_note_and_plateau_state():
+    from harness.report.sections.sweep import _fvb_row
+
+    bwd = [_fvb_cell("path", 1, 0.06, 0.0208), _fvb_cell("path", 4, 0.08, 0.0115)]
+    fwd = [_fvb_cell("ptracer", 1, 0.20, 0.312), _fvb_cell("ptracer", 4, 0.70, 0.2194)]
+    row = _fvb_row("s", forward_vs_backward({"cells": [*bwd, *fwd], "truths": {}, "delta_bsdfs": []}))
+    assert row["bound"] == "lower" and "at least" in row["note"]
+    delta = _fvb_row("d", forward_vs_backward({"cells": [*bwd, *fwd], "truths": {}, "delta_bsdfs": ["mirror"]}))
+    assert delta["plateau"]["reached"] is False and delta["plateau"]["fall"] == pytest.approx(0.50, abs=0.01)

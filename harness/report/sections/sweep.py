@@ -111,6 +111,7 @@ def _fvb_row(sname: str, f: dict[str, Any] | None) -> dict[str, Any]:
     row: dict[str, Any] = {"scene": sname, "status": f.get("status"), "reason": f.get("reason", ""),
                            "metric": f.get("metric", "rmse"), "ratio": f.get("ratio"), "spread": f.get("spread"),
                            "target": f.get("target"), "t_fwd": None, "t_bwd": None, "plateau": None,
+                           "bound": f.get("bound"), "note": f.get("note") or "",
                            "curve": ", ".join(f"{p['spp']}: {p['error']:.3g}" for p in
                                               sorted(f.get("forward") or [], key=lambda p: p["spp"] or 0))}
     times = (f.get("times") or {}).get("median") or {}
@@ -119,6 +120,7 @@ def _fvb_row(sname: str, f: dict[str, Any] | None) -> dict[str, Any]:
     if pl:
         bb = pl.get("backward_best")
         row["plateau"] = {"last": pl["forward_last"], "first": pl["forward_first"], "backward": bb,
+                          "reached": pl.get("reached"), "fall": pl.get("fall"),
                           "last_time": _fmt_ms(pl["forward_last"]["time"]["median"]),
                           "backward_time": _fmt_ms(bb["time"]["median"]) if bb else "—"}
     return row
