@@ -451,6 +451,12 @@ def physical_scene(scene: Scene, settings: RenderSettings, spp: int | None = Non
         devs.append(Deviation("background", E, "the lecture background is a non-emitting colour for missed "
                               "rays; an environment emitter would light the scene", "missed rays are black",
                               ("reflection", "refraction")))
+    if scene.ray_attenuation is not None:
+        devs.append(Deviation("ray-attenuation", E, "the lecture's distance weight w(d) on reflected and "
+                              "refracted rays has no physical counterpart (a participating medium would also "
+                              "attenuate primary and shadow rays, exponentially): not converted",
+                              "reflections and refractions are not dimmed by the distance they travel (the "
+                              "image is the scene's without ray_attenuation)", ("reflection", "refraction")))
     refs: dict[str, Node] = {}
     for m in scene.used_materials():
         mid = _material_id(m)

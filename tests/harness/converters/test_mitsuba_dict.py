@@ -46,6 +46,11 @@ def test_physical_mapping() -> None:
     features = {d.feature for d in ms.deviations}
     assert "path-tracing" in features and "point-light-falloff" in features
     assert physical_scene(load_scene(scenes / "whitted-1980.toml"), RenderSettings(spp=16)).spp == 16
+    assert "ray-attenuation" not in features
+    # ray_attenuation is not converted in physical mode: declared, never a silent difference
+    att = physical_scene(load_scene(scenes / "facing-mirrors-attenuated.toml"), RenderSettings())
+    dev = next(d for d in att.deviations if d.feature == "ray-attenuation")
+    assert set(dev.terms) == {"reflection", "refraction"} and "ray_attenuation" not in att.xml()
 
 
 def test_point_light_scaled_by_pi_d_ref_squared() -> None:
