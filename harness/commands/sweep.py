@@ -198,6 +198,9 @@ def _summary(console: Any, doc: dict[str, Any], wall: float) -> None:
                + (f"path tracing beats it from {beat['label']} at {beat['time'] * 1000:.1f} ms"
                   if beat and beat["time"] is not None else "path tracing does not beat it within the sweep"))
         console.print(msg, highlight=False, soft_wrap=True)
+    for name, s in doc["scenes"].items():
+        console.print(f"forward vs backward, {name}: {_fvb_line(s.get('forward_vs_backward') or {})}",
+                      highlight=False, soft_wrap=True)
     cut = doc["plan"]["cut"]
     n = sum(len(s["cells"]) for s in doc["scenes"].values())
     run = doc["run"]
@@ -205,6 +208,28 @@ def _summary(console: Any, doc: dict[str, Any], wall: float) -> None:
                   f"from the cache; metrics {run['metrics_computed']} computed, {run['metrics_reused']} reused; "
                   f"sweep wall {wall:.1f} s (budget {doc['config']['budget_s'] or '∞'} s)", highlight=False,
                   soft_wrap=True)
+
+
+def _fvb_line(f: dict[str, Any]) -> str:
+    """One line of harness.sweep.forward_vs_backward: the ratio (a bound marked ≥/≤) with its spread, or why
+    there is none and the forward plateau."""
+    if f.get("status") == "ratio":
+        mark = {"lower": "≥ ", "upper": "≤ ", "unbracketed": "≈ "}.get(f.get("bound") or "", "")
+        sp = f.get("spread")
+        return (f"t_forward / t_backward {mark}×{f['ratio']:.3g}"
+                + (f" (spread ×{sp[0]:.3g}–{sp[1]:.3g})" if sp else "") + f" at {f['metric']} {f['target']:.3g}"
+                + (f"; {f['note']}" if f.get("note") else ""))
+    pl = f.get("plateau")
+    if f.get("status") == "no-ratio" and pl:
+        a, b = pl["forward_first"], pl["forward_last"]
+        state = {True: "flattened", False: "still falling as 1/√spp", None: ""}[pl.get("reached")]
+        bb = pl.get("backward_best")
+        why = f["reason"].split(":")[0]
+        why += ")" * (why.count("(") - why.count(")"))
+        return (f"no ratio: {why}; forward {f['metric']} {a['error']:.3g} → {b['error']:.3g} "
+                f"(spp {a['spp']} → {b['spp']}){', ' + state if state else ''}"
+                + (f"; backward best {bb['error']:.3g} ({bb['label']})" if bb else ""))
+    return f"{f.get('status', 'missing')}: {f.get('reason', '')}"
 
 
 def _report(console: Any, outdir: Path) -> None:

@@ -472,3 +472,15 @@ def test_report_row_carries_bound_note_and_plateau_state():
     assert row["bound"] == "lower" and "at least" in row["note"]
     delta = _fvb_row("d", forward_vs_backward({"cells": [*bwd, *fwd], "truths": {}, "delta_bsdfs": ["mirror"]}))
     assert delta["plateau"]["reached"] is False and delta["plateau"]["fall"] == pytest.approx(0.50, abs=0.01)
+
+
+def test_console_line_per_scene():
+    from harness.commands.sweep import _fvb_line
+
+    bwd = [_fvb_cell("path", 1, 0.06, 0.0208), _fvb_cell("path", 4, 0.08, 0.0115)]
+    fwd = [_fvb_cell("ptracer", 1, 0.20, 0.312), _fvb_cell("ptracer", 4, 0.70, 0.2194)]
+    line = _fvb_line(forward_vs_backward({"cells": [*bwd, *fwd], "truths": {}, "delta_bsdfs": []}))
+    assert line.startswith("t_forward / t_backward ≥ ×11.7") and "at rmse 0.219" in line
+    line = _fvb_line(forward_vs_backward({"cells": [*bwd, *fwd], "truths": {}, "delta_bsdfs": ["mirror", "glass"]}))
+    assert line.startswith("no ratio: delta BSDFs (mirror, glass); forward rmse 0.312 → 0.219 (spp 1 → 4)")
+    assert "still falling" in line
