@@ -42,7 +42,10 @@ forward from the lights) with its path tracer (``path``, backward from the camer
 the scene's depth: the error target is the smallest RMSE both curves reach (RMSE, not FLIP: Monte Carlo error
 falls as 1/√spp in RMSE until bias stops it, FLIP saturates), the time each needs to reach it is interpolated
 log–log between the two cells that bracket it, and the ratio is t_forward / t_backward, with its spread from
-the cells' min–max render times over their runs. A scene with a delta BSDF in physical mode (mirror, smooth
+the cells' min–max render times over their runs. When a curve's cheapest cell is already at or below the target
+(the curves do not overlap within the swept spp, e.g. path tracing at 1 spp beats particle tracing at its best),
+that curve's time is only an upper bound and the ratio is reported as one (``bound``: at least / at most).
+A scene with a delta BSDF in physical mode (mirror, smooth
 glass, smooth coating: :func:`harness.converters.mitsuba_dict.delta_materials`) has no ratio: a particle
 cannot be connected from a delta BSDF to a pinhole camera, so the forward image converges to a different
 (biased) image; its plateau (the forward error by spp, beside the backward one) is shown instead.
@@ -54,7 +57,8 @@ A calibration renders two probes per engine on the first scene (one run each, ca
 fixed per-run ``overhead`` = the smallest ``wall_s − render_s − compile_s`` of the probes (process start,
 parsing; what only a worker's first call pays — JIT compile, imports — is not per-run), plus the smallest
 ``compile_s`` (paid by every run where the engine starts a process per render). A cell costs
-``runs × (overhead + a + b·work)``; cached cells cost nothing. The budget drops cells in
+``runs × (overhead + a + b·work)`` plus the client's metrics time per truth pair (timed after one untimed
+warm-up call: :func:`time_metrics`); cached cells cost only their metrics. The budget drops cells in
 :func:`drop_order`: repeatedly the most expensive cell of the (scene, engine) group with the largest estimated
 total (one-knob cells before main-axis cells; each group keeps its cheapest main-axis cell as long as anything
 else can go). The grid is rendered in the reverse order (most important first) and a cell is rendered only while
@@ -782,12 +786,10 @@ class Sweep:
                 self.engine_info[r] = {**self.engine_info[r], "available": False, "reason": why}
         self.calibration_cells = probe_cells
         ok = [c for c in probe_cells if c.status == "ok"]
-        if len(ok) >= 2:  # time the metrics on two probe images of the first scene (the planner charges it)
-            for other in ok[1:3]:
-                t0 = time.perf_counter()
-                sweep_metrics(self._image(ok[0]), self._image(other))
-                self.metric_times.append(time.perf_counter() - t0)
-            self.metrics_cost_s = statistics.median(self.metric_times)
+        if len(ok) >= 2:  # time the metrics on probe images of the first scene (the planner charges it)
+            times = time_metrics(self._image(ok[0]), [self._image(o) for o in ok[1:3]])
+            self.metric_times.extend(times)
+            self.metrics_cost_s = statistics.median(times)
 
     def choose_physical_truth(self) -> None:
         """The physical truth's spp: fixed by the options, or the highest of :data:`PHYSICAL_TRUTH_SPP` whose
@@ -1003,7 +1005,8 @@ class Sweep:
                      "cut": [{"scene": c.scene, "renderer": c.renderer, "label": c.label, "axis": c.axis,
                               "est_s": c.est_s, "reason": c.reason} for c in self.cells if c.status == "cut"],
                      "estimated_s": sum(c.est_s for c in self.all_cells() if c.status not in ("cut",)),
-                     "calibration_scene": self.scenes[0].name if self.scenes else None},
+                     "calibration_scene": self.scenes[0].name if self.scenes else None,
+                     "metrics_s_per_pair": self.metrics_cost_s},
             "notes": list(self.notes),
             "run": {"wall_s": self.elapsed(), "complete": True, **self.stats},
         }
@@ -1012,6 +1015,22 @@ class Sweep:
 
 
 SWEEP_METRICS_VERSION = 1
+
+
+def time_metrics(ref: np.ndarray, tests: list[np.ndarray],
+                 fn: Callable[[np.ndarray, np.ndarray], Any] | None = None) -> list[float]:
+    """Seconds per :func:`sweep_metrics` call (``fn``) of ``ref`` against each of ``tests``, after one untimed
+    warm-up call: the first call in a process pays the imports and FLIP's set-up once (6.6 s against 0.15 s
+    for the next, 80×60, 2 loaded cores), and charging that to every one of the grid's ~1000 pairs made the
+    planner cut 9 cells in 10 — forward vs backward was left with one spp per integrator, or none."""
+    fn = fn or sweep_metrics
+    fn(ref, tests[0])
+    out = []
+    for t in tests:
+        t0 = time.perf_counter()
+        fn(ref, t)
+        out.append(time.perf_counter() - t0)
+    return out
 
 
 def sweep_metrics(ref: np.ndarray, test: np.ndarray) -> dict[str, Any]:
@@ -1169,12 +1188,14 @@ def time_at_error(points: list[dict[str, Any]], target: float, which: str = "med
 def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict[str, Any]:
     """Particle tracing (forward) vs path tracing (backward) on the physical plane (module doc). ``status``:
     ``ratio`` (``ratio`` = t_forward / t_backward at the ``target`` error, ``spread`` [lo, hi] from the cells'
-    min–max times: forward min / backward max … forward max / backward min), ``no-ratio`` (delta BSDFs:
-    ``reason`` and ``plateau``) or ``missing`` (a curve was not measured: ``reason``)."""
+    min–max times: forward min / backward max … forward max / backward min; ``bound`` None when both times are
+    interpolated, else ``lower``/``upper``/``unbracketed`` with ``note``: :func:`_fvb_bound`), ``no-ratio`` (delta
+    BSDFs: ``reason`` and ``plateau``) or ``missing`` (a curve was not measured: ``reason``)."""
     fwd = _fvb_curve(scene, FORWARD, metric)
     bwd = _fvb_curve(scene, BACKWARD, metric)
     out: dict[str, Any] = {"metric": metric, "forward": fwd, "backward": bwd, "ratio": None, "spread": None,
-                           "target": None, "times": None, "plateau": None, "reason": ""}
+                           "target": None, "times": None, "plateau": None, "reason": "", "bound": None,
+                           "note": ""}
     delta = scene.get("delta_bsdfs") or []
     if delta:
         out["status"] = "no-ratio"
@@ -1186,7 +1207,11 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
             by_spp = sorted(fwd, key=lambda p: p["spp"] or 0)
             out["plateau"] = {"forward_first": by_spp[0], "forward_last": by_spp[-1],
                               "forward_best": min(fwd, key=lambda p: p["error"]),
-                              "backward_best": min(bwd, key=lambda p: p["error"]) if bwd else None}
+                              "backward_best": min(bwd, key=lambda p: p["error"]) if bwd else None,
+                              **plateau_reached(by_spp)}
+        else:
+            out["reason"] += (f"; no plateau to show: no measured {FORWARD} cell (cut by the budget, failed, or "
+                              "not swept: see the cut list)")
         return out
     if not fwd or not bwd:
         missing = [n for n, c in ((FORWARD, fwd), (BACKWARD, bwd)) if not c]
@@ -1207,7 +1232,50 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
     b_lo, b_hi = times["min"]["backward"], times["max"]["backward"]
     if f_lo and f_hi and b_lo and b_hi:
         out["spread"] = [f_lo / b_hi, f_hi / b_lo]
+    out["bound"], out["note"] = _fvb_bound(fwd, bwd, target)
     return out
+
+
+#: The forward curve has flattened when its last step fell by less than this share of the 1/√spp fall (in log).
+PLATEAU_FALL_SHARE = 0.5
+
+
+def plateau_reached(by_spp: list[dict[str, Any]]) -> dict[str, Any]:
+    """``reached``: whether the forward curve (points by spp) has stopped falling like Monte Carlo noise — its
+    last step's error fell by less than :data:`PLATEAU_FALL_SHARE` of the 1/√spp fall, in log — and ``fall``,
+    that share (None with fewer than two spp). A curve still falling at its last spp shows no plateau yet: the
+    bias is hidden under the noise there (the budget cut the higher spp)."""
+    pts = [p for p in by_spp if p.get("spp") and p["error"] > 0]
+    if len(pts) < 2 or pts[-1]["spp"] <= pts[-2]["spp"]:
+        return {"reached": None, "fall": None}
+    a, b = pts[-2], pts[-1]
+    fall = math.log(b["error"] / a["error"]) / math.log(math.sqrt(a["spp"] / b["spp"]))
+    return {"reached": bool(fall < PLATEAU_FALL_SHARE), "fall": fall}
+
+
+def _fvb_bound(fwd: list[dict[str, Any]], bwd: list[dict[str, Any]], target: float) -> tuple[str | None, str]:
+    """Whether the ratio is a time-to-equal-error ratio (None) or only a bound: a curve whose cheapest cell is
+    already at or below the target reached it no later than that cell, so its time is an upper bound —
+    ``"lower"`` (backward's is: t_forward / t_backward is at least the ratio), ``"upper"`` (forward's is: at
+    most) or ``"unbracketed"`` (both are: no bound either way). With ``note``, the sentence that says so."""
+    f0, b0 = fwd[0], bwd[0]
+    f_first, b_first = f0["error"] <= target, b0["error"] <= target
+    if not (f_first or b_first):
+        return None, ""
+
+    def cell(name: str, p: dict[str, Any]) -> str:
+        return f"{name}'s cheapest cell (spp={p['spp']}, {FVB_METRIC} {p['error']:.3g})"
+
+    if b_first and not f_first:
+        return "lower", (f"{cell(BACKWARD, b0)} is already at or below the target {target:.3g}: backward needs at "
+                         "most that cell's time, so forward is at least this many times slower (the curves do not "
+                         "overlap within the swept spp)")
+    if f_first and not b_first:
+        return "upper", (f"{cell(FORWARD, f0)} is already at or below the target {target:.3g}: forward needs at "
+                         "most that cell's time, so the ratio is at most this")
+    return "unbracketed", (f"both cheapest cells ({BACKWARD} {b0['error']:.3g}, {FORWARD} {f0['error']:.3g}) are "
+                           f"already at or below the target {target:.3g}: a ratio of two upper bounds, no bound "
+                           "either way")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -1296,4 +1364,4 @@ def load_scenes(files: Iterable[Path], size_scale: float) -> list[Scene]:
 __all__ = ["Cell", "CostModel", "Sweep", "SweepOptions", "analyse", "cell_label", "engine_knobs", "fit_cost",
            "forward_vs_backward", "grid_for", "lecture_vs_path", "load_scenes", "plan_cuts", "register_section",
            "settings_for",
-           "time_at_error", "to_csv", "upscale", "work_units", "write_sweep"]
+           "time_at_error", "time_metrics", "to_csv", "upscale", "work_units", "write_sweep"]
