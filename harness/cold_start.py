@@ -125,7 +125,7 @@ def measure(timeout_s: float = 1800.0) -> ColdStart:
     cmd = [sys.executable, "-m", "harness.cli", "render", f"scenes/{WARM_SCENE}.toml", "-r", "reference",
            "--output", "OUT"]
     with tempfile.TemporaryDirectory(prefix="rtbench-warm-") as out_dir:
-        cmd[-1] = out_dir
+        cmd[-1] = str(Path(out_dir) / "render.exr")
         for _ in range(3):  # the first run may compile (a changed tree); the later ones are the warm start
             _out, wall = _run(cmd, dict(os.environ), ROOT, timeout_s)
             result.warm_render_s.append(wall)

@@ -11,6 +11,10 @@ of exactly the modules whose closure hash changed: editing ``shading.py`` recomp
 
 Cache directories: the package's ``__pycache__`` (numba's default) and, when ``NUMBA_CACHE_DIR`` is set, the
 directory numba derives from it for this package (numba's ``_UserProvidedCacheLocator`` rule).
+
+Cost on a warm import: reading and hashing the package's sources (~1 ms); a module's imports are parsed only
+when its own hash differs from the one in the stamp (parsing them all took ~0.25 s, a quarter of a warm
+``rtbench render``).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import hashlib
 import json
 import os
 from pathlib import Path
+from typing import Any
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 PACKAGE = PACKAGE_DIR.name
@@ -57,11 +62,21 @@ def package_imports(source: bytes) -> set[str]:
     return found
 
 
-def closure_hashes(sources: dict[str, bytes] | None = None) -> dict[str, str]:
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def closure_hashes(sources: dict[str, bytes] | None = None,
+                   known_imports: dict[str, tuple[str, list[str]]] | None = None) -> dict[str, str]:
     """``{module: SHA-256 of its source and of every package module it imports, transitively}`` for the
-    kernel modules (all but :data:`NOT_JITTED`)."""
+    kernel modules (all but :data:`NOT_JITTED`). ``known_imports`` ``{module: (source sha, imports)}`` spares
+    the parse of the modules whose source is unchanged."""
     sources = _module_sources() if sources is None else sources
-    direct = {m: package_imports(src) & sources.keys() for m, src in sources.items()}
+    known = known_imports or {}
+    direct: dict[str, set[str]] = {}
+    for m, src in sources.items():
+        hit = known.get(m)
+        direct[m] = (set(hit[1]) if hit and hit[0] == _sha(src) else package_imports(src)) & sources.keys()
     out: dict[str, str] = {}
     for module in sources:
         if module in NOT_JITTED:
@@ -90,18 +105,34 @@ def cache_dirs() -> list[Path]:
     return dirs
 
 
-def _read_stamp(path: Path) -> dict[str, str]:
+def _read_stamp(path: Path) -> dict[str, Any]:
+    """``{"closure": {module: hash}, "imports": {module: [source sha, [imports]]}}`` or {} (missing, old, torn)."""
     try:
         data = json.loads(path.read_text())
-        return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
     except (OSError, ValueError):
         return {}
+    if not isinstance(data, dict) or not isinstance(data.get("closure"), dict):
+        return {}
+    return data
+
+
+def _imports_table(sources: dict[str, bytes], stamp: dict[str, Any]) -> dict[str, tuple[str, list[str]]]:
+    known = stamp.get("imports") if isinstance(stamp.get("imports"), dict) else {}
+    table = {}
+    for m, src in sources.items():
+        sha = _sha(src)
+        hit = known.get(m)
+        if isinstance(hit, list) and len(hit) == 2 and hit[0] == sha:
+            table[m] = (sha, list(hit[1]))
+        else:
+            table[m] = (sha, sorted(package_imports(src) & sources.keys()))
+    return table
 
 
 def ensure_consistent_cache() -> list[str]:
     """Drop the cache files of every module whose closure hash changed since they were written; returns those
     modules (empty when nothing was stale). Never raises: a read-only install just recompiles in memory."""
-    current = closure_hashes()
+    sources = _module_sources()
     dropped: set[str] = set()
     for cache_dir in cache_dirs():
         stamp_path = cache_dir / STAMP_NAME
@@ -109,14 +140,19 @@ def ensure_consistent_cache() -> list[str]:
             cache_dir.mkdir(parents=True, exist_ok=True)
             (cache_dir / "rtbench_numba_source.sha256").unlink(missing_ok=True)  # the whole-package stamp of old
             stamp = _read_stamp(stamp_path)
-            stale = [m for m, h in current.items() if stamp.get(m) != h]
+            table = _imports_table(sources, stamp)
+            current = closure_hashes(sources, table)
+            recorded = stamp.get("closure", {})
+            stale = [m for m, h in current.items() if recorded.get(m) != h]
             for module in stale:
                 for pattern in (f"{module}.*.nbi", f"{module}.*.nbc"):
                     for f in cache_dir.glob(pattern):
                         f.unlink(missing_ok=True)
-            if stale or set(stamp) != set(current):
+            if stale or set(recorded) != set(current) or stamp.get("imports") != {m: [h, i] for m, (h, i) in
+                                                                                 table.items()}:
                 tmp = stamp_path.with_suffix(".tmp")
-                tmp.write_text(json.dumps(current, indent=1, sort_keys=True) + "\n")
+                tmp.write_text(json.dumps({"closure": current, "imports": {m: [h, i] for m, (h, i) in table.items()}},
+                                          indent=1, sort_keys=True) + "\n")
                 tmp.replace(stamp_path)
             dropped.update(stale)
         except OSError:
