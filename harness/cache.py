@@ -4,7 +4,9 @@ Render key = SHA-256 of ``{scene content hash, renderer, RenderSettings.key(), r
 CACHE_VERSION}``. The *engine fingerprint* (:func:`engine_fingerprint`) is computed without importing or
 running the engine, so a warm run never imports Mitsuba or compiles numba: the installed distribution
 version of Python engines (``importlib.metadata``), the path/size/mtime of a binary engine (POV-Ray), and the
-SHA-256 of our own adapter, converter and tracer sources that shape the image. The engine's self-reported
+SHA-256 of every project source the engine's folder can import (found by walking the imports' AST, with the
+modules it runs as subprocesses: :mod:`harness.engines.fingerprint`), so a change to any file the engine
+imports (``harness/images.py``, ``harness/scene.py``, …) invalidates its entries. The engine's self-reported
 version and variant are stored in the entry's ``meta.json`` (and in the results' provenance).
 
 Pair key (metrics of one engine image against its reference) = SHA-256 of ``{reference key, test key,
@@ -24,7 +26,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.metadata
-import importlib.util
 import json
 import os
 import shutil
@@ -36,41 +37,9 @@ from typing import Any
 
 CACHE_VERSION = 1
 
-_ROOT = Path(__file__).resolve().parent.parent
-
-#: renderer → (Python distributions, binaries, source modules/packages whose code shapes the image).
-_FINGERPRINT_PARTS: dict[str, tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]] = {
-    "reference": (("numba", "numpy"), (), ("reference_tracer", "harness.adapters.reference")),
-    "povray": ((), ("povray",), ("harness.adapters.povray", "harness.converters.povray*", "harness.images")),
-    "mitsuba": (("mitsuba", "drjit"), (), ("harness.adapters.mitsuba*", "harness.converters.mitsuba*",
-                                           "harness.mitsuba_variant")),
-    "mitsuba-physical": (("mitsuba", "drjit"), (), ("harness.adapters.mitsuba*", "harness.converters.mitsuba*",
-                                                    "harness.mitsuba_variant")),
-}
-
-
 def _sha(obj: Any) -> str:
     blob = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(blob.encode()).hexdigest()
-
-
-def _source_files(module: str) -> list[Path]:
-    """The .py files of a module or package, found without importing it (``harness.converters`` → its dir;
-    a trailing ``*`` globs sibling modules: ``harness.adapters.mitsuba*``)."""
-    rel = Path(*module.split("."))
-    if module.endswith("*"):
-        return sorted((_ROOT / rel.parent).glob(rel.name + ".py"))
-    pkg = _ROOT / rel
-    if pkg.is_dir():
-        return sorted(pkg.rglob("*.py"))
-    f = _ROOT / rel.with_suffix(".py")
-    if f.exists():
-        return [f]
-    try:  # installed elsewhere
-        spec = importlib.util.find_spec(module)
-    except (ImportError, ValueError):
-        return []
-    return [Path(spec.origin)] if spec and spec.origin and spec.origin.endswith(".py") else []
 
 
 def engine_fingerprint(renderer: str) -> str:
@@ -78,9 +47,25 @@ def engine_fingerprint(renderer: str) -> str:
     return _engine_fingerprint(renderer, os.environ.get("PATH", ""))
 
 
+def engine_source_files(renderer: str) -> list[Path]:
+    """The project files whose code ``renderer`` can run (:func:`harness.engines.fingerprint.engine_sources`
+    of its folder), sorted; [] for a name no engine has."""
+    from harness import engines
+    from harness.engines.fingerprint import engine_sources
+
+    s = engines.find(renderer)
+    if s is None:
+        return []
+    return sorted(set(engine_sources(s.package, s.subprocesses, s.sources).values()))
+
+
 @cache
 def _engine_fingerprint(renderer: str, _path_env: str) -> str:  # memoised per PATH (binaries are looked up)
-    dists, binaries, modules = _FINGERPRINT_PARTS.get(renderer, ((), (), (f"harness.adapters.{renderer}",)))
+    from harness import engines
+    from harness.engines.fingerprint import display_path
+
+    s = engines.find(renderer)
+    dists, binaries = (s.dists, s.binaries) if s else ((), ())
     parts: dict[str, Any] = {"renderer": renderer}
     for d in dists:
         try:
@@ -95,10 +80,9 @@ def _engine_fingerprint(renderer: str, _path_env: str) -> str:  # memoised per P
         else:
             parts[f"bin:{b}"] = None
     h = hashlib.sha256()
-    for m in modules:
-        for f in _source_files(m):
-            h.update(str(f.relative_to(_ROOT) if f.is_relative_to(_ROOT) else f).encode())
-            h.update(f.read_bytes())
+    for f in engine_source_files(renderer):
+        h.update(display_path(f).encode())
+        h.update(f.read_bytes())
     parts["sources"] = h.hexdigest()
     return _sha(parts)
 

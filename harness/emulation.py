@@ -1,10 +1,10 @@
 """Emulated reference images: the lecture model with an engine's declared approximation switched on.
 
-A :class:`~harness.adapters.base.Deviation` that may excuse a failing cell carries its ``emulation``: a list
+A :class:`~harness.engines.base.Deviation` that may excuse a failing cell carries its ``emulation``: a list
 of *edits* of the canonical scene dict (``Scene.to_dict()``, the reference tracer's input), scoped to the
 lights / objects / materials the deviation names. The suite renders the reference tracer once with every
 declared emulation of a cell applied together (render option ``emulate``, read by
-:class:`~harness.adapters.reference.ReferenceAdapter`) and judges the engine against that image with the
+:class:`~harness.engines.reference.adapter.ReferenceAdapter`) and judges the engine against that image with the
 cell's normal thresholds: ``expected-deviation`` only when it passes (:func:`harness.thresholds.classify`).
 
 Edits (JSON objects, applied in order):

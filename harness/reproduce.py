@@ -48,7 +48,9 @@ def reproduce_command(scene_file: str, renderer: str, *, size_scale: float = DEF
         argv += ["--size-scale", f"{size_scale:g}"]
     if timeout_s != DEFAULT_TIMEOUT_S:
         argv += ["--timeout", f"{timeout_s:g}"]
-    for name in ("reference", renderer):
+    from harness import engines
+
+    for name in (engines.lecture_truth(), renderer):
         target = (adapters or {}).get(name)
         if target:
             argv += ["--adapter", f"{name}={target}"]

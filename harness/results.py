@@ -55,11 +55,17 @@ SCHEMA = "rtbench.results"
 SCHEMA_VERSION = 2
 #: Versions :func:`load_results` reads (older ones are upgraded by :func:`upgrade`).
 READABLE_VERSIONS = (1, 2)
-STATUSES = ("pass", "warn", "fail", "expected-deviation", "measured", "error", "skipped", "reference")
+#: The status (and reason) of the lecture truth's own record: the baseline, not a judged cell. A schema value
+#: (it happens to be the reference tracer's renderer name too; code compares statuses with this constant).
+REFERENCE_STATUS = "reference"
+#: ``extra["ray_rules"]`` of an engine whose rays by kind are counted by the lecture truth's rules (Mitsuba
+#: lecture mode), and ``ray_check.rules`` of its records: its counts are gated against the reference's.
+RAY_RULES_REFERENCE = "reference"
+STATUSES = ("pass", "warn", "fail", "expected-deviation", "measured", "error", "skipped", REFERENCE_STATUS)
 #: Statuses that make ``rtbench compare`` exit with 1.
 FAILING_STATUSES = frozenset({"fail", "error"})
 #: Statuses that are not counted in a headline: the reference row is the baseline, not a judged cell.
-UNCOUNTED_STATUSES = frozenset({"reference"})
+UNCOUNTED_STATUSES = frozenset({REFERENCE_STATUS})
 #: Display names of statuses in headlines.
 STATUS_LABELS = {s: s.replace("-", " ") for s in STATUSES}
 
@@ -231,8 +237,8 @@ def upgrade_record(rec: dict[str, Any], version: int) -> dict[str, Any]:
     if version >= 2:
         return rec
     out = dict(rec)
-    if out.get("status") == "pass" and out.get("reason") == "reference" and not out.get("metrics"):
-        out["status"] = "reference"
+    if out.get("status") == "pass" and out.get("reason") == REFERENCE_STATUS and not out.get("metrics"):
+        out["status"] = REFERENCE_STATUS
     elif out.get("status") == "pass" and out.get("reason") == "measured, not gated":
         out["status"] = "measured"
     out.setdefault("worst_pixel", None)

@@ -50,8 +50,12 @@ from harness import results as res
 from harness.cache import Cache, copy_atomic, pair_key, render_key
 from harness.scene import FieldError, Scene, SceneError, load_scene, parse_scene, scene_from_dict
 
-REFERENCE = "reference"
-DEFAULT_RENDERERS = ("reference", "povray", "mitsuba", "mitsuba-physical")
+
+def _default_renderers() -> list[str]:
+    from harness import engines
+
+    return list(engines.names())
+
 
 # ---------------------------------------------------------------------------------------------------------
 # Worker side
@@ -144,14 +148,14 @@ def _load_adapter(renderer: str, override: str | None) -> Any:
 
         module, cls = override.split(":")
         return getattr(importlib.import_module(module), cls)()
-    from harness.adapters import get_adapter
+    from harness.engines import get_adapter
 
     return get_adapter(renderer)
 
 
 def render_cell(job: CellJob) -> CellResult:
     """Render ``job`` ``repeat`` times in this process; never raises for engine problems (see module doc)."""
-    from harness.adapters.base import EngineUnavailable, RenderError, RenderSettings
+    from harness.engines.base import EngineUnavailable, RenderError, RenderSettings
 
     host = socket.gethostname()
     out = CellResult(key=job.key, renderer=job.renderer, outcome="error", host=host)
@@ -219,7 +223,7 @@ def render_cell(job: CellJob) -> CellResult:
 @dataclass
 class SuiteOptions:
     outdir: Path
-    renderers: list[str] = field(default_factory=lambda: list(DEFAULT_RENDERERS))
+    renderers: list[str] = field(default_factory=_default_renderers)
     repeat: int = 3
     jobs: int = 1
     force: bool = False
@@ -228,7 +232,7 @@ class SuiteOptions:
     executor: str = "local"
     size_scale: float = 1.0
     command: list[str] = field(default_factory=list)
-    #: renderer → "module:Class", overriding harness.adapters (tests use fake engines)
+    #: renderer → "module:Class", overriding harness.engines (tests use fake engines)
     adapters: dict[str, str] = field(default_factory=dict)
     #: renderer → RenderSettings.options (engine quality knobs; e.g. POV-Ray's test-only ``extra_sdl``)
     render_options: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -300,7 +304,11 @@ class Suite:
         self.progress = progress or (lambda *a, **k: None)
         cpus = os.cpu_count() or 1
         self.render_threads = max(1, cpus // max(1, options.jobs))
-        self.renderers = [REFERENCE] + [r for r in options.renderers if r != REFERENCE]
+        from harness import engines
+
+        #: the lecture truth (the reference tracer): every engine image is compared with its image
+        self.truth = engines.lecture_truth()
+        self.renderers = [self.truth] + [r for r in options.renderers if r != self.truth]
         self.doc = res.new_document(res.provenance(options.command, options.jobs, self.render_threads,
                                                    options.executor), self.renderers)
         self.settings = {"precision": "float64", "samples": None, "max_depth": None, "spp": None, "seed": 0,
@@ -439,7 +447,7 @@ class Suite:
                 self.pending[self.executor.submit(render_cell, job)] = job
             return
         # reference renders first (they are queued first per scene; keep that order across scenes too)
-        self.queue.sort(key=lambda j: j.renderer != REFERENCE)
+        self.queue.sort(key=lambda j: j.renderer != self.truth)
         while self.queue:
             job = self.queue.pop(0)
             self.pending[self.executor.submit(render_cell, job)] = job
@@ -581,15 +589,15 @@ class Suite:
     def _start_scene(self, scene: Scene) -> None:
         from harness.thresholds import thresholds_for
 
-        ref_cell = _Cell(scene, REFERENCE)
+        ref_cell = _Cell(scene, self.truth)
         self.cells.append(ref_cell)
         self.records_expected += len(self.renderers)
         engine_cells = [_Cell(scene, r, thresholds=thresholds_for(r, scene.thresholds))
-                        for r in self.renderers if r != REFERENCE]
+                        for r in self.renderers if r != self.truth]
         self.cells.extend(engine_cells)
 
         def on_ref(info: RenderInfo) -> None:
-            rec = self._base_record(scene.name, REFERENCE, "reference", "reference")
+            rec = self._base_record(scene.name, self.truth, res.REFERENCE_STATUS, res.REFERENCE_STATUS)
             if info.outcome != "ok":
                 rec["status"] = "error" if info.outcome == "error" else "skipped"
                 rec["reason"] = f"reference render failed: {info.message}"
@@ -601,7 +609,7 @@ class Suite:
                 c.ref = info
                 self._maybe_compare(c)
 
-        self.request(scene, REFERENCE, on_ref)
+        self.request(scene, self.truth, on_ref)
         for c in engine_cells:
             def on_test(info: RenderInfo, c: _Cell = c) -> None:
                 c.test = info
@@ -625,7 +633,7 @@ class Suite:
             rec["reason"] = (f"the reference image has {count} non-finite pixel{'s' if count != 1 else ''} "
                              f"(NaN or ±inf), first at pixel ({first[0]}, {first[1]})")  # type: ignore[index]
             rec["worst_pixel"] = list(first)  # type: ignore[arg-type]
-            rec["reproduce"] = self._reproduce(rec["scene"], REFERENCE)
+            rec["reproduce"] = self._reproduce(rec["scene"], self.truth)
 
     def _reproduce(self, scene: str, renderer: str) -> str | None:
         """The command that re-renders exactly this cell (:mod:`harness.reproduce`), or None when the run used
@@ -691,10 +699,10 @@ class Suite:
         (None for an engine whose counts follow its own rules: POV-Ray's stay information)."""
         from harness.thresholds import RAYS, check_rays
 
-        if (test.meta.get("extra") or {}).get("ray_rules") != "reference":
+        if (test.meta.get("extra") or {}).get("ray_rules") != res.RAY_RULES_REFERENCE:
             return None
         check_rays(verdict, test.meta.get("rays"), ref.meta.get("rays"))
-        return {"rules": "reference", "reference": ref.meta.get("rays"), "status":
+        return {"rules": res.RAY_RULES_REFERENCE, "reference": ref.meta.get("rays"), "status":
                 "fail" if RAYS in verdict.failing else "pass"}
 
     # -- emulation ----------------------------------------------------------------------------------------
@@ -733,7 +741,7 @@ class Suite:
             rec["emulation"] = block
             self._part_done(c, rec, "emulation")
 
-        self.request(c.scene, REFERENCE, on_render, repeat=1, options={OPTION: edits})
+        self.request(c.scene, self.truth, on_render, repeat=1, options={OPTION: edits})
 
     def _part_done(self, c: _Cell, rec: dict[str, Any], part: str) -> None:
         """One of the cell's parts (diagnosis, emulation) finished; the last one classifies and emits."""
@@ -805,7 +813,7 @@ class Suite:
                 if len(c.diag_terms) == c.diag_expected:
                     self._finish_diagnosis(c, rec, verdict)
 
-            self.request(vscene, REFERENCE, lambda i, f=on_render: f(i, "ref"), repeat=1)
+            self.request(vscene, self.truth, lambda i, f=on_render: f(i, "ref"), repeat=1)
             self.request(vscene, c.renderer, lambda i, f=on_render: f(i, "test"), repeat=1)
 
     def _finish_diagnosis(self, c: _Cell, rec: dict[str, Any], verdict: Any) -> None:
@@ -855,9 +863,10 @@ def noise_vs_error(metrics: dict[str, Any], noise: dict[str, Any] | None) -> dic
 
 def pixel_threshold_for(renderer: str) -> float:
     """The ``pixel_threshold`` of ``fail_fraction`` for a renderer (its default thresholds, else 0.01)."""
-    from harness.thresholds import DEFAULT_PIXEL_THRESHOLD, DEFAULTS
+    from harness import engines
+    from harness.thresholds import DEFAULT_PIXEL_THRESHOLD
 
-    return DEFAULTS.get(renderer, {}).get("pixel_threshold", DEFAULT_PIXEL_THRESHOLD)
+    return engines.thresholds(renderer).get("pixel_threshold", DEFAULT_PIXEL_THRESHOLD)
 
 
 def exit_code(doc: dict[str, Any]) -> int:

@@ -5,7 +5,7 @@ What is swept
 Each engine's knobs come from its adapter (``quality_knobs()``: name, values, what it trades); the sweep adds
 one harness-level knob for the reference tracer, ``resolution_scale`` (render at s·W × s·H, upscale by pixel
 replication to W × H). A full cartesian product is too big, so the grid is **one knob at a time around the
-defaults plus the main quality axis** (:data:`ENGINE_AXES`):
+defaults plus the main quality axis** (each engine's ``SweepSpec.axis``):
 
 ==================  ==============  =============================================================================
 engine              main axis       one at a time, around
@@ -43,7 +43,7 @@ the scene's depth: the error target is the smallest RMSE both curves reach (RMSE
 falls as 1/√spp in RMSE until bias stops it, FLIP saturates), the time each needs to reach it is interpolated
 log–log between the two cells that bracket it, and the ratio is t_forward / t_backward, with its spread from
 the cells' min–max render times over their runs. A scene with a delta BSDF in physical mode (mirror, smooth
-glass, smooth coating: :func:`harness.converters.mitsuba_dict.delta_materials`) has no ratio: a particle
+glass, smooth coating: :func:`harness.engines.mitsuba.converter.delta_materials`) has no ratio: a particle
 cannot be connected from a delta BSDF to a pinhole camera, so the forward image converges to a different
 (biased) image; its plateau (the forward error by spp, beside the backward one) is shown instead.
 
@@ -85,9 +85,10 @@ from typing import Any
 
 import numpy as np
 
+from harness import engines
 from harness import results as res
-from harness.adapters.base import QualityKnob
 from harness.cache import Cache, copy_atomic, pair_key, render_key
+from harness.engines.spec import AxisSpec, QualityKnob
 from harness.pareto import pareto_front, time_to_reach
 from harness.scene import Scene
 from harness.suite import CellJob, CellResult, render_cell, scale_scene
@@ -95,7 +96,6 @@ from harness.suite import CellJob, CellResult, render_cell, scale_scene
 SCHEMA = "rtbench.sweep"
 SCHEMA_VERSION = 1
 
-DEFAULT_RENDERERS = ("reference", "povray", "mitsuba", "mitsuba-physical")
 DEFAULT_SIZE_SCALE = 0.25
 #: Default wall-time budget (s) of the whole sweep: ≤ 10 minutes with margin for start-up and the report.
 DEFAULT_BUDGET_S = 480.0
@@ -104,9 +104,6 @@ FLIP_TARGETS = (0.1, 0.05, 0.01)
 ERROR_METRICS = ("flip_mean", "rmse", "delta_e2000_mean")
 TIME_METRICS = ("render_s", "wall_s")
 
-LECTURE_TRUTH = {"renderer": "reference", "samples": 16, "precision": "float64"}
-PHYSICAL_TRUTH_RENDERER = "mitsuba-physical"
-PHYSICAL_TRUTH_SPP = (4096, 2048, 1024, 512, 256)
 #: Share of the budget the physical truths may take together.
 TRUTH_SHARE = 0.25
 MAX_KNOB_VALUES = 3
@@ -117,45 +114,45 @@ DEPTH_KNOBS = ("max_depth", "max_trace_level")
 PLANES = ("lecture", "physical")
 
 
-@dataclass(frozen=True)
-class AxisSpec:
-    """An engine's main quality axis and the point the other knobs are swept around."""
-
-    main: str
-    pivot: dict[str, Any] = field(default_factory=dict)
-    #: knob → the pivot used for it instead of ``pivot`` (POV-Ray's depth knob is swept without +A)
-    pivot_for: dict[str, dict[str, Any]] = field(default_factory=dict)
-    #: a knob whose every non-default value gets the whole main axis (its own curve), not one cell
-    series: str | None = None
+def lecture_truth() -> dict[str, Any]:
+    """The lecture truth's renderer (role lecture-truth: the reference tracer) and its settings
+    (``SweepSpec.truth_settings``: samples = 16, float64)."""
+    name = engines.lecture_truth()
+    return {"renderer": name, **engines.spec(name).sweep.truth_settings}
 
 
-ENGINE_AXES: dict[str, AxisSpec] = {
-    "reference": AxisSpec("samples"),
-    "povray": AxisSpec("antialias", {"antialias": 0.1}, {"max_trace_level": {"antialias": None}}),
-    "mitsuba": AxisSpec("samples"),
-    "mitsuba-physical": AxisSpec("spp", series="integrator"),
-}
+def physical_truth_renderer() -> str | None:
+    """The physical truth's renderer (role physical-truth: Mitsuba's path tracer), None without one."""
+    return engines.physical_truth()
 
-#: Knobs the sweep itself adds (when the adapter does not declare them).
-HARNESS_KNOBS: dict[str, list[QualityKnob]] = {
-    "reference": [
-        QualityKnob("samples", (1, 2, 4, 8), "n×n sub-pixel grid: n² primary rays per pixel", default=None),
-        QualityKnob("precision", ("float64", "float32"), "arithmetic precision of the whole tracer",
-                    default="float64"),
-        QualityKnob("max_depth", (1, 2, 3, 4, 6, 8), "ray generations (scene max_depth by default)",
-                    default=None),
-        QualityKnob("resolution_scale", (1.0, 0.5), "render at s·W × s·H and upscale by pixel replication "
-                    "(harness-level knob)", default=1.0),
-    ],
-}
 
-#: The calibration probes: a cheap and a heavier setting per engine (rendered once each on the first scene).
-PROBES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
-    "reference": ({"samples": 1}, {"samples": 4}),
-    "povray": ({"antialias": None}, {"antialias": 0.0}),
-    "mitsuba": ({"samples": 1}, {"samples": 4}),
-    "mitsuba-physical": ({"spp": 1}, {"spp": 64}),
-}
+def physical_truth_spp() -> tuple[int, ...]:
+    """The spp the physical truth may render at, highest first (``SweepSpec.truth_spp``)."""
+    name = engines.physical_truth()
+    return tuple(engines.spec(name).sweep.truth_spp) if name else (1,)
+
+
+def engine_axes() -> dict[str, AxisSpec]:
+    """Each engine's main quality axis (``SweepSpec.axis``), registry order."""
+    return {n: sp.sweep.axis for n, sp in engines.specs().items() if sp.sweep.axis is not None}
+
+
+def engine_axis(renderer: str) -> AxisSpec | None:
+    s = engines.find(renderer)
+    return s.sweep.axis if s else None
+
+
+def harness_knobs(renderer: str) -> list[QualityKnob]:
+    """Knobs the sweep itself adds to ``renderer`` (when the adapter does not declare them)."""
+    s = engines.find(renderer)
+    return list(s.sweep.harness_knobs) if s else []
+
+
+def probe_settings(renderer: str) -> tuple[dict[str, Any], ...]:
+    """The calibration probes of ``renderer``: a cheap and a heavier setting (rendered once each on the first
+    scene); one at the defaults for an engine that declares none."""
+    s = engines.find(renderer)
+    return tuple(s.sweep.probes) if s and s.sweep.probes else ({},)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -209,11 +206,11 @@ def cell_label(knobs: dict[str, Any]) -> str:
 
 
 def engine_knobs(renderer: str, adapter: Any) -> list[QualityKnob]:
-    """The knobs of ``renderer``: those its adapter declares, plus the sweep's own (:data:`HARNESS_KNOBS`) that
+    """The knobs of ``renderer``: those its adapter declares, plus the sweep's own (:func:`harness_knobs`) that
     it does not declare."""
     declared = list(adapter.quality_knobs()) if adapter is not None else []
     names = {k.name for k in declared}
-    return declared + [k for k in HARNESS_KNOBS.get(renderer, []) if k.name not in names]
+    return declared + [k for k in harness_knobs(renderer) if k.name not in names]
 
 
 def _thin(values: list[Any], n: int) -> list[Any]:
@@ -229,10 +226,6 @@ def _default_of(knob: QualityKnob, scene: Scene, renderer: str) -> Any:
         return scene.camera.samples
     if knob.name in DEPTH_KNOBS and knob.default is None:
         return scene.max_depth
-    if knob.name == "spp" and knob.default is None:
-        from harness.converters.mitsuba_dict import DEFAULT_SPP
-
-        return DEFAULT_SPP
     return knob.default
 
 
@@ -267,21 +260,11 @@ def settings_for(renderer: str, knobs: dict[str, Any], scene: Scene, base: dict[
 
 
 def rays_per_pixel(renderer: str, knobs: dict[str, Any], scene: Scene) -> float:
-    """Estimated primary rays (or paths) per pixel of a cell, for the cost model."""
-    if renderer == "mitsuba-physical":
-        spp = knobs.get("spp")
-        if spp is None:
-            from harness.converters.mitsuba_dict import DEFAULT_SPP
-
-            spp = DEFAULT_SPP
-        return float(max(1, int(spp)) + (1 if int(spp) <= 1 else 0))  # spp = 1 renders two 1-spp halves
-    if renderer == "povray" and knobs.get("antialias", None) is not None:
-        t = float(knobs["antialias"])
-        method = int(knobs.get("antialias_method", 1))
-        depth = int(knobs.get("antialias_depth", 3))
-        full = depth * depth if method == 1 else (2 ** depth + 1) ** 2
-        frac = 1.0 if t <= 0 else min(1.0, 0.02 / t)  # share of pixels that get supersampled (heuristic)
-        return 1.0 + (full - 1) * frac
+    """Estimated primary rays (or paths) per pixel of a cell, for the cost model: the engine's
+    ``rays_per_pixel`` hook, else n² for the samples knob (the scene's n by default)."""
+    fn = engines.hook(renderer, "rays_per_pixel")
+    if fn is not None:
+        return float(fn(knobs, scene.camera.samples))
     n = knobs.get("samples")
     n = scene.camera.samples if n is None else int(n)
     return float(n * n)
@@ -296,8 +279,8 @@ def work_units(renderer: str, knobs: dict[str, Any], scene: Scene) -> float:
     if scene.uses_reflection or scene.uses_refraction:
         dk = knobs.get("max_depth", knobs.get("max_trace_level"))
         d = min(scene.max_depth, int(dk)) if dk is not None else scene.max_depth
-        if renderer == "mitsuba-physical":
-            d += 1
+        s = engines.find(renderer)
+        d += s.sweep.extra_depth if s else 0
     return pixels * rays_per_pixel(renderer, knobs, scene) * (1.0 + 0.5 * (d - 1))
 
 
@@ -307,7 +290,7 @@ def grid_for(scene: Scene, renderer: str, knobs: list[QualityKnob], *, physical_
     """The knob assignments of one engine on one scene: ``(cells, axes, notes)`` where ``cells[i]`` is a
     knob dict (main axis first) and ``axes[i]`` is ``"main"`` or the knob varied. ``axes`` (knob → values)
     overrides the declared values (tests, ``--values``)."""
-    spec = ENGINE_AXES.get(renderer)
+    spec = engine_axis(renderer)
     defs = {k.name: k for k in knobs}
     notes: list[str] = []
     if spec is None or spec.main not in defs:
@@ -324,8 +307,9 @@ def grid_for(scene: Scene, renderer: str, knobs: list[QualityKnob], *, physical_
                              f"({', '.join(map(str, above))}) not swept (the truths use the scene's depth)")
             if name not in overrides:
                 vals = _thin(vals, MAX_KNOB_VALUES)
-        if name == "samples" and renderer == LECTURE_TRUTH["renderer"]:
-            vals = [v for v in vals if v is None or v < LECTURE_TRUTH["samples"]]
+        truth = lecture_truth()
+        if name == "samples" and renderer == truth["renderer"]:
+            vals = [v for v in vals if v is None or v < truth["samples"]]
         if name == "spp":
             cap = physical_truth_spp // 4
             dropped = [v for v in vals if v is not None and v > cap]
@@ -471,7 +455,7 @@ class SweepOptions:
     False sweeps only the main axes (tests)."""
 
     outdir: Path
-    renderers: list[str] = field(default_factory=lambda: list(DEFAULT_RENDERERS))
+    renderers: list[str] = field(default_factory=lambda: list(engines.names()))
     budget_s: float | None = DEFAULT_BUDGET_S
     repeat: int = DEFAULT_REPEAT
     jobs: int = 1
@@ -483,7 +467,7 @@ class SweepOptions:
     axes: dict[str, dict[str, tuple[Any, ...]]] = field(default_factory=dict)
     one_at_a_time: bool = True
     physical_truth_spp: int | None = None  # fixed instead of chosen by the budget
-    lecture_truth_samples: int = int(LECTURE_TRUTH["samples"])
+    lecture_truth_samples: int = field(default_factory=lambda: int(lecture_truth()["samples"]))
     command: list[str] = field(default_factory=list)
     adapters: dict[str, str] = field(default_factory=dict)
     executor_factory: Callable[[str, int], Executor] | None = None
@@ -539,7 +523,7 @@ class Sweep:
         self.notes: list[str] = []
         self.stats = {"rendered": 0, "reused": 0, "metrics_computed": 0, "metrics_reused": 0}
         self.executor: Executor | None = None
-        self.physical_truth_spp = options.physical_truth_spp or PHYSICAL_TRUTH_SPP[0]
+        self.physical_truth_spp = options.physical_truth_spp or physical_truth_spp()[0]
         self.truth_choice = ""
         self.calibration_cells: list[Cell] = []
         self.harness_owned: dict[str, set[str]] = {}
@@ -571,7 +555,7 @@ class Sweep:
         defs = {k.name: k for k in self.knobs.get(renderer, [])}
         settings, scale = settings_for(renderer, knobs, scene, self.base_settings, defs,
                                        self.harness_owned.get(renderer, set()))
-        spec = ENGINE_AXES.get(renderer)
+        spec = engine_axis(renderer)
         series = spec.series if spec is not None else None
         c = Cell(scene=scene.name, renderer=renderer, knobs=dict(knobs), axis=axis, role=role,
                  label=cell_label(knobs) or "defaults", settings=settings, resolution_scale=scale,
@@ -732,7 +716,8 @@ class Sweep:
 
     # -- phases -----------------------------------------------------------------------------------------
     def _available(self) -> list[str]:
-        wanted = list(dict.fromkeys([*self.o.renderers, LECTURE_TRUTH["renderer"], PHYSICAL_TRUTH_RENDERER]))
+        truths = [lecture_truth()["renderer"], physical_truth_renderer()]
+        wanted = list(dict.fromkeys([*self.o.renderers, *(t for t in truths if t)]))
         ok = []
         for r in wanted:
             a = self._adapter(r)
@@ -757,7 +742,7 @@ class Sweep:
         scene = self.scenes[0]
         probe_cells: list[Cell] = []
         for r in engines:
-            for knobs in PROBES.get(r, ({},)):
+            for knobs in probe_settings(r):
                 probe_cells.append(self._make_cell(scene, r, knobs, "probe", role="probe", runs=1))
         self.progress("phase", name="calibration", count=len(probe_cells))
         self._run_cells(probe_cells)
@@ -790,26 +775,26 @@ class Sweep:
             self.metrics_cost_s = statistics.median(self.metric_times)
 
     def choose_physical_truth(self) -> None:
-        """The physical truth's spp: fixed by the options, or the highest of :data:`PHYSICAL_TRUTH_SPP` whose
+        """The physical truth's spp: fixed by the options, or the highest of :func:`physical_truth_spp` whose
         estimated total over the scenes fits :data:`TRUTH_SHARE` of the budget."""
         if self.o.physical_truth_spp:
             self.truth_choice = f"spp = {self.o.physical_truth_spp} (set by the caller)"
             return
-        model = self.costs.get(PHYSICAL_TRUTH_RENDERER)
+        model = self.costs.get(physical_truth_renderer())
         if model is None or not self.o.budget_s:
-            self.physical_truth_spp = PHYSICAL_TRUTH_SPP[0]
+            self.physical_truth_spp = physical_truth_spp()[0]
             self.truth_choice = f"spp = {self.physical_truth_spp} (no budget limit)"
             return
         share = TRUTH_SHARE * self.o.budget_s
-        for spp in PHYSICAL_TRUTH_SPP:
+        for spp in physical_truth_spp():
             total = 0.0
             for s in self.scenes:
-                c = self._make_cell(s, PHYSICAL_TRUTH_RENDERER, {"spp": spp}, "truth", role="truth-physical",
+                c = self._make_cell(s, physical_truth_renderer(), {"spp": spp}, "truth", role="truth-physical",
                                     runs=1)
                 total += 0.0 if c.cached else model.run_s(c.work)
-            if total <= share or spp == PHYSICAL_TRUTH_SPP[-1]:
+            if total <= share or spp == physical_truth_spp()[-1]:
                 self.physical_truth_spp = spp
-                self.truth_choice = (f"spp = {spp}: the highest of {', '.join(map(str, PHYSICAL_TRUTH_SPP))} "
+                self.truth_choice = (f"spp = {spp}: the highest of {', '.join(map(str, physical_truth_spp()))} "
                                      f"whose estimated cost ({total:.0f} s over {len(self.scenes)} scenes) fits "
                                      f"{TRUTH_SHARE:.0%} of the {self.o.budget_s:.0f} s budget")
                 return
@@ -818,13 +803,13 @@ class Sweep:
         """Truth cells and grid cells for every scene, with estimates."""
         for s in self.scenes:
             t: dict[str, Cell] = {}
-            if LECTURE_TRUTH["renderer"] in engines:
-                t["lecture"] = self._make_cell(s, LECTURE_TRUTH["renderer"],
+            if lecture_truth()["renderer"] in engines:
+                t["lecture"] = self._make_cell(s, lecture_truth()["renderer"],
                                                {"samples": self.o.lecture_truth_samples,
-                                                "precision": LECTURE_TRUTH["precision"]},
+                                                "precision": lecture_truth()["precision"]},
                                                "truth", role="truth-lecture", runs=1)
-            if PHYSICAL_TRUTH_RENDERER in engines:
-                t["physical"] = self._make_cell(s, PHYSICAL_TRUTH_RENDERER, {"spp": self.physical_truth_spp},
+            if physical_truth_renderer() in engines:
+                t["physical"] = self._make_cell(s, physical_truth_renderer(), {"spp": self.physical_truth_spp},
                                                 "truth", role="truth-physical", runs=1)
             self.truths[s.name] = t
             for r in self.o.renderers:
@@ -930,7 +915,7 @@ class Sweep:
 
     def _lecture_model(self, renderer: str) -> bool:
         a = self.adapters.get(renderer)
-        return bool(getattr(a, "lecture_model", renderer != PHYSICAL_TRUTH_RENDERER))
+        return bool(getattr(a, "lecture_model", renderer != physical_truth_renderer()))
 
     def document(self) -> dict[str, Any]:
         """The ``sweep.json`` document (module doc; :func:`analyse` fills the per-scene analysis)."""
@@ -938,7 +923,8 @@ class Sweep:
         hosts = sorted({c.meta.get("host") for c in self.all_cells() if c.meta.get("host")})
         prov["hosts"] = hosts
         prov["engines"] = self.engine_info
-        from harness.converters.mitsuba_dict import delta_materials
+        physical = physical_truth_renderer()
+        delta_materials = (engines.hook(physical, "delta_bsdfs") if physical else None) or (lambda _s: [])
 
         scenes_doc: dict[str, Any] = {}
         for s in self.scenes:
@@ -977,15 +963,15 @@ class Sweep:
                            "compilation is compile_s, never in render_s); wall_s = the whole engine call"),
                 "comparable": "times are comparable only inside one run on one host",
                 "axes": {r: {"main": s.main, "pivot": s.pivot, "pivot_for": s.pivot_for}
-                         for r, s in ENGINE_AXES.items()},
+                         for r, s in engine_axes().items()},
             },
             "truths": {
-                "lecture": {"renderer": LECTURE_TRUTH["renderer"], "samples": self.o.lecture_truth_samples,
-                            "precision": LECTURE_TRUTH["precision"], "max_depth": "the scene's",
+                "lecture": {"renderer": lecture_truth()["renderer"], "samples": self.o.lecture_truth_samples,
+                            "precision": lecture_truth()["precision"], "max_depth": "the scene's",
                             "description": (f"reference tracer at samples = {self.o.lecture_truth_samples} "
                                             f"({self.o.lecture_truth_samples}² rays per pixel), float64, the "
                                             "scene's max_depth: the converged lecture-model image")},
-                "physical": {"renderer": PHYSICAL_TRUTH_RENDERER, "spp": self.physical_truth_spp,
+                "physical": {"renderer": physical_truth_renderer(), "spp": self.physical_truth_spp,
                              "max_depth": "the scene's (+1 path segment)", "choice": self.truth_choice,
                              "description": (f"Mitsuba physical mode (path tracing) at {self.physical_truth_spp} "
                                              "spp at the sweep resolution; its own noise (sigma) is the floor "
@@ -1106,9 +1092,9 @@ def lecture_vs_path(scene: dict[str, Any]) -> dict[str, Any] | None:
     truth) and the cheapest path-tracing cell that beats it — "how many seconds of path tracing buy more
     accuracy than the lecture model"."""
     pts = _points(scene, "physical")
-    lecture = [c for c in pts if c["renderer"] != PHYSICAL_TRUTH_RENDERER]
+    lecture = [c for c in pts if c["renderer"] != physical_truth_renderer()]
     # backward path tracing only: a series cell (ptracer) converges elsewhere where a BSDF is a delta
-    path = [c for c in pts if c["renderer"] == PHYSICAL_TRUTH_RENDERER and c.get("role") == "cell"
+    path = [c for c in pts if c["renderer"] == physical_truth_renderer() and c.get("role") == "cell"
             and not c.get("series")]
     if not lecture or not path:
         return None
@@ -1135,7 +1121,7 @@ def _fvb_curve(scene: dict[str, Any], integrator: str, metric: str) -> list[dict
     by time (main-axis cells only: a one-knob cell changes the depth, i.e. the image it converges to)."""
     pts = []
     for c in scene.get("cells", []):
-        if c["renderer"] != PHYSICAL_TRUTH_RENDERER or c.get("role") != "cell" or c.get("axis") != "main":
+        if c["renderer"] != physical_truth_renderer() or c.get("role") != "cell" or c.get("axis") != "main":
             continue
         if (c.get("knobs") or {}).get("integrator", BACKWARD) != integrator or c.get("status") != "ok":
             continue

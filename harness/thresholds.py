@@ -8,7 +8,8 @@ Keys (``harness.scene.THRESHOLD_KEYS``) and their sense:
   exceeds ``pixel_threshold`` is above the value (idiff's ``-fail``/``-warn`` with ``-failpercent``);
 * ``delta_e2000_mean``: fail when mean CIE ΔE2000 exceeds it.
 
-Defaults (:data:`DEFAULTS`): POV-Ray ≥ 75 dB (warn below 77: POV-Ray's half-float EXR alone
+Defaults (each engine's ``EngineSpec.thresholds``, in ``harness/engines/<name>/__init__.py``, read through
+:func:`harness.engines.thresholds`): POV-Ray ≥ 75 dB (warn below 77: POV-Ray's half-float EXR alone
 limits bright images to ≈ 77–81 dB), Mitsuba lecture mode ≥ 100 dB (warn below 110);
 ``mitsuba-physical`` has none: it is *measured, not gated* unless the scene sets
 ``[thresholds.mitsuba-physical]``.
@@ -44,17 +45,7 @@ from typing import Any
 
 from harness.scene import THRESHOLD_KEYS
 
-#: Built-in thresholds per renderer. Absent renderer (``mitsuba-physical``, ``reference``) = not gated.
-DEFAULTS: dict[str, dict[str, float]] = {
-    "povray": {"psnr": 75.0, "psnr_warn": 77.0, "flip_mean": 0.02, "flip_mean_warn": 0.01,
-               "fail_fraction": 0.01, "fail_fraction_warn": 0.001, "pixel_threshold": 0.01,
-               "delta_e2000_mean": 1.0},
-    "mitsuba": {"psnr": 100.0, "psnr_warn": 110.0, "flip_mean": 0.01, "flip_mean_warn": 0.005,
-                "fail_fraction": 0.001, "fail_fraction_warn": 0.0001, "pixel_threshold": 0.001,
-                "delta_e2000_mean": 0.5},
-}
-
-#: Threshold for renderers that are not in :data:`DEFAULTS` but set no ``pixel_threshold``.
+#: Threshold for renderers whose default thresholds set no ``pixel_threshold``.
 DEFAULT_PIXEL_THRESHOLD = 0.01
 
 #: Deviation terms that affect every lecture term (a geometry or sampling difference shows in all of them).
@@ -77,7 +68,9 @@ def thresholds_for(renderer: str, scene_thresholds: Mapping[str, Mapping[str, fl
                    ) -> dict[str, float] | None:
     """The thresholds applied to ``renderer`` on a scene (defaults merged with the scene's overrides), or None
     when the renderer is not gated on this scene."""
-    base = dict(DEFAULTS.get(renderer, {}))
+    from harness import engines
+
+    base = engines.thresholds(renderer)
     over = dict((scene_thresholds or {}).get(renderer, {}))
     if not base and not over:
         return None

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from harness.adapters import RENDERERS
+from harness import engines
 
 _ROOT = Path(__file__).resolve().parents[2]
 
@@ -33,8 +33,8 @@ EXPLAINED_STATUSES = ("fail", "expected-deviation", "error")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenes", nargs="*", metavar="SCENE.toml|DIR",
                         help="scene files or directories of *.toml (default: the repository's scenes/)")
-    parser.add_argument("--renderers", default=",".join(RENDERERS),
-                        help=f"comma-separated renderers (default: {','.join(RENDERERS)}); the reference "
+    parser.add_argument("--renderers", default=",".join(engines.names()),
+                        help=f"comma-separated renderers (default: {','.join(engines.names())}); the reference "
                              "tracer always runs: it is the baseline")
     parser.add_argument("--output", "-o", default=None, help="output directory (default: reports/latest)")
     parser.add_argument("--repeat", type=int, default=3,
@@ -80,15 +80,18 @@ def summary_table(doc: dict[str, Any]) -> Any:
     t = Table(title="rtbench compare — status / PSNR dB vs reference (measured: after the best scale ×s)",
               show_lines=False)
     t.add_column("scene")
-    renderers = [r for r in doc["renderers"] if r != "reference"]
+    from harness.results import REFERENCE_STATUS
+
+    truth = engines.lecture_truth()
+    renderers = [r for r in doc["renderers"] if r != truth]
     for r in renderers:
         t.add_column(r)
     by = {(r["scene"], r["renderer"]): r for r in doc["records"]}
     for scene in doc["scenes"]:
         row = [scene]
-        ref = by.get((scene, "reference"))
-        if ref and ref["status"] not in ("reference", "pass"):
-            row[0] = f"{scene} [magenta](reference {ref['status']})[/]"
+        ref = by.get((scene, truth))
+        if ref and ref["status"] not in (REFERENCE_STATUS, "pass"):
+            row[0] = f"{scene} [magenta]({truth} {ref['status']})[/]"
         for r in renderers:
             rec = by.get((scene, r))
             if rec is None:
@@ -129,10 +132,10 @@ def run(args: argparse.Namespace) -> int:
 
     console = Console(stderr=False)
     renderers = [r.strip() for r in args.renderers.split(",") if r.strip()]
-    unknown = [r for r in renderers if r not in RENDERERS]
+    unknown = [r for r in renderers if r not in engines.names()]
     if unknown:
         return _fail_usage(f"--renderers: unknown {', '.join(unknown)}; "
-                           f"expected some of {', '.join(RENDERERS)}")
+                           f"expected some of {', '.join(engines.names())}")
     if args.repeat < 1 or args.jobs < 1:
         return _fail_usage("--repeat and --jobs must be ≥ 1")
     if not (args.timeout > 0 and math.isfinite(args.timeout)):

@@ -29,7 +29,7 @@ def _item(name: str, found: bool, version: str = "", detail: str = "", install: 
 
 
 def _engine(name: str, install_hint: str) -> dict[str, Any]:
-    from harness.adapters import get_adapter
+    from harness.engines import get_adapter
 
     try:
         adapter = get_adapter(name)
@@ -95,7 +95,7 @@ def _chromium() -> dict[str, Any]:
 def collect(refresh: bool = False) -> list[dict[str, Any]]:
     """Every check, in display order."""
     if refresh:
-        from harness.mitsuba_variant import choose_variant
+        from harness.engines.mitsuba.variant import choose_variant
 
         choose_variant(refresh=True)
     items = [_reference(), _engine("povray", "apt-get install povray"),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from harness.adapters import RENDERERS
+from harness import engines
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -26,7 +26,7 @@ def resolve_suite_inputs(args: argparse.Namespace) -> tuple[dict[str, str], list
     adapters: dict[str, str] = {}
     for spec in args.adapter:
         name, _, target = spec.partition("=")
-        if name not in RENDERERS or ":" not in target:
+        if name not in engines.names() or ":" not in target:
             raise UsageError(f"--adapter: expected RENDERER=MODULE:CLASS, got {spec!r}")
         adapters[name] = target
     paths = args.scenes or [str(ROOT / "scenes")]

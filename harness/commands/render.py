@@ -23,13 +23,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from harness import engines
+
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
 
-#: The renderer names of harness.adapters.RENDERERS, repeated here so that building the CLI parser does not
-#: import numpy (tests/harness/commands/test_render.py checks that the two stay equal).
-RENDERER_NAMES: tuple[str, ...] = ("reference", "povray", "mitsuba", "mitsuba-physical")
 DEFAULT_OUTPUT_DIR = Path("reports/render")
 
 
@@ -65,8 +64,8 @@ def _positive_float(text: str) -> float:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``render`` options."""
     parser.add_argument("scene", type=Path, metavar="SCENE.toml", help="the scene file")
-    parser.add_argument("--renderer", "-r", required=True, choices=RENDERER_NAMES, metavar="NAME",
-                        help=f"the engine: {', '.join(RENDERER_NAMES)}")
+    parser.add_argument("--renderer", "-r", required=True, choices=engines.names(), metavar="NAME",
+                        help=f"the engine: {', '.join(engines.names())}")
     parser.add_argument("--output", "-o", type=Path, metavar="OUT.exr",
                         help="the EXR to write (default: reports/render/<scene>-<renderer>.exr); "
                              "the PNG and the engine inputs go beside it")
@@ -140,8 +139,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"rtbench render: --output {out}: expected a file name ending in .exr", file=sys.stderr)
         return EXIT_USAGE
 
-    from harness.adapters import get_adapter
-    from harness.adapters.base import EngineUnavailable, RenderError, RenderSettings
+    from harness.engines import get_adapter
+    from harness.engines.base import EngineUnavailable, RenderError, RenderSettings
 
     settings = RenderSettings(precision=args.precision, samples=args.samples, max_depth=args.max_depth,
                               spp=args.spp, seed=args.seed, threads=args.threads, timeout_s=args.timeout)

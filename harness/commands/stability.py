@@ -13,8 +13,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.adapters import RENDERERS
-from harness.stability.runner import DEFAULT_RENDERERS
+from harness import engines
+from harness.stability.runner import TRUTH_DEFAULT_VARIANT, default_renderers
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,8 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--renderers",
         nargs="+",
         metavar="NAME",
-        default=list(DEFAULT_RENDERERS),
-        help=f"engines to test (default: {' '.join(DEFAULT_RENDERERS)}; known: {', '.join(RENDERERS)})",
+        default=default_renderers(),
+        help=f"engines to test (default: {' '.join(default_renderers())}; known: {', '.join(engines.names())})",
     )
     parser.add_argument(
         "--output",
@@ -47,10 +47,11 @@ def run(args: argparse.Namespace) -> int:
         for name in r.split(","):
             if name and name not in renderers:
                 renderers.append(name)
-    unknown = [r for r in renderers if r not in RENDERERS]
+    unknown = [r for r in renderers if r not in engines.names()]
     if unknown:
         print(
-            f"rtbench stability: --renderers: unknown renderer {unknown[0]!r}; expected one of: {', '.join(RENDERERS)}",
+            f"rtbench stability: --renderers: unknown renderer {unknown[0]!r}; "
+            f"expected one of: {', '.join(engines.names())}",
             file=sys.stderr,
         )
         return 2
@@ -92,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
             except Exception as exc:  # noqa: BLE001 - the JSON is written; a report problem is reported
                 print(f"rtbench stability: report not rebuilt: {exc}", file=sys.stderr)
     _print_summary(doc)
-    ref = [r for r in doc["results"] if r["engine"] == "reference" and r["variant"] == "float64/robust/scale-aware"]
+    truth = engines.lecture_truth()
+    ref = [r for r in doc["results"] if r["engine"] == truth and r["variant"] == TRUTH_DEFAULT_VARIANT]
     bad_ref = [r for r in ref if r["status"] != "pass"]
     bad_val = [d for d in doc["degenerate"] if d["status"] != "pass"]
     for r in bad_ref:

@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from harness.adapters import RENDERERS
+from harness import engines
 
 _ROOT = Path(__file__).resolve().parents[2]
 
@@ -38,8 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("scenes", nargs="*", metavar="SCENE.toml|DIR",
                         help="scene files or directories of *.toml (default: the repository's scenes/)")
-    parser.add_argument("--renderers", default=",".join(RENDERERS),
-                        help=f"comma-separated engines to sweep (default: {','.join(RENDERERS)}); the truths "
+    parser.add_argument("--renderers", default=",".join(engines.names()),
+                        help=f"comma-separated engines to sweep (default: {','.join(engines.names())}); the truths "
                              "(reference, mitsuba-physical) are rendered whenever those engines are installed")
     parser.add_argument("--budget-s", type=float, default=DEFAULT_BUDGET_S, metavar="N",
                         help=f"wall-time budget of the whole sweep in seconds (default {DEFAULT_BUDGET_S:g}); "
@@ -79,10 +79,10 @@ def run(args: argparse.Namespace) -> int:
 
     console = Console()
     renderers = [r.strip() for r in args.renderers.split(",") if r.strip()]
-    unknown = [r for r in renderers if r not in RENDERERS]
+    unknown = [r for r in renderers if r not in engines.names()]
     if unknown or not renderers:
         return _usage(f"--renderers: unknown {', '.join(unknown) or '(none)'}; expected some of "
-                      f"{', '.join(RENDERERS)}")
+                      f"{', '.join(engines.names())}")
     if args.repeat < 1 or args.jobs < 1:
         return _usage("--repeat and --jobs must be ≥ 1")
     if not (math.isfinite(args.budget_s) and args.budget_s >= 0):

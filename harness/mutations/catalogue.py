@@ -67,10 +67,10 @@ class Mutant:
                 "patches": [p.to_dict() for p in self.patches]}
 
 
-_POV = "harness/converters/povray_sdl.py"
-_MI_DICT = "harness/converters/mitsuba_dict.py"
-_MI_INT = "harness/adapters/mitsuba_whitted.py"
-_MI_ADAPTER = "harness/adapters/mitsuba_lecture.py"
+_POV = "harness/engines/povray/converter.py"
+_MI_DICT = "harness/engines/mitsuba/converter.py"
+_MI_INT = "harness/engines/mitsuba/whitted.py"
+_MI_ADAPTER = "harness/engines/mitsuba/adapter.py"
 
 MUTANTS: tuple[Mutant, ...] = (
     # -- POV-Ray: the SDL converter ---------------------------------------------------------------------------

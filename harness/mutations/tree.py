@@ -4,7 +4,7 @@ A cell renders in a spawned worker process and Mitsuba in a persistent subproces
 patched into the selftest's own memory would reach neither. Instead a mutant is a directory holding a complete,
 patched copy of the ``harness`` package; a run puts it first on ``PYTHONPATH`` (:func:`child_env`), which every
 process of the run inherits: the CLI, its ``spawn`` workers (fresh interpreters with the parent's environment)
-and the Mitsuba worker (``harness.adapters.mitsuba_runner`` prepends the *imported* harness's parent, i.e. the
+and the Mitsuba worker (``harness.engines.mitsuba.runner`` prepends the *imported* harness's parent, i.e. the
 mutant tree, to the ``PYTHONPATH`` it passes on). The reference tracer is not copied: ``reference_tracer`` is
 found in the source checkout behind the tree, with its numba cache.
 

@@ -14,19 +14,24 @@ import re
 from pathlib import Path
 from typing import Any
 
-from harness.results import READABLE_VERSIONS, SCHEMA, SCHEMA_VERSION, UNCOUNTED_STATUSES, upgrade_record
+from harness.results import (
+    READABLE_VERSIONS,
+    REFERENCE_STATUS,
+    SCHEMA,
+    SCHEMA_VERSION,
+    UNCOUNTED_STATUSES,
+    upgrade_record,
+)
 
 #: every status, in the order summaries count them (``reference`` last: it is not counted)
 STATUSES: tuple[str, ...] = ("pass", "warn", "fail", "expected-deviation", "measured", "error", "skipped",
-                             "reference")
+                             REFERENCE_STATUS)
 #: statuses the headline counts (the reference rows are the baseline, not judged cells)
 COUNTED_STATUSES: tuple[str, ...] = tuple(s for s in STATUSES if s not in UNCOUNTED_STATUSES)
 #: statuses the "failures" filter keeps
 FAILURE_STATUSES = frozenset({"fail", "error"})
 #: statuses the "deviations" filter keeps
 DEVIATION_STATUSES = frozenset({"expected-deviation"})
-
-REFERENCE = "reference"
 
 #: metric keys of schema v1; normalised records always have all of them (None when absent)
 METRIC_KEYS: tuple[str, ...] = ("rmse", "psnr", "ssim", "flip_mean", "hdr_flip_mean", "delta_e2000_mean",
@@ -215,11 +220,15 @@ def record_for(results: dict[str, Any], scene: str, renderer: str) -> dict[str, 
 
 
 def reference_renderer(results: dict[str, Any]) -> str | None:
-    """The renderer the others are compared with: ``reference`` if present, else one whose records say so."""
-    if REFERENCE in results["renderers"]:
-        return REFERENCE
+    """The renderer the others are compared with: the lecture truth (the reference tracer) if present, else one
+    whose records say so."""
+    from harness import engines
+
+    truth = engines.lecture_truth()
+    if truth in results["renderers"]:
+        return truth
     for r in results["records"]:
-        if r["reason"] == REFERENCE and r["metrics"] is None:
+        if r["reason"] == REFERENCE_STATUS and r["metrics"] is None:
             return r["renderer"]
     return None
 

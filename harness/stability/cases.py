@@ -51,10 +51,20 @@ SILHOUETTE_SPANS = (1e-3, 1e-6)
 REFRACTION_SCALES = (1e-6, 1e-3, 1.0, 1e3, 1e6)
 #: Mirror-ray segment lengths of the ray-attenuation family (w(d) from 1 − 1e-7 to ~1e-11).
 RAY_ATTENUATION_SEGMENTS = (1e-6, 1e-3, 1.0, 1e3, 1e6)
-#: Engines that declare ``ray_attenuation`` a deviation (their converter leaves it out): the family's cases are
-#: measured but reported ``skipped`` with the declared deviation and the figure, not as a numerical failure.
-RAY_ATTENUATION_DEVIATIONS = {"povray": "declared deviation ray-attenuation (not converted, "
-                                        "harness/converters/povray_sdl.py)"}
+#: The stability feature of the ray-attenuation family; engines whose spec declares it a deviation
+#: (``StabilitySpec.declared_deviations``: their converter leaves it out) have the family's cases measured but
+#: reported ``skipped`` with the declared deviation and the figure, not as a numerical failure.
+RAY_ATTENUATION_FEATURE = "ray-attenuation"
+
+
+def declared_deviations(feature: str) -> dict[str, str]:
+    """engine → the declared-deviation text of ``feature`` (every engine whose spec declares it)."""
+    from harness import engines
+
+    return {n: sp.stability.declared_deviations[feature] for n, sp in engines.specs().items()
+            if feature in sp.stability.declared_deviations}
+
+
 COPLANAR_DELTAS = (1e-3, 1e-6, 1e-9, 0.0)
 
 QUICK_SCALES = (1e-6, 1e-4, 1.0, 1e4, 1e6)
@@ -430,7 +440,7 @@ def all_cases() -> list[Case]:
                 expect=A.ray_attenuation_expectation,
                 measure=measure_ray_attenuation,
                 quick=seg in (1e-6, 1.0, 1e6),
-                extra={"declared_deviations": dict(RAY_ATTENUATION_DEVIATIONS)},
+                extra={"declared_deviations": declared_deviations(RAY_ATTENUATION_FEATURE)},
             )
         )
     cases.append(

@@ -71,23 +71,23 @@ def _passes(idx: dict[tuple[str, str, str], dict[str, Any]], engine: str, varian
 
 def _differential(idx: dict[tuple[str, str, str], dict[str, Any]], r: dict[str, Any]) -> tuple[str, str] | None:
     """(mechanism, evidence) from the reference's one-knob-at-a-time variants, or None."""
-    if r["engine"] != "reference" or r["variant"].count("/") != 2:
+    if r["variant"].count("/") != 2:  # only an engine with a variant grid (the reference) has these names
         return None
     p, q, o = r["variant"].split("/")
-    case = r["case"]
+    case, engine = r["case"], r["engine"]
     flips = []
-    if q == "textbook" and _passes(idx, "reference", f"{p}/robust/{o}", case):
+    if q == "textbook" and _passes(idx, engine, f"{p}/robust/{o}", case):
         flips.append(
             (
                 QUADRATIC if p == "float32" else QUADRATIC64,
                 f"{p}/robust/{o} passes this case; only the quadratic differs",
             )
         )
-    if o == "fixed" and _passes(idx, "reference", f"{p}/{q}/scale-aware", case):
+    if o == "fixed" and _passes(idx, engine, f"{p}/{q}/scale-aware", case):
         flips.append((FIXED_EPSILON, f"{p}/{q}/scale-aware passes this case; only the offset differs"))
     if flips:
         return flips[0] if len(flips) == 1 else (flips[0][0] + " + " + flips[1][0], "; ".join(f[1] for f in flips))
-    if p == "float32" and _passes(idx, "reference", f"float64/{q}/{o}", case):
+    if p == "float32" and _passes(idx, engine, f"float64/{q}/{o}", case):
         return FLOAT32, f"float64/{q}/{o} passes this case; only the precision differs"
     return None
 

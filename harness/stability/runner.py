@@ -3,7 +3,7 @@
 Variants: every engine runs its default configuration; the reference tracer runs the full cross product
 precision {float64, float32} × quadratic {robust, textbook} × offset {scale-aware, fixed} (8 variants; the quick
 mode runs the two robust/scale-aware precisions plus float32-textbook and float64-fixed). Renders go through
-``harness.adapters.get_adapter(name).render(scene, RenderSettings(precision=…, options={"quadratic": …,
+``harness.engines.get_adapter(name).render(scene, RenderSettings(precision=…, options={"quadratic": …,
 "offset": …}))``.
 
 Work is submitted to an executor (:func:`harness.executors.make_executor`) as one task per (engine, variant) —
@@ -44,7 +44,13 @@ from harness.stability.envelope import envelopes
 from harness.stability.generators import write_scene
 from harness.stability.mechanisms import attach_mechanisms
 
-DEFAULT_RENDERERS = ("reference", "povray", "mitsuba")
+
+def default_renderers() -> list[str]:
+    """The engines ``rtbench stability`` runs without ``--renderers`` (their spec's ``stability.default``)."""
+    from harness import engines
+
+    return [n for n, sp in engines.specs().items() if sp.stability.default]
+
 RENDER_TIMEOUT_S = 120.0
 
 
@@ -77,8 +83,9 @@ class Variant:
         }
 
 
-def reference_variants(quick: bool = False) -> list[Variant]:
-    """The reference tracer's variants (the default float64/robust/scale-aware first)."""
+def grid_variants(engine: str, quick: bool = False) -> list[Variant]:
+    """The variants of an engine with a variant grid (the reference tracer's render options precision ×
+    quadratic form × offset strategy; the default float64/robust/scale-aware first)."""
     combos = [
         (p, q, o) for p in ("float64", "float32") for q in ("robust", "textbook") for o in ("scale-aware", "fixed")
     ]
@@ -89,21 +96,40 @@ def reference_variants(quick: bool = False) -> list[Variant]:
             ("float32", "textbook", "scale-aware"),
             ("float64", "robust", "fixed"),
         ]
-    return [Variant("reference", f"{p}/{q}/{o}", p, q, o) for p, q, o in combos]
+    return [Variant(engine, f"{p}/{q}/{o}", p, q, o) for p, q, o in combos]
+
+
+def reference_variants(quick: bool = False) -> list[Variant]:
+    """The lecture truth's variants (:func:`grid_variants`)."""
+    from harness import engines
+
+    return grid_variants(engines.lecture_truth(), quick)
+
+
+#: The lecture truth's default variant: its failures fail ``rtbench stability``.
+TRUTH_DEFAULT_VARIANT = "float64/robust/scale-aware"
+
+
+def _has_grid(engine: str) -> bool:
+    from harness import engines
+
+    s = engines.find(engine)
+    return bool(s and s.stability.variant_grid)
 
 
 def native_precision(engine: str, info: dict[str, Any]) -> str:
-    """The working precision of an engine's default configuration: Mitsuba variants are float32 unless their
-    name says ``double``; POV-Ray computes in double."""
-    if engine.startswith("mitsuba"):
-        return "float64" if "double" in str(info.get("variant", "")) else "float32"
-    return "float64"
+    """The working precision of an engine's default configuration: its ``native_precision`` hook (Mitsuba:
+    float32 unless the variant's name says ``double``), else float64 (POV-Ray computes in double)."""
+    from harness import engines
+
+    fn = engines.hook(engine, "native_precision")
+    return fn(info) if fn is not None else "float64"
 
 
 def variants_for(renderers: Sequence[str], quick: bool = False) -> list[Variant]:
     out: list[Variant] = []
     for r in renderers:
-        out.extend(reference_variants(quick) if r == "reference" else [Variant(r)])
+        out.extend(grid_variants(r, quick) if _has_grid(r) else [Variant(r)])
     return out
 
 
@@ -112,7 +138,7 @@ def variants_for(renderers: Sequence[str], quick: bool = False) -> list[Variant]
 
 
 def _render_reference_direct(scene: Any, variant: dict[str, Any]) -> tuple[np.ndarray, float]:
-    """Fallback while harness.adapters.reference is missing: reference_tracer.render on the canonical dict."""
+    """Fallback while harness.engines.reference.adapter is missing: reference_tracer.render on the canonical dict."""
     import reference_tracer
 
     res = reference_tracer.render(
@@ -130,8 +156,8 @@ def render_group(engine: str, variant: dict[str, Any], items: list[tuple[str, st
 
     Returns per case ``{"case", "image": (H, W, 3) float32 | None, "status": "ok"|"error"|"skipped",
     "reason", "render_s"}``; never raises for a render failure (it is that case's ``error``)."""
-    from harness.adapters import get_adapter
-    from harness.adapters.base import EngineUnavailable, RenderSettings
+    from harness.engines import get_adapter
+    from harness.engines.base import EngineUnavailable, RenderSettings
     from harness.scene import parse_scene
 
     out: list[dict[str, Any]] = []
@@ -140,7 +166,7 @@ def render_group(engine: str, variant: dict[str, Any], items: list[tuple[str, st
     try:
         adapter = get_adapter(engine)
     except ModuleNotFoundError:
-        if engine != "reference":
+        if not _has_grid(engine):
             raise
         direct = True
     settings = RenderSettings(
@@ -204,14 +230,14 @@ def render_group(engine: str, variant: dict[str, Any], items: list[tuple[str, st
 
 def probe_engines(renderers: Sequence[str]) -> dict[str, dict[str, Any]]:
     """EngineInfo dicts per renderer (an adapter that cannot even be imported is reported unavailable)."""
-    from harness.adapters import get_adapter
+    from harness.engines import get_adapter
 
     out: dict[str, dict[str, Any]] = {}
     for r in renderers:
         try:
             out[r] = get_adapter(r).probe().to_dict()
         except ModuleNotFoundError as exc:
-            if r == "reference":
+            if _has_grid(r):
                 out[r] = {
                     "name": r,
                     "available": True,
@@ -286,7 +312,7 @@ def _slug(text: str) -> str:
 
 def run_stability(
     output: Path,
-    renderers: Sequence[str] = DEFAULT_RENDERERS,
+    renderers: Sequence[str] | None = None,
     quick: bool = False,
     jobs: int = 1,
     executor: str | Executor = "local",
@@ -309,10 +335,11 @@ def run_stability(
     scene_files = {cid: os.path.relpath(write_scene(s, scenes_dir), output) for cid, s in scenes.items()}
     texts = {cid: s.to_toml() for cid, s in scenes.items()}
 
+    renderers = default_renderers() if renderers is None else list(renderers)
     variants = list(variants) if variants is not None else variants_for(renderers, quick)
     engines = probe_engines(list(dict.fromkeys([*renderers, *(v.engine for v in variants)])))
     variants = [
-        v if v.engine == "reference" else replace(v, precision=native_precision(v.engine, engines[v.engine]))
+        v if _has_grid(v.engine) else replace(v, precision=native_precision(v.engine, engines[v.engine]))
         for v in variants
     ]
     results: list[dict[str, Any]] = []

@@ -29,10 +29,10 @@ VARIANT_PREFERENCE = ("llvm_ad_rgb", "llvm_rgb", "llvm_ad_mono", "llvm_mono")
 
 def llvm_env() -> dict[str, str]:
     """The environment additions Mitsuba's llvm variant needs here: ``DRJIT_LIBLLVM_PATH`` from
-    :func:`harness.mitsuba_variant.choose_variant` (probed in child processes, cached on disk), else the known
+    :func:`harness.engines.mitsuba.variant.choose_variant` (probed in child processes, cached on disk), else the known
     working path. Empty when nothing needs setting."""
     try:
-        from harness.mitsuba_variant import LLVM_VARIANT, choose_variant
+        from harness.engines.mitsuba.variant import LLVM_VARIANT, choose_variant
 
         choice = choose_variant()
         if choice.variant == LLVM_VARIANT and choice.llvm_path:

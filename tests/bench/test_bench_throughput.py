@@ -41,8 +41,8 @@ def _frame_scene() -> dict[str, Any]:
 def _povray_render_s(threads: int, repeats: int = 3) -> tuple[float | None, str]:
     """POV-Ray's best own render time for the frame scene (information), or (None, why not)."""
     try:
-        from harness.adapters import get_adapter
-        from harness.adapters.base import RenderSettings
+        from harness.engines import get_adapter
+        from harness.engines.base import RenderSettings
         from harness.scene import scene_from_dict
 
         adapter = get_adapter("povray")

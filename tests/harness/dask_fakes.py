@@ -10,7 +10,7 @@ import time
 
 from fake_adapters import FakeExact, FakeReference
 
-from harness.adapters.base import RenderOutput, RenderSettings
+from harness.engines.base import RenderOutput, RenderSettings
 from harness.scene import Scene
 
 

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from harness.adapters.base import (
+from harness.engines.base import (
     Conversion,
     Deviation,
     EngineInfo,

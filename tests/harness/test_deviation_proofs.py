@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.converters import povray_sdl
+from harness.engines.povray import converter as povray_sdl
 from harness.suite import Suite, SuiteOptions
 
 SCENES = Path(__file__).resolve().parents[2] / "scenes"

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from harness.adapters.base import RenderSettings
-from harness.converters import mitsuba_dict, povray_sdl
 from harness.emulation import EmulationError, apply_emulation, emulated_features, emulation_edits, unemulated_causes
+from harness.engines.base import RenderSettings
+from harness.engines.mitsuba import converter as mitsuba_dict
+from harness.engines.povray import converter as povray_sdl
 from harness.scene import load_scene, scene_from_dict
 
 SCENES = Path(__file__).resolve().parents[2] / "scenes"

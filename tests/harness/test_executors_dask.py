@@ -47,7 +47,7 @@ from harness.suite import CellResult, Suite, SuiteOptions  # noqa: E402
 
 DASK = Path(sys.executable).with_name("dask")
 SCENES = [ROOT / "scenes" / f"{n}.toml" for n in ("hard-shadows", "attenuation", "coloured-lights")]
-POVRAY_AS_REFERENCE = {"reference": "harness.adapters.povray:PovRayAdapter"}
+POVRAY_AS_REFERENCE = {"reference": "harness.engines.povray.adapter:PovRayAdapter"}
 
 
 def _free_port() -> int:

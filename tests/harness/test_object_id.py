@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.adapters.base import RenderSettings
+from harness.engines.base import RenderSettings
 from harness.object_id import compare_masks, id_colours, object_id_masks, object_id_scene, silhouette
 from harness.scene import Plane, Polygon, Scene, Sphere, load_scene, scene_from_dict
 
@@ -122,7 +122,7 @@ def test_masks_round_trip_and_silhouettes():
 
 
 def _render_mask(renderer: str, scene: Scene, threads: int = 1) -> np.ndarray:
-    from harness.adapters import get_adapter
+    from harness.engines import get_adapter
 
     ad = get_adapter(renderer)
     info = ad.probe()
@@ -144,7 +144,7 @@ def test_povray_mask_matches_analytic_mask():
 
 @pytest.mark.parametrize("other", ["reference", "mitsuba"])
 def test_engines_agree_with_povray_mask(other):
-    module = {"reference": "harness.adapters.reference", "mitsuba": "harness.adapters.mitsuba_lecture"}[other]
+    module = {"reference": "harness.engines.reference.adapter", "mitsuba": "harness.engines.mitsuba.adapter"}[other]
     if importlib.util.find_spec(module) is None:
         pytest.skip(f"{module} not written yet")
     if shutil.which("povray") is None:
@@ -159,8 +159,8 @@ def test_engines_agree_with_povray_mask(other):
 def test_canonical_scene_masks_reference_vs_povray(name):
     """The object-ID check on every canonical scene (reduced, non-square 64×48): POV-Ray's conversion sees the
     same object at every non-silhouette pixel as the reference tracer."""
-    if importlib.util.find_spec("harness.adapters.reference") is None:
-        pytest.skip("harness/adapters/reference.py not written yet")
+    if importlib.util.find_spec("harness.engines.reference.adapter") is None:
+        pytest.skip("harness/engines/reference/adapter.py not written yet")
     if shutil.which("povray") is None:
         pytest.skip("povray not installed")
     s = load_scene(SCENES / f"{name}.toml").with_camera(width=64, height=48)

@@ -307,7 +307,8 @@ def test_warm_run_imports_no_engine_and_no_metric_library(tmp_path):
 
 @pytest.mark.povray
 @pytest.mark.mitsuba
-@pytest.mark.skipif(not (ROOT / "harness" / "adapters" / "reference.py").exists(), reason="no reference adapter")
+@pytest.mark.skipif(not (ROOT / "harness" / "engines" / "reference" / "adapter.py").exists(),
+                    reason="no reference adapter")
 def test_real_engines_small(tmp_path):
     """The real reference tracer against the real engines on one small scene (32×24, one render each)."""
     opts = SuiteOptions(outdir=tmp_path, repeat=1, size_scale=0.1)

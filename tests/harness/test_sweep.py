@@ -14,11 +14,10 @@ from pathlib import Path
 
 import pytest
 
-from harness.adapters.base import QualityKnob
+from harness.engines.base import QualityKnob
 from harness.scene import load_scene
 from harness.suite import scale_scene
 from harness.sweep import (
-    HARNESS_KNOBS,
     Cell,
     Sweep,
     SweepOptions,
@@ -27,6 +26,7 @@ from harness.sweep import (
     fit_cost,
     forward_vs_backward,
     grid_for,
+    harness_knobs,
     load_scenes,
     plan_cuts,
     register_section,
@@ -71,7 +71,7 @@ def test_povray_grid_one_knob_at_a_time():
 
 def test_reference_grid_caps_samples_below_the_truth_and_physical_spp_at_a_quarter():
     scene = load_scene(SCENE)
-    knobs = [QualityKnob("samples", (1, 2, 4, 8, 16), ""), *HARNESS_KNOBS["reference"][1:]]
+    knobs = [QualityKnob("samples", (1, 2, 4, 8, 16), ""), *harness_knobs("reference")[1:]]
     cells, axes, _ = grid_for(scene, "reference", knobs, physical_truth_spp=4096)
     assert [c["samples"] for c, a in zip(cells, axes, strict=True) if a == "main"] == [1, 2, 4, 8]
     assert {"samples": 1, "precision": "float32"} in cells and {"samples": 1, "resolution_scale": 0.5} in cells
@@ -112,7 +112,7 @@ def test_settings_at_the_defaults_equal_compare_settings():
     assert s["options"] == {"antialias": 0.1}
     s, _ = settings_for("povray", {"antialias": None, "max_trace_level": 2}, scene, BASE, defs)
     assert s["options"] == {"max_trace_level": 2}
-    ref = {k.name: k for k in HARNESS_KNOBS["reference"]}
+    ref = {k.name: k for k in harness_knobs("reference")}
     s, scale = settings_for("reference", {"samples": 1, "resolution_scale": 0.5}, scene, BASE, ref,
                             harness_owned={"resolution_scale"})
     assert s == BASE and scale == 0.5  # the sweep scales the scene itself
@@ -276,7 +276,7 @@ def test_register_section(tmp_path):
 def tiny_sweep(tmp_path_factory):
     """One scene at 32×24: reference samples 1, 2, 4 (truth 16) and Mitsuba physical spp 1, 4, 16, 64 (truth
     1024), main axes only, one run per cell, no budget."""
-    pytest.importorskip("harness.adapters.reference")
+    pytest.importorskip("harness.engines.reference.adapter")
     out = tmp_path_factory.mktemp("sweep")
     opts = SweepOptions(outdir=out, renderers=["reference", "mitsuba-physical"], budget_s=None, repeat=1,
                         size_scale=0.1, physical_truth_spp=1024, one_at_a_time=False,

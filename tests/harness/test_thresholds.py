@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from harness.thresholds import DEFAULTS, EmulationCheck, check_rays, classify, evaluate, thresholds_for
+from harness import engines
+from harness.thresholds import EmulationCheck, check_rays, classify, evaluate, thresholds_for
 
 SPEC = {"feature": "highlight", "terms": ["specular"]}
 GEOM = {"feature": "plane-as-box", "terms": ["geometry"]}
@@ -21,7 +22,7 @@ def test_defaults_per_renderer():
 def test_scene_override_keeps_warn_margin():
     t = thresholds_for("povray", {"povray": {"psnr": 70.0}})
     assert t["psnr"] == 70.0
-    margin = DEFAULTS["povray"]["psnr_warn"] - DEFAULTS["povray"]["psnr"]
+    margin = engines.thresholds("povray")["psnr_warn"] - engines.thresholds("povray")["psnr"]
     assert t["psnr_warn"] == pytest.approx(70.0 + margin)
     t = thresholds_for("povray", {"povray": {"psnr": 70.0, "psnr_warn": 71.0, "flip_mean": 0.1}})
     assert t["psnr_warn"] == 71.0 and t["flip_mean_warn"] == pytest.approx(0.05)

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from harness import results as res
-from harness.adapters import RENDERERS
 from harness.cli import main
+from harness.engines import RENDERERS
 from harness.mutations import catalogue
 from harness.mutations.catalogue import MUTANTS, QUICK, Patch
 from harness.mutations.runner import check_tree_is_imported, scene_file
@@ -54,7 +54,7 @@ def test_a_mutant_tree_is_stable_patched_and_imported_by_child_processes(tmp_pat
     tree = mutant_tree(m.patches, cache=tmp_path)
     assert mutant_tree(m.patches, cache=tmp_path) == tree  # reused, same name
     assert mutant_tree((), cache=tmp_path) != tree
-    text = (tree / "harness/converters/mitsuba_dict.py").read_text()
+    text = (tree / "harness/engines/mitsuba/converter.py").read_text()
     assert 's("fov_axis", "x")' in text and 's("fov_axis", "y")' not in text
     assert not (tree / "harness/mutations").exists() and (tree / ".complete").is_file()
     check_tree_is_imported(tree)

@@ -55,13 +55,15 @@ def scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
     """Closest-hit Mrays/s against sphere count (log–log): the reference per thread configuration and, where the
     peer ran, Mitsuba on the same rays; None when there is nothing to plot."""
     series: dict[str, list[tuple[float, float]]] = {}
+    peers: set[str] = set()  # the peer's series are drawn dashed
     for r in table:
         if r["kernel"] != "closest-hit" or not r["mrays"] or not isinstance(r["objects"], int):
             continue
         series.setdefault(f"reference ({r['thread_config']} thr.)", []).append((float(r["objects"]), r["mrays"]))
         if r["x_mitsuba"]:
-            series.setdefault(f"mitsuba ({r['thread_config']} thr.)", []).append(
-                (float(r["objects"]), r["mrays"] / r["x_mitsuba"]))
+            label = f"mitsuba ({r['thread_config']} thr.)"
+            peers.add(label)
+            series.setdefault(label, []).append((float(r["objects"]), r["mrays"] / r["x_mitsuba"]))
     if not series:
         return None
     from harness.report import plots as P
@@ -71,7 +73,7 @@ def scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
     for label, pts in sorted(series.items()):
         pts.sort()
         ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label,
-                linestyle="--" if label.startswith("mitsuba") else "-")
+                linestyle="--" if label in peers else "-")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("spheres in the scene")

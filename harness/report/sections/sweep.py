@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from harness import engines as E
 from harness.report import load_section_json
 from harness.report import plots as P
 from harness.report.model import number, slug
@@ -22,7 +23,6 @@ from harness.report.model import number, slug
 name = "sweep"
 title = "Speed–accuracy sweep"
 
-ENGINE_ORDER = ("reference", "povray", "mitsuba", "mitsuba-physical")
 #: Values below this are drawn at it on the log axes (identical images have FLIP 0; POV-Ray times are in ms).
 FLOOR = 1e-5
 
@@ -47,7 +47,7 @@ def _plane_axis(ax: Any, scene: dict[str, Any], plane: str, colours: dict[str, s
         ax.set_axis_off()
         ax.text(0.5, 0.5, f"no {plane} truth", ha="center", va="center", transform=ax.transAxes)
         return False
-    engines = [r for r in ENGINE_ORDER if any(c["renderer"] == r for c in cells)]
+    engines = [r for r in E.names() if any(c["renderer"] == r for c in cells)]
     engines += sorted({c["renderer"] for c in cells} - set(engines))
     for r, series in [(r, sv) for r in engines
                       for sv in dict.fromkeys(c.get("series", "") for c in cells if c["renderer"] == r)]:
@@ -86,7 +86,7 @@ def _plane_axis(ax: Any, scene: dict[str, Any], plane: str, colours: dict[str, s
 
 def scene_plot(scene_name: str, scene: dict[str, Any], path: Path, time_label: str) -> Path | None:
     """The two-panel error–time SVG of one scene, or None when nothing was measured."""
-    colours = P.renderer_colours(list(ENGINE_ORDER))
+    colours = P.renderer_colours(list(E.names()))
     fig = P._figure(7.6, 3.1)
     axes = fig.subplots(1, 2)
     drawn = [_plane_axis(ax, scene, plane, colours, time_label) for ax, plane in zip(axes, ("lecture", "physical"),

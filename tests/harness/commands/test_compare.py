@@ -75,11 +75,11 @@ def test_bad_scene_file_exit_2_and_rest_runs(tmp_path):
 
 
 def _have_reference() -> bool:
-    return (ROOT / "harness" / "adapters" / "reference.py").exists()
+    return (ROOT / "harness" / "engines" / "reference" / "adapter.py").exists()
 
 
 needs_reference = pytest.mark.skipif(not _have_reference(),
-                                     reason="harness/adapters/reference.py not written yet")
+                                     reason="harness/engines/reference/adapter.py not written yet")
 
 
 @pytest.mark.povray

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
 import shutil
 import subprocess
@@ -12,8 +13,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-import harness.adapters
-from harness.adapters.base import (
+import harness.engines
+from harness.cli import main
+from harness.commands import render as render_cmd
+from harness.engines.base import (
     Deviation,
     EngineInfo,
     EngineUnavailable,
@@ -21,8 +24,6 @@ from harness.adapters.base import (
     RenderOutput,
     RenderSettings,
 )
-from harness.cli import main
-from harness.commands import render as render_cmd
 from harness.images import read_image
 from harness.scene import Scene
 
@@ -61,12 +62,15 @@ class FakeAdapter:
 @pytest.fixture
 def fake(monkeypatch: pytest.MonkeyPatch) -> type[FakeAdapter]:
     FakeAdapter.fail = None
-    monkeypatch.setattr(harness.adapters, "get_adapter", lambda name: FakeAdapter())
+    monkeypatch.setattr(harness.engines, "get_adapter", lambda name: FakeAdapter())
     return FakeAdapter
 
 
-def test_renderer_names_match_adapters() -> None:
-    assert render_cmd.RENDERER_NAMES == harness.adapters.RENDERERS
+def test_renderer_choices_are_the_registry_names() -> None:
+    parser = argparse.ArgumentParser()
+    render_cmd.add_arguments(parser)
+    action = next(a for a in parser._actions if a.dest == "renderer")
+    assert tuple(action.choices) == harness.engines.names()
 
 
 def test_render_writes_exr_png_inputs(fake: type[FakeAdapter], tmp_path: Path,
@@ -188,7 +192,7 @@ def test_subprocess_render_povray(tmp_path: Path) -> None:
     assert "render_s=" in proc.stdout
 
 
-@pytest.mark.skipif(importlib.util.find_spec("harness.adapters.reference") is None,
+@pytest.mark.skipif(importlib.util.find_spec("harness.engines.reference.adapter") is None,
                     reason="the reference adapter is not written yet")
 def test_subprocess_render_reference(tmp_path: Path) -> None:
     out = tmp_path / "r.exr"

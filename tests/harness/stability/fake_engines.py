@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.adapters.base import Conversion, EngineInfo, RenderOutput, RenderSettings
+from harness.engines.base import Conversion, EngineInfo, RenderOutput, RenderSettings
 from harness.scene import Plane, Scene, Sphere
 from harness.stability import analytic as A
 

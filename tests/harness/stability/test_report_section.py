@@ -17,7 +17,7 @@ from harness.stability.runner import Variant, register_in_results, run_stability
 
 @pytest.fixture
 def stability_dir(tmp_path, monkeypatch):
-    import harness.adapters as adapters
+    import harness.engines as adapters
 
     defects = {"reference": "perfect", "povray": "thc2"}
     monkeypatch.setattr(adapters, "get_adapter", lambda name: FakeStabilityEngine(name, defects[name]))

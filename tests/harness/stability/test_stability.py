@@ -202,7 +202,7 @@ def test_contiguous_run_around_the_pivot():
 
 @pytest.fixture
 def fake_adapters(monkeypatch):
-    import harness.adapters as adapters
+    import harness.engines as adapters
 
     defects = {"povray": "thc2", "mitsuba": "clipper", "mitsuba-physical": "leaky", "reference": "perfect"}
 
@@ -254,8 +254,8 @@ def test_runner_finds_each_fake_defect_and_its_mechanism(fake_adapters, tmp_path
 
 
 def test_runner_marks_an_unavailable_engine_skipped(monkeypatch, tmp_path):
-    import harness.adapters as adapters
-    from harness.adapters.base import EngineInfo
+    import harness.engines as adapters
+    from harness.engines.base import EngineInfo
 
     class Missing(FakeStabilityEngine):
         def probe(self):
@@ -367,7 +367,7 @@ def test_ray_attenuation_family_reference_both_precisions_and_declared_pov(tmp_p
     bad = [f"{r['variant']} {r['case']}: {r['summary']}" for r in doc["results"] if r["status"] != "pass"]
     assert not bad, "\n".join(bad)
 
-    import harness.adapters as adapters
+    import harness.engines as adapters
 
     class Unattenuated(FakeStabilityEngine):
         def render(self, scene, settings):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.adapters import get_adapter
-from harness.adapters.base import RenderError, RenderSettings
-from harness.adapters.reference import ReferenceAdapter
+from harness.engines import get_adapter
+from harness.engines.base import RenderError, RenderSettings
+from harness.engines.reference.adapter import ReferenceAdapter
 from harness.scene import scene_from_dict
 
 SCENE = {

@@ -22,6 +22,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from harness.engines.spec import QualityKnob  # noqa: F401  (part of the adapter interface)
 from harness.scene import Scene
 
 
@@ -123,16 +124,6 @@ class Conversion:
 
     engine_inputs: dict[str, str]
     deviations: list[Deviation]
-
-
-@dataclass(frozen=True)
-class QualityKnob:
-    """One quality setting an engine exposes: its name, the values swept and what it trades."""
-
-    name: str
-    values: tuple[Any, ...]
-    trades: str
-    default: Any = None
 
 
 class EngineUnavailable(Exception):

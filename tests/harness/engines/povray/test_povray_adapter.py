@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.adapters.base import EngineUnavailable, RenderError, RenderSettings
-from harness.adapters.povray import PovRayAdapter, parse_rays, parse_times
-from harness.converters import povray_sdl
+from harness.engines.base import EngineUnavailable, RenderError, RenderSettings
+from harness.engines.povray import converter as povray_sdl
+from harness.engines.povray.adapter import PovRayAdapter, parse_rays, parse_times
 from harness.scene import Scene, load_scene, scene_from_dict
 
 pytestmark = [pytest.mark.povray,
@@ -140,9 +140,9 @@ def test_orientation_asymmetric_non_square(pov):
 
 
 def _reference():
-    if importlib.util.find_spec("harness.adapters.reference") is None:
-        pytest.skip("harness/adapters/reference.py not written yet")
-    from harness.adapters import get_adapter
+    if importlib.util.find_spec("harness.engines.reference.adapter") is None:
+        pytest.skip("harness/engines/reference/adapter.py not written yet")
+    from harness.engines import get_adapter
 
     ref = get_adapter("reference")
     if not ref.probe().available:
@@ -161,7 +161,7 @@ def test_agreement_with_reference(pov, name):
     assert psnr(a.image, b.image) >= 75.0
 
 
-SCENES = Path(__file__).resolve().parents[3] / "scenes"
+SCENES = Path(__file__).resolve().parents[4] / "scenes"
 CANONICAL = sorted(p.stem for p in SCENES.glob("*.toml"))
 #: canonical scenes are checked at a reduced, still non-square size (POV-Ray's start-up dominates the cost)
 AGREE_W, AGREE_H = 64, 48

@@ -8,17 +8,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.adapters.base import RenderError, RenderSettings
-from harness.adapters.mitsuba_lecture import MitsubaLectureAdapter
-from harness.adapters.mitsuba_runner import get_worker, run_job
-from harness.converters.mitsuba_dict import lecture_scene
+from harness.engines.base import RenderError, RenderSettings
+from harness.engines.mitsuba.adapter import MitsubaLectureAdapter
+from harness.engines.mitsuba.converter import lecture_scene
+from harness.engines.mitsuba.runner import get_worker, run_job
 from harness.metrics import psnr
 from harness.scene import Scene, load_scene, scene_from_dict
 
 pytestmark = [pytest.mark.mitsuba, pytest.mark.slow,
               pytest.mark.skipif(importlib.util.find_spec("mitsuba") is None, reason="mitsuba not installed")]
 
-SCENES = Path(__file__).resolve().parents[3] / "scenes"
+SCENES = Path(__file__).resolve().parents[4] / "scenes"
 #: feature scene → the lecture feature it exercises
 FEATURES = {
     "hard-shadows": "diffuse + specular + shadow",
@@ -175,7 +175,7 @@ def test_dead_worker_is_restarted(adapter: MitsubaLectureAdapter) -> None:
     scene = scene_from_dict(ASYM).with_camera(width=16, height=12)
     first = adapter.render(scene, RenderSettings())
     os.kill(first.extra["worker"]["pid"], signal.SIGKILL)
-    from harness.mitsuba_variant import choose_variant
+    from harness.engines.mitsuba.variant import choose_variant
 
     worker = get_worker(choose_variant())
     assert worker.proc is not None
@@ -187,7 +187,7 @@ def test_dead_worker_is_restarted(adapter: MitsubaLectureAdapter) -> None:
 
 
 def test_worker_abort_and_timeout_are_render_errors(adapter: MitsubaLectureAdapter) -> None:
-    from harness.mitsuba_variant import choose_variant
+    from harness.engines.mitsuba.variant import choose_variant
 
     worker = get_worker(choose_variant())
     worker.ensure(120)
@@ -205,8 +205,8 @@ def test_worker_abort_and_timeout_are_render_errors(adapter: MitsubaLectureAdapt
 def test_finite_plane_emulation_matches_mitsuba(adapter: MitsubaLectureAdapter) -> None:
     """The finite-plane deviation's emulation (the plane as Mitsuba's rectangle, a 4-vertex polygon in the
     reference tracer) is an image Mitsuba matches as closely as the lecture one: the proof is sound."""
-    from harness.adapters.reference import ReferenceAdapter
     from harness.emulation import emulation_edits
+    from harness.engines.reference.adapter import ReferenceAdapter
 
     scene = load_scene(SCENES / "hard-shadows.toml").with_camera(width=W, height=H)
     out = adapter.render(scene, RenderSettings())

@@ -9,8 +9,8 @@ from dataclasses import replace
 
 import pytest
 
-from harness.converters import povray_sdl
-from harness.converters.povray_sdl import IOR_ONE, KT_ONE, convert, convert_attenuation, num, world_scale
+from harness.engines.povray import converter as povray_sdl
+from harness.engines.povray.converter import IOR_ONE, KT_ONE, convert, convert_attenuation, num, world_scale
 from harness.scene import Material, scene_from_dict
 
 BASE = {
@@ -188,8 +188,8 @@ def test_material_roughness_for_zero_exponent():
 @pytest.mark.povray
 @pytest.mark.skipif(shutil.which("povray") is None, reason="povray not installed")
 def test_hostile_scene_renders_safely(tmp_path):
-    from harness.adapters.base import RenderSettings
-    from harness.adapters.povray import PovRayAdapter
+    from harness.engines.base import RenderSettings
+    from harness.engines.povray.adapter import PovRayAdapter
 
     s = scene(scene={"description": EVIL[0]}, camera={"width": 16, "height": 10})
     out = PovRayAdapter().render(s, RenderSettings(threads=1))

@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from harness import mitsuba_variant as mv
+from harness.engines.mitsuba import variant as mv
 
 pytestmark = [pytest.mark.mitsuba, pytest.mark.slow,
               pytest.mark.skipif(importlib.util.find_spec("mitsuba") is None, reason="mitsuba not installed")]

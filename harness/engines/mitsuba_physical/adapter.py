@@ -1,7 +1,7 @@
 """Mitsuba 3 in physical mode (``mitsuba-physical``): the scene on physically based plugins, path traced.
 
 This mode cannot match the lecture model; it measures how far the model is from physics. Every mapping is
-a :class:`~harness.adapters.base.Deviation` (feature, why, expected effect), listed by ``convert()``.
+a :class:`~harness.engines.base.Deviation` (feature, why, expected effect), listed by ``convert()``.
 
 Mapping (lecture term → Mitsuba 3)
 ==================================
@@ -32,7 +32,7 @@ of one half, E[(A − B)²] = 2σ²_h, so ``sigma_half = rmse(A − B)/√2`` es
 returned image. For spp = 1 the two renders have 1 spp each, the image is A and ``sigma = sigma_half``.
 Noise ∝ 1/√spp: it falls by ~2× for 4× the spp.
 
-Timing: as lecture mode (:mod:`harness.adapters.mitsuba_lecture`, :mod:`harness.adapters.mitsuba_runner`):
+Timing: as lecture mode (:mod:`harness.engines.mitsuba.adapter`, :mod:`harness.engines.mitsuba.runner`):
 this process's persistent Mitsuba worker; ``startup_s`` its one-time start-up on every render, ``wall_s``
 includes it only for the render that started the worker; both halves are one job (one scene load), so
 ``render_s`` and ``compile_s`` are sums over the two halves, ``compile_s`` only on a batch's first render.
@@ -44,21 +44,21 @@ import math
 
 import numpy as np
 
-from harness.adapters.base import (
+from harness.engines.base import (
     Conversion,
     EngineInfo,
     QualityKnob,
     RenderOutput,
     RenderSettings,
 )
-from harness.adapters.mitsuba_runner import engine_info, run_job, worker_extra
-from harness.converters.mitsuba_dict import (
+from harness.engines.mitsuba.converter import (
     DEFAULT_INTEGRATOR,
     DEFAULT_SPP,
     ENGINE_PHYSICAL,
     INTEGRATORS,
     physical_scene,
 )
+from harness.engines.mitsuba.runner import engine_info, run_job, worker_extra
 from harness.scene import Scene
 
 
@@ -96,7 +96,7 @@ class MitsubaPhysicalAdapter:
         """``n`` renders (each = two seed halves, one scene load) in this process's persistent Mitsuba worker.
 
         Only the first carries ``compile_s``; every one carries the worker's ``startup_s`` (see
-        :mod:`harness.adapters.mitsuba_runner`). Every repeat uses the same seeds, as ``render()`` would.
+        :mod:`harness.engines.mitsuba.runner`). Every repeat uses the same seeds, as ``render()`` would.
         """
         ms = physical_scene(scene, settings)
         inputs = ms.engine_inputs()

@@ -1,10 +1,10 @@
 """Mitsuba 3 in lecture mode (``mitsuba``): Mitsuba's ray generation and intersection, the lecture model's shading.
 
-The shading is the Python Whitted integrator ``rtbench_whitted`` (:mod:`harness.adapters.mitsuba_whitted`);
-the scene is written by :mod:`harness.converters.mitsuba_dict` as ``scene.xml`` (+ ``polygons_<material>.ply``) and
-rendered in this process's persistent Mitsuba worker process (:mod:`harness.adapters.mitsuba_runner`: Mitsuba
+The shading is the Python Whitted integrator ``rtbench_whitted`` (:mod:`harness.engines.mitsuba.whitted`);
+the scene is written by :mod:`harness.engines.mitsuba.converter` as ``scene.xml`` (+ ``polygons_<material>.ply``) and
+rendered in this process's persistent Mitsuba worker process (:mod:`harness.engines.mitsuba.runner`: Mitsuba
 is imported and its variant set once per process, not per render) with the variant chosen by
-:mod:`harness.mitsuba_variant` (``llvm_ad_rgb`` with a working libLLVM, else ``scalar_rgb``).
+:mod:`harness.engines.mitsuba.variant` (``llvm_ad_rgb`` with a working libLLVM, else ``scalar_rgb``).
 
 Timing per render (seconds): ``startup_s`` = the worker's one-time start-up (interpreter + ``import mitsuba``
 + ``set_variant`` + plugin registration), reported on every render as the process's cost; ``wall_s`` = the
@@ -41,15 +41,15 @@ every canonical scene at 320×240, so it is declared with no lecture terms); pla
 
 from __future__ import annotations
 
-from harness.adapters.base import (
+from harness.engines.base import (
     Conversion,
     EngineInfo,
     QualityKnob,
     RenderOutput,
     RenderSettings,
 )
-from harness.adapters.mitsuba_runner import engine_info, run_job, worker_extra
-from harness.converters.mitsuba_dict import ENGINE_LECTURE, lecture_scene
+from harness.engines.mitsuba.converter import ENGINE_LECTURE, lecture_scene
+from harness.engines.mitsuba.runner import engine_info, run_job, worker_extra
 from harness.images import box_downsample
 from harness.scene import Scene
 
@@ -59,7 +59,7 @@ RAY_KINDS = ("primary", "shadow", "reflected", "refracted")
 
 def ray_counts(aovs: dict[str, float]) -> dict[str, int] | None:
     """Rays by kind from the integrator's summed ray AOVs (``rays_<kind>``,
-    :data:`harness.adapters.mitsuba_whitted.RAY_AOVS`; counted by the reference tracer's
+    :data:`harness.engines.mitsuba.whitted.RAY_AOVS`; counted by the reference tracer's
     rules, so the suite gates them against the reference's counts), or None when the film had none."""
     if not all(f"rays_{kind}" in aovs for kind in RAY_KINDS):
         return None
@@ -89,7 +89,7 @@ class MitsubaLectureAdapter:
         """``n`` renders of ``scene`` in this process's persistent Mitsuba worker (one scene load each).
 
         Only the first carries ``compile_s`` (the later ones reuse its kernels: they are warm); every one
-        carries the worker's ``startup_s`` (see :mod:`harness.adapters.mitsuba_runner` for the timing rules).
+        carries the worker's ``startup_s`` (see :mod:`harness.engines.mitsuba.runner` for the timing rules).
         """
         ms = lecture_scene(scene, settings)
         inputs = ms.engine_inputs()

@@ -17,7 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from harness.adapters.base import (
+from harness.emulation import OPTION as EMULATE
+from harness.emulation import EmulationError, apply_emulation
+from harness.engines.base import (
     Conversion,
     EngineInfo,
     EngineUnavailable,
@@ -26,8 +28,6 @@ from harness.adapters.base import (
     RenderOutput,
     RenderSettings,
 )
-from harness.emulation import OPTION as EMULATE
-from harness.emulation import EmulationError, apply_emulation
 from harness.scene import Scene
 
 NAME = "reference"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.adapters.base import RenderSettings
-from harness.converters.mitsuba_dict import physical_scene, triangulate
+from harness.engines.base import RenderSettings
+from harness.engines.mitsuba.converter import physical_scene, triangulate
 from harness.scene import Polygon
 
 
@@ -38,7 +38,7 @@ def test_physical_mapping() -> None:
 
     from harness.scene import load_scene
 
-    scenes = Path(__file__).resolve().parents[3] / "scenes"
+    scenes = Path(__file__).resolve().parents[4] / "scenes"
     ms = physical_scene(load_scene(scenes / "whitted-1980.toml"), RenderSettings())
     xml = ms.xml()
     assert 'type="path"' in xml and 'type="dielectric"' in xml and 'type="conductor"' in xml
@@ -56,7 +56,7 @@ def test_point_light_scaled_by_pi_d_ref_squared() -> None:
 
     from harness.scene import load_scene
 
-    scene = load_scene(Path(__file__).resolve().parents[3] / "scenes" / "hard-shadows.toml")
+    scene = load_scene(Path(__file__).resolve().parents[4] / "scenes" / "hard-shadows.toml")
     ms = physical_scene(scene, RenderSettings())
     values = re.findall(r'<rgb name="intensity" value="([^"]+)"/>', ms.xml())
     assert len(values) == len(scene.lights)

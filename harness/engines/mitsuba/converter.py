@@ -25,7 +25,7 @@ polygon            ear-clipped triangles in a ``ply`` mesh, ``face_normals=true`
 =================  ===================================================================================
 
 Lecture mode (``mitsuba``): the ``rtbench_whitted`` integrator and ``rtbench_lecture_material`` BSDFs of
-:mod:`harness.adapters.mitsuba_whitted` (see there for the model). Physical mode (``mitsuba-physical``):
+:mod:`harness.engines.mitsuba.whitted` (see there for the model). Physical mode (``mitsuba-physical``):
 built-in plugins, see :func:`physical_scene` for the table.
 """
 
@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from harness.adapters.base import Deviation, RenderSettings
+from harness.engines.base import Deviation, RenderSettings
 from harness.scene import Material, Plane, Polygon, Scene, Sphere
 
 #: A plane becomes a square rectangle of half-size PLANE_SCALE × (scene extent), centred on the camera's foot.
@@ -286,7 +286,7 @@ def lecture_scene(scene: Scene, settings: RenderSettings) -> MitsubaScene:
     root = Node("scene", {"version": "3.0.0"})
 
     integ = obj("integrator", "rtbench_whitted", i("max_depth", depth),
-                comment="the lecture model (harness/adapters/mitsuba_whitted.py)")
+                comment="the lecture model (harness/engines/mitsuba/whitted.py)")
     if any(scene.ambient):
         integ.add(vector("ambient", scene.ambient))
     if any(scene.background):

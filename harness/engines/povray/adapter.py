@@ -1,6 +1,6 @@
 """POV-Ray 3.7 (the Debian ``povray`` binary, run as a subprocess) as a lecture-model engine.
 
-Mapping (lecture term → POV-Ray SDL, written by :mod:`harness.converters.povray_sdl`)
+Mapping (lecture term → POV-Ray SDL, written by :mod:`harness.engines.povray.converter`)
 ======================================================================================
 
 ==============================  ==============================================================================
@@ -74,7 +74,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.adapters.base import (
+from harness.engines.base import (
     Conversion,
     EngineInfo,
     EngineUnavailable,
@@ -83,7 +83,7 @@ from harness.adapters.base import (
     RenderOutput,
     RenderSettings,
 )
-from harness.converters import povray_sdl
+from harness.engines.povray import converter as povray_sdl
 from harness.images import box_downsample, read_image
 from harness.scene import Scene
 

@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.adapters.base import RenderSettings
-from harness.adapters.mitsuba_physical import MitsubaPhysicalAdapter, noise_from_halves
+from harness.engines.base import RenderSettings
+from harness.engines.mitsuba_physical.adapter import MitsubaPhysicalAdapter, noise_from_halves
 from harness.scene import load_scene
 
 pytestmark = [pytest.mark.mitsuba, pytest.mark.slow,
               pytest.mark.skipif(importlib.util.find_spec("mitsuba") is None, reason="mitsuba not installed")]
 
-SCENES = Path(__file__).resolve().parents[3] / "scenes"
+SCENES = Path(__file__).resolve().parents[4] / "scenes"
 
 
 def test_noise_estimator_on_synthetic_halves() -> None:

@@ -71,7 +71,7 @@ _MATERIAL_KEYS = ("ka", "kd", "ks", "n", "kr", "kt", "ior")
 #: and generation < max_depth, plus the TIR mirror ray; a refracted ray where kt > 0 without TIR. The film
 #: holds them as extra channels after RGB (box filter, 1 sample per film pixel: the per-pixel value is the
 #: exact integer count); the worker sums them (RAY_KINDS order).
-#: ``rays_<kind>`` for harness.adapters.mitsuba_lecture.RAY_KINDS (that module reads them in the parent process,
+#: ``rays_<kind>`` for harness.engines.mitsuba.adapter.RAY_KINDS (that module reads them in the parent process,
 #: which never imports this one).
 RAY_AOVS = ("rays_primary", "rays_shadow", "rays_reflected", "rays_refracted")
 

@@ -1,7 +1,7 @@
-"""Running Mitsuba render jobs in a **persistent** child process (:mod:`harness.adapters.mitsuba_worker`).
+"""Running Mitsuba render jobs in a **persistent** child process (:mod:`harness.engines.mitsuba.worker`).
 
 Each Python process (a suite pool worker, a test session, the CLI) keeps one worker process per Mitsuba variant
-(:func:`get_worker`), shared by both Mitsuba adapters: ``python -m harness.adapters.mitsuba_worker --serve
+(:func:`get_worker`), shared by both Mitsuba adapters: ``python -m harness.engines.mitsuba.worker --serve
 VARIANT`` with the probed variant's ``DRJIT_LIBLLVM_PATH``. It imports Mitsuba, sets the variant and registers
 the lecture plugins **once**; every job then only loads its scene and renders. Per job the parent writes
 ``scene.xml`` (+ PLY files) into a temporary directory, sends one JSON-lines request, reads back the images
@@ -9,13 +9,13 @@ the lecture plugins **once**; every job then only loads its scene and renders. P
 
 Failure handling:
 
-* an exception in the worker (bad XML, unknown plugin) is a :class:`~harness.adapters.base.RenderError`
+* an exception in the worker (bad XML, unknown plugin) is a :class:`~harness.engines.base.RenderError`
   whose ``log`` holds the worker's message and traceback; the worker stays up;
 * a crash (including an LLVM abort) or a non-zero exit is a ``RenderError`` carrying the worker's stderr; the
   next job starts a new worker;
 * a job that takes longer than ``timeout_s`` kills the worker (``RenderError(timed_out=True)``); the next job
   starts a new worker;
-* a missing Mitsuba is :class:`~harness.adapters.base.EngineUnavailable`.
+* a missing Mitsuba is :class:`~harness.engines.base.EngineUnavailable`.
 
 Timing (every figure in seconds, per job; see also the adapters)
 ================================================================
@@ -55,8 +55,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.adapters.base import EngineInfo, EngineUnavailable, RenderError
-from harness.mitsuba_variant import INSTALL_MITSUBA, VariantChoice, choose_variant
+from harness.engines.base import EngineInfo, EngineUnavailable, RenderError
+from harness.engines.mitsuba.variant import INSTALL_MITSUBA, VariantChoice, choose_variant
 
 #: Seconds a new worker may take to import Mitsuba and set its variant (at least; the job's timeout if larger).
 STARTUP_TIMEOUT_S = 120.0
@@ -141,7 +141,7 @@ class MitsubaWorker:
 
     def start(self, timeout_s: float) -> None:
         env = self.choice.env()
-        root = str(Path(__file__).resolve().parents[2])
+        root = str(Path(__file__).resolve().parents[3])  # harness/engines/mitsuba/runner.py → the root
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         env.setdefault("PYTHONUNBUFFERED", "1")
         self._lines = queue.Queue()
@@ -149,7 +149,7 @@ class MitsubaWorker:
         self._stderr_count = 0
         t = time.perf_counter()
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "harness.adapters.mitsuba_worker", "--serve", self.choice.variant],
+            [sys.executable, "-m", "harness.engines.mitsuba.worker", "--serve", self.choice.variant],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
             bufsize=1)
         self.starts += 1

@@ -3,10 +3,10 @@
 Mitsuba runs in a child process because a broken LLVM aborts the whole process (``LLVM ERROR: Cannot select``)
 and because the child gives a whole-process start-up cost comparable to POV-Ray's. Importing Mitsuba,
 ``set_variant`` and registering the lecture plugins cost seconds, so the parent
-(:mod:`harness.adapters.mitsuba_runner`) keeps **one persistent worker** per process and variant and sends it
+(:mod:`harness.engines.mitsuba.runner`) keeps **one persistent worker** per process and variant and sends it
 many render requests.
 
-Persistent protocol (``python -m harness.adapters.mitsuba_worker --serve VARIANT``; ``DRJIT_LIBLLVM_PATH`` set
+Persistent protocol (``python -m harness.engines.mitsuba.worker --serve VARIANT``; ``DRJIT_LIBLLVM_PATH`` set
 by the parent). JSON lines: requests on stdin, replies on the *original* stdout (fd 1 is then pointed at
 stderr so that anything Mitsuba or Dr.Jit prints cannot corrupt the protocol):
 
@@ -24,7 +24,7 @@ stderr so that anything Mitsuba or Dr.Jit prints cannot corrupt the protocol):
   and ``{"op": "abort"}`` (a crash like an LLVM abort);
 * EOF on stdin, or the parent process dying (checked every second), ends the worker.
 
-One-shot (``python -m harness.adapters.mitsuba_worker JOB_DIR``, for debugging a generated scene by hand):
+One-shot (``python -m harness.engines.mitsuba.worker JOB_DIR``, for debugging a generated scene by hand):
 reads ``JOB_DIR/job.json`` (``{"variant", "mode", "threads", "renders"}``), writes ``render_<k>.npy`` and
 ``result.json`` (``{"version", "variant", "import_s", "load_s", "renders": [...]}``).
 
@@ -58,7 +58,7 @@ class Engine:
         import mitsuba as mi
 
         mi.set_variant(variant)
-        from harness.adapters import mitsuba_whitted
+        from harness.engines.mitsuba import whitted as mitsuba_whitted
 
         mitsuba_whitted.register()  # cheap; physical scenes simply do not use the plugins
         self.dr, self.mi = dr, mi
@@ -179,7 +179,7 @@ def main(argv: list[str]) -> int:
         return serve(argv[1])
     if len(argv) == 1 and not argv[0].startswith("-"):
         return one_shot(Path(argv[0]))
-    print("usage: python -m harness.adapters.mitsuba_worker (--serve VARIANT | JOB_DIR)", file=sys.stderr)
+    print("usage: python -m harness.engines.mitsuba.worker (--serve VARIANT | JOB_DIR)", file=sys.stderr)
     return 2
 
 
