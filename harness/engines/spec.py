@@ -21,7 +21,7 @@ field                  meaning
 ``stability``          :class:`StabilitySpec`: how the stability suite runs it
 ``hooks``              named engine functions as ``"module:function"`` (imported on use), e.g.
                        ``rays_per_pixel`` (the sweep's cost model), ``delta_bsdfs`` (physical truth),
-                       ``native_precision`` (stability)
+                       ``native_precision`` (stability), ``mutants`` (its planted bugs, ``rtbench selftest``)
 =====================  ===========================================================================================
 """
 

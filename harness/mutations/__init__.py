@@ -10,7 +10,9 @@ and prints the mutation score (caught / planted), which the report shows.
 
 Modules, one concept each:
 
-* :mod:`harness.mutations.catalogue` — the mutants: name, kind of bug, engine, scene, patches, quick subset;
+* :mod:`harness.mutations.mutant` — a mutant (name, kind of bug, engine, scene, patches) and its patches;
+* :mod:`harness.mutations.catalogue` — every engine's mutants (``harness/engines/<name>/mutants.py``) collected,
+  the quick subset;
 * :mod:`harness.mutations.tree` — the patched copies of ``harness/`` in a stable cache directory;
 * :mod:`harness.mutations.runner` — runs the clean and the mutant cells through the real CLI and builds
   ``selftest.json`` (the score and the table).

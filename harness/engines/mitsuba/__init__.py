@@ -10,6 +10,7 @@ module                     what it holds
 ``runner``                 the persistent worker process per variant, shared by both Mitsuba adapters
 ``worker``                 the worker's own code (``python -m harness.engines.mitsuba.worker``)
 ``variant``                the Mitsuba variant choice (LLVM probing, cached in ``~/.cache/rtbench/``)
+``mutants``                lecture mode's planted bugs (``rtbench selftest``)
 =========================  ==========================================================================================
 
 ``mitsuba-physical`` (``harness/engines/mitsuba_physical/``) is its own engine on the same runner and converter.
@@ -44,5 +45,6 @@ ENGINE = EngineSpec(
     subprocesses=SUBPROCESSES,
     sweep=SweepSpec(axis=AxisSpec("samples"), probes=({"samples": 1}, {"samples": 4})),
     stability=StabilitySpec(default=True),
-    hooks={"native_precision": "harness.engines.mitsuba:native_precision"},
+    hooks={"native_precision": "harness.engines.mitsuba:native_precision",
+           "mutants": "harness.engines.mitsuba.mutants:MUTANTS"},
 )

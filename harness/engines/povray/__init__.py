@@ -45,5 +45,6 @@ ENGINE = EngineSpec(
         declared_deviations={"ray-attenuation": "declared deviation ray-attenuation (not converted, "
                                                 "harness/engines/povray/converter.py)"},
     ),
-    hooks={"rays_per_pixel": "harness.engines.povray:rays_per_pixel"},
+    hooks={"rays_per_pixel": "harness.engines.povray:rays_per_pixel",
+           "mutants": "harness.engines.povray.mutants:MUTANTS"},
 )
