@@ -117,3 +117,28 @@ def test_a_broken_or_clashing_entry_point_is_reported_not_fatal(plugin_path) -> 
     assert any(e.startswith("broken") and "AttributeError" in e for e in errors)
     assert any(e.startswith("other") and "named 'toy'" in e for e in errors)
     assert engines.spec("povray").adapter.startswith("harness.engines.povray.")
+
+
+def test_compare_runs_an_entry_point_engine_end_to_end(tmp_path: Path) -> None:
+    """``rtbench compare --renderers toy`` with the toy distribution on PYTHONPATH (its cells run in spawned
+    pool workers, which find it the same way): the engine's cell is judged with its own default thresholds."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    site = _distribution(tmp_path / "site", "[rtbench.engines]\ntoy = toy_rtbench:ENGINE\n")
+    # the toy renders the fake reference's image exactly (tests/harness/fake_adapters.py)
+    (site / "toy_rtbench" / "adapter.py").write_text("from fake_adapters import FakeExact as ToyAdapter  # noqa\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(site), str(ROOT / "tests" / "harness"), str(ROOT)])
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "harness.cli", "compare", str(ROOT / "scenes" / "hard-shadows.toml"),
+                        "--renderers", "toy", "--output", str(out), "--size-scale", "0.1", "--repeat", "1",
+                        "--adapter=reference=fake_adapters:FakeReference", "--no-report"],
+                       capture_output=True, text=True, env=env, timeout=300, cwd=ROOT)
+    assert p.returncode == 0, p.stdout + p.stderr
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["renderers"] == ["reference", "toy"]
+    toy = next(r for r in doc["records"] if r["renderer"] == "toy")
+    assert toy["status"] == "pass" and toy["thresholds"]["psnr"] == 40.0, toy
