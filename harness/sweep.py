@@ -110,7 +110,14 @@ MAX_KNOB_VALUES = 3
 #: Client time per metrics pair (s) charged by the planner until the calibration has timed one.
 METRICS_COST_S = 0.5
 SETTINGS_FIELDS = ("precision", "samples", "max_depth", "spp")
-DEPTH_KNOBS = ("max_depth", "max_trace_level")
+
+
+def depth_knobs(renderer: str) -> tuple[str, ...]:
+    """The knobs of ``renderer`` that set the ray generations: ``max_depth`` and the engine's own name for it
+    (``SweepSpec.depth_knob``, e.g. POV-Ray's ``max_trace_level``)."""
+    s = engines.find(renderer)
+    return tuple(dict.fromkeys(("max_depth", s.sweep.depth_knob if s else "max_depth")))
+
 PLANES = ("lecture", "physical")
 
 
@@ -224,7 +231,7 @@ def _default_of(knob: QualityKnob, scene: Scene, renderer: str) -> Any:
     """The value a knob has when the engine is left at its defaults (None resolved against the scene)."""
     if knob.name == "samples" and knob.default is None:
         return scene.camera.samples
-    if knob.name in DEPTH_KNOBS and knob.default is None:
+    if knob.name in depth_knobs(renderer) and knob.default is None:
         return scene.max_depth
     return knob.default
 
@@ -251,7 +258,7 @@ def settings_for(renderer: str, knobs: dict[str, Any], scene: Scene, base: dict[
         elif name in SETTINGS_FIELDS:
             default = _default_of(knob, scene, renderer) if knob is not None else None
             s[name] = None if value == default else value
-        elif name in DEPTH_KNOBS:
+        elif name in depth_knobs(renderer):
             if value is not None and value != scene.max_depth:
                 s["options"][name] = value
         elif value != (knob.default if knob is not None else None):
@@ -277,7 +284,7 @@ def work_units(renderer: str, knobs: dict[str, Any], scene: Scene) -> float:
     pixels = max(1, round(scene.camera.width * scale)) * max(1, round(scene.camera.height * scale))
     d = 1
     if scene.uses_reflection or scene.uses_refraction:
-        dk = knobs.get("max_depth", knobs.get("max_trace_level"))
+        dk = next((knobs[k] for k in depth_knobs(renderer) if k in knobs), None)
         d = min(scene.max_depth, int(dk)) if dk is not None else scene.max_depth
         s = engines.find(renderer)
         d += s.sweep.extra_depth if s else 0
@@ -299,7 +306,7 @@ def grid_for(scene: Scene, renderer: str, knobs: list[QualityKnob], *, physical_
 
     def values_of(name: str) -> list[Any]:
         vals = list(overrides.get(name, defs[name].values))
-        if name in DEPTH_KNOBS:
+        if name in depth_knobs(renderer):
             above = [v for v in vals if v is not None and v > scene.max_depth]
             vals = [v for v in vals if v is None or v < scene.max_depth]
             if above:

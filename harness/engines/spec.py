@@ -80,6 +80,9 @@ class SweepSpec:
     truth_spp: tuple[int, ...] = ()
     #: extra ray generations of the engine's paths (the physical path's last bounce) in the cost model
     extra_depth: int = 0
+    #: the engine's own name for the lecture's ``max_depth`` (POV-Ray's ``max_trace_level``), when it declares
+    #: one as a knob: swept only below the scene's depth, default = the scene's max_depth
+    depth_knob: str = "max_depth"
 
 
 @dataclass(frozen=True)

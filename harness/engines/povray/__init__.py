@@ -39,6 +39,7 @@ ENGINE = EngineSpec(
     sweep=SweepSpec(
         axis=AxisSpec("antialias", {"antialias": 0.1}, {"max_trace_level": {"antialias": None}}),
         probes=({"antialias": None}, {"antialias": 0.0}),
+        depth_knob="max_trace_level",
     ),
     stability=StabilitySpec(
         default=True,
