@@ -7,7 +7,10 @@ metrics, thresholds, rays and the ray check, deviations (declared, matched, prob
 versions, image paths). Numbers are equal when ``|a − b| ≤ atol + rtol·|b|`` (default: exactly equal; NaN
 equals NaN). Both files may be any schema version :func:`harness.results.load_results` reads (v1 records are
 upgraded first). Two ``stability.json`` files (schema ``rtbench.stability``) are compared the same way, per
-(engine, variant, case) result — status, reason, error, metrics, summary, mechanism — and per degenerate input.
+(engine, variant, case) result — status, reason, error, metrics, summary, mechanism — and per degenerate input;
+two ``sweep.json`` (``rtbench.sweep``) per scene and cell id — the grid (knobs, axis, series, role, settings),
+status and errors against both truths, the truths, the delta BSDFs, each engine's knobs and axes — leaving out
+what depends on timings (times, estimates, Pareto fronts, time-to-reach tables).
 Exit 0 when every cell agrees, 1 with the differences listed, 2 on unreadable input.
 """
 
@@ -28,8 +31,12 @@ VERDICT_FIELDS = ("status", "reason", "metrics", "thresholds", "rays", "ray_chec
                   "reproduce")
 #: Keys ignored at any depth inside those fields (paths of files written by the run, timings).
 IGNORED_KEYS = frozenset({"images", "image", "timing", "cache", "dir", "files", "key", "host", "wall_s",
-                          "render_s", "compile_s", "startup_s"})
+                          "render_s", "compile_s", "startup_s", "cost_model"})
 STABILITY_SCHEMA = "rtbench.stability"
+SWEEP_SCHEMA = "rtbench.sweep"
+#: Sweep cell fields that make up the grid and its errors (compared).
+SWEEP_CELL_FIELDS = ("renderer", "label", "knobs", "axis", "series", "role", "status", "settings",
+                     "resolution_scale", "runs", "errors")
 
 
 def _diff(a: Any, b: Any, path: str, rtol: float, atol: float, out: list[str]) -> None:
@@ -109,20 +116,56 @@ def stability_diff(a: Mapping[str, Any], b: Mapping[str, Any], rtol: float = 0.0
     return out
 
 
+def sweep_diff(a: Mapping[str, Any], b: Mapping[str, Any], rtol: float = 0.0, atol: float = 0.0) -> list[str]:
+    """The differences between two sweep documents' grids and errors ([] = the same)."""
+    out: list[str] = []
+    for part in ("engines",):
+        lines: list[str] = []
+        _diff(a.get(part), b.get(part), "", rtol, atol, lines)
+        out += [f"{part}{line}" for line in lines]
+    lines = []
+    _diff((a.get("config") or {}).get("axes"), (b.get("config") or {}).get("axes"), "", rtol, atol, lines)
+    out += [f"config.axes{line}" for line in lines]
+    sa, sb = a.get("scenes") or {}, b.get("scenes") or {}
+    for name in sorted(set(sa) | set(sb)):
+        if name not in sa or name not in sb:
+            out.append(f"scene {name}: only in {'the second' if name not in sa else 'the first'} file")
+            continue
+        for key in ("delta_bsdfs", "truths"):
+            lines = []
+            pick = (lambda t: {p: {k: c.get(k) for k in SWEEP_CELL_FIELDS} for p, c in (t or {}).items()}) \
+                if key == "truths" else (lambda v: v)
+            _diff(pick(sa[name].get(key)), pick(sb[name].get(key)), "", rtol, atol, lines)
+            out += [f"scene {name} {key}{line}" for line in lines]
+        ca = {c["id"]: {k: c.get(k) for k in SWEEP_CELL_FIELDS} for c in sa[name].get("cells") or []}
+        cb = {c["id"]: {k: c.get(k) for k in SWEEP_CELL_FIELDS} for c in sb[name].get("cells") or []}
+        for cid in sorted(set(ca) | set(cb)):
+            if cid not in ca or cid not in cb:
+                out.append(f"cell {cid}: only in {'the second' if cid not in ca else 'the first'} file")
+                continue
+            lines = []
+            _diff(ca[cid], cb[cid], "", rtol, atol, lines)
+            out += [f"cell {cid}: {line.lstrip('.')}" for line in lines]
+    return out
+
+
 def _load(path: Path) -> dict[str, Any]:
     if path.is_dir():
-        path = path / ("results.json" if (path / "results.json").exists() else "stability.json")
+        path = path / next((n for n in ("results.json", "stability.json", "sweep.json") if (path / n).exists()),
+                           "results.json")
     import json
 
     doc = json.loads(path.read_text(encoding="utf-8"))
-    if doc.get("schema") == STABILITY_SCHEMA:
+    if doc.get("schema") in (STABILITY_SCHEMA, SWEEP_SCHEMA):
         return doc
     return res.load_results(path)
 
 
 def summary(doc: Mapping[str, Any]) -> str:
     counts: dict[str, int] = {}
-    for r in doc.get("records") or doc.get("results") or []:
+    rows = doc.get("records") or doc.get("results") or [c for s in (doc.get("scenes") or {}).values()
+                                                          if isinstance(s, dict) for c in s.get("cells") or []]
+    for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     return ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
 
@@ -139,26 +182,29 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError, KeyError) as exc:
         print(f"results_diff: {exc}", file=sys.stderr)
         return 2
-    stability = [d.get("schema") == STABILITY_SCHEMA for d in docs]
-    if stability[0] != stability[1]:
-        print("results_diff: one file is a stability document, the other is not", file=sys.stderr)
+    kinds = [d.get("schema") for d in docs]
+    if kinds[0] != kinds[1]:
+        print(f"results_diff: different kinds of document ({kinds[0]}, {kinds[1]})", file=sys.stderr)
         return 2
+    stability = [k == STABILITY_SCHEMA for k in kinds]
     if stability[0]:
         diffs = stability_diff(docs[0], docs[1], args.rtol, args.atol)
         n = len(docs[0].get("results") or []) + len(docs[0].get("degenerate") or [])
+    elif kinds[0] == SWEEP_SCHEMA:
+        diffs = sweep_diff(docs[0], docs[1], args.rtol, args.atol)
+        n = sum(len(s.get("cells") or []) for s in (docs[0].get("scenes") or {}).values())
     else:
         diffs = verdict_diff(docs[0], docs[1], args.rtol, args.atol)
         n = len(cells(docs[0]))
     for label, path, doc in (("first: ", args.first, docs[0]), ("second:", args.second, docs[1])):
-        rows = doc.get("records") or doc.get("results") or []
-        print(f"{label} {path}: {len(rows)} {'results' if stability[0] else 'records'} ({summary(doc)}), "
-              f"schema {doc.get('schema')} v{doc.get('schema_version')}")
+        print(f"{label} {path}: {summary(doc)}; schema {doc.get('schema')} v{doc.get('schema_version')}")
     if diffs:
         print(f"{len(diffs)} differences:")
         for d in diffs:
             print(f"  {d}")
         return 1
     what = ("status, reason, error, metrics, summary" if stability[0]
+            else "grid, status, errors against both truths" if kinds[0] == SWEEP_SCHEMA
             else "status, reason, metrics, deviations, emulation, rays, diagnosis")
     print(f"same verdicts: all {n} cells agree ({what})")
     return 0

@@ -75,3 +75,21 @@ def test_stability_documents(tmp_path: Path) -> None:
     (tmp_path / "a" / "stability.json").write_text(json.dumps(a))
     (tmp_path / "b.json").write_text(json.dumps(b))
     assert results_diff.main([str(tmp_path / "a"), str(tmp_path / "b.json")]) == 0
+
+
+def test_sweep_documents() -> None:
+    def doc(flip: float) -> dict:
+        cell = {"id": "s|povray|antialias=off|cell", "renderer": "povray", "label": "antialias=off",
+                "knobs": {"antialias": None}, "axis": "main", "role": "cell", "status": "ok",
+                "errors": {"lecture": {"flip_mean": flip}}, "time": {"median": 0.1}, "on_front": {"lecture": True}}
+        return {"schema": "rtbench.sweep", "schema_version": 1, "config": {"axes": {}},
+                "engines": {"povray": {"knobs": [], "cost_model": {"a_s": 0.1}}},
+                "scenes": {"s": {"cells": [cell], "truths": {}, "delta_bsdfs": []}}}
+
+    a, b = doc(0.01), doc(0.01)
+    b["scenes"]["s"]["cells"][0]["time"] = {"median": 7.0}
+    b["scenes"]["s"]["cells"][0]["on_front"] = {"lecture": False}
+    b["engines"]["povray"]["cost_model"] = {"a_s": 0.2}
+    assert results_diff.sweep_diff(a, b) == []
+    assert results_diff.sweep_diff(a, doc(0.02)) == [
+        "cell s|povray|antialias=off|cell: errors.lecture.flip_mean: 0.01 → 0.02"]
