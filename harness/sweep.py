@@ -1120,17 +1120,30 @@ def lecture_vs_path(scene: dict[str, Any]) -> dict[str, Any] | None:
 
 #: The error the forward/backward comparison equalises (module doc: RMSE follows 1/√spp, FLIP saturates).
 FVB_METRIC = "rmse"
-FORWARD, BACKWARD = "ptracer", "path"
+
+
+def forward_backward() -> tuple[str, str, str] | None:
+    """(series knob, forward value, backward value) of the physical truth (``SweepSpec.forward_backward``:
+    Mitsuba's ``integrator`` = ``ptracer`` / ``path``), None when no engine declares them."""
+    name = physical_truth_renderer()
+    s = engines.spec(name).sweep if name else None
+    if s is None or s.forward_backward is None or s.axis is None or s.axis.series is None:
+        return None
+    return (s.axis.series, *s.forward_backward)
 
 
 def _fvb_curve(scene: dict[str, Any], integrator: str, metric: str) -> list[dict[str, Any]]:
     """The physical-mode main-axis cells of one integrator with their error against the physical truth,
     by time (main-axis cells only: a one-knob cell changes the depth, i.e. the image it converges to)."""
+    fb = forward_backward()
+    if fb is None:
+        return []
+    knob, _, backward = fb
     pts = []
     for c in scene.get("cells", []):
         if c["renderer"] != physical_truth_renderer() or c.get("role") != "cell" or c.get("axis") != "main":
             continue
-        if (c.get("knobs") or {}).get("integrator", BACKWARD) != integrator or c.get("status") != "ok":
+        if (c.get("knobs") or {}).get(knob, backward) != integrator or c.get("status") != "ok":
             continue
         e = ((c.get("errors") or {}).get("physical") or {}).get(metric)
         t = c.get("time") or {}
@@ -1164,8 +1177,9 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
     ``ratio`` (``ratio`` = t_forward / t_backward at the ``target`` error, ``spread`` [lo, hi] from the cells'
     min–max times: forward min / backward max … forward max / backward min), ``no-ratio`` (delta BSDFs:
     ``reason`` and ``plateau``) or ``missing`` (a curve was not measured: ``reason``)."""
-    fwd = _fvb_curve(scene, FORWARD, metric)
-    bwd = _fvb_curve(scene, BACKWARD, metric)
+    _, forward, backward = forward_backward() or ("", "forward", "backward")
+    fwd = _fvb_curve(scene, forward, metric)
+    bwd = _fvb_curve(scene, backward, metric)
     out: dict[str, Any] = {"metric": metric, "forward": fwd, "backward": bwd, "ratio": None, "spread": None,
                            "target": None, "times": None, "plateau": None, "reason": ""}
     delta = scene.get("delta_bsdfs") or []
@@ -1182,7 +1196,7 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
                               "backward_best": min(bwd, key=lambda p: p["error"]) if bwd else None}
         return out
     if not fwd or not bwd:
-        missing = [n for n, c in ((FORWARD, fwd), (BACKWARD, bwd)) if not c]
+        missing = [n for n, c in ((forward, fwd), (backward, bwd)) if not c]
         out["status"] = "missing"
         out["reason"] = (f"no measured {' and no '.join(missing)} cell (cut by the budget, failed, or not swept: "
                          "see the cut list)")

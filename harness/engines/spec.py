@@ -83,6 +83,9 @@ class SweepSpec:
     #: the engine's own name for the lecture's ``max_depth`` (POV-Ray's ``max_trace_level``), when it declares
     #: one as a knob: swept only below the scene's depth, default = the scene's max_depth
     depth_knob: str = "max_depth"
+    #: the values of the series knob (``axis.series``) that trace forward (from the lights) and backward (from
+    #: the camera): the sweep's forward-vs-backward ratio compares their main-axis curves
+    forward_backward: tuple[str, str] | None = None
 
 
 @dataclass(frozen=True)

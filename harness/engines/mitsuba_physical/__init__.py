@@ -33,6 +33,7 @@ ENGINE = EngineSpec(
         probes=({"spp": 1}, {"spp": 64}),
         truth_spp=(4096, 2048, 1024, 512, 256),
         extra_depth=1,
+        forward_backward=("ptracer", "path"),  # the integrator knob: Mitsuba's particle tracer vs path tracer
     ),
     stability=StabilitySpec(default=False),
     hooks={"rays_per_pixel": "harness.engines.mitsuba_physical:rays_per_pixel",
