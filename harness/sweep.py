@@ -5,7 +5,7 @@ What is swept
 Each engine's knobs come from its adapter (``quality_knobs()``: name, values, what it trades); the sweep adds
 one harness-level knob for the reference tracer, ``resolution_scale`` (render at s·W × s·H, upscale by pixel
 replication to W × H). A full cartesian product is too big, so the grid is **one knob at a time around the
-defaults plus the main quality axis** (:data:`ENGINE_AXES`):
+defaults plus the main quality axis** (each engine's ``SweepSpec.axis``):
 
 ==================  ==============  =============================================================================
 engine              main axis       one at a time, around
@@ -46,7 +46,7 @@ the cells' min–max render times over their runs. When a curve's cheapest cell 
 (the curves do not overlap within the swept spp, e.g. path tracing at 1 spp beats particle tracing at its best),
 that curve's time is only an upper bound and the ratio is reported as one (``bound``: at least / at most).
 A scene with a delta BSDF in physical mode (mirror, smooth
-glass, smooth coating: :func:`harness.converters.mitsuba_dict.delta_materials`) has no ratio: a particle
+glass, smooth coating: :func:`harness.engines.mitsuba.converter.delta_materials`) has no ratio: a particle
 cannot be connected from a delta BSDF to a pinhole camera, so the forward image converges to a different
 (biased) image; its plateau (the forward error by spp, beside the backward one) is shown instead.
 
@@ -89,9 +89,10 @@ from typing import Any
 
 import numpy as np
 
+from harness import engines
 from harness import results as res
-from harness.adapters.base import QualityKnob
 from harness.cache import Cache, copy_atomic, pair_key, render_key
+from harness.engines.spec import AxisSpec, QualityKnob
 from harness.pareto import pareto_front, time_to_reach
 from harness.scene import Scene
 from harness.suite import CellJob, CellResult, render_cell, scale_scene
@@ -99,7 +100,6 @@ from harness.suite import CellJob, CellResult, render_cell, scale_scene
 SCHEMA = "rtbench.sweep"
 SCHEMA_VERSION = 1
 
-DEFAULT_RENDERERS = ("reference", "povray", "mitsuba", "mitsuba-physical")
 DEFAULT_SIZE_SCALE = 0.25
 #: Default wall-time budget (s) of the whole sweep: ≤ 10 minutes with margin for start-up and the report.
 DEFAULT_BUDGET_S = 480.0
@@ -108,58 +108,62 @@ FLIP_TARGETS = (0.1, 0.05, 0.01)
 ERROR_METRICS = ("flip_mean", "rmse", "delta_e2000_mean")
 TIME_METRICS = ("render_s", "wall_s")
 
-LECTURE_TRUTH = {"renderer": "reference", "samples": 16, "precision": "float64"}
-PHYSICAL_TRUTH_RENDERER = "mitsuba-physical"
-PHYSICAL_TRUTH_SPP = (4096, 2048, 1024, 512, 256)
 #: Share of the budget the physical truths may take together.
 TRUTH_SHARE = 0.25
 MAX_KNOB_VALUES = 3
 #: Client time per metrics pair (s) charged by the planner until the calibration has timed one.
 METRICS_COST_S = 0.5
 SETTINGS_FIELDS = ("precision", "samples", "max_depth", "spp")
-DEPTH_KNOBS = ("max_depth", "max_trace_level")
+
+
+def depth_knobs(renderer: str) -> tuple[str, ...]:
+    """The knobs of ``renderer`` that set the ray generations: ``max_depth`` and the engine's own name for it
+    (``SweepSpec.depth_knob``, e.g. POV-Ray's ``max_trace_level``)."""
+    s = engines.find(renderer)
+    return tuple(dict.fromkeys(("max_depth", s.sweep.depth_knob if s else "max_depth")))
+
 PLANES = ("lecture", "physical")
 
 
-@dataclass(frozen=True)
-class AxisSpec:
-    """An engine's main quality axis and the point the other knobs are swept around."""
-
-    main: str
-    pivot: dict[str, Any] = field(default_factory=dict)
-    #: knob → the pivot used for it instead of ``pivot`` (POV-Ray's depth knob is swept without +A)
-    pivot_for: dict[str, dict[str, Any]] = field(default_factory=dict)
-    #: a knob whose every non-default value gets the whole main axis (its own curve), not one cell
-    series: str | None = None
+def lecture_truth() -> dict[str, Any]:
+    """The lecture truth's renderer (role lecture-truth: the reference tracer) and its settings
+    (``SweepSpec.truth_settings``: samples = 16, float64)."""
+    name = engines.lecture_truth()
+    return {"renderer": name, **engines.spec(name).sweep.truth_settings}
 
 
-ENGINE_AXES: dict[str, AxisSpec] = {
-    "reference": AxisSpec("samples"),
-    "povray": AxisSpec("antialias", {"antialias": 0.1}, {"max_trace_level": {"antialias": None}}),
-    "mitsuba": AxisSpec("samples"),
-    "mitsuba-physical": AxisSpec("spp", series="integrator"),
-}
+def physical_truth_renderer() -> str | None:
+    """The physical truth's renderer (role physical-truth: Mitsuba's path tracer), None without one."""
+    return engines.physical_truth()
 
-#: Knobs the sweep itself adds (when the adapter does not declare them).
-HARNESS_KNOBS: dict[str, list[QualityKnob]] = {
-    "reference": [
-        QualityKnob("samples", (1, 2, 4, 8), "n×n sub-pixel grid: n² primary rays per pixel", default=None),
-        QualityKnob("precision", ("float64", "float32"), "arithmetic precision of the whole tracer",
-                    default="float64"),
-        QualityKnob("max_depth", (1, 2, 3, 4, 6, 8), "ray generations (scene max_depth by default)",
-                    default=None),
-        QualityKnob("resolution_scale", (1.0, 0.5), "render at s·W × s·H and upscale by pixel replication "
-                    "(harness-level knob)", default=1.0),
-    ],
-}
 
-#: The calibration probes: a cheap and a heavier setting per engine (rendered once each on the first scene).
-PROBES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
-    "reference": ({"samples": 1}, {"samples": 4}),
-    "povray": ({"antialias": None}, {"antialias": 0.0}),
-    "mitsuba": ({"samples": 1}, {"samples": 4}),
-    "mitsuba-physical": ({"spp": 1}, {"spp": 64}),
-}
+def physical_truth_spp() -> tuple[int, ...]:
+    """The spp the physical truth may render at, highest first (``SweepSpec.truth_spp``)."""
+    name = engines.physical_truth()
+    return tuple(engines.spec(name).sweep.truth_spp) if name else (1,)
+
+
+def engine_axes() -> dict[str, AxisSpec]:
+    """Each engine's main quality axis (``SweepSpec.axis``), registry order."""
+    return {n: sp.sweep.axis for n, sp in engines.specs().items() if sp.sweep.axis is not None}
+
+
+def engine_axis(renderer: str) -> AxisSpec | None:
+    s = engines.find(renderer)
+    return s.sweep.axis if s else None
+
+
+def harness_knobs(renderer: str) -> list[QualityKnob]:
+    """Knobs the sweep itself adds to ``renderer`` (when the adapter does not declare them)."""
+    s = engines.find(renderer)
+    return list(s.sweep.harness_knobs) if s else []
+
+
+def probe_settings(renderer: str) -> tuple[dict[str, Any], ...]:
+    """The calibration probes of ``renderer``: a cheap and a heavier setting (rendered once each on the first
+    scene); one at the defaults for an engine that declares none."""
+    s = engines.find(renderer)
+    return tuple(s.sweep.probes) if s and s.sweep.probes else ({},)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -213,11 +217,11 @@ def cell_label(knobs: dict[str, Any]) -> str:
 
 
 def engine_knobs(renderer: str, adapter: Any) -> list[QualityKnob]:
-    """The knobs of ``renderer``: those its adapter declares, plus the sweep's own (:data:`HARNESS_KNOBS`) that
+    """The knobs of ``renderer``: those its adapter declares, plus the sweep's own (:func:`harness_knobs`) that
     it does not declare."""
     declared = list(adapter.quality_knobs()) if adapter is not None else []
     names = {k.name for k in declared}
-    return declared + [k for k in HARNESS_KNOBS.get(renderer, []) if k.name not in names]
+    return declared + [k for k in harness_knobs(renderer) if k.name not in names]
 
 
 def _thin(values: list[Any], n: int) -> list[Any]:
@@ -231,12 +235,8 @@ def _default_of(knob: QualityKnob, scene: Scene, renderer: str) -> Any:
     """The value a knob has when the engine is left at its defaults (None resolved against the scene)."""
     if knob.name == "samples" and knob.default is None:
         return scene.camera.samples
-    if knob.name in DEPTH_KNOBS and knob.default is None:
+    if knob.name in depth_knobs(renderer) and knob.default is None:
         return scene.max_depth
-    if knob.name == "spp" and knob.default is None:
-        from harness.converters.mitsuba_dict import DEFAULT_SPP
-
-        return DEFAULT_SPP
     return knob.default
 
 
@@ -262,7 +262,7 @@ def settings_for(renderer: str, knobs: dict[str, Any], scene: Scene, base: dict[
         elif name in SETTINGS_FIELDS:
             default = _default_of(knob, scene, renderer) if knob is not None else None
             s[name] = None if value == default else value
-        elif name in DEPTH_KNOBS:
+        elif name in depth_knobs(renderer):
             if value is not None and value != scene.max_depth:
                 s["options"][name] = value
         elif value != (knob.default if knob is not None else None):
@@ -271,21 +271,11 @@ def settings_for(renderer: str, knobs: dict[str, Any], scene: Scene, base: dict[
 
 
 def rays_per_pixel(renderer: str, knobs: dict[str, Any], scene: Scene) -> float:
-    """Estimated primary rays (or paths) per pixel of a cell, for the cost model."""
-    if renderer == "mitsuba-physical":
-        spp = knobs.get("spp")
-        if spp is None:
-            from harness.converters.mitsuba_dict import DEFAULT_SPP
-
-            spp = DEFAULT_SPP
-        return float(max(1, int(spp)) + (1 if int(spp) <= 1 else 0))  # spp = 1 renders two 1-spp halves
-    if renderer == "povray" and knobs.get("antialias", None) is not None:
-        t = float(knobs["antialias"])
-        method = int(knobs.get("antialias_method", 1))
-        depth = int(knobs.get("antialias_depth", 3))
-        full = depth * depth if method == 1 else (2 ** depth + 1) ** 2
-        frac = 1.0 if t <= 0 else min(1.0, 0.02 / t)  # share of pixels that get supersampled (heuristic)
-        return 1.0 + (full - 1) * frac
+    """Estimated primary rays (or paths) per pixel of a cell, for the cost model: the engine's
+    ``rays_per_pixel`` hook, else n² for the samples knob (the scene's n by default)."""
+    fn = engines.hook(renderer, "rays_per_pixel")
+    if fn is not None:
+        return float(fn(knobs, scene.camera.samples))
     n = knobs.get("samples")
     n = scene.camera.samples if n is None else int(n)
     return float(n * n)
@@ -298,10 +288,10 @@ def work_units(renderer: str, knobs: dict[str, Any], scene: Scene) -> float:
     pixels = max(1, round(scene.camera.width * scale)) * max(1, round(scene.camera.height * scale))
     d = 1
     if scene.uses_reflection or scene.uses_refraction:
-        dk = knobs.get("max_depth", knobs.get("max_trace_level"))
+        dk = next((knobs[k] for k in depth_knobs(renderer) if k in knobs), None)
         d = min(scene.max_depth, int(dk)) if dk is not None else scene.max_depth
-        if renderer == "mitsuba-physical":
-            d += 1
+        s = engines.find(renderer)
+        d += s.sweep.extra_depth if s else 0
     return pixels * rays_per_pixel(renderer, knobs, scene) * (1.0 + 0.5 * (d - 1))
 
 
@@ -311,7 +301,7 @@ def grid_for(scene: Scene, renderer: str, knobs: list[QualityKnob], *, physical_
     """The knob assignments of one engine on one scene: ``(cells, axes, notes)`` where ``cells[i]`` is a
     knob dict (main axis first) and ``axes[i]`` is ``"main"`` or the knob varied. ``axes`` (knob → values)
     overrides the declared values (tests, ``--values``)."""
-    spec = ENGINE_AXES.get(renderer)
+    spec = engine_axis(renderer)
     defs = {k.name: k for k in knobs}
     notes: list[str] = []
     if spec is None or spec.main not in defs:
@@ -320,7 +310,7 @@ def grid_for(scene: Scene, renderer: str, knobs: list[QualityKnob], *, physical_
 
     def values_of(name: str) -> list[Any]:
         vals = list(overrides.get(name, defs[name].values))
-        if name in DEPTH_KNOBS:
+        if name in depth_knobs(renderer):
             above = [v for v in vals if v is not None and v > scene.max_depth]
             vals = [v for v in vals if v is None or v < scene.max_depth]
             if above:
@@ -328,8 +318,9 @@ def grid_for(scene: Scene, renderer: str, knobs: list[QualityKnob], *, physical_
                              f"({', '.join(map(str, above))}) not swept (the truths use the scene's depth)")
             if name not in overrides:
                 vals = _thin(vals, MAX_KNOB_VALUES)
-        if name == "samples" and renderer == LECTURE_TRUTH["renderer"]:
-            vals = [v for v in vals if v is None or v < LECTURE_TRUTH["samples"]]
+        truth = lecture_truth()
+        if name == "samples" and renderer == truth["renderer"]:
+            vals = [v for v in vals if v is None or v < truth["samples"]]
         if name == "spp":
             cap = physical_truth_spp // 4
             dropped = [v for v in vals if v is not None and v > cap]
@@ -475,7 +466,7 @@ class SweepOptions:
     False sweeps only the main axes (tests)."""
 
     outdir: Path
-    renderers: list[str] = field(default_factory=lambda: list(DEFAULT_RENDERERS))
+    renderers: list[str] = field(default_factory=lambda: list(engines.names()))
     budget_s: float | None = DEFAULT_BUDGET_S
     repeat: int = DEFAULT_REPEAT
     jobs: int = 1
@@ -487,7 +478,7 @@ class SweepOptions:
     axes: dict[str, dict[str, tuple[Any, ...]]] = field(default_factory=dict)
     one_at_a_time: bool = True
     physical_truth_spp: int | None = None  # fixed instead of chosen by the budget
-    lecture_truth_samples: int = int(LECTURE_TRUTH["samples"])
+    lecture_truth_samples: int = field(default_factory=lambda: int(lecture_truth()["samples"]))
     command: list[str] = field(default_factory=list)
     adapters: dict[str, str] = field(default_factory=dict)
     executor_factory: Callable[[str, int], Executor] | None = None
@@ -543,7 +534,7 @@ class Sweep:
         self.notes: list[str] = []
         self.stats = {"rendered": 0, "reused": 0, "metrics_computed": 0, "metrics_reused": 0}
         self.executor: Executor | None = None
-        self.physical_truth_spp = options.physical_truth_spp or PHYSICAL_TRUTH_SPP[0]
+        self.physical_truth_spp = options.physical_truth_spp or physical_truth_spp()[0]
         self.truth_choice = ""
         self.calibration_cells: list[Cell] = []
         self.harness_owned: dict[str, set[str]] = {}
@@ -575,7 +566,7 @@ class Sweep:
         defs = {k.name: k for k in self.knobs.get(renderer, [])}
         settings, scale = settings_for(renderer, knobs, scene, self.base_settings, defs,
                                        self.harness_owned.get(renderer, set()))
-        spec = ENGINE_AXES.get(renderer)
+        spec = engine_axis(renderer)
         series = spec.series if spec is not None else None
         c = Cell(scene=scene.name, renderer=renderer, knobs=dict(knobs), axis=axis, role=role,
                  label=cell_label(knobs) or "defaults", settings=settings, resolution_scale=scale,
@@ -736,7 +727,8 @@ class Sweep:
 
     # -- phases -----------------------------------------------------------------------------------------
     def _available(self) -> list[str]:
-        wanted = list(dict.fromkeys([*self.o.renderers, LECTURE_TRUTH["renderer"], PHYSICAL_TRUTH_RENDERER]))
+        truths = [lecture_truth()["renderer"], physical_truth_renderer()]
+        wanted = list(dict.fromkeys([*self.o.renderers, *(t for t in truths if t)]))
         ok = []
         for r in wanted:
             a = self._adapter(r)
@@ -761,7 +753,7 @@ class Sweep:
         scene = self.scenes[0]
         probe_cells: list[Cell] = []
         for r in engines:
-            for knobs in PROBES.get(r, ({},)):
+            for knobs in probe_settings(r):
                 probe_cells.append(self._make_cell(scene, r, knobs, "probe", role="probe", runs=1))
         self.progress("phase", name="calibration", count=len(probe_cells))
         self._run_cells(probe_cells)
@@ -792,26 +784,26 @@ class Sweep:
             self.metrics_cost_s = statistics.median(times)
 
     def choose_physical_truth(self) -> None:
-        """The physical truth's spp: fixed by the options, or the highest of :data:`PHYSICAL_TRUTH_SPP` whose
+        """The physical truth's spp: fixed by the options, or the highest of :func:`physical_truth_spp` whose
         estimated total over the scenes fits :data:`TRUTH_SHARE` of the budget."""
         if self.o.physical_truth_spp:
             self.truth_choice = f"spp = {self.o.physical_truth_spp} (set by the caller)"
             return
-        model = self.costs.get(PHYSICAL_TRUTH_RENDERER)
+        model = self.costs.get(physical_truth_renderer())
         if model is None or not self.o.budget_s:
-            self.physical_truth_spp = PHYSICAL_TRUTH_SPP[0]
+            self.physical_truth_spp = physical_truth_spp()[0]
             self.truth_choice = f"spp = {self.physical_truth_spp} (no budget limit)"
             return
         share = TRUTH_SHARE * self.o.budget_s
-        for spp in PHYSICAL_TRUTH_SPP:
+        for spp in physical_truth_spp():
             total = 0.0
             for s in self.scenes:
-                c = self._make_cell(s, PHYSICAL_TRUTH_RENDERER, {"spp": spp}, "truth", role="truth-physical",
+                c = self._make_cell(s, physical_truth_renderer(), {"spp": spp}, "truth", role="truth-physical",
                                     runs=1)
                 total += 0.0 if c.cached else model.run_s(c.work)
-            if total <= share or spp == PHYSICAL_TRUTH_SPP[-1]:
+            if total <= share or spp == physical_truth_spp()[-1]:
                 self.physical_truth_spp = spp
-                self.truth_choice = (f"spp = {spp}: the highest of {', '.join(map(str, PHYSICAL_TRUTH_SPP))} "
+                self.truth_choice = (f"spp = {spp}: the highest of {', '.join(map(str, physical_truth_spp()))} "
                                      f"whose estimated cost ({total:.0f} s over {len(self.scenes)} scenes) fits "
                                      f"{TRUTH_SHARE:.0%} of the {self.o.budget_s:.0f} s budget")
                 return
@@ -820,13 +812,13 @@ class Sweep:
         """Truth cells and grid cells for every scene, with estimates."""
         for s in self.scenes:
             t: dict[str, Cell] = {}
-            if LECTURE_TRUTH["renderer"] in engines:
-                t["lecture"] = self._make_cell(s, LECTURE_TRUTH["renderer"],
+            if lecture_truth()["renderer"] in engines:
+                t["lecture"] = self._make_cell(s, lecture_truth()["renderer"],
                                                {"samples": self.o.lecture_truth_samples,
-                                                "precision": LECTURE_TRUTH["precision"]},
+                                                "precision": lecture_truth()["precision"]},
                                                "truth", role="truth-lecture", runs=1)
-            if PHYSICAL_TRUTH_RENDERER in engines:
-                t["physical"] = self._make_cell(s, PHYSICAL_TRUTH_RENDERER, {"spp": self.physical_truth_spp},
+            if physical_truth_renderer() in engines:
+                t["physical"] = self._make_cell(s, physical_truth_renderer(), {"spp": self.physical_truth_spp},
                                                 "truth", role="truth-physical", runs=1)
             self.truths[s.name] = t
             for r in self.o.renderers:
@@ -932,7 +924,7 @@ class Sweep:
 
     def _lecture_model(self, renderer: str) -> bool:
         a = self.adapters.get(renderer)
-        return bool(getattr(a, "lecture_model", renderer != PHYSICAL_TRUTH_RENDERER))
+        return bool(getattr(a, "lecture_model", renderer != physical_truth_renderer()))
 
     def document(self) -> dict[str, Any]:
         """The ``sweep.json`` document (module doc; :func:`analyse` fills the per-scene analysis)."""
@@ -940,7 +932,8 @@ class Sweep:
         hosts = sorted({c.meta.get("host") for c in self.all_cells() if c.meta.get("host")})
         prov["hosts"] = hosts
         prov["engines"] = self.engine_info
-        from harness.converters.mitsuba_dict import delta_materials
+        physical = physical_truth_renderer()
+        delta_materials = (engines.hook(physical, "delta_bsdfs") if physical else None) or (lambda _s: [])
 
         scenes_doc: dict[str, Any] = {}
         for s in self.scenes:
@@ -979,15 +972,15 @@ class Sweep:
                            "compilation is compile_s, never in render_s); wall_s = the whole engine call"),
                 "comparable": "times are comparable only inside one run on one host",
                 "axes": {r: {"main": s.main, "pivot": s.pivot, "pivot_for": s.pivot_for}
-                         for r, s in ENGINE_AXES.items()},
+                         for r, s in engine_axes().items()},
             },
             "truths": {
-                "lecture": {"renderer": LECTURE_TRUTH["renderer"], "samples": self.o.lecture_truth_samples,
-                            "precision": LECTURE_TRUTH["precision"], "max_depth": "the scene's",
+                "lecture": {"renderer": lecture_truth()["renderer"], "samples": self.o.lecture_truth_samples,
+                            "precision": lecture_truth()["precision"], "max_depth": "the scene's",
                             "description": (f"reference tracer at samples = {self.o.lecture_truth_samples} "
                                             f"({self.o.lecture_truth_samples}² rays per pixel), float64, the "
                                             "scene's max_depth: the converged lecture-model image")},
-                "physical": {"renderer": PHYSICAL_TRUTH_RENDERER, "spp": self.physical_truth_spp,
+                "physical": {"renderer": physical_truth_renderer(), "spp": self.physical_truth_spp,
                              "max_depth": "the scene's (+1 path segment)", "choice": self.truth_choice,
                              "description": (f"Mitsuba physical mode (path tracing) at {self.physical_truth_spp} "
                                              "spp at the sweep resolution; its own noise (sigma) is the floor "
@@ -1125,9 +1118,9 @@ def lecture_vs_path(scene: dict[str, Any]) -> dict[str, Any] | None:
     truth) and the cheapest path-tracing cell that beats it — "how many seconds of path tracing buy more
     accuracy than the lecture model"."""
     pts = _points(scene, "physical")
-    lecture = [c for c in pts if c["renderer"] != PHYSICAL_TRUTH_RENDERER]
+    lecture = [c for c in pts if c["renderer"] != physical_truth_renderer()]
     # backward path tracing only: a series cell (ptracer) converges elsewhere where a BSDF is a delta
-    path = [c for c in pts if c["renderer"] == PHYSICAL_TRUTH_RENDERER and c.get("role") == "cell"
+    path = [c for c in pts if c["renderer"] == physical_truth_renderer() and c.get("role") == "cell"
             and not c.get("series")]
     if not lecture or not path:
         return None
@@ -1146,17 +1139,30 @@ def lecture_vs_path(scene: dict[str, Any]) -> dict[str, Any] | None:
 
 #: The error the forward/backward comparison equalises (module doc: RMSE follows 1/√spp, FLIP saturates).
 FVB_METRIC = "rmse"
-FORWARD, BACKWARD = "ptracer", "path"
+
+
+def forward_backward() -> tuple[str, str, str] | None:
+    """(series knob, forward value, backward value) of the physical truth (``SweepSpec.forward_backward``:
+    Mitsuba's ``integrator`` = ``ptracer`` / ``path``), None when no engine declares them."""
+    name = physical_truth_renderer()
+    s = engines.spec(name).sweep if name else None
+    if s is None or s.forward_backward is None or s.axis is None or s.axis.series is None:
+        return None
+    return (s.axis.series, *s.forward_backward)
 
 
 def _fvb_curve(scene: dict[str, Any], integrator: str, metric: str) -> list[dict[str, Any]]:
     """The physical-mode main-axis cells of one integrator with their error against the physical truth,
     by time (main-axis cells only: a one-knob cell changes the depth, i.e. the image it converges to)."""
+    fb = forward_backward()
+    if fb is None:
+        return []
+    knob, _, backward = fb
     pts = []
     for c in scene.get("cells", []):
-        if c["renderer"] != PHYSICAL_TRUTH_RENDERER or c.get("role") != "cell" or c.get("axis") != "main":
+        if c["renderer"] != physical_truth_renderer() or c.get("role") != "cell" or c.get("axis") != "main":
             continue
-        if (c.get("knobs") or {}).get("integrator", BACKWARD) != integrator or c.get("status") != "ok":
+        if (c.get("knobs") or {}).get(knob, backward) != integrator or c.get("status") != "ok":
             continue
         e = ((c.get("errors") or {}).get("physical") or {}).get(metric)
         t = c.get("time") or {}
@@ -1191,8 +1197,9 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
     min–max times: forward min / backward max … forward max / backward min; ``bound`` None when both times are
     interpolated, else ``lower``/``upper``/``unbracketed`` with ``note``: :func:`_fvb_bound`), ``no-ratio`` (delta
     BSDFs: ``reason`` and ``plateau``) or ``missing`` (a curve was not measured: ``reason``)."""
-    fwd = _fvb_curve(scene, FORWARD, metric)
-    bwd = _fvb_curve(scene, BACKWARD, metric)
+    _, forward, backward = forward_backward() or ("", "forward", "backward")
+    fwd = _fvb_curve(scene, forward, metric)
+    bwd = _fvb_curve(scene, backward, metric)
     out: dict[str, Any] = {"metric": metric, "forward": fwd, "backward": bwd, "ratio": None, "spread": None,
                            "target": None, "times": None, "plateau": None, "reason": "", "bound": None,
                            "note": ""}
@@ -1210,11 +1217,11 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
                               "backward_best": min(bwd, key=lambda p: p["error"]) if bwd else None,
                               **plateau_reached(by_spp)}
         else:
-            out["reason"] += (f"; no plateau to show: no measured {FORWARD} cell (cut by the budget, failed, or "
+            out["reason"] += (f"; no plateau to show: no measured {forward} cell (cut by the budget, failed, or "
                               "not swept: see the cut list)")
         return out
     if not fwd or not bwd:
-        missing = [n for n, c in ((FORWARD, fwd), (BACKWARD, bwd)) if not c]
+        missing = [n for n, c in ((forward, fwd), (backward, bwd)) if not c]
         out["status"] = "missing"
         out["reason"] = (f"no measured {' and no '.join(missing)} cell (cut by the budget, failed, or not swept: "
                          "see the cut list)")
@@ -1232,7 +1239,7 @@ def forward_vs_backward(scene: dict[str, Any], metric: str = FVB_METRIC) -> dict
     b_lo, b_hi = times["min"]["backward"], times["max"]["backward"]
     if f_lo and f_hi and b_lo and b_hi:
         out["spread"] = [f_lo / b_hi, f_hi / b_lo]
-    out["bound"], out["note"] = _fvb_bound(fwd, bwd, target)
+    out["bound"], out["note"] = _fvb_bound(fwd, bwd, target, forward, backward)
     return out
 
 
@@ -1253,11 +1260,13 @@ def plateau_reached(by_spp: list[dict[str, Any]]) -> dict[str, Any]:
     return {"reached": bool(fall < PLATEAU_FALL_SHARE), "fall": fall}
 
 
-def _fvb_bound(fwd: list[dict[str, Any]], bwd: list[dict[str, Any]], target: float) -> tuple[str | None, str]:
+def _fvb_bound(fwd: list[dict[str, Any]], bwd: list[dict[str, Any]], target: float, forward: str = "forward",
+               backward: str = "backward") -> tuple[str | None, str]:
     """Whether the ratio is a time-to-equal-error ratio (None) or only a bound: a curve whose cheapest cell is
     already at or below the target reached it no later than that cell, so its time is an upper bound —
     ``"lower"`` (backward's is: t_forward / t_backward is at least the ratio), ``"upper"`` (forward's is: at
-    most) or ``"unbracketed"`` (both are: no bound either way). With ``note``, the sentence that says so."""
+    most) or ``"unbracketed"`` (both are: no bound either way). With ``note``, the sentence that says so
+    (``forward``/``backward``: the two integrators' names)."""
     f0, b0 = fwd[0], bwd[0]
     f_first, b_first = f0["error"] <= target, b0["error"] <= target
     if not (f_first or b_first):
@@ -1267,13 +1276,13 @@ def _fvb_bound(fwd: list[dict[str, Any]], bwd: list[dict[str, Any]], target: flo
         return f"{name}'s cheapest cell (spp={p['spp']}, {FVB_METRIC} {p['error']:.3g})"
 
     if b_first and not f_first:
-        return "lower", (f"{cell(BACKWARD, b0)} is already at or below the target {target:.3g}: backward needs at "
+        return "lower", (f"{cell(backward, b0)} is already at or below the target {target:.3g}: backward needs at "
                          "most that cell's time, so forward is at least this many times slower (the curves do not "
                          "overlap within the swept spp)")
     if f_first and not b_first:
-        return "upper", (f"{cell(FORWARD, f0)} is already at or below the target {target:.3g}: forward needs at "
+        return "upper", (f"{cell(forward, f0)} is already at or below the target {target:.3g}: forward needs at "
                          "most that cell's time, so the ratio is at most this")
-    return "unbracketed", (f"both cheapest cells ({BACKWARD} {b0['error']:.3g}, {FORWARD} {f0['error']:.3g}) are "
+    return "unbracketed", (f"both cheapest cells ({backward} {b0['error']:.3g}, {forward} {f0['error']:.3g}) are "
                            f"already at or below the target {target:.3g}: a ratio of two upper bounds, no bound "
                            "either way")
 

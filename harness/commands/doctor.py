@@ -38,7 +38,7 @@ def _item(name: str, found: bool, version: str = "", detail: str = "", install: 
 
 
 def _engine(name: str, install_hint: str) -> dict[str, Any]:
-    from harness.adapters import get_adapter
+    from harness.engines import get_adapter
 
     try:
         adapter = get_adapter(name)
@@ -104,7 +104,7 @@ def _chromium() -> dict[str, Any]:
 def collect(refresh: bool = False) -> list[dict[str, Any]]:
     """Every check, in display order."""
     if refresh:
-        from harness.mitsuba_variant import choose_variant
+        from harness.engines.mitsuba.variant import choose_variant
 
         choose_variant(refresh=True)
     items = [_reference(), _engine("povray", "apt-get install povray"),
@@ -130,9 +130,9 @@ def warm(say: Any = print) -> list[dict[str, Any]]:
     """Compile (or load) the kernels of :data:`WARM_STAGES`; returns ``[{stage, precision, seconds}]``."""
     import time
 
-    from harness.adapters import get_adapter
+    from harness import engines
 
-    reference = get_adapter("reference")
+    reference = engines.get_adapter(engines.lecture_truth())
     say("warming the reference kernels (numba's on-disk cache)")
     done = []
     for label, precision, kwargs in WARM_STAGES:
