@@ -20,7 +20,10 @@ DEFAULTS: dict[str, Any] = {"precision": "float64", "quadratic": "robust", "offs
 
 def run_settings(records: list[dict[str, Any]]) -> dict[str, Any]:
     """The reference record's settings (and its options) of a run, restricted to :data:`DEFAULTS`' keys."""
-    rec = next((r for r in records if r.get("renderer") == "reference"), None)
+    from harness import engines
+
+    truth = engines.lecture_truth()
+    rec = next((r for r in records if r.get("renderer") == truth), None)
     ref = dict((rec or {}).get("settings") or {})
     ref.update(ref.pop("options", None) or {})
     return {k: ref[k] for k in DEFAULTS if ref.get(k) is not None}
