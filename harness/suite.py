@@ -456,13 +456,14 @@ class Suite:
             self.pending[self.executor.submit(render_cell, job)] = job
 
     def _compile_reference(self, job: CellJob) -> None:
-        """Compile (or load) the reference kernels once, here, before the first reference render is sent to
-        the local pool: otherwise every worker compiles the same kernels side by side on a cold numba cache
-        (~40 s each per precision), and the run shows no progress meanwhile. The ``compile`` progress events
-        say what is compiling and for how long. Not for Dask (remote workers have their own caches) nor for a
-        test's substitute reference adapter."""
-        if self.o.executor != "local" or job.adapter or self.reference_compiled:
-            return
+        """Compile (or load) the reference kernels once, here, before the first reference render is sent to a
+        local pool of several workers: otherwise every worker compiles the same kernels side by side on a cold
+        numba cache (~40 s each per precision), and the run shows no progress meanwhile. The ``compile``
+        progress events say what is compiling and for how long. Not with one worker (it compiles once anyway
+        and prints the notice on stderr; loading the kernels here too would cost ~1.5 s a run), not for Dask
+        (remote workers have their own caches), not for a test's substitute reference adapter."""
+        if self.o.executor != "local" or self.o.jobs < 2 or job.adapter or self.reference_compiled:
+            return  # one local worker compiles once anyway (and prints the notice itself)
         self.reference_compiled = True
         from harness import engines
         from harness.engines.base import EngineUnavailable

@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,13 +24,11 @@ from reference_tracer.whitted import (
     RAY_REFLECTED,
     RAY_REFRACTED,
     RAY_SHADOW,
-    render_kernel,
+    render_rows,
     scratch,
 )
 
 QUADRATICS = ("robust", "textbook")
-#: Rows handed to a thread at a time (dynamic scheduling: rows differ a lot in cost).
-ROW_CHUNK = 1
 
 _compiled: dict[str, float] = {}
 #: A compile that has not finished after this many seconds is announced (a load from numba's on-disk cache takes
@@ -160,6 +159,17 @@ def _compile_bvh(notify: CompileNotice | None = None) -> float:
     return _compiled["bvh"]
 
 
+_pools: dict[int, ThreadPoolExecutor] = {}
+
+
+def _row_pool(n_threads: int) -> ThreadPoolExecutor:
+    """The threads :func:`render` runs :func:`~.whitted.render_rows` on (kept for the process: a render of a
+    small image takes milliseconds, starting threads each time would show)."""
+    if n_threads not in _pools:
+        _pools[n_threads] = ThreadPoolExecutor(n_threads, thread_name_prefix="rtbench-rows")
+    return _pools[n_threads]
+
+
 def _needs_bvh(scene: Mapping[str, Any], accel: str, bvh_threshold: int) -> bool:
     """Whether :func:`~.pack.pack_scene` will build a BVH for ``scene`` (same rule)."""
     n = sum(1 for o in scene.get("object", []) if o.get("type") in ("sphere", "polygon"))
@@ -189,9 +199,15 @@ def _render(scene: Mapping[str, Any], *, precision: str, quadratic: str, offset:
     rows = scratch(height, depth, dt)
     pack_s = time.perf_counter() - t0
     t1 = time.perf_counter()
-    with numba.parallel_chunksize(ROW_CHUNK):
-        render_kernel(ps, cam, width, height, n, depth, offset == "fixed", dt(fixed_epsilon),
-                      quadratic == "textbook", image, counts, *rows)
+    args = (ps, cam, width, height, n, depth, offset == "fixed", dt(fixed_epsilon), quadratic == "textbook", image,
+            counts, *rows)
+    n_threads = min(numba.get_num_threads(), height)
+    if n_threads <= 1:
+        render_rows(*args, 0, 1)
+    else:  # one nogil call per thread, rows interleaved (row r on thread r mod n: neighbouring rows cost alike)
+        pool = _row_pool(n_threads)
+        for f in [pool.submit(render_rows, *args, t, n_threads) for t in range(n_threads)]:
+            f.result()
     render_s = time.perf_counter() - t1
     c = counts.sum(axis=0)
     rays = {"primary": int(c[RAY_PRIMARY]), "shadow": int(c[RAY_SHADOW]), "reflected": int(c[RAY_REFLECTED]),

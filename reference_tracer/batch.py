@@ -205,7 +205,7 @@ def intersect_triangle_batch(origins: np.ndarray, dirs: np.ndarray, a: Any, b: A
 def _closest_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
                    textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, ch: int) -> None:
     """Rays ``ch·CHUNK … (ch + 1)·CHUNK − 1`` of :func:`_closest_kernel` (the query is inlined here, outside the
-    parfor, for the reason given in :func:`~.whitted.render_row`)."""
+    parfor, for the reason given in :func:`~.whitted.render_rows`)."""
     n = out_t.shape[0]
     for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
         j = np.uint64(i) * np.uint64(3)

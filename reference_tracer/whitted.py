@@ -1,4 +1,4 @@
-"""The Whitted integrator of the lecture model, one numba kernel parallel over image rows.
+"""The Whitted integrator of the lecture model, one numba kernel over image rows (run on several threads).
 
 Numba has no practical recursion, and the model is linear in the child radiances, so the ray tree is walked
 depth-first with an explicit per-pixel stack of ``(origin, direction, weight, tmin, depth, self_obj,
@@ -28,7 +28,7 @@ total-internal-reflection mirror rays, as POV-Ray counts them), ``RAY_REFRACTED`
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from reference_tracer.camera import primary_direction
 from reference_tracer.offset import (
@@ -168,11 +168,14 @@ def _push(sf: np.ndarray, si: np.ndarray, sp: int, o: Vec, d: Vec, w: float, tmi
     return sp + 1
 
 
-@njit(**KERNEL_OPTIONS)
-def render_row(ps: PackedScene, cam: np.ndarray, width: int, height: int, samples: int, max_depth: int,
-               fixed: bool, eps: float, textbook: bool, image: np.ndarray, counts: np.ndarray,
-               ray_f: np.ndarray, ray_i: np.ndarray, py: int) -> None:
-    """Render image row ``py`` into ``image[py]`` and ``counts[py]`` (the arguments of :func:`render_kernel`).
+@njit(nogil=True, **KERNEL_OPTIONS)
+def render_rows(ps: PackedScene, cam: np.ndarray, width: int, height: int, samples: int, max_depth: int,
+                fixed: bool, eps: float, textbook: bool, image: np.ndarray, counts: np.ndarray,
+                ray_f: np.ndarray, ray_i: np.ndarray, first: int, step: int) -> None:
+    """Render image rows ``first, first + step, …`` into ``image`` (H, W, 3) and ``counts`` (H, N_RAY_KINDS)
+    int64. Per-row scratch (no allocation in the kernel): ray stacks ``ray_f`` (H, max_depth + 2, 8) float and
+    ``ray_i`` (H, ·, 3) int64 (see :func:`scratch`). ``nogil``: the caller runs one call per thread, ``step``
+    = the thread count (:func:`~reference_tracer.api.render`), so rows are interleaved across the threads.
 
     Each pixel averages its ``samples × samples`` grid of sub-pixel centres ``((i + ½)/n, (j + ½)/n)``, so
     memory is bounded by the image, not by the sample count. For each primary ray ``eye + t d`` the whole
@@ -182,10 +185,11 @@ def render_row(ps: PackedScene, cam: np.ndarray, width: int, height: int, sample
     Compile time shapes this function (issue 17's measurements, ``rtbench bench --cold-start``): the ray-tree
     walk is written here, not in a helper inlined at numba-IR level, because numba copies an inlined callee's
     IR block by block together with its whole variable scope (O(blocks × variables)), which for the walk and
-    everything inlined into it cost ~15 s per precision; and it is an ordinary function called once per row
-    by :func:`render_kernel`, because numba's parfor passes over a ``prange`` body that held all of this cost
-    another ~45 s. The scene queries and :func:`direct_light` are still inlined (a call passing the packed
-    scene by value costs ~80 ns per ray)."""
+    everything inlined into it cost ~15 s per precision; and the threads are Python's, not a ``prange``:
+    numba's parfor passes over a body that held all of this cost ~45 s, and even a one-line ``prange`` wrapper
+    calling this function cost ~11 s per precision (its gufunc, and LLVM optimising the linked row code once
+    more). The scene queries and :func:`direct_light` are still inlined (a call passing the packed scene by
+    value costs ~80 ns per ray)."""
     zero = lit(0.0, eps)
     one = lit(1.0, eps)
     inf = lit(np.inf, eps)
@@ -198,96 +202,84 @@ def render_row(ps: PackedScene, cam: np.ndarray, width: int, height: int, sample
     no_object = np.int64(-1)
     not_inward = np.bool_(False)
     mat = ps.materials
-    sf = ray_f[py]
-    si = ray_i[py]
-    crow = counts[py]
-    eye = (cam[0], cam[1], cam[2])
-    for px in range(width):
-        ar = zero
-        ag = zero
-        ab = zero
-        for j in range(samples):
-            fy = lit(py, eps) + (lit(j, eps) + half) * inv_ns
-            for i in range(samples):
-                fx = lit(px, eps) + (lit(i, eps) + half) * inv_ns
-                crow[RAY_PRIMARY] += 1
-                sr = zero  # this sample's radiance (summed per sample, then into the pixel)
-                sg = zero
-                sb = zero
-                sp = _push(sf, si, empty, eye, primary_direction(cam, width, height, fx, fy), one, zero, generation_1,
-                           no_object, not_inward)
-                while sp > 0:
-                    sp -= 1
-                    ro = (sf[sp, 0], sf[sp, 1], sf[sp, 2])
-                    rd = (sf[sp, 3], sf[sp, 4], sf[sp, 5])
-                    w = sf[sp, 6]
-                    tmin = sf[sp, 7]
-                    depth = si[sp, 0]
-                    t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook)
-                    if ps.ray_attenuated and depth > 1:
-                        w = w * (ps.ray_att[3] if obj < 0 else
-                                 f_att(ps.ray_att[0], ps.ray_att[1], ps.ray_att[2], lit(0.0, t), t))
-                    if obj < 0:
-                        sr += w * ps.background[0]
-                        sg += w * ps.background[1]
-                        sb += w * ps.background[2]
-                        continue
-                    p, n_geo, err = surface_point(ps, obj, ro, rd, t, not fixed)
-                    m = ps.obj_mat[obj]
-                    n = facing_normal(n_geo, rd)
-                    v = neg(rd)
-                    ka = mat[m, M_KA]
-                    lr, lg, lb = direct_light(ps, obj, p, err, n_geo, n, v, fixed, eps, textbook, crow)
-                    sr += w * (ps.ambient[0] * ka * mat[m, 0] + lr)
-                    sg += w * (ps.ambient[1] * ka * mat[m, 1] + lg)
-                    sb += w * (ps.ambient[2] * ka * mat[m, 2] + lb)
-                    if depth >= max_depth:
-                        continue
-                    child_tmin = eps if fixed else zero
-                    child_self = no_object if fixed else np.int64(obj)  # the object a child ray leaves (offset mode)
-                    kt = mat[m, M_KT]
-                    kr = mat[m, M_KR]
-                    if kt > zero:
-                        td, tir = refract(rd, n_geo, mat[m, M_IOR])
-                        to = p if fixed else offset_ray_origin(p, err, n_geo, td)
-                        if tir:
-                            # POV-Ray 3.7 / TEAM.md: the surface reflects everything; ONE mirror ray of weight 1
-                            # replaces both kr·I_r and kt·I_t at this hit (``td`` is then the mirror direction).
-                            crow[RAY_REFLECTED] += 1
-                            sp = _push(sf, si, sp, to, td, w, child_tmin, depth + 1, child_self,
-                                       dot(td, n_geo) < zero)
+    for py in range(first, height, step):
+        sf = ray_f[py]
+        si = ray_i[py]
+        crow = counts[py]
+        eye = (cam[0], cam[1], cam[2])
+        for px in range(width):
+            ar = zero
+            ag = zero
+            ab = zero
+            for j in range(samples):
+                fy = lit(py, eps) + (lit(j, eps) + half) * inv_ns
+                for i in range(samples):
+                    fx = lit(px, eps) + (lit(i, eps) + half) * inv_ns
+                    crow[RAY_PRIMARY] += 1
+                    sr = zero  # this sample's radiance (summed per sample, then into the pixel)
+                    sg = zero
+                    sb = zero
+                    d = primary_direction(cam, width, height, fx, fy)
+                    sp = _push(sf, si, empty, eye, d, one, zero, generation_1, no_object, not_inward)
+                    while sp > 0:
+                        sp -= 1
+                        ro = (sf[sp, 0], sf[sp, 1], sf[sp, 2])
+                        rd = (sf[sp, 3], sf[sp, 4], sf[sp, 5])
+                        w = sf[sp, 6]
+                        tmin = sf[sp, 7]
+                        depth = si[sp, 0]
+                        t, obj = closest_hit(ps, ro, rd, tmin, inf, si[sp, 1], si[sp, 2] != 0, textbook)
+                        if ps.ray_attenuated and depth > 1:
+                            w = w * (ps.ray_att[3] if obj < 0 else
+                                     f_att(ps.ray_att[0], ps.ray_att[1], ps.ray_att[2], lit(0.0, t), t))
+                        if obj < 0:
+                            sr += w * ps.background[0]
+                            sg += w * ps.background[1]
+                            sb += w * ps.background[2]
                             continue
-                        crow[RAY_REFRACTED] += 1
-                        sp = _push(sf, si, sp, to, td, w * kt, child_tmin, depth + 1, child_self,
-                                   dot(td, n_geo) < zero)
-                    if kr > zero:
-                        rdir = reflect(rd, n)
-                        ro2 = p if fixed else offset_ray_origin(p, err, n_geo, rdir)
-                        crow[RAY_REFLECTED] += 1
-                        sp = _push(sf, si, sp, ro2, rdir, w * kr, child_tmin, depth + 1, child_self,
-                                   dot(rdir, n_geo) < zero)
-                ar += sr
-                ag += sg
-                ab += sb
-        image[py, px, 0] = ar * inv_n2
-        image[py, px, 1] = ag * inv_n2
-        image[py, px, 2] = ab * inv_n2
-
-
-@njit(parallel=True, **KERNEL_OPTIONS)
-def render_kernel(ps: PackedScene, cam: np.ndarray, width: int, height: int, samples: int, max_depth: int,
-                  fixed: bool, eps: float, textbook: bool, image: np.ndarray, counts: np.ndarray,
-                  ray_f: np.ndarray, ray_i: np.ndarray) -> None:
-    """Render into ``image`` (H, W, 3) and ``counts`` (H, N_RAY_KINDS) int64, parallel over rows
-    (:func:`render_row`). Per-row scratch (no allocation in the kernel): ray stacks ``ray_f`` (H, max_depth + 2,
-    8) float and ``ray_i`` (H, ·, 3) int64 (see :func:`scratch`)."""
-    for py in prange(height):
-        # int64: the prange index is typed unsigned inside the parfor, which would compile render_row twice
-        render_row(ps, cam, width, height, samples, max_depth, fixed, eps, textbook, image, counts, ray_f, ray_i,
-                   np.int64(py))
+                        p, n_geo, err = surface_point(ps, obj, ro, rd, t, not fixed)
+                        m = ps.obj_mat[obj]
+                        n = facing_normal(n_geo, rd)
+                        v = neg(rd)
+                        ka = mat[m, M_KA]
+                        lr, lg, lb = direct_light(ps, obj, p, err, n_geo, n, v, fixed, eps, textbook, crow)
+                        sr += w * (ps.ambient[0] * ka * mat[m, 0] + lr)
+                        sg += w * (ps.ambient[1] * ka * mat[m, 1] + lg)
+                        sb += w * (ps.ambient[2] * ka * mat[m, 2] + lb)
+                        if depth >= max_depth:
+                            continue
+                        child_tmin = eps if fixed else zero
+                        child_self = no_object if fixed else np.int64(obj)  # the object a child ray leaves
+                        kt = mat[m, M_KT]
+                        kr = mat[m, M_KR]
+                        if kt > zero:
+                            td, tir = refract(rd, n_geo, mat[m, M_IOR])
+                            to = p if fixed else offset_ray_origin(p, err, n_geo, td)
+                            if tir:
+                                # POV-Ray 3.7 / TEAM.md: the surface reflects everything; ONE mirror ray of weight 1
+                                # replaces both kr·I_r and kt·I_t at this hit (``td`` is then the mirror direction).
+                                crow[RAY_REFLECTED] += 1
+                                sp = _push(sf, si, sp, to, td, w, child_tmin, depth + 1, child_self,
+                                           dot(td, n_geo) < zero)
+                                continue
+                            crow[RAY_REFRACTED] += 1
+                            sp = _push(sf, si, sp, to, td, w * kt, child_tmin, depth + 1, child_self,
+                                       dot(td, n_geo) < zero)
+                        if kr > zero:
+                            rdir = reflect(rd, n)
+                            ro2 = p if fixed else offset_ray_origin(p, err, n_geo, rdir)
+                            crow[RAY_REFLECTED] += 1
+                            sp = _push(sf, si, sp, ro2, rdir, w * kr, child_tmin, depth + 1, child_self,
+                                       dot(rdir, n_geo) < zero)
+                    ar += sr
+                    ag += sg
+                    ab += sb
+            image[py, px, 0] = ar * inv_n2
+            image[py, px, 1] = ag * inv_n2
+            image[py, px, 2] = ab * inv_n2
 
 
 def scratch(height: int, max_depth: int, dtype: type[np.floating]) -> tuple[np.ndarray, ...]:
-    """The per-row scratch arrays of :func:`render_kernel` (the Whitted ray stacks; a few hundred bytes per row)."""
+    """The per-row scratch arrays of :func:`render_rows` (the Whitted ray stacks; a few hundred bytes per row)."""
     n_stack = max_depth + 2
     return np.empty((height, n_stack, 8), dtype), np.empty((height, n_stack, 3), np.int64)

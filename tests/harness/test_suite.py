@@ -355,15 +355,16 @@ def test_reference_kernels_compile_once_in_the_parent_with_progress(tmp_path, mo
 
     monkeypatch.setattr(reference_tracer, "compile_kernels", fake_compile)
     events: list[tuple[str, dict]] = []
-    suite = Suite(SuiteOptions(outdir=tmp_path), progress=lambda e, **i: events.append((e, i)))
+    suite = Suite(SuiteOptions(outdir=tmp_path, jobs=2), progress=lambda e, **i: events.append((e, i)))
     job = CellJob(key="k", scene_toml="", scene_label="s", renderer="reference", settings={"precision": "float32"})
     suite._compile_reference(job)
     suite._compile_reference(job)  # once per run
     assert [(p, k.get("bvh")) for p, k in calls] == [("float32", True)]
     assert events == [("compile", {"message": "compiling the reference render kernel (float32)"})]
-    dask = Suite(SuiteOptions(outdir=tmp_path, executor="dask"), progress=lambda e, **i: events.append((e, i)))
+    dask = Suite(SuiteOptions(outdir=tmp_path, executor="dask", jobs=2), progress=lambda e, **i: events.append((e, i)))
     dask._compile_reference(job)
+    Suite(SuiteOptions(outdir=tmp_path, jobs=1))._compile_reference(job)
     substitute = CellJob(key="k", scene_toml="", scene_label="s", renderer="reference", settings={},
                          adapter="tests.harness.fake_adapters:Fake")
-    Suite(SuiteOptions(outdir=tmp_path))._compile_reference(substitute)
-    assert len(calls) == 1  # neither for Dask workers nor for a substitute reference adapter
+    Suite(SuiteOptions(outdir=tmp_path, jobs=2))._compile_reference(substitute)
+    assert len(calls) == 1  # not for Dask workers, one local worker, or a substitute reference adapter

@@ -182,8 +182,14 @@ def test_supersampling_is_the_mean_of_the_sub_pixel_grid() -> None:
 
 
 def test_threads_do_not_change_the_image() -> None:
-    sc = three_spheres(width=24, height=18)
-    np.testing.assert_array_equal(rt.render(sc, threads=1).image, rt.render(sc, threads=2).image)
+    """Rows are interleaved over the threads (render_rows(first=t, step=n)): every row is rendered exactly once
+    whatever the thread count, also with fewer rows than threads."""
+    sc = three_spheres(width=24, height=17)
+    one, two = rt.render(sc, threads=1), rt.render(sc, threads=2)
+    np.testing.assert_array_equal(one.image, two.image)
+    assert one.rays == two.rays and one.rays["primary"] == 24 * 17
+    flat = three_spheres(width=5, height=1)
+    np.testing.assert_array_equal(rt.render(flat, threads=1).image, rt.render(flat, threads=2).image)
 
 
 def test_options_are_validated() -> None:
