@@ -110,7 +110,7 @@ def measure(timeout_s: float = 1800.0) -> ColdStart:
         out, wall = _run([sys.executable, "-m", "reference_tracer.compile_report", *COLD_STAGES], env, tree,
                          timeout_s)
         report = json.loads(out)
-        result.stages = [s for s in report["stages"] if s["stage"] != "import"]
+        result.stages = report["stages"]
         result.functions = report["functions"]
         result.passes = report["passes"]
         result.llvm_s = report["llvm_s"]

@@ -4,7 +4,7 @@ Run it in a process whose numba cache is empty (``NUMBA_CACHE_DIR`` pointing at 
 copy of the package) to measure a cold start; ``rtbench bench --cold-start`` does exactly that. It compiles
 the requested stages one after another and prints one JSON object:
 
-    stages      [{stage, wall_s, cpu_s}]: "import", "render:<precision>", "bvh", "batch:<precision>"
+    stages      [{stage, wall_s, cpu_s}]: "render:<precision>", "bvh", "batch:<precision>"
     functions   [{name, module, compiles, self_s}]: numba's ``numba:compile`` events per dispatcher, each
                 compile's time *minus* the compiles nested in it (a caller's type inference compiles its
                 callees), so the column sums to the compile time
@@ -45,7 +45,6 @@ def _run_stage(stage: str) -> None:
 
 def profile(stages: list[str]) -> dict[str, Any]:
     """Compile ``stages`` in this process and return the report (module docstring)."""
-    t0, c0 = time.perf_counter(), time.process_time()
     from reference_tracer.numba_start import import_numba
 
     import_numba()
@@ -53,8 +52,7 @@ def profile(stages: list[str]) -> dict[str, Any]:
 
     import reference_tracer  # noqa: F401  (the package import checks the cache stamps)
 
-    out: dict[str, Any] = {"stages": [{"stage": "import", "wall_s": time.perf_counter() - t0,
-                                       "cpu_s": time.process_time() - c0}]}
+    out: dict[str, Any] = {"stages": []}
     with event.install_recorder("numba:compile") as compiles, event.install_recorder("numba:llvm_lock") as llvm:
         for stage in stages:
             t1, c1 = time.perf_counter(), time.process_time()

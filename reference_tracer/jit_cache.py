@@ -67,16 +67,13 @@ def _sha(data: bytes) -> str:
 
 
 def closure_hashes(sources: dict[str, bytes] | None = None,
-                   known_imports: dict[str, tuple[str, list[str]]] | None = None) -> dict[str, str]:
+                   imports: dict[str, list[str]] | None = None) -> dict[str, str]:
     """``{module: SHA-256 of its source and of every package module it imports, transitively}`` for the
-    kernel modules (all but :data:`NOT_JITTED`). ``known_imports`` ``{module: (source sha, imports)}`` spares
-    the parse of the modules whose source is unchanged."""
+    kernel modules (all but :data:`NOT_JITTED`); ``imports`` (``{module: [package modules it imports]}``, as
+    :func:`_imports_table` keeps them) spares parsing the sources again."""
     sources = _module_sources() if sources is None else sources
-    known = known_imports or {}
-    direct: dict[str, set[str]] = {}
-    for m, src in sources.items():
-        hit = known.get(m)
-        direct[m] = (set(hit[1]) if hit and hit[0] == _sha(src) else package_imports(src)) & sources.keys()
+    direct = {m: set(imports[m]) if imports and m in imports else package_imports(src) & sources.keys()
+              for m, src in sources.items()}
     out: dict[str, str] = {}
     for module in sources:
         if module in NOT_JITTED:
@@ -116,16 +113,18 @@ def _read_stamp(path: Path) -> dict[str, Any]:
     return data
 
 
-def _imports_table(sources: dict[str, bytes], stamp: dict[str, Any]) -> dict[str, tuple[str, list[str]]]:
+def _imports_table(sources: dict[str, bytes], stamp: dict[str, Any]) -> dict[str, list[Any]]:
+    """``{module: [source sha, [package modules it imports]]}``: from the stamp where the source is unchanged,
+    else parsed."""
     known = stamp.get("imports") if isinstance(stamp.get("imports"), dict) else {}
-    table = {}
+    table: dict[str, list[Any]] = {}
     for m, src in sources.items():
         sha = _sha(src)
         hit = known.get(m)
         if isinstance(hit, list) and len(hit) == 2 and hit[0] == sha:
-            table[m] = (sha, list(hit[1]))
+            table[m] = hit
         else:
-            table[m] = (sha, sorted(package_imports(src) & sources.keys()))
+            table[m] = [sha, sorted(package_imports(src) & sources.keys())]
     return table
 
 
@@ -141,18 +140,16 @@ def ensure_consistent_cache() -> list[str]:
             (cache_dir / "rtbench_numba_source.sha256").unlink(missing_ok=True)  # the whole-package stamp of old
             stamp = _read_stamp(stamp_path)
             table = _imports_table(sources, stamp)
-            current = closure_hashes(sources, table)
+            current = closure_hashes(sources, {m: deps for m, (_sha_m, deps) in table.items()})
             recorded = stamp.get("closure", {})
             stale = [m for m, h in current.items() if recorded.get(m) != h]
             for module in stale:
                 for pattern in (f"{module}.*.nbi", f"{module}.*.nbc"):
                     for f in cache_dir.glob(pattern):
                         f.unlink(missing_ok=True)
-            if stale or set(recorded) != set(current) or stamp.get("imports") != {m: [h, i] for m, (h, i) in
-                                                                                 table.items()}:
+            if stale or recorded != current or stamp.get("imports") != table:
                 tmp = stamp_path.with_suffix(".tmp")
-                tmp.write_text(json.dumps({"closure": current, "imports": {m: [h, i] for m, (h, i) in table.items()}},
-                                          indent=1, sort_keys=True) + "\n")
+                tmp.write_text(json.dumps({"closure": current, "imports": table}, indent=1, sort_keys=True) + "\n")
                 tmp.replace(stamp_path)
             dropped.update(stale)
         except OSError:

@@ -118,8 +118,8 @@ def collect(refresh: bool = False) -> list[dict[str, Any]]:
 
 #: What ``--warm`` compiles, in order: (label, precision, compile_kernels keyword arguments).
 WARM_STAGES: tuple[tuple[str, str, dict[str, bool]], ...] = (
-    ("render kernel", "float64", {}),
-    ("render kernel", "float32", {}),
+    ("render kernel", "float64", {"bvh": False}),
+    ("render kernel", "float32", {"bvh": False}),
     ("BVH builders", "float64", {"bvh": True}),
     ("batch kernels", "float64", {"batch": True}),
     ("batch kernels", "float32", {"batch": True}),
@@ -137,7 +137,7 @@ def warm(say: Any = print) -> list[dict[str, Any]]:
     done = []
     for label, precision, kwargs in WARM_STAGES:
         t0 = time.perf_counter()
-        reference.warm_up(precision, notify=lambda m: say(f"  {m}"), **{"bvh": False, **kwargs})
+        reference.warm_up(precision, notify=lambda m: say(f"  {m}"), **kwargs)
         seconds = time.perf_counter() - t0
         say(f"  {label:<14} {precision}: {seconds:6.1f} s")
         done.append({"stage": label, "precision": precision, "seconds": seconds})
