@@ -7,12 +7,30 @@ import time
 
 import pytest
 
+#: ``tools/run-tests`` runs the suite in two phases: ``parallel`` (pytest-xdist, one worker per core) deselects
+#: the tests marked ``timing`` (same-run A/B timings would measure the other worker's load), ``serial`` runs
+#: only them, alone on the machine. Unset: every test, as a plain ``pytest tests`` runs them.
+PHASE_ENV = "RTBENCH_TEST_PHASE"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Keep the items of this phase (:data:`PHASE_ENV`); the others are deselected, not skipped."""
+    phase = os.environ.get(PHASE_ENV, "")
+    if phase not in ("parallel", "serial"):
+        return
+    keep, dropped = [], []
+    for item in items:
+        (keep if (item.get_closest_marker("timing") is not None) == (phase == "serial") else dropped).append(item)
+    if dropped:
+        config.hook.pytest_deselected(items=dropped)
+        items[:] = keep
+
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
     """Under ``tools/run-tests``: the throughput gate's share of the whole test command's wall time."""
     gate = os.environ.get("RTBENCH_GATE_SECONDS")
     start = os.environ.get("RTBENCH_TESTS_START")
-    if not gate or not start:
+    if not gate or not start or os.environ.get(PHASE_ENV) == "parallel":
         return
     total = max(1.0, time.time() - float(start))
     verdict = "passed" if os.environ.get("RTBENCH_GATE_EXIT") == "0" else "FAILED"

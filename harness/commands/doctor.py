@@ -30,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warm", action="store_true",
                         help="also compile every reference kernel the default suite uses into numba's on-disk "
                              "cache (set-up time for a CI image or a Dask worker)")
+    parser.add_argument("--warm-jobs", type=int, default=1, metavar="N",
+                        help="with --warm: compile in N processes at once, one precision per process (numba "
+                             "compiles on one core; 2 processes on 2 cores take about half the wall time)")
 
 
 def _item(name: str, found: bool, version: str = "", detail: str = "", install: str = "",
@@ -126,30 +129,63 @@ WARM_STAGES: tuple[tuple[str, str, dict[str, bool]], ...] = (
 )
 
 
-def warm(say: Any = print) -> list[dict[str, Any]]:
-    """Compile (or load) the kernels of :data:`WARM_STAGES`; returns ``[{stage, precision, seconds}]``."""
+def warm(say: Any = print, jobs: int = 1, stderr: bool = False) -> list[dict[str, Any]]:
+    """Compile (or load) the kernels of :data:`WARM_STAGES`; returns ``[{stage, precision, seconds}]``.
+
+    ``jobs > 1`` compiles the stages of each precision in their own process (spawned: a fresh interpreter, no
+    forked numba state), at most ``jobs`` at a time. numba compiles on one thread, so on a 2-core machine two
+    lanes (float64: render, BVH builders, batch; float32: render, batch) take about the time of the longer
+    lane instead of the sum. The processes write numba's on-disk cache, which later processes load.
+    """
+    say("warming the reference kernels (numba's on-disk cache)"
+        + (f", {jobs} processes" if jobs > 1 else ""))
+    lanes: dict[str, list[int]] = {}
+    for i, (_, precision, _) in enumerate(WARM_STAGES):
+        lanes.setdefault(precision, []).append(i)
+    if jobs <= 1 or len(lanes) == 1:
+        return [_warm_stage(i, say) for i in range(len(WARM_STAGES))]
+    import concurrent.futures
+    import multiprocessing
+
+    done: list[dict[str, Any]] = []
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=min(jobs, len(lanes)), mp_context=ctx) as pool:
+        for rows in pool.map(_warm_lane, lanes.values(), [stderr] * len(lanes)):
+            done.extend(rows)
+    return sorted(done, key=lambda r: r["index"])
+
+
+def _warm_lane(indices: list[int], stderr: bool) -> list[dict[str, Any]]:
+    """One process's share of :func:`warm`: its stages in order, lines printed as they finish."""
+    stream = sys.stderr if stderr else sys.stdout
+    return [_warm_stage(i, lambda m: print(m, file=stream, flush=True)) for i in indices]
+
+
+def _warm_stage(index: int, say: Any) -> dict[str, Any]:
     import time
 
     from harness import engines
 
+    label, precision, kwargs = WARM_STAGES[index]
     reference = engines.get_adapter(engines.lecture_truth())
-    say("warming the reference kernels (numba's on-disk cache)")
-    done = []
-    for label, precision, kwargs in WARM_STAGES:
-        t0 = time.perf_counter()
-        reference.warm_up(precision, notify=lambda m: say(f"  {m}"), **kwargs)
-        seconds = time.perf_counter() - t0
-        say(f"  {label:<14} {precision}: {seconds:6.1f} s")
-        done.append({"stage": label, "precision": precision, "seconds": seconds})
-    return done
+    t0 = time.perf_counter()
+    reference.warm_up(precision, notify=lambda m: say(f"  {m}"), **kwargs)
+    seconds = time.perf_counter() - t0
+    say(f"  {label:<14} {precision}: {seconds:6.1f} s")
+    return {"stage": label, "precision": precision, "seconds": seconds, "index": index}
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "warm_jobs", 1) < 1:
+        print(f"rtbench doctor: --warm-jobs: expected a whole number >= 1, got {args.warm_jobs}", file=sys.stderr)
+        return 2
     items = collect(refresh=getattr(args, "refresh", False))
     ok = all(i["found"] for i in items)
     warmed: list[dict[str, Any]] = []
     if getattr(args, "warm", False) and items[0]["found"]:
-        warmed = warm(say=(lambda m: print(m, file=sys.stderr)) if getattr(args, "json", False) else print)
+        as_json = getattr(args, "json", False)
+        warmed = warm(say=(lambda m: print(m, file=sys.stderr)) if as_json else print,
+                      jobs=getattr(args, "warm_jobs", 1), stderr=as_json)
     if getattr(args, "json", False):
         print(json.dumps({"ok": ok, "items": items, **({"warmed": warmed} if warmed else {})}, indent=1,
                          default=str))

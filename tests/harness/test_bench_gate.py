@@ -287,6 +287,7 @@ SPHERE_F32 = "sphere and robust and float32"
 CLOSEST_100 = "closest and 100 and not 1000"
 
 
+@pytest.mark.timing
 @pytest.mark.slow
 def test_gate_catches_a_fast_kernel_with_wrong_hits(tmp_path: Path) -> None:
     rc, rows, log = _gate(tmp_path, mutant_tree(FAR_ROOT), SPHERE_F32, threads="1")
@@ -296,6 +297,7 @@ def test_gate_catches_a_fast_kernel_with_wrong_hits(tmp_path: Path) -> None:
     assert row["check"]["head"]["t_over_bound"] > 0 and row["check"]["head"]["hit_mismatch"] == 0
 
 
+@pytest.mark.timing
 @pytest.mark.slow
 def test_gate_catches_a_1_3x_slowdown(tmp_path: Path) -> None:
     rc, rows, log = _gate(tmp_path, mutant_tree(SLOWER_1_3), CLOSEST_100)
@@ -306,6 +308,7 @@ def test_gate_catches_a_1_3x_slowdown(tmp_path: Path) -> None:
         assert 1.15 < row["verdict"]["ratio"] < 1.6, row["verdict"]
 
 
+@pytest.mark.timing
 @pytest.mark.slow
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="one core: a serial kernel is as fast as a parallel one")
 def test_gate_catches_a_kernel_that_lost_its_parallelism(tmp_path: Path) -> None:
@@ -315,6 +318,7 @@ def test_gate_catches_a_kernel_that_lost_its_parallelism(tmp_path: Path) -> None
     assert rows["closest-hit[100]@1"]["status"] == "ok", (rows, log)  # one thread cannot see it
 
 
+@pytest.mark.timing
 @pytest.mark.slow
 @pytest.mark.skipif(os.environ.get("RTBENCH_GATE_PROOFS") != "1",
                     reason="recompiles the float64 render kernel (~90 s cold): RTBENCH_GATE_PROOFS=1 runs it")

@@ -43,3 +43,21 @@ def test_doctor_warm_compiles_every_stage_of_the_default_suite(capsys) -> None:
     import reference_tracer.api as api
 
     assert {"float64:render", "float32:render", "bvh", "float64:batch", "float32:batch"} <= set(api._compiled)
+
+
+def test_doctor_warm_in_two_processes_reports_every_stage_once(capsys) -> None:
+    """``--warm-jobs 2``: one process per precision, every stage reported once, in WARM_STAGES order, and the
+    children's progress stays off stdout (which holds the JSON)."""
+    from harness.commands.doctor import WARM_STAGES
+
+    code = main(["doctor", "--warm", "--warm-jobs", "2", "--json"])
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert code == (0 if data["ok"] else 1)
+    assert [(w["stage"], w["precision"]) for w in data["warmed"]] == [(lab, p) for lab, p, _ in WARM_STAGES]
+    assert "2 processes" in captured.err
+
+
+def test_doctor_warm_jobs_must_be_positive(capsys) -> None:
+    assert main(["doctor", "--warm", "--warm-jobs", "0"]) == 2
+    assert "--warm-jobs" in capsys.readouterr().err
