@@ -119,11 +119,14 @@ def collect(refresh: bool = False) -> list[dict[str, Any]]:
     return items
 
 
-#: What ``--warm`` compiles, in order: (label, precision, compile_kernels keyword arguments).
+#: What ``--warm`` compiles, in order: (label, precision, compile_kernels keyword arguments). The BVH builders
+#: (float64 whatever the precision; the batch kernels need them) come first: with ``--warm-jobs`` the float64
+#: lane has them in numba's on-disk cache (~6 s) long before the float32 lane reaches its batch stage (after
+#: its ~35 s render kernel), which then loads them instead of compiling them a second time.
 WARM_STAGES: tuple[tuple[str, str, dict[str, bool]], ...] = (
+    ("BVH builders", "float64", {"bvh": True}),
     ("render kernel", "float64", {"bvh": False}),
     ("render kernel", "float32", {"bvh": False}),
-    ("BVH builders", "float64", {"bvh": True}),
     ("batch kernels", "float64", {"batch": True}),
     ("batch kernels", "float32", {"batch": True}),
 )
