@@ -2,7 +2,8 @@
 # rtbench set-up: installs what is missing, does nothing when everything is there (idempotent).
 #
 #   system packages (apt, as root or through sudo): povray, libllvm19, chromium, chromium-driver
-#   .venv/ in the repository root with rtbench installed editable, with its test extras
+#   .venv/ in the repository root with rtbench installed editable, with its test extras (by uv when it can be
+#   installed, else by pip; RTBENCH_NO_UV=1 forces pip)
 #
 # Anything that cannot be installed is named in one line with the command that would install it; the
 # script then goes on (the engine is reported as missing by `rtbench doctor` and skipped by the suite).
@@ -53,9 +54,27 @@ fi
 want=$(cat pyproject.toml | sha256sum | cut -d' ' -f1)
 have=$(cat "$STAMP" 2>/dev/null || true)
 if [ "$want" != "$have" ] || ! "$VENV/bin/python" -c 'import harness, reference_tracer' 2>/dev/null; then
-    say "installing Python packages into .venv (pip install -e .[test])"
-    if "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e ".[test]" 2>&1 \
-        | grep -v -e "^WARNING: Location" -e "^$" >&2; [ "${PIPESTATUS[0]}" -eq 0 ]; then
+    # uv (installed into the venv by pip) resolves and installs the same packages ~10× faster than pip
+    # (measured here: 25 s against 415 s for a new venv, same versions). uv does not read pip's configuration
+    # (pip.conf's index or find-links), so when it is not there or fails, pip installs everything instead.
+    installed=0
+    if [ "${RTBENCH_NO_UV:-}" != 1 ] && { "$VENV/bin/python" -m uv --version >/dev/null 2>&1 \
+            || "$VENV/bin/python" -m pip install -q --disable-pip-version-check uv >/dev/null 2>&1; }; then
+        say "installing Python packages into .venv (uv pip install -e .[test])"
+        if "$VENV/bin/python" -m uv pip install -q --python "$VENV/bin/python" -e ".[test]"; then
+            installed=1
+        else
+            say "uv could not install the packages; trying pip"
+        fi
+    fi
+    if [ $installed -eq 0 ]; then
+        say "installing Python packages into .venv (pip install -e .[test])"
+        if "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e ".[test]" 2>&1 \
+            | grep -v -e "^WARNING: Location" -e "^$" >&2; [ "${PIPESTATUS[0]}" -eq 0 ]; then
+            installed=1
+        fi
+    fi
+    if [ $installed -eq 1 ]; then
         echo "$want" > "$STAMP"
     else
         problems+=("pip could not install the Python packages; fix: $VENV/bin/python -m pip install -e '.[test]'")
