@@ -11,6 +11,10 @@ stability runner use it exactly like the local process pool (through
   (``<fn>-<cell key prefix>-<random>``): de-duplication is the client's job, by cell key;
 * **no shared filesystem** — arguments and results travel through Dask (pickle): the suite's ``CellJob``
   carries the scene TOML text and settings, its ``CellResult`` the image, timings and engine inputs;
+* **meshes once per worker** — a job with ``meshes`` (the suite's ``CellJob``: {digest: bytes},
+  :mod:`harness.mesh_store`) is sent without them; each distinct mesh is scattered once (``client.scatter``,
+  kept by digest for the executor's life) and the task gets the futures (keyword :data:`MESHES_KWARG`), so Dask
+  moves each mesh to a worker once and :func:`run_tagged` installs it in the worker's mesh store;
 * **host tagging** — the task runs inside :func:`run_tagged`, which fills the result's empty ``host`` with
   ``socket.gethostname()`` of the worker and its empty ``worker`` with the Dask worker address
   (``tcp://10.0.0.7:40123``), for a result object with those attributes or a dict with those keys. Timing
@@ -47,6 +51,8 @@ WORKER_WAIT_S = 30.0
 RETRIES = 2
 
 PREFIX = "dask://"
+#: the keyword argument of :func:`run_tagged` carrying a job's meshes as scattered data (module doc)
+MESHES_KWARG = "_rtbench_meshes"
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -128,7 +134,13 @@ def _tag(result: Any, ident: dict[str, str]) -> None:
 
 
 def run_tagged(fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
-    """Run ``fn(*args, **kwargs)`` on a worker and tag its result with the worker's host and address."""
+    """Run ``fn(*args, **kwargs)`` on a worker and tag its result with the worker's host and address (after
+    installing the meshes Dask delivered in :data:`MESHES_KWARG`)."""
+    meshes = kwargs.pop(MESHES_KWARG, None)
+    if meshes:
+        from harness import mesh_store
+
+        mesh_store.install(meshes)
     result = fn(*args, **kwargs)
     _tag(result, worker_identity())
     return result
@@ -155,6 +167,7 @@ class DaskExecutor(Executor):
         self._cancelling = False
         self._lock = threading.Lock()
         self._shutdown = False
+        self._meshes: dict[str, Any] = {}  # digest → the scattered mesh's Dask future
 
     def __repr__(self) -> str:
         return f"DaskExecutor({self.spec!r}, workers={len(self.workers)}, submitted={self.submitted})"
@@ -164,6 +177,15 @@ class DaskExecutor(Executor):
         with self._lock:
             if self._shutdown:
                 raise RuntimeError("cannot schedule new futures after shutdown")
+            meshes = getattr(args[0], "meshes", None) if args else None
+            if meshes:  # each mesh travels once per worker, as scattered data (module doc)
+                import dataclasses
+
+                for digest, blob in meshes.items():
+                    if digest not in self._meshes:
+                        self._meshes[digest] = self.client.scatter(blob, hash=False)
+                args = (dataclasses.replace(args[0], meshes={}), *args[1:])
+                kwargs = {**kwargs, MESHES_KWARG: {d: self._meshes[d] for d in meshes}}
             cell = getattr(args[0], "key", None) if args else None
             label = f"{getattr(fn, '__name__', 'task')}-{str(cell)[:16] + '-' if isinstance(cell, str) else ''}"
             dfut = self.client.submit(run_tagged, fn, *args, key=label + uuid.uuid4().hex[:12], pure=False,

@@ -17,8 +17,15 @@ The file format (fields fixed by the scene-format contract; unknown keys are err
     [camera]  eye, look_at, up, fov, width, height, samples
     [[light]] position, intensity, attenuation = [c1, c2, c3]   # f_att = min(1, 1/(c1 + c2 d + c3 d²))
     [material.NAME] color, ka, kd, ks, n, kr (= ks), kt, ior
-    [[object]] type = "sphere" (center, radius) | "plane" (point, normal) | "polygon" (vertices), material
+    [[object]] type = "sphere" (center, radius) | "plane" (point, normal) | "polygon" (vertices)
+               | "mesh" (file = "x.ply" | "x.obj" relative to the scene file; optional scale, rotate, translate or
+                 matrix; optional triangle_materials), material
     [thresholds.RENDERER] psnr, flip_mean, ... (read by the comparison suite)
+
+A mesh (:mod:`harness.mesh`: reading, transform, validation, digest; :mod:`harness.mesh_store`: by digest)
+is held as world-space arrays; ``to_dict()`` gives them as ``vertices`` (V, 3) float64 and ``triangles`` (T, 3)
+int32 (the reference tracer's input), ``to_toml()`` names them by digest (``geometry = "sha256:…"``), and
+:func:`scene_from_dict` accepts all three forms (``file``, inline arrays, ``geometry``).
 
 Every validation error names the file, the field (``object[2].radius``) and what was expected; all errors of a
 file are collected and raised together as one :class:`SceneError`.
@@ -41,6 +48,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+from harness import mesh_store
+from harness.mesh import MeshError, MeshGeometry, build_geometry, load_mesh, transform_matrix
 
 Vec3 = tuple[float, float, float]
 
@@ -189,7 +199,27 @@ class Polygon:
         return _unit(_newell_normal(self.vertices))
 
 
-SceneObject = Sphere | Plane | Polygon
+@dataclass(frozen=True)
+class Mesh:
+    """A triangle mesh (:mod:`harness.mesh`): world-space geometry, flat shaded, each triangle a polygon of the
+    lecture model with normal ``(b − a) × (c − a)``. ``triangle_materials`` (one name per triangle, or None:
+    all ``material``) is what the object-ID check's per-triangle pass sets. ``file`` is the path as the scene
+    gave it (provenance), ``path`` the file it resolved to (None when the geometry came inline or by digest)."""
+
+    geometry: MeshGeometry
+    material: str
+    triangle_materials: tuple[str, ...] | None = None
+    file: str | None = None
+    path: Path | None = field(default=None, compare=False)
+    type: str = field(default="mesh", init=False)
+
+    @property
+    def materials(self) -> tuple[str, ...]:
+        """The distinct materials its triangles use (first use first)."""
+        return tuple(dict.fromkeys(self.triangle_materials)) if self.triangle_materials else (self.material,)
+
+
+SceneObject = Sphere | Plane | Polygon | Mesh
 
 
 @dataclass(frozen=True)
@@ -216,8 +246,22 @@ class Scene:
     def used_materials(self) -> list[Material]:
         seen: dict[str, Material] = {}
         for obj in self.objects:
-            seen.setdefault(obj.material, self.materials[obj.material])
+            for name in (obj.materials if isinstance(obj, Mesh) else (obj.material,)):
+                seen.setdefault(name, self.materials[name])
         return list(seen.values())
+
+    def meshes(self) -> list[tuple[int, Mesh]]:
+        """(object index, mesh) of every mesh object."""
+        return [(k, o) for k, o in enumerate(self.objects) if isinstance(o, Mesh)]
+
+    def referenced_files(self) -> list[Path]:
+        """The files besides the scene file that it reads (its meshes' files), resolved, each once."""
+        return list(dict.fromkeys(o.path for _, o in self.meshes() if o.path is not None))
+
+    @property
+    def triangle_count(self) -> int:
+        """Triangles of all its meshes (polygons not counted)."""
+        return sum(o.geometry.triangle_count for _, o in self.meshes())
 
     @property
     def uses_reflection(self) -> bool:
@@ -251,6 +295,8 @@ class Scene:
             elif isinstance(obj, Plane):
                 objects.append({"type": "plane", "point": list(obj.point), "normal": list(obj.normal),
                                 "material": obj.material})
+            elif isinstance(obj, Mesh):
+                objects.append(_mesh_dict(obj))
             else:
                 objects.append({"type": "polygon", "vertices": [list(v) for v in obj.vertices],
                                 "material": obj.material})
@@ -273,18 +319,57 @@ class Scene:
         return d
 
     def to_toml(self) -> str:
-        """The scene as a TOML scene file that :func:`load_scene` reads back to an equal scene."""
+        """The scene as a TOML scene file that :func:`load_scene` reads back to an equal scene (meshes by digest:
+        in a process that holds them, :mod:`harness.mesh_store`)."""
         return dict_to_toml(self.to_dict())
 
     def content_hash(self) -> str:
         """SHA-256 of the canonical form (independent of formatting, comments and key order in the file)."""
         d = self.to_dict()
         d.pop("thresholds", None)
+        d["object"] = [_mesh_by_digest(o, provenance=False) if o["type"] == "mesh" else o for o in d["object"]]
         blob = json.dumps(d, sort_keys=True, separators=(",", ":"), allow_nan=False)
         return hashlib.sha256(blob.encode()).hexdigest()
 
     def with_camera(self, **changes: Any) -> Scene:
         return replace(self, camera=replace(self.camera, **changes))
+
+
+def _mesh_dict(obj: Mesh) -> dict[str, Any]:
+    """A mesh in the tracer's input form (TEAM.md): world arrays, material, per-triangle materials, provenance."""
+    d: dict[str, Any] = {"type": "mesh", "vertices": obj.geometry.vertices, "triangles": obj.geometry.triangles,
+                         "material": obj.material, "geometry": obj.geometry.digest}
+    if obj.triangle_materials is not None:
+        d["triangle_materials"] = list(obj.triangle_materials)
+    if obj.file is not None:
+        d["file"] = obj.file
+    return d
+
+
+def _mesh_by_digest(o: Mapping[str, Any], provenance: bool = True) -> dict[str, Any]:
+    """A mesh object of the dict schema with its arrays replaced by their digest (the TOML form); arrays that
+    were edited are validated and registered in the mesh store under their new digest."""
+    out: dict[str, Any] = {"type": "mesh"}
+    held = mesh_store.get(o["geometry"]) if isinstance(o.get("geometry"), str) else None
+    if held is not None and o.get("vertices") is held.vertices and o.get("triangles") is held.triangles:
+        out["geometry"] = held.digest  # to_dict()'s own arrays, unedited: no second hash
+        tm = o.get("triangle_materials")
+    elif "vertices" in o or "triangles" in o:
+        geo, keep = build_geometry(o.get("vertices", ()), o.get("triangles", ()))
+        geo = mesh_store.put(geo)
+        out["geometry"] = geo.digest
+        tm = o.get("triangle_materials")
+        if tm is not None and not keep.all():
+            tm = [m for m, k in zip(tm, keep, strict=True) if k]
+    else:
+        out["geometry"] = o["geometry"]
+        tm = o.get("triangle_materials")
+    out["material"] = o["material"]
+    if tm is not None:
+        out["triangle_materials"] = list(tm)
+    if provenance and o.get("file") is not None:
+        out["file"] = o["file"]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -317,7 +402,7 @@ def parse_scene(text: str, label: str = "<scene>", default_name: str | None = No
 def scene_from_dict(data: Mapping[str, Any], label: str = "<scene>", default_name: str | None = None,
                     source: Path | None = None) -> Scene:
     """Validate a scene given as nested dicts (the TOML schema) and build the :class:`Scene`."""
-    v = _Validator(label)
+    v = _Validator(label, base=source.parent if source is not None else None)
     scene = v.build(data, default_name)
     if v.errors:
         raise SceneError(v.errors)
@@ -328,8 +413,10 @@ def scene_from_dict(data: Mapping[str, Any], label: str = "<scene>", default_nam
 class _Validator:
     """Collects :class:`FieldError` s while building the scene; never raises on bad input."""
 
-    def __init__(self, label: str):
+    def __init__(self, label: str, base: Path | None = None):
         self.label = label
+        #: the directory mesh files are relative to (the scene file's; None for a scene given as text)
+        self.base = base
         self.errors: list[FieldError] = []
 
     def err(self, where: str, message: str) -> None:
@@ -614,11 +701,93 @@ class _Validator:
                 verts = self.polygon_vertices(o, w)
                 if verts is not None and mat is not None:
                     out.append(Polygon(vertices=verts, material=mat))
+            elif kind == "mesh":
+                mesh = self.mesh(o, w, mat, materials)
+                if mesh is not None:
+                    out.append(mesh)
             elif kind is not None:
-                self.err(f"{w}.type", f"expected \"sphere\", \"plane\" or \"polygon\", got {kind!r}")
+                self.err(f"{w}.type", f"expected \"sphere\", \"plane\", \"polygon\" or \"mesh\", got {kind!r}")
         if not out and not self.errors:
             self.err("object", "expected at least one [[object]]")
         return out
+
+    def mesh(self, o: Mapping[str, Any], w: str, mat: str | None,
+             materials: Mapping[str, Material]) -> Mesh | None:
+        """A mesh object from one of three sources (module doc): ``file`` (read, transformed, validated),
+        inline ``vertices``/``triangles`` (world space: ``Scene.to_dict()``'s form) or ``geometry`` (a digest
+        in the mesh store: ``Scene.to_toml()``'s form)."""
+        self.unknown_keys(o, ["type", "material", "file", "geometry", "vertices", "triangles", "triangle_materials",
+                              "smooth", "scale", "rotate", "translate", "matrix"], w)
+        smooth = o.get("smooth", False)
+        if not isinstance(smooth, bool):
+            self.err(f"{w}.smooth", f"expected true or false, got {_describe(smooth)}")
+            return None
+        if smooth:
+            self.err(f"{w}.smooth", "smooth shading (vertex normals) is not supported: every engine renders "
+                                    "meshes flat (geometric normal (b − a) × (c − a)); remove smooth or set false")
+            return None
+        file = self.string(o, "file", w)
+        path: Path | None = None
+        keep: Any = None
+        try:
+            if "vertices" in o or "triangles" in o:
+                geo, keep = build_geometry(o.get("vertices", ()), o.get("triangles", ()), transform_matrix(o),
+                                           max_coordinate=MAX_COORDINATE)
+            elif "geometry" in o:
+                digest = self.string(o, "geometry", w)
+                if digest is None:
+                    return None
+                held = mesh_store.get(digest)
+                if held is None:
+                    self.err(f"{w}.geometry", f"mesh {digest[:23]}… is not in this process's mesh store (a scene "
+                                              "written by to_toml() names its meshes by digest: read the original "
+                                              "scene file, or install the cell's meshes first)")
+                    return None
+                geo = held
+            elif file is not None:
+                p = Path(file)
+                if not p.is_absolute():
+                    if self.base is None:
+                        self.err(f"{w}.file", f"{file}: a relative mesh path needs the scene file's location "
+                                              "(this scene was given as text); give an absolute path")
+                        return None
+                    p = self.base / p
+                path = p
+                geo, keep = load_mesh(p, o, max_coordinate=MAX_COORDINATE)
+            else:
+                self.err(f"{w}.file", "missing; expected the mesh file (.ply or .obj, relative to the scene file)")
+                return None
+        except MeshError as exc:
+            where = "file" if path is not None and exc.field in ("file", "vertices", "triangles") else exc.field
+            self.err(f"{w}.{where}", exc.message)
+            return None
+        tm = self.triangle_materials(o, w, materials, keep, geo.triangle_count)
+        if tm is False or mat is None:
+            return None
+        geo = mesh_store.put(geo)
+        if path is not None:
+            path = path.resolve()
+        return Mesh(geometry=geo, material=mat, triangle_materials=tm or None, file=file, path=path)
+
+    def triangle_materials(self, o: Mapping[str, Any], w: str, materials: Mapping[str, Material], keep: Any,
+                           count: int) -> tuple[str, ...] | None | bool:
+        """``triangle_materials`` (one name per triangle given, zero-area ones dropped with their triangle),
+        None when absent, False after an error."""
+        if "triangle_materials" not in o:
+            return None
+        raw = o["triangle_materials"]
+        given = count if keep is None else len(keep)
+        path = f"{w}.triangle_materials"
+        if not isinstance(raw, list | tuple) or len(raw) != given or not all(isinstance(x, str) for x in raw):
+            self.err(path, f"expected an array of {given} material names (one per triangle), got {_describe(raw)}")
+            return False
+        unknown = sorted(set(raw) - set(materials))
+        if unknown:
+            self.err(path, f"unknown materials {', '.join(map(repr, unknown[:5]))}; expected names of "
+                           "[material.NAME] tables")
+            return False
+        names = tuple(raw) if keep is None else tuple(x for x, k in zip(raw, keep, strict=True) if k)
+        return names
 
     def polygon_vertices(self, o: Mapping[str, Any], w: str) -> tuple[Vec3, ...] | None:
         path = f"{w}.vertices"
@@ -745,7 +914,7 @@ def dict_to_toml(d: Mapping[str, Any]) -> str:
     for name, m in d["material"].items():
         emit_table(f"[material.{_toml_key(name)}]", m)
     for o in d["object"]:
-        emit_table("[[object]]", o)
+        emit_table("[[object]]", _mesh_by_digest(o) if o.get("type") == "mesh" else o)
     for renderer, t in d.get("thresholds", {}).items():
         emit_table(f"[thresholds.{_toml_key(renderer)}]", t)
     return "\n".join(lines)

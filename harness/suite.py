@@ -72,6 +72,16 @@ class CellJob:
     settings: dict[str, Any]
     repeat: int = 3
     adapter: str | None = None
+    #: the meshes the scene TOML names by digest: {digest: harness.mesh_store.pack bytes} (installed in the
+    #: worker's mesh store before the TOML is parsed; empty for a scene without meshes)
+    meshes: dict[str, bytes] = field(default_factory=dict)
+
+
+def cell_meshes(scene: Scene) -> dict[str, bytes]:
+    """What a cell of ``scene`` carries for its meshes (:mod:`harness.mesh_store`)."""
+    from harness import mesh_store
+
+    return mesh_store.payloads(o.geometry for _, o in scene.meshes())
 
 
 @dataclass
@@ -160,6 +170,10 @@ def render_cell(job: CellJob) -> CellResult:
     host = socket.gethostname()
     out = CellResult(key=job.key, renderer=job.renderer, outcome="error", host=host)
     try:
+        if job.meshes:
+            from harness import mesh_store
+
+            mesh_store.install(job.meshes)
         scene = parse_scene(job.scene_toml, job.scene_label)
         settings = RenderSettings(**job.settings)
         adapter = _load_adapter(job.renderer, job.adapter)
@@ -375,7 +389,7 @@ class Suite:
         key = render_key(scene.content_hash(), renderer, settings, repeat)
         return CellJob(key=key, scene_toml=scene.to_toml(), scene_label=str(scene.source or scene.name),
                        renderer=renderer, settings=settings, repeat=repeat,
-                       adapter=self.o.adapters.get(renderer))
+                       adapter=self.o.adapters.get(renderer), meshes=cell_meshes(scene))
 
     def request(self, scene: Scene, renderer: str, callback: Callable[[RenderInfo], None],
                 repeat: int | None = None, options: dict[str, Any] | None = None) -> str:
@@ -902,5 +916,5 @@ def exit_code(doc: dict[str, Any]) -> int:
     return 1 if any(r["status"] in res.FAILING_STATUSES for r in doc["records"]) else 0
 
 
-__all__ = ["CellJob", "CellResult", "Suite", "SuiteOptions", "collect_scene_files", "exit_code",
+__all__ = ["CellJob", "CellResult", "Suite", "SuiteOptions", "cell_meshes", "collect_scene_files", "exit_code",
            "render_cell", "scale_scene", "scene_from_dict", "stats", "summarize_timing"]

@@ -95,7 +95,7 @@ from harness.cache import Cache, copy_atomic, pair_key, render_key
 from harness.engines.spec import AxisSpec, QualityKnob
 from harness.pareto import pareto_front, time_to_reach
 from harness.scene import Scene
-from harness.suite import CellJob, CellResult, render_cell, scale_scene
+from harness.suite import CellJob, CellResult, cell_meshes, render_cell, scale_scene
 
 SCHEMA = "rtbench.sweep"
 SCHEMA_VERSION = 1
@@ -640,7 +640,7 @@ class Sweep:
                     assert scene is not None
                     job = CellJob(key=c.key, scene_toml=scene.to_toml(), scene_label=str(scene.source or scene.name),
                                   renderer=c.renderer, settings=c.settings, repeat=c.runs,
-                                  adapter=self.o.adapters.get(c.renderer))
+                                  adapter=self.o.adapters.get(c.renderer), meshes=cell_meshes(scene))
                     self.progress("submit", cell=c)
                     self.submitted[c.id] = time.perf_counter()
                     pending[self.executor.submit(render_cell, job)] = c

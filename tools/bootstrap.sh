@@ -2,7 +2,8 @@
 # rtbench set-up: installs what is missing, does nothing when everything is there (idempotent).
 #
 #   system packages (apt, as root or through sudo): povray, libllvm19, chromium, chromium-driver
-#   .venv/ in the repository root with rtbench installed editable, with its test extras
+#   .venv/ in the repository root with rtbench installed editable, with its test extras (its dependencies,
+#   trimesh for mesh files among them: pyproject.toml; a venv missing one of IMPORTS is reinstalled)
 #
 # Anything that cannot be installed is named in one line with the command that would install it; the
 # script then goes on (the engine is reported as missing by `rtbench doctor` and skipped by the suite).
@@ -52,7 +53,8 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 want=$(cat pyproject.toml | sha256sum | cut -d' ' -f1)
 have=$(cat "$STAMP" 2>/dev/null || true)
-if [ "$want" != "$have" ] || ! "$VENV/bin/python" -c 'import harness, reference_tracer' 2>/dev/null; then
+IMPORTS="harness, reference_tracer, trimesh"
+if [ "$want" != "$have" ] || ! "$VENV/bin/python" -c "import $IMPORTS" 2>/dev/null; then
     say "installing Python packages into .venv (pip install -e .[test])"
     if "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e ".[test]" 2>&1 \
         | grep -v -e "^WARNING: Location" -e "^$" >&2; [ "${PIPESTATUS[0]}" -eq 0 ]; then
