@@ -203,7 +203,8 @@ class Polygon:
 class Mesh:
     """A triangle mesh (:mod:`harness.mesh`): world-space geometry, flat shaded, each triangle a polygon of the
     lecture model with normal ``(b − a) × (c − a)``. ``triangle_materials`` (one name per triangle, or None:
-    all ``material``) is what the object-ID check's per-triangle pass sets. ``file`` is the path as the scene
+    all ``material``) is what the object-ID check's per-triangle pass sets; with it, ``material`` is the first
+    triangle's (so every converter's per-object lookup names a used material). ``file`` is the path as the scene
     gave it (provenance), ``path`` the file it resolved to (None when the geometry came inline or by digest)."""
 
     geometry: MeshGeometry
@@ -767,6 +768,8 @@ class _Validator:
         geo = mesh_store.put(geo)
         if path is not None:
             path = path.resolve()
+        if tm:
+            mat = tm[0]  # Mesh doc: with per-triangle materials, `material` is its first triangle's
         return Mesh(geometry=geo, material=mat, triangle_materials=tm or None, file=file, path=path)
 
     def triangle_materials(self, o: Mapping[str, Any], w: str, materials: Mapping[str, Material], keep: Any,
@@ -914,7 +917,8 @@ def dict_to_toml(d: Mapping[str, Any]) -> str:
     for name, m in d["material"].items():
         emit_table(f"[material.{_toml_key(name)}]", m)
     for o in d["object"]:
-        emit_table("[[object]]", _mesh_by_digest(o) if o.get("type") == "mesh" else o)
+        by_digest = o.get("type") == "mesh" and any(k in o for k in ("vertices", "triangles", "geometry"))
+        emit_table("[[object]]", _mesh_by_digest(o) if by_digest else o)  # a file-form mesh stays as written
     for renderer, t in d.get("thresholds", {}).items():
         emit_table(f"[thresholds.{_toml_key(renderer)}]", t)
     return "\n".join(lines)

@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from harness.scene import dict_to_toml, scene_from_dict  # noqa: E402
+from tests import meshgen  # noqa: E402  (the canonical scenes' generated mesh files)
 
 Vec = list[float]
 SIZE = {"width": 320, "height": 240, "samples": 1}
@@ -313,6 +314,60 @@ def glass_sphere() -> dict[str, Any]:
     )
 
 
+def mesh(file: str, material: str, **transform: Any) -> dict[str, Any]:
+    """A mesh object (``scenes/meshes/<file>``, written by tests/meshgen.py) with its transform keys."""
+    return {"type": "mesh", "file": f"meshes/{file}", "material": material, **transform}
+
+
+def glass_mesh() -> dict[str, Any]:
+    stripes = []
+    n, w = 10, 0.8
+    for i in range(n):  # glass-sphere's floor: the same view through facets instead of a smooth sphere
+        za = -4.0 + i * w
+        stripes.append(floor_quad(-4.0, 4.0, za, za + w, 0.0, ("stripe_a", "stripe_b")[i % 2]))
+    return scene(
+        "glass-mesh",
+        "A closed glass icosphere mesh (5 120 flat triangles, kt = 0.85, ior 1.5) over stripes: refraction "
+        "and TIR through a faceted closed mesh.",
+        max_depth=5, ambient=[0.2, 0.2, 0.2], background=[0.1, 0.12, 0.18],
+        eye=[0.0, 3.0, 5.5], look_at=[0.0, 0.6, 0.0], fov=40.0,
+        lights=[light([-3.0, 7.0, 4.0], [0.9, 0.9, 0.9])],
+        materials={
+            "glass": mat([1.0, 1.0, 1.0], ka=0.0, kd=0.0, ks=0.3, n=200.0, kr=0.05, kt=0.85, ior=1.5),
+            "stripe_a": mat([0.85, 0.75, 0.2], ka=0.3, kd=0.7),
+            "stripe_b": mat([0.15, 0.3, 0.7], ka=0.3, kd=0.7),
+        },
+        objects=[mesh("icosphere-l4.ply", "glass", rotate=[0.0, 17.0, 0.0], translate=[0.0, 1.0, 0.0]),
+                 *stripes],
+    )
+
+
+def mirror_mesh() -> dict[str, Any]:
+    return scene(
+        "mirror-mesh",
+        "A bumpy mirror height-field mesh (4 608 flat triangles, kr = 0.8) reflects two spheres and a "
+        "checker wall: mirror rays off many small facets.",
+        max_depth=4, ambient=[0.15, 0.15, 0.15], background=[0.08, 0.08, 0.12],
+        eye=[0.0, 2.2, 4.5], look_at=[0.0, 0.4, 0.0], fov=45.0,
+        lights=[light([2.0, 6.0, 3.0], [0.9, 0.9, 0.9])],
+        materials={
+            "mirror": mat([0.8, 0.8, 0.8], ka=0.02, kd=0.05, kr=0.8),
+            "red": mat([0.85, 0.15, 0.1], ka=0.2, kd=0.7, ks=0.3, n=60.0),
+            "green": mat([0.2, 0.75, 0.2], ka=0.2, kd=0.7, ks=0.3, n=60.0),
+            "white": mat([0.8, 0.8, 0.75], ka=0.2, kd=0.6),
+            "blue": mat([0.2, 0.3, 0.8], ka=0.2, kd=0.6),
+        },
+        objects=[
+            mesh("height-field-48.ply", "mirror", scale=[2.5, 1.0, 2.5]),
+            sphere([-0.8, 0.75, -0.3], 0.55, "red"),
+            sphere([0.9, 0.55, 0.4], 0.4, "green"),
+            *[quad(v(x0, y0, -2.5), v(x0 + 1.0, y0, -2.5), v(x0 + 1.0, y0 + 1.0, -2.5), v(x0, y0 + 1.0, -2.5),
+                   ("white", "blue")[(i + j) % 2])
+              for i, x0 in enumerate((-2.5, -1.5, -0.5, 0.5, 1.5)) for j, y0 in enumerate((-0.2, 0.8, 1.8))],
+        ],
+    )
+
+
 def transparent_shadow() -> dict[str, Any]:
     return scene(
         "transparent-shadow",
@@ -460,7 +515,7 @@ def whitted_1980() -> dict[str, Any]:
 
 SCENES = [ambient_diffuse, blinn_phong_exponents, hard_shadows, coloured_lights, attenuation, facing_mirrors,
           facing_mirrors_attenuated, glass_sphere, transparent_shadow, total_internal_reflection, tir_reflective_prism,
-          polygons, cornell_box, whitted_1980]
+          polygons, cornell_box, whitted_1980, glass_mesh, mirror_mesh]
 
 
 def render_text(d: dict[str, Any]) -> str:
@@ -473,10 +528,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check", action="store_true", help="only check that the files match; exit 1 if not")
     args = ap.parse_args(argv)
     stale = []
+    meshes = args.out / "meshes"
+    if not args.check:
+        meshgen.write_canonical(meshes)
+    else:
+        stale += [meshes / f"{name}.ply" for name, data in meshgen.canonical_bytes().items()
+                  if not (meshes / f"{name}.ply").exists() or (meshes / f"{name}.ply").read_bytes() != data]
     for make in SCENES:
         d = make()
-        scene_from_dict(d, make.__name__)  # validate before writing
         path = args.out / f"{d['scene']['name']}.toml"
+        scene_from_dict(d, make.__name__, source=path)  # validate before writing (meshes relative to it)
         text = render_text(d)
         if args.check:
             if not path.exists() or path.read_text(encoding="utf-8") != text:

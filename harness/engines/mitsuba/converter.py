@@ -23,6 +23,10 @@ plane              ``rectangle`` scaled to ``PLANE_SCALE`` × the scene's extent
                    rectangle as a 4-vertex polygon in the reference tracer)
 polygon            ear-clipped triangles in a ``ply`` mesh, ``face_normals=true``, winding kept so the
                    normal follows the vertex order (right-hand rule)
+mesh               one ``ply`` shape per (mesh, material) (``mesh<k>_<material>.ply``, ASCII, world-space
+                   vertices as float64 text, triangles in the scene's vertex order), ``face_normals=true``:
+                   Mitsuba's ``si.n`` of triangle (a, b, c) is ``normalize((b − a) × (c − a))``, the scene's
+                   geometric normal; per-triangle materials (the object-ID check) split it into sub-meshes
 =================  ===================================================================================
 
 Lecture mode (``mitsuba``): the ``rtbench_whitted`` integrator and ``rtbench_lecture_material`` BSDFs of
@@ -36,8 +40,10 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
 from harness.engines.base import Deviation, RenderSettings
-from harness.scene import Material, Plane, Polygon, Scene, Sphere
+from harness.scene import Material, Mesh, Plane, Polygon, Scene, Sphere
 
 #: A plane becomes a square rectangle of half-size PLANE_SCALE × (scene extent), centred on the camera's foot,
 #: but never larger than RECTANGLE_HALF_MAX.
@@ -180,6 +186,9 @@ def scene_extent(scene: Scene) -> tuple[Vec, float]:
             pts += [tuple(c - r for c in o.center), tuple(c + r for c in o.center)]  # type: ignore[misc]
         elif isinstance(o, Plane):
             pts.append(o.point)
+        elif isinstance(o, Mesh):
+            lo_, hi_ = o.geometry.bounds()
+            pts += [tuple(lo_.tolist()), tuple(hi_.tolist())]
         else:
             pts += list(o.vertices)
     lo = [min(p[k] for p in pts) for k in range(3)]
@@ -253,6 +262,35 @@ def _polygons_ply(polys: list[Polygon]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def mesh_ply(vertices: np.ndarray, triangles: np.ndarray) -> str:
+    """An ASCII PLY of ``triangles`` (only the vertices they use, renumbered in index order),
+    coordinates as float64 ``repr`` text (Mitsuba rounds them to float32 as the scene's float32 engines do)."""
+    used, tri = np.unique(triangles, return_inverse=True)
+    tri = tri.reshape(-1, 3)
+    v = vertices[used]
+    lines = ["ply", "format ascii 1.0", f"element vertex {len(v)}",
+             "property float x", "property float y", "property float z",
+             f"element face {len(tri)}", "property list uchar int vertex_indices", "end_header"]
+    lines += [f"{x!r} {y!r} {z!r}" for x, y, z in v.tolist()]
+    lines += [f"3 {a} {b_} {c}" for a, b_, c in tri.tolist()]
+    return "\n".join(lines) + "\n"
+
+
+def _mesh_shapes(k: int, o: Mesh, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict[str, str]]:
+    """One ``ply`` shape per material of mesh ``k`` (module doc)."""
+    g = o.geometry
+    shapes, files = [], {}
+    names = np.asarray(o.triangle_materials if o.triangle_materials is not None else [o.material] * g.triangle_count)
+    for mat in o.materials:
+        sel = g.triangles[names == mat]
+        name = f"mesh{k}_{_material_id(mat)[4:]}.ply"
+        files[name] = mesh_ply(g.vertices, sel)
+        shapes.append(obj("shape", "ply", s("filename", name), b("face_normals", True), bsdf_ref[mat],
+                          comment=f"object[{k}]: mesh, {len(sel)} triangles of material {mat}"
+                                  + (f" ({o.file})" if o.file else "")))
+    return shapes, files
+
+
 def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict[str, str], list[Deviation]]:
     centre, extent = scene_extent(scene)
     shapes: list[Node] = []
@@ -261,7 +299,11 @@ def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict
     groups: dict[str, list[tuple[int, Polygon]]] = {}
     for k, o in enumerate(scene.objects):
         bsdf = bsdf_ref[o.material]
-        if isinstance(o, Sphere):
+        if isinstance(o, Mesh):
+            mshapes, mfiles = _mesh_shapes(k, o, bsdf_ref)
+            shapes += mshapes
+            files.update(mfiles)
+        elif isinstance(o, Sphere):
             shapes.append(obj("shape", "sphere", point("center", o.center), f("radius", o.radius), bsdf))
         elif isinstance(o, Plane):
             shapes.append(_plane_rectangle(o, centre, extent, bsdf))

@@ -5,6 +5,12 @@ string from the scene file (name, description, material names) ever reaches the 
 cannot inject SDL (``#include``, ``#system``, ``#fopen``...). Every number goes through :func:`num`, which
 refuses non-finite values and writes ``repr`` (17 significant digits, POV-Ray parses doubles).
 
+A mesh becomes one ``mesh2`` (``vertex_vectors`` mirrored in z like every point, ``face_indices`` in the
+scene's vertex order: POV-Ray's left-handed mirror turns each triangle's winding with the world, and neither
+its shading nor its interior stack reads the winding; no ``normal_vectors``: flat). Per-triangle materials
+(the object-ID check's per-triangle pass) are a ``texture_list`` with one texture index per face. A
+transmissive mesh gets the material's ``interior`` and, when it is closed, an ``inside_vector``.
+
 It emits only what the scene uses: no ``interior`` without refraction, no ``reflection`` block where kr = 0 or
 max_depth = 1, no fade where a light has no attenuation. See :mod:`harness.engines.povray.adapter` for the mapping
 table and the facts read from POV-Ray's source.
@@ -19,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.engines.base import Deviation
-from harness.scene import Light, Material, Plane, Polygon, Scene, Sphere
+from harness.scene import Light, Material, Mesh, Plane, Polygon, Scene, Sphere
 
 ENGINE = "povray"
 
@@ -83,6 +89,8 @@ def world_scale(scene: Scene) -> float:
             extent = max(extent, max(abs(c) for c in obj.center) + obj.radius)
         elif isinstance(obj, Plane):
             pts.append(obj.point)
+        elif isinstance(obj, Mesh):
+            extent = max(extent, float(np.abs(obj.geometry.vertices).max()))
         else:
             pts.extend(obj.vertices)
     extent = max([extent, *(abs(float(c)) for p in pts for c in p)])
@@ -142,8 +150,31 @@ def _point_in_polygon(p, poly: Polygon) -> bool:
     return inside
 
 
-def min_distance(p: Sequence[float], obj: Sphere | Plane | Polygon) -> float:
+def mesh_distance(p: Sequence[float], mesh: Mesh) -> float:
+    """The distance from ``p`` to the nearest triangle of ``mesh`` (numpy over all triangles: the foot of the
+    perpendicular when it falls inside the triangle, else the nearest edge)."""
+    v, t = mesh.geometry.vertices, mesh.geometry.triangles
+    q = np.asarray(p, np.float64)
+    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    h = ((q - a) * n).sum(axis=1)
+    foot = q - h[:, None] * n
+    inside = np.ones(len(t), bool)
+    for e0, e1 in ((a, b), (b, c), (c, a)):
+        inside &= (np.cross(e1 - e0, foot - e0) * n).sum(axis=1) >= 0.0
+    best = np.where(inside, np.abs(h), np.inf)
+    for e0, e1 in ((a, b), (b, c), (c, a)):
+        d = e1 - e0
+        s = np.clip(((q - e0) * d).sum(axis=1) / (d * d).sum(axis=1), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(q - (e0 + s[:, None] * d), axis=1))
+    return float(best.min())
+
+
+def min_distance(p: Sequence[float], obj: Sphere | Plane | Polygon | Mesh) -> float:
     """The distance from point ``p`` to the surface of ``obj`` (the nearest a lit point can be to a light)."""
+    if isinstance(obj, Mesh):
+        return mesh_distance(p, obj)
     if isinstance(obj, Sphere):
         return abs(_norm(_sub(p, obj.center)) - obj.radius)
     if isinstance(obj, Plane):
@@ -166,6 +197,8 @@ def max_distance(p: Sequence[float], scene: Scene) -> float:
             far = max(far, _norm(_sub(p, obj.center)) + obj.radius)
         elif isinstance(obj, Polygon):
             far = max(far, max(_norm(_sub(p, v)) for v in obj.vertices))
+        elif isinstance(obj, Mesh):
+            far = max(far, float(np.linalg.norm(obj.geometry.vertices - np.asarray(p), axis=1).max()))
     if any(isinstance(o, Plane) for o in scene.objects):
         far = max(far, 4.0 * (_norm(_sub(p, scene.camera.eye)) + _norm(_sub(scene.camera.look_at,
                                                                              scene.camera.eye))))
@@ -288,6 +321,34 @@ def closed_solid(polys: Sequence[Polygon], eye: Sequence[float]) -> bool:
     return crossings % 2 == 0
 
 
+def closed_mesh(mesh: Mesh, eye: Sequence[float]) -> bool:
+    """:func:`closed_solid` for a mesh, in numpy: every directed edge once and its reverse once, positive
+    volume (outward normals), ``eye`` outside (parity of the triangles a ray from it crosses)."""
+    v, t = mesh.geometry.vertices, mesh.geometry.triangles
+    e = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]).astype(np.int64)
+    key, rev = e[:, 0] * len(v) + e[:, 1], e[:, 1] * len(v) + e[:, 0]
+    uniq = np.unique(key)
+    if len(uniq) != len(key) or not np.isin(rev, uniq).all():
+        return False
+    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    if np.einsum("ij,ij->i", a, np.cross(b, c)).sum() <= 0.0:
+        return False
+    d = np.asarray(_unit((0.5772156649, 0.7071067812, 0.4142135624)))
+    o = np.asarray(eye, np.float64)
+    e1, e2 = b - a, c - a
+    pv = np.cross(d, e2)
+    det = (e1 * pv).sum(axis=1)
+    ok = np.abs(det) > 1e-300
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s_ = o - a
+    u = (s_ * pv).sum(axis=1) * inv
+    qv = np.cross(s_, e1)
+    w = (qv @ d) * inv
+    tt = (qv * e2).sum(axis=1) * inv
+    hits = ok & (u >= 0) & (w >= 0) & (u + w <= 1) & (tt > 0)
+    return int(hits.sum()) % 2 == 0
+
+
 def _newell(vs: Sequence[Sequence[float]]) -> tuple[float, float, float]:
     nx = ny = nz = 0.0
     for i, a in enumerate(vs):
@@ -317,10 +378,13 @@ def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
         _dot(_sub(eye, trans[0].point), trans[0].normal) > 0
     open_sets = []
     if not single_plane:
-        for name in sorted({o.material for o in bending if not isinstance(o, Sphere)}):
-            group = [o for o in bending if o.material == name and not isinstance(o, Sphere)]
+        for name in sorted({o.material for o in bending if not isinstance(o, Sphere | Mesh)}):
+            group = [o for o in bending if o.material == name and not isinstance(o, Sphere | Mesh)]
             if not (all(isinstance(o, Polygon) for o in group) and closed_solid(group, eye)):  # type: ignore[arg-type]
                 open_sets.append(name)
+        for o in bending:  # a mesh is one POV-Ray object with its own interior
+            if isinstance(o, Mesh) and not closed_mesh(o, eye) and o.material not in open_sets:
+                open_sets.append(o.material)
     if open_sets:
         out.append(Deviation(
             feature="refraction-interface", engine=ENGINE,
@@ -361,6 +425,9 @@ def _solids(scene: Scene) -> list[_Solid]:
             out.append(("sphere", tuple(o.center), o.radius, [k], m.ior))
         elif isinstance(o, Plane):
             out.append(("half", tuple(o.point), tuple(_unit(o.normal)), [k], m.ior))
+        elif isinstance(o, Mesh):
+            lo_, hi_ = o.geometry.bounds()
+            out.append(("box", tuple(lo_.tolist()), tuple(hi_.tolist()), [k], m.ior))
         else:
             groups.setdefault(o.material, []).append(k)
     for name, ks in groups.items():
@@ -470,6 +537,32 @@ def _texture(m: Material, with_reflection: bool) -> str:
     return f"texture {{ pigment {{ {pigment} }} finish {{ {' '.join(finish)} }} }}"
 
 
+def mesh2(obj: Mesh, ws: float, ids: dict[str, int], mods: str, closed: bool = False) -> str:
+    """A ``mesh2`` of ``obj`` (module doc): vertices scaled by ``ws`` and mirrored in z, faces in vertex order,
+    a ``texture_list`` when its triangles have their own materials, ``inside_vector`` when ``closed``."""
+    g = obj.geometry
+    v = g.vertices * np.array([ws, ws, -ws])
+    out = [f"mesh2 {{  // {g.triangle_count} triangles, {g.digest[:19]}",
+           f"  vertex_vectors {{ {g.vertex_count},",
+           ",\n".join(f"    <{num(x)}, {num(y)}, {num(z)}>" for x, y, z in v.tolist()), "  }"]
+    faces = g.triangles.tolist()
+    if obj.triangle_materials is not None:
+        names = list(dict.fromkeys(obj.triangle_materials))
+        slot = {n: i for i, n in enumerate(names)}
+        out.append(f"  texture_list {{ {len(names)}, " + " ".join(f"texture {{ rtb_tex{ids[n]} }}" for n in names)
+                   + " }")
+        out += [f"  face_indices {{ {g.triangle_count},",
+                ",\n".join(f"    <{a}, {b}, {c}>, {slot[m]}" for (a, b, c), m in
+                           zip(faces, obj.triangle_materials, strict=True)), "  }"]
+    else:
+        out += [f"  face_indices {{ {g.triangle_count},",
+                ",\n".join(f"    <{a}, {b}, {c}>" for a, b, c in faces), "  }"]
+    if closed:
+        out.append("  inside_vector <0.5772156649, 0.7071067812, 0.4142135624>")
+    out.append(f"  {mods}\n}}")
+    return "\n".join(out)
+
+
 def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> SdlConversion:
     """Scene → POV-Ray SDL text and the deviations. ``max_depth`` overrides the scene's (max_trace_level);
     ``extra_sdl`` is appended verbatim (tests only: it is code, never scene data)."""
@@ -520,6 +613,8 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
             n = pov_point(obj.normal)
             d = _dot(obj.normal, obj.point)
             lines.append(f"plane {{ {vec(n)}, {num(d * ws)} {mods} }}")
+        elif isinstance(obj, Mesh):
+            lines.append(mesh2(obj, ws, ids, mods, closed=glass and closed_mesh(obj, scene.camera.eye)))
         else:
             # closed: the first point repeated
             pts = [vec(_scale(pov_point(v), ws)) for v in (*obj.vertices, obj.vertices[0])]
