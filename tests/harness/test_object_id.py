@@ -168,3 +168,133 @@ def test_canonical_scene_masks_reference_vs_povray(name):
     ref = _render_mask("reference", s, threads=2)
     assert compare_masks(pov, ref) == 0
     assert (pov == ref).mean() > 0.95
+
+
+# -- meshes: one id per mesh, and the per-triangle pass ---------------------------------------------------
+
+
+def mesh_id_scene() -> Scene:
+    """A sphere, a small displaced icosphere (80 triangles) and a small height field (72 triangles, scaled and
+    translated), all asymmetric in a non-square view: per-triangle ids fill most of the image. 160×96: each
+    triangle covers enough pixels to have an interior off the silhouettes."""
+    from tests import meshgen
+
+    iv, it = meshgen.icosphere(1, displace=0.08, seed=4)
+    hv, ht = meshgen.height_field(6, 6, amplitude=0.3, seed=5)
+    hv = hv @ np.array([[1.6, 0, 0], [0, 1, 0], [0, 0, 1.2]]) + [0.5, -0.3, -0.2]
+    d = {
+        "scene": {"name": "mesh-id", "max_depth": 2},
+        "camera": {"eye": [0.5, 1.5, 2.6], "look_at": [0.1, 0.1, 0.0], "up": [0.05, 1.0, 0.0], "fov": 46.0,
+                   "width": 160, "height": 96},
+        "material": {"a": {"color": [0.8, 0.2, 0.1]}},
+        "object": [{"type": "sphere", "center": [-1.5, 0.5, -0.4], "radius": 0.45, "material": "a"},
+                   {"type": "mesh", "vertices": iv * 0.8 + [-0.5, 0.45, 0.2], "triangles": it, "material": "a"},
+                   {"type": "mesh", "vertices": hv, "triangles": ht, "material": "a"}],
+    }
+    return scene_from_dict(d, "mesh-id")
+
+
+def analytic_labels(scene: Scene, labels: list[tuple[int, int]]) -> np.ndarray:
+    """Label per pixel by the lecture camera and Möller–Trumbore in numpy (the independent oracle); spheres
+    by the quadratic. ``labels`` as harness.object_id.triangle_labels."""
+    cam = scene.camera
+    w, h = cam.width, cam.height
+    eye = np.array(cam.eye)
+    fw = np.array(cam.look_at) - eye
+    fw /= np.linalg.norm(fw)
+    u = np.cross(fw, cam.up)
+    u /= np.linalg.norm(u)
+    v = np.cross(u, fw)
+    tn = np.tan(np.radians(cam.fov) / 2)
+    px, py = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    d = fw + ((2 * px / w - 1) * tn * w / h)[..., None] * u + ((1 - 2 * py / h) * tn)[..., None] * v
+    d = (d / np.linalg.norm(d, axis=-1, keepdims=True)).reshape(-1, 3)
+    best = np.full(len(d), np.inf)
+    out = np.full(len(d), -1)
+    index = {lab: i for i, lab in enumerate(labels)}
+    for k, obj in enumerate(scene.objects):
+        if isinstance(obj, Sphere):
+            oc = eye - np.array(obj.center)
+            b = d @ oc
+            disc = b * b - (oc @ oc - obj.radius ** 2)
+            tt = np.where(disc >= 0, -b - np.sqrt(np.maximum(disc, 0)), np.inf)
+            tt = np.where(tt > 1e-9, tt, np.inf)
+            closer = tt < best
+            best, out = np.where(closer, tt, best), np.where(closer, index[(k, -1)], out)
+            continue
+        g = obj.geometry
+        for j, (a, b_, c) in enumerate(g.vertices[g.triangles]):
+            e1, e2 = b_ - a, c - a
+            p = np.cross(d, e2)
+            det = p @ e1
+            with np.errstate(divide="ignore", invalid="ignore"):
+                inv = 1.0 / det
+                s = eye - a
+                uu = (p @ s) * inv
+                q = np.cross(s, e1)
+                vv = (d @ q) * inv
+                tt = (q @ e2) * inv
+            ok = (np.abs(det) > 1e-14) & (uu >= 0) & (vv >= 0) & (uu + vv <= 1) & (tt > 1e-9)
+            tt = np.where(ok, tt, np.inf)
+            closer = tt < best
+            lab = index.get((k, j), index.get((k, -1)))
+            best, out = np.where(closer, tt, best), np.where(closer, lab, out)
+    return out.reshape(h, w)
+
+
+def test_triangle_id_scene_labels() -> None:
+    from harness.object_id import PER_TRIANGLE_MAX, triangle_id_scene, triangle_labels
+
+    s = mesh_id_scene()
+    labels = triangle_labels(s)
+    assert len(labels) == 1 + 80 + 72 and labels[0] == (0, -1) and labels[1] == (1, 0) and labels[-1] == (2, 71)
+    t = triangle_id_scene(s)
+    assert t.objects[1].triangle_materials == tuple(f"id{i}" for i in range(1, 81))
+    assert len(t.materials) == len(labels) and not t.lights and t.max_depth == 1
+    assert triangle_labels(s, max_triangles=79) == [(0, -1), (1, -1), *[(2, j) for j in range(72)]]
+    assert PER_TRIANGLE_MAX == 256
+    ids = object_id_scene(s)  # one id per mesh
+    assert [o.material for o in ids.objects] == ["id0", "id1", "id2"]
+    assert all(getattr(o, "triangle_materials", None) is None for o in ids.objects)
+
+
+def test_per_triangle_mask_catches_a_shifted_index() -> None:
+    """The check's sensitivity without an engine: a converter that writes each face's vertex indices one
+    triangle off (a classic off-by-one) moves most labels, far from any silhouette."""
+    from harness.object_id import triangle_labels
+
+    s = mesh_id_scene()
+    labels = triangle_labels(s)
+    truth = analytic_labels(s, labels)
+    d = s.to_dict()
+    d["object"][1]["triangles"] = np.roll(d["object"][1]["triangles"], 1, axis=0)
+    wrong = analytic_labels(scene_from_dict(d, "<wrong>"), labels)
+    assert compare_masks(truth, wrong) > 50
+    assert (truth >= 1).sum() > 0.3 * truth.size  # the meshes cover the view
+
+
+def _render_labels(renderer: str, scene: Scene) -> np.ndarray:
+    from harness.engines import get_adapter
+    from harness.object_id import triangle_id_scene, triangle_labels
+
+    ad = get_adapter(renderer)
+    info = ad.probe()
+    if not info.available:
+        pytest.skip(f"{renderer}: {info.reason}")
+    ids = triangle_id_scene(scene)
+    return object_id_masks(ad.render(ids, RenderSettings(threads=1)).image, ids, len(triangle_labels(scene)))
+
+
+@pytest.mark.parametrize("renderer", ["povray", "mitsuba"])
+def test_engine_per_triangle_ids_match_analytic(renderer: str) -> None:
+    """Each engine's real mesh path (POV-Ray mesh2 texture_list, Mitsuba sub-meshes) sees the same triangle
+    as the numpy oracle at every non-silhouette pixel."""
+    if renderer == "povray" and shutil.which("povray") is None:
+        pytest.skip("povray not installed")
+    from harness.object_id import triangle_labels
+
+    s = mesh_id_scene()
+    truth = analytic_labels(s, triangle_labels(s))
+    got = _render_labels(renderer, s)
+    assert compare_masks(got, truth) == 0
+    assert (got == truth).mean() > 0.8  # silhouettes between small triangles are many, but not most
