@@ -360,10 +360,13 @@ class Suite:
             raw = f.read_bytes()
             import hashlib
 
+            from harness.geometry_info import geometry_summary
+
             self.doc["scenes"][scene.name] = {
                 "file": str(f), "hash": scene.content_hash(), "file_sha256": hashlib.sha256(raw).hexdigest(),
                 "description": scene.description, "width": scene.camera.width, "height": scene.camera.height,
-                "samples": scene.camera.samples, "size_scale": self.o.size_scale}
+                "samples": scene.camera.samples, "size_scale": self.o.size_scale,
+                "geometry": geometry_summary(scene), "acceleration": None}
         return scenes
 
     def _scene_error(self, f: Path, exc: SceneError) -> None:
@@ -642,6 +645,10 @@ class Suite:
                 rec["reason"] = f"reference render failed: {info.message}"
             else:
                 self._check_reference_image(rec, info)
+                from harness.geometry_info import acceleration_info
+
+                if scene.name in self.doc["scenes"]:  # the path the reference's own render took
+                    self.doc["scenes"][scene.name]["acceleration"] = acceleration_info(info.meta.get("extra"))
             self._render_fields(rec, info)
             self._emit(rec)
             for c in engine_cells:

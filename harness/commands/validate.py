@@ -1,6 +1,7 @@
 """rtbench validate — check scene files against the scene schema.
 
-Prints ``ok NAME (FILE)`` for every good file. At the first bad file, prints every error of that file as
+Prints ``ok NAME (FILE)`` for every good file, with a note per mesh that lost zero-area triangles. At the
+first bad file, prints every error of that file as
 ``FILE: FIELD: what was expected`` and exits 2 (later files are not checked). A directory stands for its
 ``*.toml`` files (sorted, not recursive).
 
@@ -60,5 +61,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"rtbench validate: {f}: {n} error{'s' if n != 1 else ''}", file=sys.stderr)
             return EXIT_USAGE
         if not args.quiet:
-            print(f"ok {scene.name} ({f})")
+            from harness.geometry_info import mesh_notes
+
+            tris = f", {scene.triangle_count} mesh triangles" if scene.triangle_count else ""
+            print(f"ok {scene.name} ({f}{tris})")
+            for note in mesh_notes(scene):
+                print(f"  {f}: {note}")
     return EXIT_OK

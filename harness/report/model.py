@@ -14,6 +14,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from harness.geometry_info import describe
 from harness.results import (
     READABLE_VERSIONS,
     REFERENCE_STATUS,
@@ -179,10 +180,12 @@ def normalize(raw: dict[str, Any]) -> dict[str, Any]:
         s = _dict(s)
         scenes[str(name)] = {"file": str(s.get("file") or ""), "hash": str(s.get("hash") or ""),
                              "description": str(s.get("description") or ""),
-                             "width": s.get("width"), "height": s.get("height")}
+                             "width": s.get("width"), "height": s.get("height"),
+                             "geometry_line": describe(_dict(s.get("geometry")), _dict(s.get("acceleration")))}
     for r in records:
         scenes.setdefault(r["scene"],
-                          {"file": "", "hash": "", "description": "", "width": None, "height": None})
+                          {"file": "", "hash": "", "description": "", "width": None, "height": None,
+                           "geometry_line": ""})
     renderers = [str(x) for x in _list(raw.get("renderers"))]
     for r in records:
         if r["renderer"] not in renderers:

@@ -223,3 +223,19 @@ class FakeRaysWhereKrIsZero(FakeReferenceRules):
     """The right image and the wrong work: reflection rays spawned where kr = 0."""
 
     extra_reflected = 17
+
+
+class FakeMeshReference(FakeReference):
+    """A reference that needs its meshes in the worker (it sums their world vertices into the image, so a
+    mesh that did not arrive fails the cell) and reports an acceleration path in ``extra``."""
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        out = super().render(scene, settings)
+        total = sum(float(o.geometry.vertices.sum()) for _, o in scene.meshes())
+        out.image = out.image * np.float32(1.0 + 1e-3 * np.tanh(total))
+        out.extra = {**out.extra, "bvh": True, "bvh_nodes": 7}
+        return out
+
+
+class FakeMeshExact(FakeMeshReference):
+    name = "povray"

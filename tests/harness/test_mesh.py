@@ -333,3 +333,21 @@ def test_canonical_mesh_files_are_the_generators_output() -> None:
     for name in ("glass-mesh", "mirror-mesh"):
         s = load_scene(ROOT / "scenes" / f"{name}.toml")
         assert 0 < s.triangle_count <= 20_000
+
+
+def test_validate_reports_dropped_triangles(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+
+    from harness.commands import validate
+    from harness.geometry_info import describe, geometry_summary
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]], float)
+    meshgen.write_ply(tmp_path / "d.ply", v, np.array([[0, 1, 2], [0, 1, 3]]))
+    p = write_scene(tmp_path, 'file = "d.ply"\n')
+    assert validate.run(argparse.Namespace(paths=[p], quiet=False)) == 0
+    out = capsys.readouterr().out
+    assert "ok m (" in out and "1 mesh triangles" in out
+    assert "object[0] (d.ply): 1 zero-area triangle dropped, 1 kept" in out
+    g = geometry_summary(load_scene(p))
+    assert g["meshes"][0]["dropped"] == 1 and "(1 zero-area dropped)" in describe(g, None)
+    assert describe(g, {"bvh": False, "bvh_nodes": 0}).endswith("reference: no BVH (linear scan)")

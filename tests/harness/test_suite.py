@@ -368,3 +368,19 @@ def test_reference_kernels_compile_once_in_the_parent_with_progress(tmp_path, mo
                          adapter="tests.harness.fake_adapters:Fake")
     Suite(SuiteOptions(outdir=tmp_path, jobs=2))._compile_reference(substitute)
     assert len(calls) == 1  # not for Dask workers, one local worker, or a substitute reference adapter
+
+
+def test_mesh_scene_through_spawned_workers(tmp_path):
+    """A mesh scene runs through the local pool's spawned workers (the cell carries the mesh, not its file):
+    results.json names its geometry and the reference's acceleration path, and the report shows them."""
+    doc, by = _run(tmp_path, {"reference": "FakeMeshReference", "povray": "FakeMeshExact"},
+                   renderers=["reference", "povray"], files=[ROOT / "scenes" / "mirror-mesh.toml"], repeat=1)
+    assert by["mirror-mesh", "povray"]["status"] == "pass", by["mirror-mesh", "povray"]["reason"]
+    info = doc["scenes"]["mirror-mesh"]
+    assert info["geometry"]["triangles"] == 4608 and info["geometry"]["by_type"]["mesh"] == 1
+    assert info["geometry"]["meshes"][0]["file"] == "meshes/height-field-48.ply"
+    assert info["acceleration"] == {"bvh": True, "bvh_nodes": 7}
+    from harness.report import build_report
+
+    html = build_report(tmp_path).read_text(encoding="utf-8")
+    assert "4\u202f608 mesh triangles" in html and "reference: BVH, 7 nodes" in html
