@@ -203,25 +203,32 @@ def intersect_triangle_batch(origins: np.ndarray, dirs: np.ndarray, a: Any, b: A
 
 @njit(**KERNEL_OPTIONS)
 def _closest_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
-                   textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, ch: int) -> None:
+                   textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, out_tri: np.ndarray, ch: int) -> None:
     """Rays ``ch·CHUNK … (ch + 1)·CHUNK − 1`` of :func:`_closest_kernel` (the query is inlined here, outside the
-    parfor, for the reason given in :func:`~.whitted.render_rows`)."""
+    parfor, for the reason given in :func:`~.whitted.render_rows`). ``out_obj`` gets the object id (a mesh's
+    for its triangles), ``out_tri`` the triangle's index in its mesh (−1 for other primitives and misses)."""
     n = out_t.shape[0]
+    tbase = ps.tri_base
     for i in range(ch * CHUNK, min(n, (ch + 1) * CHUNK)):
         j = np.uint64(i) * np.uint64(3)
         o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
         d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
-        t, obj = closest_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook)
-        out_obj[i] = obj
-        out_t[i] = t if obj >= 0 else lit(np.inf, t)
+        t, prim = closest_hit(ps, o, d, tmin[i], tmax[i], np.int64(-1), False, textbook)
+        if prim >= tbase:
+            out_obj[i] = ps.tri_obj[prim - tbase]
+            out_tri[i] = ps.tri_local[prim - tbase]
+        else:
+            out_obj[i] = prim
+            out_tri[i] = -1
+        out_t[i] = t if prim >= 0 else lit(np.inf, t)
 
 
 @njit(parallel=True, **KERNEL_OPTIONS)
 def _closest_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
-                    textbook: bool, out_t: np.ndarray, out_obj: np.ndarray) -> None:
+                    textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, out_tri: np.ndarray) -> None:
     n_chunks = (out_t.shape[0] + CHUNK - 1) // CHUNK
     for ch in prange(n_chunks):
-        _closest_chunk(ps, origins, dirs, tmin, tmax, textbook, out_t, out_obj, np.int64(ch))
+        _closest_chunk(ps, origins, dirs, tmin, tmax, textbook, out_t, out_obj, out_tri, np.int64(ch))
 
 
 @njit(**KERNEL_OPTIONS)
@@ -233,7 +240,7 @@ def _any_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.
         j = np.uint64(i) * np.uint64(3)
         o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
         d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
-        out[i] = any_hit(ps, o, d, tmin[i], tmax[i], -1, False, textbook)
+        out[i] = any_hit(ps, o, d, tmin[i], tmax[i], np.int64(-1), False, textbook)
 
 
 @njit(parallel=True, **KERNEL_OPTIONS)
@@ -259,19 +266,22 @@ def _packed(scene: PackedScene | dict[str, Any], dt: np.dtype) -> PackedScene:
 
 def closest_hit_batch(scene: PackedScene | dict[str, Any], origins: np.ndarray, dirs: np.ndarray,
                       tmin: Any = 0.0, tmax: Any = np.inf,
-                      quadratic: str = "robust") -> tuple[np.ndarray, np.ndarray]:
+                      quadratic: str = "robust", triangles: bool = False) -> tuple[np.ndarray, ...]:
     """Closest hit of each ray with ``tmin < t < tmax`` (scalars or (N,) arrays): returns ``(t, obj)``, ``t``
-    (N,) in the rays' dtype (+inf on a miss) and ``obj`` (N,) int32 object index in scene order (−1 on a miss).
-    ``scene`` is a :class:`PackedScene` of the rays' precision or a scene dict (packed on the fly)."""
+    (N,) in the rays' dtype (+inf on a miss) and ``obj`` (N,) int32 object index in scene order (−1 on a miss;
+    a mesh's index for its triangles); with ``triangles`` also ``tri`` (N,) int32, the index of the triangle
+    hit in its mesh's ``triangles`` (−1: not a triangle). ``scene`` is a :class:`PackedScene` of the rays'
+    precision or a scene dict (packed on the fly)."""
     origins, dirs = _rays(origins, dirs)
     dt = origins.dtype.type
     ps = _packed(scene, origins.dtype)
     n = origins.shape[0]
     out_t = np.empty(n, dt)
     out_obj = np.empty(n, np.int32)
+    out_tri = np.empty(n, np.int32)
     _closest_kernel(ps, origins.reshape(-1), dirs.reshape(-1), _interval(tmin, n, dt), _interval(tmax, n, dt),
-                    quadratic == "textbook", out_t, out_obj)
-    return out_t, out_obj
+                    quadratic == "textbook", out_t, out_obj, out_tri)
+    return (out_t, out_obj, out_tri) if triangles else (out_t, out_obj)
 
 
 def any_hit_batch(scene: PackedScene | dict[str, Any], origins: np.ndarray, dirs: np.ndarray,

@@ -5,10 +5,24 @@ the scene-format defaults (``ka 0.1, kd 0.7, ks 0, n 10, kr = ks, kt 0, ior 1``;
 attenuation ``(1, 0, 0)``), so hand-written dicts work too.
 
 Objects are numbered in file order; ``obj_type`` selects the per-type table (``SPHERE``, ``PLANE``,
-``POLYGON``) and ``obj_index`` the row in it. Polygons are stored as one vertex array with start offsets
-(``poly_start[i]:poly_start[i+1]``) and their unit Newell normal. Planes are unbounded and always tested by
-brute force; spheres and polygons go into a BVH when there are more than ``bvh_threshold`` of them (built
-binary with SAH, then collapsed to :data:`~reference_tracer.bvh.WIDTH`-wide nodes, see :mod:`.bvh`).
+``POLYGON``, ``MESH``) and ``obj_index`` the row in it. Polygons are stored as one vertex array with start
+offsets (``poly_start[i]:poly_start[i+1]``) and their unit Newell normal.
+
+**Meshes** (``{"type": "mesh", "vertices": (V, 3), "triangles": (T, 3), "material", optional
+"triangle_materials": [name] * T}``, vertices in world space) are packed as arrays, never one Python object per
+triangle: all meshes' vertices in one array ``tri_verts``, their triangles as vertex indices ``tri_index``, and
+per triangle its unit geometric normal ``(b − a) × (c − a)/|…|`` (computed in float64 from the vertices as
+stored, then cast), its object id, its material and its index in its mesh. Each triangle is a polygon of the
+lecture model (flat shading, entering/leaving by that normal) and a *primitive* of its own: the scene queries
+report, and exclude when a ray leaves it, the **primitive id** — ``prim < tri_base`` is the object ``prim``
+itself (sphere, plane, polygon), ``prim ≥ tri_base`` (``tri_base`` = the object count) is the triangle
+``prim − tri_base`` of the triangle arrays, whose object is ``tri_obj[prim − tri_base]`` (:func:`prim_object`).
+With a BVH the triangle arrays are stored in the BVH's leaf order (the triangles of a leaf are consecutive).
+
+Planes are unbounded and always tested by brute force; the bounded primitives (spheres, polygons, triangles) go
+into a BVH when there are more than ``bvh_threshold`` of them (built binary with SAH, then collapsed to
+:data:`~reference_tracer.bvh.WIDTH`-wide nodes, see :mod:`.bvh`); :func:`accel_path` says which path a scene
+takes.
 """
 
 from __future__ import annotations
@@ -21,7 +35,7 @@ import numpy as np
 from reference_tracer.bvh import WIDTH, build_bvh, collapse_bvh
 from reference_tracer.precision import dtype_of
 
-SPHERE, PLANE, POLYGON = 0, 1, 2
+SPHERE, PLANE, POLYGON, MESH = 0, 1, 2, 3
 #: Material row layout.
 M_COLOR, M_KA, M_KD, M_KS, M_N, M_KR, M_KT, M_IOR = 0, 3, 4, 5, 6, 7, 8, 9
 MATERIAL_SIZE = 10
@@ -64,11 +78,18 @@ class PackedScene(NamedTuple):
     ambient: np.ndarray  # (3,) float: I_a
     background: np.ndarray  # (3,) float
     unbounded: np.ndarray  # (·,) int32: object ids tested by brute force always (planes)
-    bounded: np.ndarray  # (·,) int32: object ids of spheres and polygons
+    bounded: np.ndarray  # (·,) int32: primitive ids of spheres, polygons and triangles
     node_bounds: np.ndarray  # (K, 6, WIDTH) float: wide-BVH child boxes (lo xyz, hi xyz), rounded outward
     node_child: np.ndarray  # (K, WIDTH) int32: child wide node, or first slot in bvh_prims of a leaf
     node_count: np.ndarray  # (K, WIDTH) int32: 0 interior child, > 0 leaf primitives, −1 empty slot
-    bvh_prims: np.ndarray  # (·,) int32: object ids in leaf order
+    bvh_prims: np.ndarray  # (·,) int32: primitive ids in leaf order
+    tri_base: int  # primitive id of triangle 0 (= the object count)
+    tri_verts: np.ndarray  # (V, 3) float: every mesh's vertices
+    tri_index: np.ndarray  # (T, 3) int32: vertex rows a, b, c of each triangle (BVH leaf order)
+    tri_normal: np.ndarray  # (T, 3) float: unit geometric normal (b − a) × (c − a), normalised
+    tri_obj: np.ndarray  # (T,) int32: the triangle's mesh object id
+    tri_mat: np.ndarray  # (T,) int32: the triangle's material row
+    tri_local: np.ndarray  # (T,) int32: the triangle's index in its mesh's "triangles"
     use_bvh: bool
     transparent: bool  # some object's material has kt > 0: shadow rays walk transmittance
     ray_att: np.ndarray  # (4,) float: [scene] ray_attenuation c1, c2, c3 and w(∞) (see ray_attenuation_row)
@@ -138,6 +159,7 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
     obj_type, obj_index, obj_mat, obj_scale = [], [], [], []
     spheres, planes, poly_start, poly_verts, poly_normal = [], [], [0], [], []
     bounded, unbounded, boxes = [], [], []
+    meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
     for i, o in enumerate(scene["object"]):
         kind = o["type"]
         obj_mat.append(mat_id[o["material"]])
@@ -170,24 +192,42 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
             obj_scale.append(float(np.max(np.abs(vd))))
             bounded.append(i)
             boxes.append(np.concatenate([vd.min(axis=0), vd.max(axis=0)]))
+        elif kind == "mesh":
+            obj_type.append(MESH)
+            obj_index.append(len(meshes))
+            vd, tri, tmat = _mesh_arrays(o, i, dt, mat_id)
+            meshes.append((i, vd, tri, tmat))
+            obj_scale.append(float(np.max(np.abs(vd))) if vd.size else 0.0)
         else:
             raise ValueError(f"object[{i}].type: unknown object type {kind!r}")
 
-    n_bounded = len(bounded)
+    n_obj = len(obj_type)
+    tri = _triangles(meshes, dt)
+    n_tri = tri["index"].shape[0]
+    n_bounded = len(bounded) + n_tri
     use_bvh = accel == "bvh" or (accel == "auto" and n_bounded > bvh_threshold)
     use_bvh = use_bvh and n_bounded > 0
+    bounded_ids = np.concatenate([np.asarray(bounded, np.int32), n_obj + np.arange(n_tri, dtype=np.int32)])
     if use_bvh:
-        nb64, info, prims = build_bvh(np.array(boxes, np.float64).reshape(-1, 6))
+        all_boxes = np.concatenate([np.array(boxes, np.float64).reshape(-1, 6), tri["boxes"]])
+        nb64, info, prims = build_bvh(all_boxes)
         wb64, node_child, node_count = collapse_bvh(nb64, info)
         node_bounds = np.concatenate([_outward(wb64[:, :3], dt, False), _outward(wb64[:, 3:], dt, True)], axis=1)
-        bvh_prims = np.asarray(bounded, np.int32)[prims]
+        bvh_prims = bounded_ids[prims]
+        # triangles in leaf order: renumber them by their position in bvh_prims
+        is_tri = bvh_prims >= n_obj
+        order = bvh_prims[is_tri] - n_obj
+        for k in ("index", "normal", "obj", "mat", "local"):
+            tri[k] = np.ascontiguousarray(tri[k][order])
+        bvh_prims[is_tri] = n_obj + np.arange(n_tri, dtype=np.int32)
     else:
         node_bounds = np.zeros((0, 6, WIDTH), dt)
         node_child = np.zeros((0, WIDTH), np.int32)
         node_count = np.zeros((0, WIDTH), np.int32)
         bvh_prims = np.zeros(0, np.int32)
 
-    transparent = bool(any(materials[m, M_KT] > 0.0 for m in obj_mat))
+    used = np.unique(np.concatenate([np.asarray(obj_mat, np.int64), tri["mat"].astype(np.int64)]))
+    transparent = bool(np.any(materials[used, M_KT] > 0.0)) if used.size else False
     sc = scene.get("scene", {})
     ray_att = sc.get("ray_attenuation")
     return PackedScene(
@@ -201,10 +241,80 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
         materials=materials.astype(dt), lights=lights_a.astype(dt),
         ambient=np.asarray(sc.get("ambient", (0.0, 0.0, 0.0)), np.float64).astype(dt),
         background=np.asarray(sc.get("background", (0.0, 0.0, 0.0)), np.float64).astype(dt),
-        unbounded=np.asarray(unbounded, np.int32), bounded=np.asarray(bounded, np.int32),
+        unbounded=np.asarray(unbounded, np.int32), bounded=bounded_ids,
         node_bounds=np.ascontiguousarray(node_bounds, dt), node_child=np.ascontiguousarray(node_child, np.int32),
         node_count=np.ascontiguousarray(node_count, np.int32),
-        bvh_prims=np.ascontiguousarray(bvh_prims, np.int32), use_bvh=bool(use_bvh), transparent=transparent,
+        bvh_prims=np.ascontiguousarray(bvh_prims, np.int32), tri_base=n_obj, tri_verts=tri["verts"],
+        tri_index=tri["index"], tri_normal=tri["normal"], tri_obj=tri["obj"], tri_mat=tri["mat"],
+        tri_local=tri["local"], use_bvh=bool(use_bvh), transparent=transparent,
         ray_att=np.asarray(ray_attenuation_row(ray_att), np.float64).astype(dt),
         ray_attenuated=ray_att is not None,
     )
+
+
+def _mesh_arrays(o: Mapping[str, Any], i: int, dt: type[np.floating],
+                 mat_id: Mapping[str, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One mesh object's vertices (rounded to ``dt``, held in float64), triangles (T, 3) int64 and per-triangle
+    material rows (``triangle_materials``, else the mesh's ``material`` for all)."""
+    v = np.asarray(o["vertices"], np.float64).reshape(-1, 3)
+    t = np.asarray(o["triangles"]).reshape(-1, 3)
+    if t.size and (not np.issubdtype(t.dtype, np.integer) or t.min() < 0 or t.max() >= v.shape[0]):
+        raise ValueError(f"object[{i}].triangles: integer vertex indices in [0, {v.shape[0]}) expected")
+    tm = o.get("triangle_materials")
+    tmat = np.full(t.shape[0], mat_id[o["material"]], np.int32)
+    if tm is not None:
+        if len(tm) != t.shape[0]:
+            raise ValueError(f"object[{i}].triangle_materials: {len(tm)} names for {t.shape[0]} triangles")
+        names, inv = np.unique(np.asarray(tm, dtype=str), return_inverse=True)
+        rows = np.array([mat_id[str(nm)] for nm in names], np.int32)
+        tmat = rows[inv.reshape(-1)]
+    return v.astype(dt).astype(np.float64), t.astype(np.int64), tmat
+
+
+def _triangles(meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]],
+               dt: type[np.floating]) -> dict[str, np.ndarray]:
+    """All meshes' triangle arrays (see :class:`PackedScene`) plus their float64 boxes (T, 6), in scene order."""
+    if not meshes:
+        return {"verts": np.zeros((0, 3), dt), "index": np.zeros((0, 3), np.int32), "normal": np.zeros((0, 3), dt),
+                "obj": np.zeros(0, np.int32), "mat": np.zeros(0, np.int32), "local": np.zeros(0, np.int32),
+                "boxes": np.zeros((0, 6), np.float64)}
+    offsets = np.cumsum([0] + [m[1].shape[0] for m in meshes])
+    verts = np.concatenate([m[1] for m in meshes])
+    index = np.concatenate([m[2] + offsets[k] for k, m in enumerate(meshes)])
+    obj = np.concatenate([np.full(m[2].shape[0], m[0], np.int32) for m in meshes])
+    local = np.concatenate([np.arange(m[2].shape[0], dtype=np.int32) for m in meshes])
+    mat = np.concatenate([m[3] for m in meshes])
+    a = verts[index[:, 0]]
+    b = verts[index[:, 1]]
+    c = verts[index[:, 2]]
+    n = np.cross(b - a, c - a)
+    n = n / np.sqrt(np.sum(n * n, axis=1))[:, None]
+    boxes = np.concatenate([np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)], axis=1)
+    return {"verts": verts.astype(dt), "index": index.astype(np.int32), "normal": n.astype(dt), "obj": obj,
+            "mat": mat, "local": local, "boxes": boxes}
+
+
+def prim_object(ps: PackedScene, prim: Any) -> Any:
+    """The object id of primitive id(s) ``prim`` (module docstring): ``prim`` itself below ``tri_base``, the
+    triangle's mesh above; −1 stays −1. Works on an int or an int array."""
+    p = np.asarray(prim, np.int64)
+    tri = p >= ps.tri_base
+    out = np.where(tri, ps.tri_obj[np.where(tri, p - ps.tri_base, 0)] if ps.tri_obj.size else -1, p)
+    return int(out) if out.ndim == 0 else out.astype(np.int32)
+
+
+def accel_path(ps: PackedScene) -> dict[str, Any]:
+    """Which path the scene's queries take: ``{"path": "bvh" | "brute-force", "primitives": bounded primitive
+    count, "triangles", "threshold": BVH_THRESHOLD, "nodes": wide nodes}``."""
+    return {"path": "bvh" if ps.use_bvh else "brute-force", "primitives": int(ps.bounded.shape[0]),
+            "triangles": int(ps.tri_index.shape[0]), "threshold": BVH_THRESHOLD,
+            "nodes": int(ps.node_child.shape[0])}
+
+
+def packed_bytes(ps: PackedScene) -> dict[str, int]:
+    """Array bytes of the packed scene: ``{"total", "accel"}`` (the BVH's node and leaf-order arrays) and
+    per field."""
+    out = {k: int(v.nbytes) for k, v in ps._asdict().items() if isinstance(v, np.ndarray)}
+    out["accel"] = out["node_bounds"] + out["node_child"] + out["node_count"] + out["bvh_prims"]
+    out["total"] = sum(v for k, v in out.items() if k != "accel")
+    return out

@@ -41,12 +41,26 @@ from numba.core.registry import CPUDispatcher
 from reference_tracer import camera, offset, shading, vecmath
 from reference_tracer.camera import camera_array
 from reference_tracer.offset import OFFSET_MODES
-from reference_tracer.pack import M_IOR, M_KA, M_KD, M_KR, M_KS, M_KT, M_N, PLANE, SPHERE, PackedScene, pack_scene
+from reference_tracer.pack import (
+    M_IOR,
+    M_KA,
+    M_KD,
+    M_KR,
+    M_KS,
+    M_KT,
+    M_N,
+    MESH,
+    PLANE,
+    SPHERE,
+    PackedScene,
+    pack_scene,
+    prim_object,
+)
 from reference_tracer.precision import dtype_of, lit
 from reference_tracer.scene_query import any_hit, closest_hit, transmittance
 
 QUADRATICS = ("robust", "textbook")
-OBJECT_KINDS = {SPHERE: "sphere", PLANE: "plane"}
+OBJECT_KINDS = {SPHERE: "sphere", PLANE: "plane", MESH: "mesh"}
 #: More crossings than this on one shadow segment are not listed (S_i is still the kernel's).
 MAX_LISTED_BLOCKERS = 64
 
@@ -143,7 +157,8 @@ class LightTerm:
 
 @dataclass
 class Hit:
-    """The closest hit of a ray: object index (file order), type, material, ``t``, point, normals."""
+    """The closest hit of a ray: object index (file order), type, material, ``t``, point, normals; for a mesh
+    (kind "mesh") ``triangle`` is the index of the triangle hit in the mesh's ``triangles`` (else None)."""
 
     object: int
     kind: str
@@ -154,6 +169,7 @@ class Hit:
     n_shading: Vec
     entering: bool
     point_error: float
+    triangle: int | None = None
 
 
 @dataclass
@@ -250,10 +266,22 @@ def _vec(v: Any) -> Vec:
     return (v[0], v[1], v[2])
 
 
+def _material(ps: PackedScene, prim: int) -> int:
+    """:func:`.scene_query.prim_material`: the material row of primitive ``prim``."""
+    return int(ps.tri_mat[prim - ps.tri_base]) if prim >= ps.tri_base else int(ps.obj_mat[prim])
+
+
 def surface_point(ps: PackedScene, obj: int, o: Vec, d: Vec, t: Any, reproject: bool) -> tuple[Vec, Vec, Any]:
     """:func:`.whitted.surface_point`: hit point (re-projected onto the surface when ``reproject``), unit
     geometric normal, the point's error bound."""
     p = madd(o, d, t)
+    if obj >= ps.tri_base:
+        k = obj - ps.tri_base
+        q = _vec(ps.tri_verts[ps.tri_index[k, 0]])
+        n = _vec(ps.tri_normal[k])
+        if reproject:
+            p = reproject_plane(p, q, n)
+        return p, n, point_error(p, ps.obj_scale[ps.tri_obj[k]])
     kind = ps.obj_type[obj]
     idx = ps.obj_index[obj]
     if kind == SPHERE:
@@ -286,10 +314,10 @@ def _blockers(cx: _Context, so: Vec, sd: Vec, tmin: Any, tmax: Any, self_obj: in
             break
         t = tmin.dtype.type(t)
         _, n_geo, _ = surface_point(ps, obj, so, sd, t, not cx.fixed)
-        m = ps.obj_mat[obj]
+        m = _material(ps, obj)
         entering = bool(dot(sd, n_geo) < lit(0.0, t))
-        out.append(Blocker(object=int(obj), material=cx.material_names[m], t=t, kt=ps.materials[m, M_KT],
-                           entering=entering))
+        out.append(Blocker(object=prim_object(ps, int(obj)), material=cx.material_names[m], t=t,
+                           kt=ps.materials[m, M_KT], entering=entering))
         tmin, self_obj, inward = t, int(obj), entering
     return out
 
@@ -299,7 +327,7 @@ def direct_light(cx: _Context, obj: int, p: Vec, err: Any, n_geo: Vec, n: Vec, v
     """:func:`.whitted.direct_light`: ``Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n]``, each light's
     steps appended to ``terms``."""
     ps = cx.ps
-    m = ps.obj_mat[obj]
+    m = _material(ps, obj)
     mat = ps.materials
     kd = mat[m, M_KD]
     ks = mat[m, M_KS]
@@ -399,13 +427,15 @@ def _trace(cx: _Context, o: Vec, d: Vec, w: Any, k: Any, tmin: Any, depth: int, 
         node.radiance = bg
         return node
     p, n_geo, err = surface_point(ps, obj, o, d, t, not cx.fixed)
-    m = ps.obj_mat[obj]
+    m = _material(ps, obj)
     n = facing_normal(n_geo, d)
     v = neg(d)
     ka = mat[m, M_KA]
-    node.hit = Hit(object=int(obj), kind=OBJECT_KINDS.get(int(ps.obj_type[obj]), "polygon"),
+    ob = prim_object(ps, int(obj))
+    node.hit = Hit(object=ob, kind=OBJECT_KINDS.get(int(ps.obj_type[ob]), "polygon"),
                    material=cx.material_names[m], t=t, point=p, n_geo=n_geo, n_shading=n,
-                   entering=bool(dot(d, n_geo) < zero), point_error=err)
+                   entering=bool(dot(d, n_geo) < zero), point_error=err,
+                   triangle=int(ps.tri_local[obj - ps.tri_base]) if obj >= ps.tri_base else None)
     lr, lg, lb = direct_light(cx, obj, p, err, n_geo, n, v, node.lights)
     amb = (ps.ambient[0] * ka * mat[m, 0], ps.ambient[1] * ka * mat[m, 1], ps.ambient[2] * ka * mat[m, 2])
     local = (amb[0] + lr, amb[1] + lg, amb[2] + lb)

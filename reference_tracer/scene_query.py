@@ -1,10 +1,12 @@
 """Scene queries for one ray: closest hit, any (opaque) hit, and the shadow transmittance of a segment.
 
 All take the :class:`~reference_tracer.pack.PackedScene`, the ray ``o + t·d``, the open interval
-``(tmin, tmax)``, the primitive the ray leaves (``self_obj``, −1 for none; ``self_inward``: it leaves a sphere
-towards its inside, see :mod:`.offset`) and the sphere quadratic (``textbook``). Planes are always tested by
-brute force; spheres and polygons through the wide BVH when the scene has one (``ps.use_bvh``), else by brute
-force.
+``(tmin, tmax)``, the primitive the ray leaves (``self_obj``, a *primitive id*, −1 for none; ``self_inward``: it
+leaves a sphere towards its inside, see :mod:`.offset`) and the sphere quadratic (``textbook``). Primitive ids
+(:mod:`.pack`): below ``ps.tri_base`` an object (sphere, plane, polygon), from it on a mesh triangle
+(:func:`tri_hit`, Woop et al.'s watertight test); :func:`closest_hit` reports the primitive id, so a ray leaving
+a mesh triangle excludes that triangle only. Planes are always tested by brute force; spheres, polygons and
+triangles through the wide BVH when the scene has one (``ps.use_bvh``), else by brute force.
 
 BVH traversal (all three queries): a fixed-size traversal stack and the slab buffer live on the machine stack
 (:mod:`.stackmem`; private memory, so LLVM vectorises the 8-wide slab test of a node); a node's slab test
@@ -28,6 +30,7 @@ from reference_tracer.geometry import (
     ray_plane_t,
     ray_polygon_t_rs,
     ray_space,
+    ray_triangle_t_rs,
     sphere_roots,
     sphere_roots_textbook,
 )
@@ -75,6 +78,28 @@ def sphere_crossings(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tma
 
 
 @njit(**JIT_OPTIONS)
+def tri_hit(verts: np.ndarray, index: np.ndarray, k: int, o: Vec, rs: RaySpace, tmin: float, tmax: float) -> float:
+    """Nearest ``t ∈ (tmin, tmax)`` on triangle row ``k`` of the mesh arrays (vertices ``verts[index[k]]``) by
+    :func:`~.geometry.ray_triangle_t_rs` (watertight; edges and vertices count as inside), +inf on a miss."""
+    uk = U(k)
+    ia = U(index[uk, U(0)])
+    ib = U(index[uk, U(1)])
+    ic = U(index[uk, U(2)])
+    a = (verts[ia, U(0)], verts[ia, U(1)], verts[ia, U(2)])
+    b = (verts[ib, U(0)], verts[ib, U(1)], verts[ib, U(2)])
+    c = (verts[ic, U(0)], verts[ic, U(1)], verts[ic, U(2)])
+    return ray_triangle_t_rs(o, rs, a, b, c, tmin, tmax)
+
+
+@njit(**JIT_OPTIONS)
+def prim_material(obj_mat: np.ndarray, tri_mat: np.ndarray, tri_base: int, prim: int) -> int:
+    """The material row of primitive ``prim`` (an object's, or a mesh triangle's own)."""
+    if prim >= tri_base:
+        return tri_mat[prim - tri_base]
+    return obj_mat[prim]
+
+
+@njit(**JIT_OPTIONS)
 def flat_hit(kind: int, idx: int, planes: np.ndarray, poly_start: np.ndarray, poly_verts: np.ndarray,
              poly_normal: np.ndarray, o: Vec, d: Vec, rs: RaySpace, tmin: float, tmax: float) -> float:
     """Nearest ``t ∈ (tmin, tmax)`` on plane or polygon row ``idx`` (+inf on a miss)."""
@@ -95,6 +120,10 @@ def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: fl
     surface it leaves), a sphere left outward is skipped, a sphere left inward only offers its far root.
     (The traversal loops inline the same logic with only the arrays each primitive needs: passing the whole
     packed scene per primitive costs more than the intersection.)"""
+    if obj == self_obj and obj >= ps.tri_base:
+        return lit(np.inf, tmax)
+    if obj >= ps.tri_base:
+        return tri_hit(ps.tri_verts, ps.tri_index, obj - ps.tri_base, o, rs, tmin, tmax)
     kind = ps.obj_type[obj]
     idx = ps.obj_index[obj]
     if kind == SPHERE:
@@ -107,8 +136,13 @@ def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: fl
 @njit(**JIT_OPTIONS)
 def crossings(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: float, tmax: float,
               self_obj: int, self_inward: bool, textbook: bool) -> int:
-    """How many times the segment ``(tmin, tmax)`` crosses object ``obj`` (0, 1 or 2), with the same exact
-    exclusion of the object the ray leaves as :func:`hit_object`."""
+    """How many times the segment ``(tmin, tmax)`` crosses primitive ``obj`` (0, 1 or 2), with the same exact
+    exclusion of the primitive the ray leaves as :func:`hit_object`."""
+    if obj >= ps.tri_base:
+        if obj == self_obj:
+            return 0
+        t = tri_hit(ps.tri_verts, ps.tri_index, obj - ps.tri_base, o, rs, tmin, tmax)
+        return 1 if t < lit(np.inf, t) else 0
     kind = ps.obj_type[obj]
     idx = ps.obj_index[obj]
     if kind == SPHERE:
@@ -121,8 +155,9 @@ def crossings(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: flo
 
 @njit(**INLINE_OPTIONS)
 def scene_ray_space(ps: PackedScene, d: Vec) -> RaySpace:
-    """:func:`~.geometry.ray_space` of ``d`` when the scene has polygons (else a dummy: skips 3 divisions)."""
-    if ps.poly_start.shape[0] > 1:
+    """:func:`~.geometry.ray_space` of ``d`` when the scene has polygons or triangles (else a dummy: skips 3
+    divisions)."""
+    if ps.poly_start.shape[0] > 1 or ps.tri_index.shape[0] > 0:
         return ray_space(d)
     zero = lit(0.0, d[0])
     return 0, 1, 2, zero, zero, zero
@@ -192,6 +227,9 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
     pstart = ps.poly_start
     pverts = ps.poly_verts
     pnorm = ps.poly_normal
+    tverts = ps.tri_verts
+    tindex = ps.tri_index
+    tbase = ps.tri_base
     inf = lit(np.inf, tmax)
     best = tmax
     best_obj = -1
@@ -206,7 +244,9 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
         prims = ps.bounded
         for k in range(prims.shape[0]):
             obj = prims[k]
-            if otype[obj] == SPHERE:
+            if obj >= tbase:
+                t = tri_hit(tverts, tindex, obj - tbase, o, rs, tmin, best) if obj != self_obj else inf
+            elif otype[obj] == SPHERE:
                 t = sphere_hit(sph, U(oidx[obj]), o, d, tmin, best, textbook, obj == self_obj, self_inward)
             elif obj != self_obj:
                 t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
@@ -258,7 +298,9 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
             for k in range(U(first), U(first) + U(n)):
                 obj = prims[k]
                 uo = U(obj)
-                if otype[uo] == SPHERE:
+                if obj >= tbase:
+                    t = tri_hit(tverts, tindex, obj - tbase, o, rs, tmin, best) if obj != self_obj else inf
+                elif otype[uo] == SPHERE:
                     t = sphere_hit(sph, U(oidx[uo]), o, d, tmin, best, textbook, obj == self_obj, self_inward)
                 elif obj != self_obj:
                     t = flat_hit(otype[uo], oidx[uo], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
@@ -282,6 +324,9 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
     pstart = ps.poly_start
     pverts = ps.poly_verts
     pnorm = ps.poly_normal
+    tverts = ps.tri_verts
+    tindex = ps.tri_index
+    tbase = ps.tri_base
     inf = lit(np.inf, tmax)
     for k in range(ps.unbounded.shape[0]):
         obj = ps.unbounded[k]
@@ -292,7 +337,9 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
         prims = ps.bounded
         for k in range(prims.shape[0]):
             obj = prims[k]
-            if otype[obj] == SPHERE:
+            if obj >= tbase:
+                t = tri_hit(tverts, tindex, obj - tbase, o, rs, tmin, tmax) if obj != self_obj else inf
+            elif otype[obj] == SPHERE:
                 t = sphere_hit(sph, U(oidx[obj]), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
             elif obj != self_obj:
                 t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
@@ -327,7 +374,9 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
             for k in range(U(first), U(first) + U(n)):
                 obj = prims[k]
                 uo = U(obj)
-                if otype[uo] == SPHERE:
+                if obj >= tbase:
+                    t = tri_hit(tverts, tindex, obj - tbase, o, rs, tmin, tmax) if obj != self_obj else inf
+                elif otype[uo] == SPHERE:
                     t = sphere_hit(sph, U(oidx[uo]), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
                 elif obj != self_obj:
                     t = flat_hit(otype[uo], oidx[uo], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
@@ -340,7 +389,7 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
 
 @njit(**JIT_OPTIONS)
 def _kt_power(ps: PackedScene, obj: int, n: int) -> float:
-    kt = ps.materials[ps.obj_mat[obj], M_KT]
+    kt = ps.materials[prim_material(ps.obj_mat, ps.tri_mat, ps.tri_base, obj), M_KT]
     s = lit(1.0, kt)
     for _ in range(n):
         s = s * kt

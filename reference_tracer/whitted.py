@@ -51,7 +51,7 @@ from reference_tracer.pack import (
     PackedScene,
 )
 from reference_tracer.precision import INLINE_OPTIONS, JIT_OPTIONS, KERNEL_OPTIONS, lit
-from reference_tracer.scene_query import any_hit, closest_hit, transmittance
+from reference_tracer.scene_query import any_hit, closest_hit, prim_material, transmittance
 from reference_tracer.shading import f_att, facing_normal, reflect, refract, specular_term
 from reference_tracer.vecmath import Vec, dot, length, madd, neg, normalize, scale, sub
 
@@ -61,11 +61,20 @@ N_RAY_KINDS = 4
 
 @njit(**INLINE_OPTIONS)
 def surface_point(ps: PackedScene, obj: int, o: Vec, d: Vec, t: float, reproject: bool) -> tuple[Vec, Vec, float]:
-    """Hit point, unit geometric normal and the point's error bound (:func:`~.offset.point_error`).
+    """Hit point, unit geometric normal and the point's error bound (:func:`~.offset.point_error`) on primitive
+    ``obj`` (a primitive id: an object, or a mesh triangle with its mesh's scale).
 
     With ``reproject`` the point ``o + t d`` is projected back onto the surface (scale-aware mode), which makes
     its error independent of ``t``."""
     p = madd(o, d, t)
+    if obj >= ps.tri_base:  # a mesh triangle: the plane through its vertex a with its unit normal
+        k = obj - ps.tri_base
+        a = ps.tri_index[k, 0]
+        q = (ps.tri_verts[a, 0], ps.tri_verts[a, 1], ps.tri_verts[a, 2])
+        n = (ps.tri_normal[k, 0], ps.tri_normal[k, 1], ps.tri_normal[k, 2])
+        if reproject:
+            p = reproject_plane(p, q, n)
+        return p, n, point_error(p, ps.obj_scale[ps.tri_obj[k]])
     kind = ps.obj_type[obj]
     idx = ps.obj_index[obj]
     if kind == SPHERE:
@@ -89,10 +98,10 @@ def surface_point(ps: PackedScene, obj: int, o: Vec, d: Vec, t: float, reproject
 
 
 @njit(**INLINE_OPTIONS)
-def direct_light(ps: PackedScene, obj: int, p: Vec, err: float, n_geo: Vec, n: Vec, v: Vec, fixed: bool,
+def direct_light(ps: PackedScene, obj: int, m: int, p: Vec, err: float, n_geo: Vec, n: Vec, v: Vec, fixed: bool,
                  eps: float, textbook: bool, counts: np.ndarray) -> Vec:
-    """``Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n]`` at ``p`` (shading normal ``n``, ``v = −d``)."""
-    m = ps.obj_mat[obj]
+    """``Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n]`` at ``p`` on primitive ``obj`` of material row
+    ``m`` (shading normal ``n``, ``v = −d``)."""
     mat = ps.materials
     kd = mat[m, M_KD]
     ks = mat[m, M_KS]
@@ -238,11 +247,11 @@ def render_rows(ps: PackedScene, cam: np.ndarray, width: int, height: int, sampl
                             sb += w * ps.background[2]
                             continue
                         p, n_geo, err = surface_point(ps, obj, ro, rd, t, not fixed)
-                        m = ps.obj_mat[obj]
+                        m = prim_material(ps.obj_mat, ps.tri_mat, ps.tri_base, obj)
                         n = facing_normal(n_geo, rd)
                         v = neg(rd)
                         ka = mat[m, M_KA]
-                        lr, lg, lb = direct_light(ps, obj, p, err, n_geo, n, v, fixed, eps, textbook, crow)
+                        lr, lg, lb = direct_light(ps, obj, m, p, err, n_geo, n, v, fixed, eps, textbook, crow)
                         sr += w * (ps.ambient[0] * ka * mat[m, 0] + lr)
                         sg += w * (ps.ambient[1] * ka * mat[m, 1] + lg)
                         sb += w * (ps.ambient[2] * ka * mat[m, 2] + lb)

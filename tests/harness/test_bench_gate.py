@@ -236,12 +236,13 @@ FAR_ROOT = [(BATCH, "        num = cc if use_a else q\n        den = q if use_a 
 # compute-bound and long enough per call (~7 ms on one core) to scale on every core, unlike the 1-sphere kernel,
 # whose quick-configuration call (~0.7 ms of cache-resident rays) gains nothing from a second thread here.
 _CLOSEST_CALL = ("    _closest_kernel(ps, origins.reshape(-1), dirs.reshape(-1), _interval(tmin, n, dt), "
-                 "_interval(tmax, n, dt),\n                    quadratic == \"textbook\", out_t, out_obj)\n")
+                 "_interval(tmax, n, dt),\n                    quadratic == \"textbook\", out_t, out_obj, out_tri)\n")
 SLOWER_1_3 = [(BATCH, _CLOSEST_CALL, _CLOSEST_CALL + """    k = (3 * n) // 10
     _closest_kernel(ps, origins[:k].reshape(-1), dirs[:k].reshape(-1), _interval(tmin, k, dt),
-                    _interval(tmax, k, dt), quadratic == "textbook", np.empty(k, dt), np.empty(k, np.int32))
+                    _interval(tmax, k, dt), quadratic == "textbook", np.empty(k, dt), np.empty(k, np.int32),
+                    np.empty(k, np.int32))
 """)]
-_CLOSEST_LOOP = ("textbook: bool, out_t: np.ndarray, out_obj: np.ndarray) -> None:\n"
+_CLOSEST_LOOP = ("textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, out_tri: np.ndarray) -> None:\n"
                  "    n_chunks = (out_t.shape[0] + CHUNK - 1) // CHUNK\n    for ch in {}(n_chunks):\n")
 SERIAL = [(BATCH, _CLOSEST_LOOP.format("prange"), _CLOSEST_LOOP.format("range"))]
 TWICE_THE_SHADOW_RAYS = [
