@@ -64,4 +64,8 @@ MUTANTS: tuple[Mutant, ...] = (
            "attenuation",
            (Patch(_MI_INT, "1.0 / (c1 + c2 * dist + c3 * dist * dist)",
                   "1.0 / (c1 + c2 * dist * dist + c3 * dist * dist)"),)),
+    Mutant("mitsuba-mesh-winding-reversed", "a mesh's triangles written clockwise (si.n points inward: entering "
+           "and leaving swap)", "mitsuba", "glass-mesh",
+           (Patch(_MI_DICT, 'lines += [f"3 {a} {b_} {c}" for a, b_, c in tri.tolist()]',
+                  'lines += [f"3 {a} {c} {b_}" for a, b_, c in tri.tolist()]'),)),
 )

@@ -43,4 +43,11 @@ MUTANTS: tuple[Mutant, ...] = (
            "povray", "attenuation",
            (Patch(_POV, "return Fade(min(1.0, 1.0 / c1)), None", "return Fade(min(1.0, 1.0 / c1 ** 2)), None"),),
            clean_statuses=("expected-deviation",), quick=True),
+    # -- meshes (mesh2): winding reaches no POV-Ray image (its interior stack ignores it), indices and axes do
+    Mutant("povray-mesh-z-not-mirrored", "a mesh's vertices not mirrored into POV-Ray's left-handed world",
+           "povray", "mirror-mesh",
+           (Patch(_POV, "v = g.vertices * np.array([ws, ws, -ws])", "v = g.vertices * np.array([ws, ws, ws])"),)),
+    Mutant("povray-mesh-indices-off-by-one", "face indices off by one (OBJ's 1-based indices kept)", "povray",
+           "glass-mesh",
+           (Patch(_POV, "faces = g.triangles.tolist()", "faces = ((g.triangles + 1) % g.vertex_count).tolist()"),)),
 )
