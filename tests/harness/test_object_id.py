@@ -285,10 +285,10 @@ def _render_labels(renderer: str, scene: Scene) -> np.ndarray:
     return object_id_masks(ad.render(ids, RenderSettings(threads=1)).image, ids, len(triangle_labels(scene)))
 
 
-@pytest.mark.parametrize("renderer", ["povray", "mitsuba"])
+@pytest.mark.parametrize("renderer", ["reference", "povray", "mitsuba"])
 def test_engine_per_triangle_ids_match_analytic(renderer: str) -> None:
-    """Each engine's real mesh path (POV-Ray mesh2 texture_list, Mitsuba sub-meshes) sees the same triangle
-    as the numpy oracle at every non-silhouette pixel."""
+    """Each engine's real mesh path (the reference's per-triangle materials, POV-Ray mesh2 texture_list,
+    Mitsuba sub-meshes) sees the same triangle as the numpy oracle at every non-silhouette pixel."""
     if renderer == "povray" and shutil.which("povray") is None:
         pytest.skip("povray not installed")
     from harness.object_id import triangle_labels
