@@ -51,13 +51,14 @@ def icosphere(level: int, displace: float = 0.0, seed: int = 0) -> tuple[np.ndar
     return v, t.astype(np.int32)
 
 
-def height_field(n: int, m: int | None = None, amplitude: float = 0.1, seed: int = 0) -> tuple[np.ndarray,
-                                                                                               np.ndarray]:
-    """An (n × m)-cell grid, 2·n·m triangles, heights = smooth bumps + seeded noise (module doc)."""
+def height_field(n: int, m: int | None = None, amplitude: float = 0.1, seed: int = 0,
+                 noise: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """An (n × m)-cell grid, 2·n·m triangles, heights = amplitude·((1 − noise)·smooth bumps + noise·seeded
+    uniform noise in [−1, 1]) (module doc)."""
     m = n if m is None else m
     xs, zs = np.meshgrid(np.linspace(-1.0, 1.0, n + 1), np.linspace(-1.0, 1.0, m + 1), indexing="ij")
     rng = np.random.default_rng(seed)
-    y = amplitude * (0.5 * np.sin(3.0 * xs) * np.cos(2.0 * zs) + 0.5 * rng.uniform(-1.0, 1.0, xs.shape))
+    y = amplitude * ((1.0 - noise) * np.sin(3.0 * xs) * np.cos(2.0 * zs) + noise * rng.uniform(-1.0, 1.0, xs.shape))
     v = np.stack([xs, y, zs], axis=-1).reshape(-1, 3)
     i, j = np.meshgrid(np.arange(n), np.arange(m), indexing="ij")
     a = (i * (m + 1) + j).ravel()
@@ -128,7 +129,11 @@ def write_obj(path: Path, vertices: np.ndarray, triangles: np.ndarray) -> None:
 #: The canonical scenes' mesh files: name → generator (scenes/meshes/NAME.ply, binary).
 CANONICAL_MESHES = {
     "icosphere-l4": lambda: icosphere(4, displace=0.0),  # 5 120 triangles: the glass mesh
-    "height-field-48": lambda: height_field(48, amplitude=0.12, seed=7),  # 4 608 triangles: the mirror mesh
+    # 3 200 triangles: the mirror mesh. Gentle ripples (noise 5 %): where the engines' float32/float64 rays
+    # fall on different sides of a shared edge, the two facets' normals differ by ~1°, not tens of degrees —
+    # with 50 % noise (dihedral angles of tens of degrees and facets reflecting into each other) Mitsuba's
+    # float32 reflections flipped to other objects at 3 of 76 800 pixels (66 dB, one ray count off).
+    "ripples-40": lambda: height_field(40, amplitude=0.12, seed=7, noise=0.05),
 }
 
 

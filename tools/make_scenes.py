@@ -345,7 +345,7 @@ def glass_mesh() -> dict[str, Any]:
 def mirror_mesh() -> dict[str, Any]:
     return scene(
         "mirror-mesh",
-        "A bumpy mirror height-field mesh (4 608 flat triangles, kr = 0.8) reflects two spheres and a "
+        "A rippled mirror height-field mesh (3 200 flat triangles, kr = 0.8) reflects two spheres and a "
         "checker wall: mirror rays off many small facets.",
         max_depth=4, ambient=[0.15, 0.15, 0.15], background=[0.08, 0.08, 0.12],
         eye=[0.0, 2.2, 4.5], look_at=[0.0, 0.4, 0.0], fov=45.0,
@@ -358,7 +358,8 @@ def mirror_mesh() -> dict[str, Any]:
             "blue": mat([0.2, 0.3, 0.8], ka=0.2, kd=0.6),
         },
         objects=[
-            mesh("height-field-48.ply", "mirror", scale=[2.5, 1.0, 2.5]),
+            # scale by 2 (a power of two): the world vertices stay float32 values, the same in every engine
+            mesh("ripples-40.ply", "mirror", scale=[2.0, 1.0, 2.0]),
             sphere([-0.8, 0.75, -0.3], 0.55, "red"),
             sphere([0.9, 0.55, 0.4], 0.4, "green"),
             *[quad(v(x0, y0, -2.5), v(x0 + 1.0, y0, -2.5), v(x0 + 1.0, y0 + 1.0, -2.5), v(x0, y0 + 1.0, -2.5),

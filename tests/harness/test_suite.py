@@ -377,10 +377,10 @@ def test_mesh_scene_through_spawned_workers(tmp_path):
                    renderers=["reference", "povray"], files=[ROOT / "scenes" / "mirror-mesh.toml"], repeat=1)
     assert by["mirror-mesh", "povray"]["status"] == "pass", by["mirror-mesh", "povray"]["reason"]
     info = doc["scenes"]["mirror-mesh"]
-    assert info["geometry"]["triangles"] == 4608 and info["geometry"]["by_type"]["mesh"] == 1
-    assert info["geometry"]["meshes"][0]["file"] == "meshes/height-field-48.ply"
+    assert info["geometry"]["triangles"] == 3200 and info["geometry"]["by_type"]["mesh"] == 1
+    assert info["geometry"]["meshes"][0]["file"] == "meshes/ripples-40.ply"
     assert info["acceleration"] == {"bvh": True, "bvh_nodes": 7}
     from harness.report import build_report
 
     html = build_report(tmp_path).read_text(encoding="utf-8")
-    assert "4\u202f608 mesh triangles" in html and "reference: BVH, 7 nodes" in html
+    assert "3\u202f200 mesh triangles" in html and "reference: BVH, 7 nodes" in html
