@@ -257,6 +257,23 @@ def test_dask_run_equals_local_run_and_warm_rerun_submits_nothing(tmp_path: Path
     print(f"dask cold run {cold_s:.2f} s, warm rerun {warm_s:.2f} s")
 
 
+def test_mesh_cells_scatter_each_mesh_once(tmp_path: Path, cluster: Any) -> None:
+    """A mesh scene on Dask: the cells carry no mesh bytes themselves; each mesh is scattered once and
+    reaches the workers' mesh stores (the fake engines fail without it), same images as a local run."""
+    mesh_scene = [ROOT / "scenes" / "mirror-mesh.toml"]
+    fakes = {"reference": "fake_adapters:FakeMeshReference", "povray": "fake_adapters:FakeMeshExact"}
+    local = _by_cell(_run(tmp_path / "local", "local", scenes=mesh_scene, adapters=fakes))
+    count = Counting([])
+    dby = _by_cell(_run(tmp_path / "dask", _spec(cluster.scheduler_address), count, scenes=mesh_scene,
+                        adapters=fakes))
+    assert dby["mirror-mesh", "povray"]["status"] == "pass", dby["mirror-mesh", "povray"]["reason"]
+    assert count.submitted == 2 and [len(e._meshes) for e in count.made] == [1]
+    for cell in dby:
+        a = read_image(tmp_path / "local" / local[cell]["images"]["exr"])
+        b = read_image(tmp_path / "dask" / dby[cell]["images"]["exr"])
+        assert np.array_equal(a, b), cell
+
+
 # ---------------------------------------------------------------------------------------------------------
 # dask scheduler + dask worker subprocesses: the CLI, and a worker killed mid-run
 
