@@ -16,7 +16,7 @@ import numpy as np
 from reference_tracer.camera import camera_array
 from reference_tracer.jit_cache import cache_dirs
 from reference_tracer.offset import OFFSET_MODES
-from reference_tracer.pack import BVH_THRESHOLD, pack_scene
+from reference_tracer.pack import BVH_THRESHOLD, accel_path, pack_scene
 from reference_tracer.precision import dtype_of
 from reference_tracer.whitted import (
     N_RAY_KINDS,
@@ -172,7 +172,8 @@ def _row_pool(n_threads: int) -> ThreadPoolExecutor:
 
 def _needs_bvh(scene: Mapping[str, Any], accel: str, bvh_threshold: int) -> bool:
     """Whether :func:`~.pack.pack_scene` will build a BVH for ``scene`` (same rule)."""
-    n = sum(1 for o in scene.get("object", []) if o.get("type") in ("sphere", "polygon"))
+    n = sum(1 if o.get("type") in ("sphere", "polygon") else
+            (len(o.get("triangles", ())) if o.get("type") == "mesh" else 0) for o in scene.get("object", []))
     return n > 0 and (accel == "bvh" or (accel == "auto" and n > bvh_threshold))
 
 
@@ -214,7 +215,7 @@ def _render(scene: Mapping[str, Any], *, precision: str, quadratic: str, offset:
             "refracted": int(c[RAY_REFRACTED])}
     rays["total"] = sum(rays.values())
     return TraceResult(image=image, rays=rays, timing={"render_s": render_s, "compile_s": 0.0, "pack_s": pack_s},
-                       info={"bvh": ps.use_bvh, "bvh_nodes": int(ps.node_child.shape[0]),
+                       info={"bvh": ps.use_bvh, "bvh_nodes": int(ps.node_child.shape[0]), "accel": accel_path(ps),
                              "transparent_shadows": ps.transparent, "samples": n, "max_depth": depth})
 
 

@@ -32,7 +32,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from reference_tracer.bvh import WIDTH, build_bvh, collapse_bvh
+from reference_tracer.bvh import WIDTH, build_bvh, collapse_bvh, triangle_boxes_normals
 from reference_tracer.precision import dtype_of
 
 SPHERE, PLANE, POLYGON, MESH = 0, 1, 2, 3
@@ -268,7 +268,7 @@ def _mesh_arrays(o: Mapping[str, Any], i: int, dt: type[np.floating],
         names, inv = np.unique(np.asarray(tm, dtype=str), return_inverse=True)
         rows = np.array([mat_id[str(nm)] for nm in names], np.int32)
         tmat = rows[inv.reshape(-1)]
-    return v.astype(dt).astype(np.float64), t.astype(np.int64), tmat
+    return v.astype(dt).astype(np.float64), t, tmat
 
 
 def _triangles(meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]],
@@ -280,17 +280,12 @@ def _triangles(meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]],
                 "boxes": np.zeros((0, 6), np.float64)}
     offsets = np.cumsum([0] + [m[1].shape[0] for m in meshes])
     verts = np.concatenate([m[1] for m in meshes])
-    index = np.concatenate([m[2] + offsets[k] for k, m in enumerate(meshes)])
+    index = np.concatenate([(m[2] + offsets[k]).astype(np.int32) for k, m in enumerate(meshes)])
     obj = np.concatenate([np.full(m[2].shape[0], m[0], np.int32) for m in meshes])
     local = np.concatenate([np.arange(m[2].shape[0], dtype=np.int32) for m in meshes])
     mat = np.concatenate([m[3] for m in meshes])
-    a = verts[index[:, 0]]
-    b = verts[index[:, 1]]
-    c = verts[index[:, 2]]
-    n = np.cross(b - a, c - a)
-    n = n / np.sqrt(np.sum(n * n, axis=1))[:, None]
-    boxes = np.concatenate([np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)], axis=1)
-    return {"verts": verts.astype(dt), "index": index.astype(np.int32), "normal": n.astype(dt), "obj": obj,
+    boxes, n = triangle_boxes_normals(verts, index)
+    return {"verts": verts.astype(dt), "index": index, "normal": n.astype(dt), "obj": obj,
             "mat": mat, "local": local, "boxes": boxes}
 
 

@@ -1,12 +1,12 @@
 """reference_tracer.bvh: the builders on preallocated arrays (every primitive in one leaf, boxes that contain
-their primitives, the wide collapse) and the stable sort of the median split."""
+their primitives, the wide collapse) and the quickselect of the median split."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from reference_tracer.bvh import WIDTH, _sort_by_key, build_bvh, collapse_bvh
+from reference_tracer.bvh import WIDTH, _select_median, build_bvh, collapse_bvh
 
 
 @pytest.mark.parametrize("n", [1, 2, 5, 64, 3000])
@@ -33,13 +33,16 @@ def test_every_primitive_is_in_exactly_one_leaf_inside_its_boxes(n: int) -> None
     assert np.all(np.isinf(wb[:, :3, :][np.broadcast_to(empty[:, None, :], wb[:, :3, :].shape)]))
 
 
-def test_median_split_sort_is_stable_and_ordered() -> None:
+def test_median_select_partitions_rows_and_keeps_them_together() -> None:
     rng = np.random.default_rng(7)
-    key = np.round(rng.uniform(0, 5, 500))  # many ties
-    prims = rng.permutation(500).astype(np.int32)
+    c = np.round(rng.uniform(0, 5, (500, 3)))  # many ties
+    b = np.hstack([c - 1.0, c + 1.0])
+    ids = rng.permutation(500).astype(np.int32)
+    rows = {int(i): (tuple(b[k]), tuple(c[k])) for k, i in enumerate(ids)}
     s, e = 40, 460
-    expect = prims.copy()
-    expect[s:e] = prims[s:e][np.argsort(key[prims[s:e]], kind="stable")]
-    scratch = np.empty(500, np.int32), np.empty(500), np.empty(500)
-    _sort_by_key(prims, s, e, key, *scratch)
-    assert np.array_equal(prims, expect)
+    before = ids.copy()
+    mid = _select_median(b, c, ids, s, e, 1)
+    assert mid == (s + e) // 2
+    assert c[s:mid, 1].max() <= c[mid:e, 1].min()
+    assert np.array_equal(ids[:s], before[:s]) and np.array_equal(ids[e:], before[e:])
+    assert all(rows[int(i)] == (tuple(b[k]), tuple(c[k])) for k, i in enumerate(ids))  # rows moved whole
