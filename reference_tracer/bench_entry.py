@@ -20,6 +20,10 @@ Kernels, their inputs (numpy arrays; rays ``(N, 3)`` C-contiguous, float32 or fl
     closest-hit     scene (scene dict), origins, dirs                           t (N,), obj (N,) int32, −1 = miss
     any-hit         scene, origins, dirs, tmax (N,)                             occluded (N,) bool
     frame           scene (normalised scene dict), precision, threads           image (H, W, 3), rays {kind: n}
+    mesh-closest    vertices (V, 3), triangles (T, 3), origins, dirs,           t (N,), obj (N,), tri (N,) int32
+                    [tmax (N,)]                                                 (triangle in the mesh, −1 = miss)
+    mesh-any-hit    vertices, triangles, origins, dirs, tmax (N,)               occluded (N,) bool
+    mesh-build      vertices, triangles, precision                              nodes, bytes (packed + BVH)
     ==============  ==========================================================  ===============================
 
 Every kernel finds hits with ``0 < t < ∞`` (any-hit: ``0 < t < tmax``). ``sphere`` and ``triangle`` are
@@ -27,7 +31,9 @@ Every kernel finds hits with ``0 < t < ∞`` (any-hit: ``0 < t < tmax``). ``sphe
 ``plane`` and ``polygon`` run the per-ray kernels :func:`~reference_tracer.geometry.ray_plane_t` and
 :func:`~reference_tracer.geometry.ray_polygon_t` over the rays (``prange``), as the render kernel calls them;
 ``closest-hit``/``any-hit`` pack the scene once (``prepare`` is not timed) and run the batch queries; ``frame``
-is :func:`~reference_tracer.api.render` of the whole scene.
+is :func:`~reference_tracer.api.render` of the whole scene. The ``mesh-*`` kernels pack one mesh object
+(``{"type": "mesh", ...}``, the BVH built by the scene's rule) in ``prepare`` — except ``mesh-build``, which
+times exactly that packing (the build of the acceleration structure included) and returns its size.
 
 Change this interface only by adding kernels; a change of an existing kernel's contract bumps ENTRY_VERSION.
 """
@@ -42,10 +48,11 @@ from numba import njit, prange
 
 from reference_tracer.batch import any_hit_batch, closest_hit_batch, intersect_sphere_batch, intersect_triangle_batch
 from reference_tracer.geometry import ray_plane_t, ray_polygon_t
-from reference_tracer.pack import pack_scene
+from reference_tracer.pack import pack_scene, packed_bytes
 
 ENTRY_VERSION = 1
-KERNELS = ("sphere", "plane", "polygon", "triangle", "closest-hit", "any-hit", "frame")
+KERNELS = ("sphere", "plane", "polygon", "triangle", "closest-hit", "any-hit", "frame", "mesh-closest",
+           "mesh-any-hit", "mesh-build")
 
 
 @njit(parallel=True, cache=True)
@@ -84,6 +91,15 @@ def prepare(kernel: str, inputs: dict[str, Any]) -> Callable[[], dict[str, Any]]
             return {"image": out.image, "rays": dict(out.rays)}
 
         return frame
+    if kernel == "mesh-build":
+        scene = _mesh_scene(inputs)
+        precision = str(inputs["precision"])
+
+        def build() -> dict[str, Any]:
+            ps = pack_scene(scene, precision)
+            return {"nodes": np.int64(ps.node_child.shape[0]), "bytes": np.int64(packed_bytes(ps)["total"])}
+
+        return build
     o, d = _rays(inputs)
     dt = o.dtype.type
     n = o.shape[0]
@@ -129,4 +145,22 @@ def prepare(kernel: str, inputs: dict[str, Any]) -> Callable[[], dict[str, Any]]
         packed = pack_scene(inputs["scene"], np.dtype(dt).name)
         tmax = np.ascontiguousarray(inputs["tmax"], dt)
         return lambda: {"occluded": any_hit_batch(packed, o, d, tmax=tmax)}
+    if kernel in ("mesh-closest", "mesh-any-hit"):
+        packed = pack_scene(_mesh_scene(inputs), np.dtype(dt).name)
+        tmax = np.ascontiguousarray(inputs["tmax"], dt) if "tmax" in inputs else dt(np.inf)
+        if kernel == "mesh-any-hit":
+            return lambda: {"occluded": any_hit_batch(packed, o, d, tmax=tmax)}
+
+        def mesh_closest() -> dict[str, Any]:
+            t, obj, tri = closest_hit_batch(packed, o, d, tmax=tmax, triangles=True)
+            return {"t": t, "obj": obj, "tri": tri}
+
+        return mesh_closest
     raise ValueError(f"unknown kernel {kernel!r}; this tree has {KERNELS}")
+
+
+def _mesh_scene(inputs: dict[str, Any]) -> dict[str, Any]:
+    """The scene dict of one mesh object (``vertices``, ``triangles``) with a plain material."""
+    return {"material": {"m": {"color": [0.8, 0.8, 0.8]}},
+            "object": [{"type": "mesh", "vertices": inputs["vertices"], "triangles": inputs["triangles"],
+                        "material": "m"}]}

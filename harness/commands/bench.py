@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     table = bench.rows(data)
     if not args.select:
-        expected = _expected_rows(args.threads)
+        expected = _expected_rows(args.threads, config)
         table += bench.missing_rows(table, expected)
     block = bench.summary(data, table, base_info)
     block.update(head_tree=str(head_tree), command=" ".join(["rtbench", *sys.argv[1:]]),
@@ -159,11 +159,11 @@ def _cores() -> int:
     return os.cpu_count() or 1
 
 
-def _expected_rows(threads: str) -> list[str]:
+def _expected_rows(threads: str, config: str) -> list[str]:
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "bench"))
     import catalogue
 
     configs = threads.split(",")
     if _cores() < 2:
         configs = [c for c in configs if c != "all"]
-    return [f"{b.name}@{c}" for c in configs for b in catalogue.BENCHMARKS]
+    return [f"{b.name}@{c}" for c in configs for b in catalogue.benchmarks(config)]

@@ -288,7 +288,8 @@ class ABSession:
                 ok = ok and out["rays_equal"] and out["psnr_db_vs_base"] >= FRAME_PSNR_DB
             out["ok"] = bool(ok)
             return out
-        index = oracle.sample_index(catalogue.n_rays(name, inputs))
+        n = catalogue.n_rays(name, inputs)
+        index = oracle.mesh_sample(n, len(inputs["triangles"])) if "triangles" in inputs else oracle.sample_index(n)
         head_out = head_w.call("outputs", index=index)["outputs"]
         result: dict[str, Any] = {"head": oracle.check(bench.kernel, inputs, index, head_out, bench.dtype)}
         if base_w is not None:

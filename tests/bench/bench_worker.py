@@ -192,6 +192,9 @@ class MitsubaWorker:
             self.fn = p.prepare_scene(p.scene(inputs["centers"], inputs["radii"]), o, d, tmax=inputs["tmax"])
         elif bench.peer == "closest-hit":
             self.fn = p.prepare(inputs["centers"], inputs["radii"], o, d)
+        elif bench.peer in ("mesh-closest", "mesh-any-hit"):
+            self.fn = p.prepare_scene(p.mesh_scene(inputs["vertices"], inputs["triangles"]), o, d,
+                                      tmax=inputs.get("tmax"), closest=bench.peer == "mesh-closest")
         else:
             return {"supported": False, "reason": f"unknown peer {bench.peer!r}"}
         self.fn()

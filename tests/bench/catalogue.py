@@ -12,7 +12,10 @@ both ways. Sizes are per configuration (``quick`` for CI, ``full`` for the figur
 from __future__ import annotations
 
 import hashlib
+import importlib.util
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import benchkit as B
@@ -30,15 +33,22 @@ class Benchmark:
     objects: int
     peer: str | None
     description: str
+    configs: tuple[str, ...] = ("quick", "full")
+    mesh: str = ""  # the benchmark mesh (harness.bench_meshes.MESH_LEVELS key) of a mesh-* kernel
+    rays: str = ""  # its ray set: coherent | incoherent | shadow
 
 
 #: quick: sized so each timed call lasts a few ms on one core; full: 1 M rays (the targets' configuration)
 RAYS = {"quick": {"rays": 1 << 17, "shadow": 1 << 15, "scaling": {1: 1 << 17, 10: 1 << 17, 100: 1 << 16,
-                                                                  1000: 1 << 15}, "frame": 96},
+                                                                  1000: 1 << 15}, "frame": 96, "mesh": 1 << 15},
         "full": {"rays": 1 << 20, "shadow": 1 << 20, "scaling": {1: 1 << 20, 10: 1 << 20, 100: 1 << 20,
-                                                                 1000: 1 << 20}, "frame": 512}}
+                                                                 1000: 1 << 20}, "frame": 512, "mesh": 1 << 20}}
 
 SCALING_COUNTS = (1, 10, 100, 1000)
+#: the benchmark meshes (harness.bench_meshes.MESH_LEVELS) and their triangle counts; the quick (CI) configuration
+#: runs only the small ones
+MESH_TRIANGLES = {"1k": 1280, "20k": 20480, "330k": 327680, "1m": 1310720}
+QUICK_MESHES = ("20k",)
 
 BENCHMARKS: tuple[Benchmark, ...] = (
     *(Benchmark(f"sphere[{form}-{dt}]", "sphere", dt, 1, "sphere",
@@ -54,8 +64,46 @@ BENCHMARKS: tuple[Benchmark, ...] = (
                 f"closest hit against {n} spheres (BVH above the tracer's threshold)") for n in SCALING_COUNTS),
     Benchmark("frame", "frame", "float64", 4, None,
               "a whole frame: mirror, glass and diffuse spheres on a plane, 2 lights, depth 4"),
+    *(Benchmark(f"mesh[{m}-{r}]", "mesh-closest", "float32", MESH_TRIANGLES[m], "mesh-closest",
+                f"closest hit, {r} rays, displaced icosphere of {MESH_TRIANGLES[m]} triangles",
+                configs=("quick", "full") if m in QUICK_MESHES else ("full",), mesh=m, rays=r)
+      for m in MESH_TRIANGLES for r in ("coherent", "incoherent")),
+    *(Benchmark(f"mesh-shadow[{m}-{kind}]", "mesh-any-hit" if kind == "any-hit" else "mesh-closest", "float32",
+                MESH_TRIANGLES[m], "mesh-any-hit" if kind == "any-hit" else "mesh-closest",
+                f"shadow rays from the mesh to a light (~half blocked), {kind}, {MESH_TRIANGLES[m]} triangles",
+                configs=("quick", "full") if m in QUICK_MESHES else ("full",), mesh=m, rays="shadow")
+      for m in ("20k", "330k") for kind in ("any-hit", "closest")),
 )
 BY_NAME = {b.name: b for b in BENCHMARKS}
+
+
+def benchmarks(config: str) -> tuple[Benchmark, ...]:
+    """The benchmarks of configuration ``config`` (quick | full): the big meshes run in the full one only."""
+    return tuple(b for b in BENCHMARKS if config in b.configs)
+
+
+_MESH_CACHE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def mesh(key: str) -> tuple[np.ndarray, np.ndarray]:
+    """The benchmark mesh ``key`` (vertices float64, triangles int32), generated once per process."""
+    if key not in _MESH_CACHE:
+        bm = bench_meshes()
+        _MESH_CACHE[key] = bm.icosphere(bm.MESH_LEVELS[key])
+    return _MESH_CACHE[key]
+
+
+def bench_meshes() -> Any:
+    """This checkout's ``harness/bench_meshes.py`` (numpy only), loaded by path: the workers run with the
+    tree under test first on ``sys.path`` and must not pick up another checkout's ``harness``."""
+    name = "_rtbench_bench_meshes"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[2] / "harness" /
+                                                      "bench_meshes.py")
+        module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+        sys.modules[name] = module
+        spec.loader.exec_module(module)  # type: ignore[union-attr]
+    return sys.modules[name]
 
 
 def frame_size(config: str) -> int:
@@ -94,6 +142,15 @@ def make_inputs(name: str, config: str, *, frame_scene: dict[str, Any] | None = 
         centers, radii = B.random_spheres(b.objects)
         return {"origins": o, "dirs": d, "scene": B.spheres_scene(centers, radii), "centers": centers,
                 "radii": radii}
+    if b.kernel in ("mesh-closest", "mesh-any-hit"):
+        BM = bench_meshes()
+        v, f = mesh(b.mesh)
+        n = sizes["mesh"]
+        if b.rays == "shadow":
+            o, d, tmax = BM.shadow_rays(v, f, n, dt)
+            return {"origins": o, "dirs": d, "tmax": tmax, "vertices": v, "triangles": f}
+        o, d = (BM.primary_rays if b.rays == "coherent" else BM.incoherent_rays)(v, n, dt)
+        return {"origins": o, "dirs": d, "vertices": v, "triangles": f}
     if b.kernel == "frame":
         if frame_scene is None:
             raise ValueError("frame: the driver must pass the normalised frame scene")
@@ -144,4 +201,4 @@ def bytes_per_ray(name: str) -> int | None:
     if b.kernel == "frame":
         return None
     size = np.dtype(b.dtype).itemsize
-    return 7 * size + {"any-hit": 1, "closest-hit": 4}.get(b.kernel, 0)
+    return 7 * size + {"any-hit": 1, "closest-hit": 4, "mesh-any-hit": 1, "mesh-closest": 8}.get(b.kernel, 0)

@@ -124,9 +124,10 @@ class MitsubaPeer:
         return mi.load_dict({"type": "scene", "mesh": mesh})
 
     def prepare_scene(self, scene: Any, o: np.ndarray, d: np.ndarray,
-                      tmax: np.ndarray | None = None) -> Callable[[], None]:
+                      tmax: np.ndarray | None = None, closest: bool = False) -> Callable[[], None]:
         """Like :meth:`prepare` for any Mitsuba ``scene``; with ``tmax`` the query is the any-hit
-        ``scene.ray_test`` (shadow rays), otherwise ``ray_intersect_preliminary``."""
+        ``scene.ray_test`` (shadow rays) unless ``closest`` (then ``ray_intersect_preliminary`` up to
+        ``tmax``), otherwise ``ray_intersect_preliminary``."""
         mi, dr = self.mi, self.dr
         ray = mi.Ray3f(mi.Point3f(o[0], o[1], o[2]), mi.Vector3f(d[0], d[1], d[2]))
         if tmax is not None:
@@ -134,7 +135,7 @@ class MitsubaPeer:
         dr.eval(ray)
         dr.sync_thread()
 
-        if tmax is not None:
+        if tmax is not None and not closest:
             def query() -> None:
                 dr.eval(scene.ray_test(ray))
                 dr.sync_thread()

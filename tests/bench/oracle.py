@@ -22,6 +22,19 @@ Agreement rules (the ``tolerance`` of :func:`check`):
 * **object id** (closest hit with several spheres) must agree unless the two nearest oracle hits are within
   ``ULP_BOUND`` of each other.
 
+* **meshes** (``mesh-*`` kernels): a brute-force float64 watertight test over *every* triangle (Woop, Benthin
+  & Wald's ray-space edge functions, written here again, inclusive edges; :func:`mesh_hits`): hit or miss and
+  ``t`` as above, its ulps counted at ``max(t, scale)``, ``scale`` = the largest ``|v − o|`` component over
+  the mesh's box (the ray-space coordinates the test rounds; a hit at t ≪ the mesh's size has their absolute
+  error); a ray is grazing when its nearest hit lies within ``GRAZING_REL`` (barycentric) of its
+  triangle's boundary *and* that boundary is a silhouette (some triangle nearer than the hit is missed by less
+  than ``GRAZING_REL``), or a near miss of that kind is the nearest thing on the ray. At a shared edge or vertex
+  either neighbour counts (the triangle index is not compared; ``t`` is). Rays whose oracle hit is on or next to
+  a shared edge or vertex (``min barycentric < GRAZING_REL``) are counted (``edge_rays``) and so are those of
+  them the kernel loses (``edge_lost``, must be 0: any lost ray is a hit/miss mismatch, grazing or not, unless
+  its edge is a silhouette). The brute force costs rays × triangles, so a mesh checks
+  ``max(256, min(SAMPLE, MESH_TESTS // triangles))`` rays (:func:`mesh_sample`).
+
 ``GRAZING_REL = 1e-4``: float32 rays carry direction errors of ~6·10⁻⁸ relative; at 30 units from the spheres
 that is ~2·10⁻⁶ of a radius — the band is 50× wider than anything rounding can move.
 """
@@ -31,10 +44,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numba import njit, prange
 
 GRAZING_REL = 1e-4
 ULP_BOUND = {"sphere": 16, "sphere-textbook": 1024, "plane": 16, "polygon": 16, "triangle": 16, "closest-hit": 16,
-             "any-hit": 16}
+             "any-hit": 16, "mesh-closest": 16, "mesh-any-hit": 16}
+#: ray × triangle tests the mesh oracle may spend per check (~5 s of the numba brute force on this loaded 2-core machine)
+MESH_TESTS = 5 * 10**7
 GRAZING_T_REL = 1e-3
 #: how many of the timed rays are checked (evenly spaced over the array)
 SAMPLE = 4096
@@ -48,6 +64,90 @@ def sample_index(n: int) -> np.ndarray:
 #: the oracle's arithmetic: x87 extended precision where numpy has it (64-bit significand on x86-64 Linux, 11
 #: bits more than float64, so the oracle's own error is < 1/1000 ulp of a float64 kernel's), else float64
 WIDE = np.longdouble
+
+
+def mesh_sample(n: int, triangles: int) -> np.ndarray:
+    """The checked rays of a mesh benchmark (module docstring: the brute force's budget)."""
+    k = max(256, min(SAMPLE, MESH_TESTS // max(triangles, 1)))
+    return np.unique(np.linspace(0, n - 1, min(n, k)).astype(np.int64))
+
+
+@njit(parallel=True, cache=True)
+def _mesh_brute(o: np.ndarray, d: np.ndarray, v: np.ndarray, f: np.ndarray, tmax: np.ndarray, graze: float,
+                out_t: np.ndarray, out_tri: np.ndarray, out_lam: np.ndarray, out_near: np.ndarray) -> None:
+    """Per ray: nearest t ∈ (0, tmax) over every triangle (float64 watertight test), its triangle, its smallest
+    barycentric coordinate, and the nearest t of a near miss (−graze < λ_min < 0)."""
+    for r in prange(o.shape[0]):
+        ax = abs(d[r, 0])
+        ay = abs(d[r, 1])
+        az = abs(d[r, 2])
+        kz = 0 if (ax > ay and ax > az) else (1 if ay > az else 2)
+        kx = (kz + 1) % 3
+        ky = (kx + 1) % 3
+        if d[r, kz] < 0.0:
+            kx, ky = ky, kx
+        sx = d[r, kx] / d[r, kz]
+        sy = d[r, ky] / d[r, kz]
+        sz = 1.0 / d[r, kz]
+        best = tmax[r]
+        tri = -1
+        lam = 1.0
+        near = np.inf
+        for k in range(f.shape[0]):
+            a = f[k, 0]
+            b = f[k, 1]
+            c = f[k, 2]
+            az_ = v[a, kz] - o[r, kz]
+            bz_ = v[b, kz] - o[r, kz]
+            cz_ = v[c, kz] - o[r, kz]
+            pax = (v[a, kx] - o[r, kx]) - sx * az_
+            pay = (v[a, ky] - o[r, ky]) - sy * az_
+            pbx = (v[b, kx] - o[r, kx]) - sx * bz_
+            pby = (v[b, ky] - o[r, ky]) - sy * bz_
+            pcx = (v[c, kx] - o[r, kx]) - sx * cz_
+            pcy = (v[c, ky] - o[r, ky]) - sy * cz_
+            u = pcx * pby - pcy * pbx
+            vv = pax * pcy - pay * pcx
+            w = pbx * pay - pby * pax
+            det = u + vv + w
+            if det == 0.0:
+                continue
+            mixed = (u < 0.0 or vv < 0.0 or w < 0.0) and (u > 0.0 or vv > 0.0 or w > 0.0)
+            inv = 1.0 / det
+            lmin = (min(u, min(vv, w)) if det > 0.0 else max(u, max(vv, w))) * inv
+            if mixed and lmin <= -graze:
+                continue
+            t = (u * (sz * az_) + vv * (sz * bz_) + w * (sz * cz_)) * inv
+            if not (0.0 < t < best):
+                continue
+            if not mixed:
+                best = t
+                tri = k
+                lam = lmin
+            elif t < near:
+                near = t
+        out_t[r] = best if tri >= 0 else np.inf
+        out_tri[r] = tri
+        out_lam[r] = lam
+        out_near[r] = near
+
+
+def mesh_hits(o: np.ndarray, d: np.ndarray, verts: np.ndarray, tris: np.ndarray,
+              tmax: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The brute-force float64 oracle of a mesh (module docstring): ``t`` (+inf miss), ``tri``, ``lam`` (min
+    barycentric of the hit), ``near`` (nearest near-miss t), ``grazing``, ``edge`` (hit on/next to an edge)."""
+    n = len(o)
+    tm = np.full(n, np.inf) if tmax is None else np.asarray(tmax, np.float64)
+    out = {"t": np.empty(n), "tri": np.empty(n, np.int64), "lam": np.empty(n), "near": np.empty(n)}
+    _mesh_brute(np.ascontiguousarray(o, np.float64), np.ascontiguousarray(d, np.float64),
+                np.ascontiguousarray(verts, np.float64), np.ascontiguousarray(tris, np.int64), tm, GRAZING_REL,
+                out["t"], out["tri"], out["lam"], out["near"])
+    hit = np.isfinite(out["t"])
+    out["edge"] = hit & (out["lam"] < GRAZING_REL)
+    silhouette = np.isfinite(out["near"]) & (out["near"] <= np.where(hit, out["t"], np.inf) * (1 + GRAZING_T_REL))
+    near_tmax = np.isfinite(tm) & np.isfinite(out["near"]) & (np.abs(out["near"] - tm) <= GRAZING_REL * tm)
+    out["grazing"] = silhouette | near_tmax
+    return out
 
 
 def _f64(a: Any) -> np.ndarray:
@@ -118,6 +218,20 @@ def polygon_t(o: np.ndarray, d: np.ndarray, verts: np.ndarray) -> tuple[np.ndarr
 def expected(kernel: str, inputs: dict[str, Any], index: np.ndarray) -> dict[str, Any]:
     """The oracle's answer for the rays at ``index``: ``t`` (and ``obj`` / ``occluded``) plus ``grazing``."""
     o, d = inputs["origins"][index], inputs["dirs"][index]
+    if kernel in ("mesh-closest", "mesh-any-hit"):
+        # the vertices as the kernel stores them (rounded to the rays' precision), then float64
+        verts = np.asarray(inputs["vertices"]).astype(inputs["origins"].dtype).astype(np.float64)
+        tmax = inputs["tmax"][index] if "tmax" in inputs else None
+        m = mesh_hits(o, d, verts, inputs["triangles"], tmax)
+        # t's rounding error scales with the ray-space coordinates |v − o|, not with t (a hit at t ≪ the
+        # mesh's size carries the absolute error of the coordinates): ulps are counted at max(t, scale)
+        lo, hi = verts.min(axis=0), verts.max(axis=0)
+        scale = np.maximum(np.abs(lo - o), np.abs(hi - o)).max(axis=1).astype(WIDE)
+        base = {"grazing": m["grazing"], "edge": m["edge"], "scale": scale}
+        if kernel == "mesh-any-hit":
+            return {"occluded": np.isfinite(m["t"]), **base}
+        return {"t": m["t"].astype(WIDE), "obj": np.where(np.isfinite(m["t"]), 0, -1),
+                "second": np.full(len(o), np.inf, WIDE), **base}
     if kernel == "sphere":
         near, _, graze = sphere_hits(o, d, np.asarray([inputs["center"]]), np.asarray([inputs["radius"]]))
         return {"t": near[:, 0], "grazing": graze[:, 0]}
@@ -173,7 +287,8 @@ def _check(kernel: str, inputs: dict[str, Any], index: np.ndarray, got: dict[str
         hit_k, hit_o = np.isfinite(t), np.isfinite(want["t"])
         miss_bad = firm & (hit_k != hit_o)
         both = hit_k & hit_o
-        ulp = np.spacing(np.abs(want["t"]).astype(np.dtype(dtype))).astype(WIDE)
+        scale = np.maximum(np.abs(want["t"]), want["scale"]) if "scale" in want else np.abs(want["t"])
+        ulp = np.spacing(scale.astype(np.dtype(dtype))).astype(WIDE)
         err_abs = np.where(both, np.abs(t - want["t"]), 0.0)
         err_ulp = err_abs / np.where(both, ulp, 1.0)
         rel = err_abs / np.where(both, np.abs(want["t"]), 1.0)
@@ -187,6 +302,12 @@ def _check(kernel: str, inputs: dict[str, Any], index: np.ndarray, got: dict[str
             obj_bad = firm & hit_o & hit_k & ~ambiguous & (obj != want["obj"])
             report["obj_mismatch"] = int(obj_bad.sum())
             bad |= obj_bad
+    if "edge" in want:  # meshes: rays through (or next to) a shared edge or vertex, and how many were lost
+        got_hit = np.asarray(got["occluded"], bool) if "occluded" in want else np.isfinite(_f64(got["t"]))
+        report["edge_rays"] = int(want["edge"].sum())
+        report["edge_lost"] = int((want["edge"] & ~got_hit).sum())
+        lost = (np.asarray(want["occluded"], bool) if "occluded" in want else np.isfinite(want["t"])) & ~got_hit
+        report["lost"] = int(lost.sum())
     report["ok"] = not bad.any()
     if bad.any():
         i = int(np.flatnonzero(bad)[0])

@@ -91,7 +91,7 @@ def measure_confirmed(ab: Any, name: str, threads: int, clock: str,
 
 
 @pytest.mark.parametrize("threads", _thread_configs())
-@pytest.mark.parametrize("name", [b.name for b in catalogue.BENCHMARKS])
+@pytest.mark.parametrize("name", [b.name for b in catalogue.benchmarks(bench_config())])
 def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
     import numba
 
