@@ -49,7 +49,7 @@ from numba import njit, prange
 GRAZING_REL = 1e-4
 ULP_BOUND = {"sphere": 16, "sphere-textbook": 1024, "plane": 16, "polygon": 16, "triangle": 16, "closest-hit": 16,
              "any-hit": 16, "mesh-closest": 16, "mesh-any-hit": 16}
-#: ray × triangle tests the mesh oracle may spend per check (~5 s of the numba brute force on this loaded 2-core machine)
+#: ray × triangle tests the mesh oracle may spend per check (~5 s of the brute force on this loaded 2-core machine)
 MESH_TESTS = 5 * 10**7
 GRAZING_T_REL = 1e-3
 #: how many of the timed rays are checked (evenly spaced over the array)
