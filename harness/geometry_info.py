@@ -40,7 +40,9 @@ def acceleration_info(extra: Mapping[str, Any] | None) -> dict[str, Any] | None:
 
 
 def describe(geometry: Mapping[str, Any] | None, accel: Mapping[str, Any] | None) -> str:
-    """One line: ``"3 objects (2 sphere, 1 mesh), 5 120 triangles · reference: BVH, 2 047 nodes"``."""
+    """One line: ``"3 objects (1 mesh, 2 sphere), 5 120 mesh triangles · reference: BVH over 5 122 primitives,
+    917 nodes"`` (from ``accel`` = reference_tracer.pack.accel_path when the render reported it, else from
+    ``bvh``/``bvh_nodes``)."""
     parts = []
     if isinstance(geometry, Mapping) and geometry.get("objects"):
         types = ", ".join(f"{n} {t}" for t, n in sorted((geometry.get("by_type") or {}).items()))
@@ -51,7 +53,17 @@ def describe(geometry: Mapping[str, Any] | None, accel: Mapping[str, Any] | None
             if dropped:
                 s += f" ({dropped} zero-area dropped)"
         parts.append(s)
-    if isinstance(accel, Mapping) and "bvh" in accel:
+    path_info = accel.get("accel") if isinstance(accel, Mapping) else None
+    if isinstance(path_info, Mapping) and "path" in path_info:  # reference_tracer.pack.accel_path
+        prims, nodes = path_info.get("primitives"), path_info.get("nodes")
+        if path_info["path"] == "bvh":
+            s = f"reference: BVH over {_thousands(prims)} primitives, {_thousands(nodes)} nodes"
+        else:
+            s = f"reference: brute force over {_thousands(prims)} primitives"
+            if path_info.get("threshold") is not None:
+                s += f" (a BVH above {path_info['threshold']})"
+        parts.append(s)
+    elif isinstance(accel, Mapping) and "bvh" in accel:
         if accel.get("bvh"):
             nodes = accel.get("bvh_nodes")
             path = "BVH" + (f", {_thousands(nodes)} nodes" if isinstance(nodes, int) else "")

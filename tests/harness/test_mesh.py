@@ -351,3 +351,8 @@ def test_validate_reports_dropped_triangles(tmp_path: Path, capsys: pytest.Captu
     g = geometry_summary(load_scene(p))
     assert g["meshes"][0]["dropped"] == 1 and "(1 zero-area dropped)" in describe(g, None)
     assert describe(g, {"bvh": False, "bvh_nodes": 0}).endswith("reference: no BVH (linear scan)")
+    accel = {"bvh": True, "bvh_nodes": 9, "accel": {"path": "bvh", "primitives": 1234, "triangles": 1,
+                                                    "threshold": 8, "nodes": 9}}
+    assert describe(g, accel).endswith("reference: BVH over 1\u202f234 primitives, 9 nodes")
+    accel["accel"] = {"path": "brute-force", "primitives": 3, "threshold": 8}
+    assert describe(g, accel).endswith("reference: brute force over 3 primitives (a BVH above 8)")
