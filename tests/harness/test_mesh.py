@@ -356,3 +356,29 @@ def test_validate_reports_dropped_triangles(tmp_path: Path, capsys: pytest.Captu
     assert describe(g, accel).endswith("reference: BVH over 1\u202f234 primitives, 9 nodes")
     accel["accel"] = {"path": "brute-force", "primitives": 3, "threshold": 8}
     assert describe(g, accel).endswith("reference: brute force over 3 primitives (a BVH above 8)")
+
+
+def test_export_meshes_for_programs_that_read_files(tmp_path: Path) -> None:
+    """On a worker the meshes exist only as geometry: exported as world-space PLY (double, exact) beside a
+    file-form scene, which rtbench reads back to the same geometry when the vertices are float32 values."""
+    import json
+
+    from harness.mesh_export import export_meshes, file_form_dict, file_form_toml
+
+    v, t = meshgen.icosphere(1, displace=0.05)
+    meshgen.write_ply(tmp_path / "ico.ply", v, t)
+    s = load_scene(write_scene(tmp_path, 'file = "ico.ply"\nscale = 2\ntriangle_materials = '
+                               + str(["m", "g"] * 40).replace("'", '"') + "\n"))
+    worker = parse_scene(s.to_toml(), "<cell>")  # what a worker holds: no file
+    assert worker.referenced_files() == []
+    out = tmp_path / "work"
+    files = export_meshes(worker, out)
+    assert list(files) == [0] and (out / files[0]).is_file()
+    d = file_form_dict(worker, files)
+    json.dumps(d)  # no arrays left
+    assert d["object"][0] == {"type": "mesh", "file": files[0], "material": "m",
+                              "triangle_materials": ["m", "g"] * 40}
+    (out / "scene.toml").write_text(file_form_toml(worker, files))
+    back = load_scene(out / "scene.toml")  # scale 2 kept the vertices float32 values: exact round trip
+    assert back.objects[0].geometry == s.objects[0].geometry
+    assert back.content_hash() == s.content_hash()
