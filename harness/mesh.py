@@ -117,8 +117,11 @@ def read_mesh_file(path: Path) -> tuple[np.ndarray, np.ndarray]:
         raise MeshError("file", f"{path}: file not found")
     import logging
 
-    import trimesh
-
+    try:
+        import trimesh
+    except ImportError as exc:
+        raise MeshError("file", f"{path}: reading mesh files needs trimesh ({exc}); install it with "
+                                "tools/bootstrap.sh or: .venv/bin/python -m pip install trimesh") from None
     logging.getLogger("trimesh").setLevel(logging.ERROR)  # its warnings about ignored properties are noise here
     try:
         mesh = trimesh.load(str(path), file_type=path.suffix.lower()[1:], process=False, force="mesh",

@@ -382,3 +382,9 @@ def test_export_meshes_for_programs_that_read_files(tmp_path: Path) -> None:
     back = load_scene(out / "scene.toml")  # scale 2 kept the vertices float32 values: exact round trip
     assert back.objects[0].geometry == s.objects[0].geometry
     assert back.content_hash() == s.content_hash()
+
+
+def test_missing_trimesh_is_a_field_error(tmp_path: Path, ico: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "trimesh", None)  # import trimesh → ImportError
+    errs = errors(tmp_path, 'file = "ico.ply"\n')
+    assert len(errs) == 1 and "object[0].file" in errs[0] and "needs trimesh" in errs[0]
