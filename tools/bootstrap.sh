@@ -2,8 +2,9 @@
 # rtbench set-up: installs what is missing, does nothing when everything is there (idempotent).
 #
 #   system packages (apt, as root or through sudo): povray, libllvm19, chromium, chromium-driver
-#   .venv/ in the repository root with rtbench installed editable, with its test extras (by uv when it can be
-#   installed, else by pip; RTBENCH_NO_UV=1 forces pip)
+#   .venv/ in the repository root with rtbench installed editable, with its test extras (its dependencies,
+#   trimesh for mesh files among them: pyproject.toml; a venv missing one of IMPORTS is reinstalled), by uv
+#   when it can be installed, else by pip (RTBENCH_NO_UV=1 forces pip)
 #
 # Anything that cannot be installed is named in one line with the command that would install it; the
 # script then goes on (the engine is reported as missing by `rtbench doctor` and skipped by the suite).
@@ -53,7 +54,8 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 want=$(cat pyproject.toml | sha256sum | cut -d' ' -f1)
 have=$(cat "$STAMP" 2>/dev/null || true)
-if [ "$want" != "$have" ] || ! "$VENV/bin/python" -c 'import harness, reference_tracer' 2>/dev/null; then
+IMPORTS="harness, reference_tracer, trimesh"
+if [ "$want" != "$have" ] || ! "$VENV/bin/python" -c "import $IMPORTS" 2>/dev/null; then
     # uv (installed into the venv by pip) resolves and installs the same packages ~10× faster than pip
     # (measured here: 25 s against 415 s for a new venv, same versions). uv does not read pip's configuration
     # (pip.conf's index or find-links), so when it is not there or fails, pip installs everything instead.
