@@ -66,7 +66,7 @@ its estimate × this run's measured/estimated ratio (:meth:`Sweep.correction`) f
 pessimistic calibration on a loaded machine does not cut cells that would fit. Every cut cell is listed (output
 and page) with its estimate. The truths are rendered first and never cut.
 
-Timing: every cell is rendered ``repeat`` times (default 3) by :func:`harness.suite.render_cell` in one worker;
+Timing: every cell is rendered ``repeat`` times (default 3) by :func:`harness.run.cell.render_cell` in one worker;
 the time is the median (min–max) of the engine's own ``render_s`` over all runs (JIT/kernel compilation is
 ``compile_s``, never inside ``render_s``). Times are comparable only inside one run on one host.
 
@@ -94,8 +94,9 @@ from harness import results as res
 from harness.cache import Cache, copy_atomic, pair_key, render_key
 from harness.engines.spec import AxisSpec, QualityKnob
 from harness.pareto import pareto_front, time_to_reach
+from harness.run.cell import CellJob, CellResult, load_adapter, render_cell
 from harness.scene import Scene
-from harness.suite import CellJob, CellResult, render_cell, scale_scene
+from harness.suite import scale_scene
 
 SCHEMA = "rtbench.sweep"
 SCHEMA_VERSION = 1
@@ -551,10 +552,8 @@ class Sweep:
 
     def _adapter(self, renderer: str) -> Any:
         if renderer not in self.adapters:
-            from harness.suite import _load_adapter
-
             try:
-                self.adapters[renderer] = _load_adapter(renderer, self.o.adapters.get(renderer))
+                self.adapters[renderer] = load_adapter(renderer, self.o.adapters.get(renderer))
             except Exception as exc:  # noqa: BLE001 - a missing adapter module is "unavailable", not a crash
                 self.adapters[renderer] = None
                 self.engine_info[renderer] = {"name": renderer, "available": False,
