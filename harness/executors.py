@@ -10,8 +10,13 @@ machine with no shared filesystem. Specs for :func:`make_executor`:
 * ``"dask://HOST:PORT"`` — the Dask executor (:mod:`harness.executors_dask`): one Dask task per cell on an
   existing ``distributed`` cluster; a scheduler that does not answer raises :class:`ExecutorSpecError`.
 
-:func:`is_broken` tells the suite that an executor lost a worker (``BrokenProcessPool`` locally); the suite
-then marks the cell that was running alone as ``error``, makes a new executor and carries on.
+:func:`is_broken` tells the scheduler (:mod:`harness.run.scheduler`) that an executor lost a worker
+(``BrokenProcessPool`` locally); what follows is decided there.
+
+Both executors carry the workers' notices (:mod:`harness.notices`: "compiling reference kernels …") to the
+client while cells run: ``executor.notices`` is a queue of notice dicts the scheduler reads (``get_nowait``).
+Locally it is a ``multiprocessing`` queue handed to every worker by the pool's initializer
+(:func:`install_notice_queue`); on Dask the worker logs an event and the client subscribes to its topic.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from __future__ import annotations
 import multiprocessing
 from concurrent.futures import Executor, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from typing import Any
 
 EXECUTOR_SPECS = ("local", "dask://HOST:PORT")
 
@@ -27,11 +33,34 @@ class ExecutorSpecError(ValueError):
     """An executor spec that names no known executor (a usage error: exit code 2)."""
 
 
+class LocalPool(ProcessPoolExecutor):
+    """The local process pool (``spawn``) with ``notices``: the queue its workers' notices arrive in."""
+
+    def __init__(self, jobs: int):
+        ctx = multiprocessing.get_context("spawn")
+        self.notices: Any = ctx.Queue()
+        super().__init__(max_workers=jobs, mp_context=ctx, initializer=install_notice_queue,
+                         initargs=(self.notices,))
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        super().shutdown(wait=wait, cancel_futures=cancel_futures)
+        if wait:
+            self.notices.close()
+            self.notices.cancel_join_thread()
+
+
+def install_notice_queue(notices: Any) -> None:
+    """Pool initializer (in each worker): send this process's notices to the client's queue."""
+    from harness import notices as channel
+
+    channel.install(notices.put)
+
+
 def make_executor(spec: str, jobs: int) -> Executor:
     """An executor for ``spec`` (``"local"`` or ``"dask://HOST:PORT"``) running ``jobs`` cells at once."""
     jobs = max(1, int(jobs))
     if spec == "local":
-        return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+        return LocalPool(jobs)
     if spec.startswith("dask://"):
         return _dask_executor(spec[len("dask://"):], jobs)
     raise ExecutorSpecError(f"unknown executor {spec!r}; expected one of: {', '.join(EXECUTOR_SPECS)}")

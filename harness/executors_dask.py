@@ -11,6 +11,9 @@ stability runner use it exactly like the local process pool (through
   (``<fn>-<cell key prefix>-<random>``): de-duplication is the client's job, by cell key;
 * **no shared filesystem** — arguments and results travel through Dask (pickle): the suite's ``CellJob``
   carries the scene TOML text and settings, its ``CellResult`` the image, timings and engine inputs;
+* **notices** — inside :func:`run_tagged` a worker's :mod:`harness.notices` (the reference's "compiling
+  kernels" lines) are logged as Dask events on :data:`NOTICE_TOPIC`; the executor subscribes to it and puts
+  them in ``DaskExecutor.notices``, where the scheduler (:mod:`harness.run.scheduler`) reads them;
 * **host tagging** — the task runs inside :func:`run_tagged`, which fills the result's empty ``host`` with
   ``socket.gethostname()`` of the worker and its empty ``worker`` with the Dask worker address
   (``tcp://10.0.0.7:40123``), for a result object with those attributes or a dict with those keys. Timing
@@ -30,6 +33,7 @@ cell per worker process; the engines use the cores themselves).
 from __future__ import annotations
 
 import os
+import queue
 import socket
 import threading
 import uuid
@@ -45,6 +49,8 @@ CONNECT_TIMEOUT_S = 5.0
 WORKER_WAIT_S = 30.0
 #: Dask task retries for a task that raises (a worker lost mid-task is rescheduled by the scheduler anyway)
 RETRIES = 2
+#: the Dask event topic the workers' notices (harness.notices) travel on to the client
+NOTICE_TOPIC = "rtbench-notices"
 
 PREFIX = "dask://"
 
@@ -127,10 +133,33 @@ def _tag(result: Any, ident: dict[str, str]) -> None:
                 pass
 
 
+def _worker_notice_sink() -> Callable[[dict[str, Any]], None] | None:
+    """A :mod:`harness.notices` sink that logs each notice as a Dask event (:data:`NOTICE_TOPIC`), or None
+    outside a Dask worker."""
+    try:
+        from distributed import get_worker
+
+        w = get_worker()
+    except (ImportError, ValueError):
+        return None
+    return lambda record: w.log_event(NOTICE_TOPIC, record)
+
+
 def run_tagged(fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
-    """Run ``fn(*args, **kwargs)`` on a worker and tag its result with the worker's host and address."""
-    result = fn(*args, **kwargs)
-    _tag(result, worker_identity())
+    """Run ``fn(*args, **kwargs)`` on a worker and tag its result (or each result of a list) with the worker's
+    host and address; the notices it emits meanwhile go to the client (:data:`NOTICE_TOPIC`)."""
+    from harness import notices
+
+    sink = _worker_notice_sink()
+    old = notices.install(sink) if sink is not None else None
+    try:
+        result = fn(*args, **kwargs)
+    finally:
+        if sink is not None:
+            notices.install(old)
+    ident = worker_identity()
+    for item in result if isinstance(result, list) else [result]:
+        _tag(item, ident)
     return result
 
 
@@ -155,6 +184,18 @@ class DaskExecutor(Executor):
         self._cancelling = False
         self._lock = threading.Lock()
         self._shutdown = False
+        #: the workers' notices (harness.notices dicts), read by harness.run.scheduler
+        self.notices: queue.Queue[dict[str, Any]] = queue.Queue()
+        try:
+            client.subscribe_topic(NOTICE_TOPIC, self._on_notice)
+        except Exception:  # noqa: BLE001 - a client without events (a test double): no notices, cells still run
+            pass
+
+    def _on_notice(self, event: Any) -> None:
+        """A worker's notice arrived (``(timestamp, record)``, on the client's event loop)."""
+        record = event[1] if isinstance(event, tuple) and len(event) == 2 else event
+        if isinstance(record, dict):
+            self.notices.put(record)
 
     def __repr__(self) -> str:
         return f"DaskExecutor({self.spec!r}, workers={len(self.workers)}, submitted={self.submitted})"

@@ -16,10 +16,10 @@ both done.
 
 Timing conventions: :mod:`harness.run.cell` (run 1 cold, the statistics over the warm runs).
 
-Robustness: a worker that dies (``BrokenProcessPool``) breaks every cell in flight; those cells are re-run one
-at a time on a fresh executor and the one that breaks it alone is ``error`` ("worker process died"). A cell
-running longer than ``repeat·(timeout + 10 s) + 30 s`` is stopped by the client watchdog (the adapters enforce
-``timeout_s`` themselves; inside a worker's main thread a SIGALRM backstop fires 0.5 s after ``timeout_s``).
+Robustness: every render goes through :class:`harness.run.scheduler.Scheduler` (the same one the sweep and the
+stability suite use): a worker that dies, a cell the watchdog stops, a worker's "compiling kernels" notice
+(a ``compile`` progress event) are handled there; a failed render comes back as an ``error`` result like any
+other, and the suite goes on.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,6 +36,7 @@ from typing import Any
 from harness import results as res
 from harness.cache import Cache, copy_atomic, pair_key, render_key
 from harness.run.cell import CellJob, CellResult, render_cell, stats, summarize_timing
+from harness.run.scheduler import Scheduler
 from harness.scene import FieldError, Scene, SceneError, load_scene, scene_from_dict
 
 
@@ -146,11 +147,7 @@ class Suite:
         self.waiters: dict[str, list[Callable[[RenderInfo], None]]] = {}
         self.jobs: dict[str, CellJob] = {}
         self.forced: set[str] = set()
-        self.executor: Executor | None = None
-        self.pending: dict[Future, CellJob] = {}
-        self.running_since: dict[Future, float] = {}
-        self.queue: list[CellJob] = []
-        self.suspects: list[CellJob] = []
+        self.scheduler: Scheduler | None = None
         self.cells: list[_Cell] = []
         self.records_expected = 0
         self.t0 = time.perf_counter()
@@ -229,7 +226,7 @@ class Suite:
         self.forced.add(key)
         self.waiters[key] = [callback]
         self.jobs[key] = job
-        self.queue.append(job)
+        self._send(job)
         return key
 
     def _finished(self, result: CellResult) -> None:
@@ -258,41 +255,29 @@ class Suite:
         for cb in self.waiters.pop(key, []):
             cb(info)
 
-    def _fail_job(self, job: CellJob, message: str) -> None:
-        self._finished(CellResult(key=job.key, renderer=job.renderer, outcome="error", message=message))
+    # -- the scheduler ------------------------------------------------------------------------------------
+    def _send(self, job: CellJob) -> None:
+        """Queue a render on the run's scheduler (:mod:`harness.run.scheduler`: dead workers, the watchdog and
+        worker notices are handled there); the lecture truth's renders go first."""
+        if self.scheduler is None:
+            from harness.run.scheduler import Scheduler
 
-    # -- executor loop ------------------------------------------------------------------------------------
-    def _new_executor(self) -> Executor:
-        from harness.executors import make_executor
-
-        factory = self.o.executor_factory or make_executor
-        return factory(self.o.executor, self.o.jobs)
-
-    def _submit_ready(self) -> None:
-        if self.executor is None:
-            self.executor = self._new_executor()
-        if self.suspects:
-            if not self.pending:  # isolation: one suspect at a time, nothing else in flight
-                job = self.suspects.pop(0)
-                self.pending[self.executor.submit(render_cell, job)] = job
-            return
-        # reference renders first (they are queued first per scene; keep that order across scenes too)
-        self.queue.sort(key=lambda j: j.renderer != self.truth)
-        if self.queue and self.queue[0].renderer == self.truth:
-            self._compile_reference(self.queue[0])
-        while self.queue:
-            job = self.queue.pop(0)
-            self.pending[self.executor.submit(render_cell, job)] = job
+            self.scheduler = Scheduler(self.o.executor, self.o.jobs, factory=self.o.executor_factory,
+                                       progress=self.progress)
+        if job.renderer == self.truth:
+            self._compile_reference(job)
+        self.scheduler.submit(job, self._finished, priority=0 if job.renderer == self.truth else 1)
 
     def _compile_reference(self, job: CellJob) -> None:
         """Compile (or load) the reference kernels once, here, before the first reference render is sent to a
         local pool of several workers: otherwise every worker compiles the same kernels side by side on a cold
         numba cache (~40 s each per precision), and the run shows no progress meanwhile. The ``compile``
         progress events say what is compiling and for how long. Not with one worker (it compiles once anyway
-        and prints the notice on stderr; loading the kernels here too would cost ~1.5 s a run), not for Dask
-        (remote workers have their own caches), not for a test's substitute reference adapter."""
+        and its notices reach the progress through the scheduler; loading the kernels here too would cost
+        ~1.5 s a run), not for Dask (remote workers have their own caches), not for a test's substitute
+        reference adapter."""
         if self.o.executor != "local" or self.o.jobs < 2 or job.adapter or self.reference_compiled:
-            return  # one local worker compiles once anyway (and prints the notice itself)
+            return  # one local worker compiles once anyway (and its notices come through the scheduler)
         self.reference_compiled = True
         from harness import engines
         from harness.engines.base import EngineUnavailable
@@ -305,51 +290,6 @@ class Suite:
                             notify=lambda message: self.progress("compile", message=message))
         except EngineUnavailable:
             return  # the reference cells report the missing engine themselves
-
-    def _watchdog_limit(self) -> float:
-        return self.o.repeat * (self.o.timeout_s + 10.0) + 30.0
-
-    def _loop(self) -> None:
-        from harness.executors import is_broken, shutdown_now
-
-        while self.queue or self.pending or self.suspects:
-            self._submit_ready()
-            done, _ = wait(list(self.pending), timeout=1.0, return_when=FIRST_COMPLETED)
-            now = time.perf_counter()
-            for f in self.pending:
-                if f not in self.running_since and f.running():
-                    self.running_since[f] = now
-            broken: list[CellJob] = []
-            for f in done:
-                job = self.pending.pop(f)
-                self.running_since.pop(f, None)
-                try:
-                    result = f.result()
-                except BaseException as exc:  # noqa: BLE001
-                    if is_broken(exc) or isinstance(exc, Exception) and "terminated abruptly" in str(exc):
-                        broken.append(job)
-                        continue
-                    self._fail_job(job, f"executor error: {type(exc).__name__}: {exc}")
-                    continue
-                self._finished(result)
-            overdue = [f for f, t in self.running_since.items() if now - t > self._watchdog_limit()]
-            if broken or overdue:
-                alone = len(broken) + len(self.pending) == 1 and not overdue
-                victims = [self.pending[f] for f in self.pending if f not in overdue]
-                for f in overdue:
-                    self._fail_job(self.pending[f], f"timed out (watchdog: no result after "
-                                                    f"{self._watchdog_limit():.0f} s)")
-                shutdown_now(self.executor)  # type: ignore[arg-type]
-                self.executor = None
-                self.pending.clear()
-                self.running_since.clear()
-                if alone and broken:
-                    self._fail_job(broken[0], "worker process died while rendering (crash or killed); "
-                                              "the pool was recreated")
-                elif overdue:
-                    self.queue = victims + broken + self.queue
-                else:
-                    self.suspects.extend(broken + victims)
 
     # -- pairs and records --------------------------------------------------------------------------------
     def _pair(self, ref: RenderInfo, test: RenderInfo, c: _Cell) -> dict[str, Any]:
@@ -682,8 +622,6 @@ class Suite:
     # -- the run ------------------------------------------------------------------------------------------
     def run(self, files: list[Path]) -> dict[str, Any]:
         """Run the suite over scene files; returns the results document (also written to ``outdir``)."""
-        from harness.executors import shutdown_now
-
         self.outdir.mkdir(parents=True, exist_ok=True)
         self.cache.sweep_temporaries()
         scenes = self.load(files)
@@ -693,11 +631,12 @@ class Suite:
         try:
             for scene in scenes:
                 self._start_scene(scene)
-            self._loop()
+            if self.scheduler is not None:
+                self.scheduler.run()
         finally:
-            if self.executor is not None:
-                shutdown_now(self.executor) if self.pending else self.executor.shutdown(wait=True)
-                self.executor = None
+            if self.scheduler is not None:
+                self.scheduler.close()
+                self.scheduler = None
         self.write(complete=True)
         return self.doc
 

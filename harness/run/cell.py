@@ -65,6 +65,8 @@ class CellResult:
     timed_out: bool = False
     #: the Dask worker address (filled by harness.executors_dask.run_tagged; empty for local runs)
     worker: str = ""
+    #: the class name of the exception behind a ``skipped``/``error`` outcome ("" when none was raised)
+    error_type: str = ""
 
 
 def stats(values: list[float]) -> dict[str, Any] | None:
@@ -124,8 +126,21 @@ def load_adapter(renderer: str, override: str | None) -> Any:
     return get_adapter(renderer)
 
 
+def render_cells(jobs: list[CellJob]) -> list[CellResult]:
+    """Render a group of cells in order in this process (one worker compiles once for all of them)."""
+    return [render_cell(job) for job in jobs]
+
+
 def render_cell(job: CellJob) -> CellResult:
-    """Render ``job`` ``repeat`` times in this process; never raises for engine problems (see module doc)."""
+    """Render ``job`` ``repeat`` times in this process; never raises for engine problems (see module doc).
+    An engine's notices while it renders name this cell (:mod:`harness.notices`)."""
+    from harness import notices
+
+    with notices.cell(job.key, job.renderer):
+        return _render_cell(job)
+
+
+def _render_cell(job: CellJob) -> CellResult:
     from harness.engines.base import EngineUnavailable, RenderError, RenderSettings
 
     host = socket.gethostname()
@@ -178,13 +193,15 @@ def render_cell(job: CellJob) -> CellResult:
         out.extra = res.jsonable(first.extra)
     except EngineUnavailable as exc:
         out.outcome, out.message, out.install_command = "skipped", exc.reason, exc.install_command
+        out.error_type = type(exc).__name__
     except RenderError as exc:
         out.message, out.log, out.timed_out = exc.message, exc.log[-20000:], exc.timed_out
+        out.error_type = type(exc).__name__
     except SceneError as exc:
-        out.message = str(exc)
+        out.message, out.error_type = str(exc), type(exc).__name__
     except Exception as exc:  # noqa: BLE001 - an adapter bug must become this cell's error, not the suite's
-        out.message = f"{type(exc).__name__}: {exc}"
+        out.message, out.error_type = f"{type(exc).__name__}: {exc}", type(exc).__name__
     return out
 
 
-__all__ = ["CellJob", "CellResult", "load_adapter", "render_cell", "stats", "summarize_timing"]
+__all__ = ["CellJob", "CellResult", "load_adapter", "render_cell", "render_cells", "stats", "summarize_timing"]

@@ -12,12 +12,12 @@ Timing: ``render_s`` is the kernel alone; ``compile_s`` the JIT compile or on-di
 
 from __future__ import annotations
 
-import sys
 import time
 from typing import Any
 
 import numpy as np
 
+from harness import notices
 from harness.emulation import OPTION as EMULATE
 from harness.emulation import EmulationError, apply_emulation
 from harness.engines.base import (
@@ -36,9 +36,10 @@ INSTALL_COMMAND = "pip install -e .  (numba ≥ 0.60)"
 
 
 def compile_notice(message: str) -> None:
-    """Where the reference's "compiling kernels" lines go: stderr, one line each, so that a first run on a new
-    machine says why it waits (``rtbench: compiling the reference render kernel (float64) …``)."""
-    print(f"rtbench: {message}", file=sys.stderr, flush=True)
+    """Where the reference's "compiling kernels" lines go: a notice (:mod:`harness.notices`), so that a first
+    run on a new machine says why it waits — on stderr (``rtbench: compiling the reference render kernel
+    (float64) …``), or, inside a scheduler's worker, as the ``compile`` phase of the verb's progress."""
+    notices.emit("compile", message)
 
 
 def _upscale(image: np.ndarray, k: int) -> np.ndarray:
