@@ -66,7 +66,8 @@ its estimate × this run's measured/estimated ratio (:meth:`Sweep.correction`) f
 pessimistic calibration on a loaded machine does not cut cells that would fit. Every cut cell is listed (output
 and page) with its estimate. The truths are rendered first and never cut.
 
-Timing: every cell is rendered ``repeat`` times (default 3) by :func:`harness.run.cell.render_cell` in one worker;
+Timing: every cell is rendered ``repeat`` times (default 3) by :func:`harness.run.cell.render_cell` in one worker
+(sent by :class:`harness.run.scheduler.Scheduler`, which handles dead workers, hung cells and notices);
 the time is the median (min–max) of the engine's own ``render_s`` over all runs (JIT/kernel compilation is
 ``compile_s``, never inside ``render_s``). Times are comparable only inside one run on one host.
 
@@ -82,7 +83,7 @@ import os
 import statistics
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -94,7 +95,8 @@ from harness import results as res
 from harness.cache import Cache, copy_atomic, pair_key, render_key
 from harness.engines.spec import AxisSpec, QualityKnob
 from harness.pareto import pareto_front, time_to_reach
-from harness.run.cell import CellJob, CellResult, load_adapter, render_cell
+from harness.run.cell import CellJob, CellResult, load_adapter
+from harness.run.scheduler import Scheduler
 from harness.scene import Scene
 from harness.suite import scale_scene
 
@@ -534,7 +536,7 @@ class Sweep:
         self.truths: dict[str, dict[str, Cell]] = {}
         self.notes: list[str] = []
         self.stats = {"rendered": 0, "reused": 0, "metrics_computed": 0, "metrics_reused": 0}
-        self.executor: Executor | None = None
+        self.scheduler: Scheduler | None = None
         self.physical_truth_spp = options.physical_truth_spp or physical_truth_spp()[0]
         self.truth_choice = ""
         self.calibration_cells: list[Cell] = []
@@ -601,10 +603,9 @@ class Sweep:
 
     # -- rendering ------------------------------------------------------------------------------------------
     def _run_cells(self, cells: list[Cell], *, guard: bool = False) -> None:
-        """Render ``cells`` (cache first) through the executor; with ``guard``, a cell whose estimate no longer
-        fits the budget's time left is cut instead of submitted."""
-        from harness.executors import is_broken, make_executor, shutdown_now
-
+        """Render ``cells`` (cache first) through the run's scheduler (:mod:`harness.run.scheduler`, at most
+        ``--jobs`` in flight); with ``guard``, a cell whose estimate no longer fits the budget's time left is cut
+        instead of sent (decided when a slot frees, after the measurements of every cell finished before)."""
         todo: list[Cell] = []
         for c in cells:
             if c.status != "planned":
@@ -614,67 +615,44 @@ class Sweep:
                 self._done(c, meta, reused=True)
             else:
                 todo.append(c)
+        if not todo:
+            return
+        if self.scheduler is None:
+            from harness.run.scheduler import Scheduler
+
+            self.scheduler = Scheduler(self.o.executor, self.o.jobs, factory=self.o.executor_factory,
+                                       progress=self.progress, max_in_flight=max(1, self.o.jobs))
         scenes = {s.name: s for s in self.scenes}
-        pending: dict[Future, Cell] = {}
-        attempts: dict[str, int] = {}
-        factory = self.o.executor_factory or make_executor
-        limit = max(1, self.o.jobs)
+        for c in todo:
+            scene = self._job_scene(scenes[c.scene], c.resolution_scale)
+            assert scene is not None
+            job = CellJob(key=c.key, scene_toml=scene.to_toml(), scene_label=str(scene.source or scene.name),
+                          renderer=c.renderer, settings=c.settings, repeat=c.runs,
+                          adapter=self.o.adapters.get(c.renderer))
+            self.scheduler.submit(job, lambda r, c=c: self._result(c, r),
+                                  before_send=lambda c=c: self._admit(c, guard))
         try:
-            while todo or pending:
-                while todo and len(pending) < limit:
-                    c = todo.pop(0)
-                    budget = self.o.budget_s
-                    left = (budget - self.elapsed()) if budget else math.inf
-                    ratio = self.correction(c.renderer)
-                    if guard and budget and c.role == "cell" and c.est_s * ratio > left:
-                        c.status = "cut"
-                        c.reason = (f"cut by the budget: estimated {c.est_s * ratio:.1f} s (calibrated "
-                                    f"{c.est_s:.1f} s × {ratio:.2g}, this run's measured/estimated ratio), "
-                                    f"{max(0.0, left):.1f} s of the budget left")
-                        self.progress("cut", cell=c)
-                        continue
-                    if self.executor is None:
-                        self.executor = factory(self.o.executor, self.o.jobs)
-                    scene = self._job_scene(scenes[c.scene], c.resolution_scale)
-                    assert scene is not None
-                    job = CellJob(key=c.key, scene_toml=scene.to_toml(), scene_label=str(scene.source or scene.name),
-                                  renderer=c.renderer, settings=c.settings, repeat=c.runs,
-                                  adapter=self.o.adapters.get(c.renderer))
-                    self.progress("submit", cell=c)
-                    self.submitted[c.id] = time.perf_counter()
-                    pending[self.executor.submit(render_cell, job)] = c
-                if not pending:
-                    break
-                done, _ = wait(list(pending), timeout=1.0, return_when=FIRST_COMPLETED)
-                broken = False
-                for f in done:
-                    c = pending.pop(f)
-                    try:
-                        result = f.result()
-                    except BaseException as exc:  # noqa: BLE001
-                        if is_broken(exc):
-                            attempts[c.id] = attempts.get(c.id, 0) + 1
-                            if attempts[c.id] >= 2:
-                                self._failed(c, "error", "worker process died while rendering")
-                            else:
-                                todo.insert(0, c)
-                            broken = True
-                            continue
-                        self._failed(c, "error", f"executor error: {type(exc).__name__}: {exc}")
-                        continue
-                    self._result(c, result)
-                if broken:
-                    for c in list(pending.values()):
-                        todo.insert(0, c)
-                    pending.clear()
-                    if self.executor is not None:
-                        shutdown_now(self.executor)
-                    self.executor = None
+            self.scheduler.run()
         except BaseException:
-            if self.executor is not None:
-                shutdown_now(self.executor)
-                self.executor = None
+            self.scheduler.close()
+            self.scheduler = None
             raise
+
+    def _admit(self, c: Cell, guard: bool) -> bool:
+        """Just before ``c`` is sent: cut it when ``guard`` and its corrected estimate exceeds the time left."""
+        budget = self.o.budget_s
+        left = (budget - self.elapsed()) if budget else math.inf
+        ratio = self.correction(c.renderer)
+        if guard and budget and c.role == "cell" and c.est_s * ratio > left:
+            c.status = "cut"
+            c.reason = (f"cut by the budget: estimated {c.est_s * ratio:.1f} s (calibrated "
+                        f"{c.est_s:.1f} s × {ratio:.2g}, this run's measured/estimated ratio), "
+                        f"{max(0.0, left):.1f} s of the budget left")
+            self.progress("cut", cell=c)
+            return False
+        self.progress("submit", cell=c)
+        self.submitted[c.id] = time.perf_counter()
+        return True
 
     def correction(self, renderer: str) -> float:
         """Measured / estimated cost of this run's finished renders of ``renderer`` (all engines' when it has
@@ -866,9 +844,9 @@ class Sweep:
                 self.progress("phase", name="grid", count=len(todo))
                 self._run_cells(todo, guard=True)
         finally:
-            if self.executor is not None:
-                self.executor.shutdown(wait=True)
-                self.executor = None
+            if self.scheduler is not None:
+                self.scheduler.close()
+                self.scheduler = None
         self.measure()
         doc = self.document()
         write_sweep(self.outdir, doc)

@@ -190,6 +190,8 @@ def run(args: argparse.Namespace) -> int:
 def _run_with_progress(console: Any, suite_cls: Any, opts: Any, files: list[Path]) -> dict[str, Any]:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from harness.run.scheduler import describe, phase
+
     with Progress(TextColumn("[progress.description]{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console, transient=False) as progress:
         task = progress.add_task("rendering", total=None)
@@ -201,13 +203,16 @@ def _run_with_progress(console: Any, suite_cls: Any, opts: Any, files: list[Path
                 rec = info["record"]
                 progress.update(task, advance=1, description=f"{rec['scene']} / {rec['renderer']}: "
                                                              f"{rec['status']}")
-            elif event == "compile":
-                progress.update(task, description=info["message"])
-                if info["message"].startswith("compiled "):
-                    console.print(f"rtbench compare: {info['message']}", highlight=False, soft_wrap=True)
             elif event == "diagnosis":
                 progress.update(task, description=f"diagnosing {info['scene']} / {info['renderer']} "
                                                   f"({', '.join(info['terms'])})")
+            else:  # the scheduler's events: a worker compiling (a phase), a dead worker, the watchdog
+                text = phase(event, info)
+                if text:
+                    progress.update(task, description=text)
+                line = describe(event, info)
+                if line:
+                    console.print(f"rtbench compare: {line}", highlight=False, soft_wrap=True)
 
         return suite_cls(opts, progress=on_event).run(files)
 

@@ -154,6 +154,12 @@ def _printer(console: Any) -> Any:
             mark = " ♻" if c.cached else ""
             console.print(f"  {c.status:7s} {c.scene} / {c.renderer} / {c.label} ({c.role}): {what}{mark}",
                           highlight=False, soft_wrap=True)
+        else:  # the scheduler's own events: a worker compiling, a dead worker, the watchdog
+            from harness.run.scheduler import describe, phase
+
+            line = describe(event, info) or phase(event, info)
+            if line:
+                console.print(f"  {line}", style="dim", highlight=False, soft_wrap=True)
 
     return on
 

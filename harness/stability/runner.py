@@ -2,13 +2,15 @@
 
 Variants: every engine runs its default configuration; the reference tracer runs the full cross product
 precision {float64, float32} × quadratic {robust, textbook} × offset {scale-aware, fixed} (8 variants; the quick
-mode runs the two robust/scale-aware precisions plus float32-textbook and float64-fixed). Renders go through
-``harness.engines.get_adapter(name).render(scene, RenderSettings(precision=…, options={"quadratic": …,
-"offset": …}))``.
+mode runs the two robust/scale-aware precisions plus float32-textbook and float64-fixed). Each case of a variant
+is a cell (:func:`variant_jobs`: ``RenderSettings(precision=…, threads=1, timeout_s=RENDER_TIMEOUT_S,
+options={"quadratic": …, "offset": …})``, one render), the same cell type compare and sweep render.
 
-Work is submitted to an executor (:func:`harness.executors.make_executor`) as one task per (engine, variant) —
-a top-level function with plain-data arguments (scene TOML text), so a worker compiles/JITs once and renders
-its cases in order. Analytic expectations are computed in the client while the workers render.
+The cells go to the one scheduler (:class:`harness.run.scheduler.Scheduler`, on the executor of
+:func:`harness.executors.make_executor` or one given) as one task per (engine, variant), so a worker
+compiles/JITs once and renders its cases in order; a worker that dies is handled there as in compare and sweep
+(its variant's cells are re-sent one at a time, so only the case that kills the worker is an ``error``).
+Analytic expectations are computed in the client while the workers render.
 
 ``stability.json`` (schema ``rtbench.stability`` v1)::
 
@@ -30,7 +32,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, Future
+from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
@@ -134,94 +136,38 @@ def variants_for(renderers: Sequence[str], quick: bool = False) -> list[Variant]
 
 
 # ---------------------------------------------------------------------------------------------------------
-# The worker side (top-level, picklable, plain data in and out)
+# The cells (rendered by harness.run.cell.render_cell, sent by harness.run.scheduler)
 
 
-def _render_reference_direct(scene: Any, variant: dict[str, Any]) -> tuple[np.ndarray, float]:
-    """Fallback while harness.engines.reference.adapter is missing: reference_tracer.render on the canonical dict."""
-    import reference_tracer
+def variant_jobs(v: Variant, items: list[tuple[str, str]]) -> list[Any]:
+    """One :class:`~harness.run.cell.CellJob` per case [(case_id, scene TOML text)] for variant ``v`` (one
+    render each, one thread, :data:`RENDER_TIMEOUT_S`); the scheduler sends them as one task, in order."""
+    from harness.run.cell import CellJob
 
-    res = reference_tracer.render(
-        scene.to_dict(),
-        precision=variant["precision"],
-        quadratic=variant["quadratic"] or "robust",
-        offset=variant["offset"] or "scale-aware",
-        threads=1,
-    )
-    return np.asarray(res.image, dtype=np.float32), float(res.timing.get("render_s", 0.0))
+    settings = {"precision": v.precision, "threads": 1, "timeout_s": RENDER_TIMEOUT_S, "options": v.options}
+    return [CellJob(key=f"stability/{v.engine}/{v.name}/{cid}", scene_toml=text, scene_label=f"<{cid}>",
+                    renderer=v.engine, settings=settings, repeat=1) for cid, text in items]
 
 
-def render_group(engine: str, variant: dict[str, Any], items: list[tuple[str, str]]) -> list[dict[str, Any]]:
-    """Render ``items`` [(case_id, scene TOML text)] with one engine variant, in order.
+def case_render(r: Any) -> dict[str, Any]:
+    """A case's render from its :class:`~harness.run.cell.CellResult`: ``{"image": (H, W, 3) float32 | None,
+    "status": "ok"|"error"|"skipped", "reason", "render_s", "wall_s"}``. The reason of a failed render names
+    the exception (``RenderError: …``), at most 500 characters; a skipped one adds its install command."""
+    timing = r.timing or {}
 
-    Returns per case ``{"case", "image": (H, W, 3) float32 | None, "status": "ok"|"error"|"skipped",
-    "reason", "render_s"}``; never raises for a render failure (it is that case's ``error``)."""
-    from harness.engines import get_adapter
-    from harness.engines.base import EngineUnavailable, RenderSettings
-    from harness.scene import parse_scene
+    def median(name: str) -> float | None:
+        return (timing.get(name) or {}).get("median")
 
-    out: list[dict[str, Any]] = []
-    adapter = None
-    direct = False
-    try:
-        adapter = get_adapter(engine)
-    except ModuleNotFoundError:
-        if not _has_grid(engine):
-            raise
-        direct = True
-    settings = RenderSettings(
-        precision=variant["precision"],
-        threads=1,
-        timeout_s=RENDER_TIMEOUT_S,
-        options={k: variant[k] for k in ("quadratic", "offset") if variant.get(k)},
-    )
-    for case_id, text in items:
-        t0 = time.perf_counter()
-        try:
-            scene = parse_scene(text, f"<{case_id}>")
-            if direct:
-                image, render_s = _render_reference_direct(scene, variant)
-            else:
-                assert adapter is not None
-                ro = adapter.render(scene, settings)
-                image, render_s = (
-                    np.asarray(ro.image, dtype=np.float32),
-                    float(ro.timing.get("render_s", 0.0)),
-                )
-            out.append(
-                {
-                    "case": case_id,
-                    "image": image,
-                    "status": "ok",
-                    "reason": "",
-                    "render_s": render_s,
-                    "wall_s": time.perf_counter() - t0,
-                }
-            )
-        except EngineUnavailable as exc:
-            out.append(
-                {
-                    "case": case_id,
-                    "image": None,
-                    "status": "skipped",
-                    "reason": str(exc),
-                    "render_s": None,
-                    "wall_s": time.perf_counter() - t0,
-                }
-            )
-        except Exception as exc:  # noqa: BLE001 - a crashing render is this case's error, not the run's
-            msg = getattr(exc, "message", None) or str(exc) or type(exc).__name__
-            out.append(
-                {
-                    "case": case_id,
-                    "image": None,
-                    "status": "error",
-                    "reason": f"{type(exc).__name__}: {msg}"[:500],
-                    "render_s": None,
-                    "wall_s": time.perf_counter() - t0,
-                }
-            )
-    return out
+    if r.outcome == "ok":
+        return {"image": r.image, "status": "ok", "reason": "", "render_s": median("render_s"),
+                "wall_s": median("wall_s")}
+    if r.outcome == "skipped":
+        reason = r.message + (f" (install: {r.install_command})" if r.install_command else "")
+    else:
+        kind = r.error_type
+        reason = r.message if not kind or r.message.startswith(f"{kind}: ") else f"{kind}: {r.message}"
+        reason = reason[:500]
+    return {"image": None, "status": r.outcome, "reason": reason, "render_s": None, "wall_s": None}
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -236,27 +182,6 @@ def probe_engines(renderers: Sequence[str]) -> dict[str, dict[str, Any]]:
     for r in renderers:
         try:
             out[r] = get_adapter(r).probe().to_dict()
-        except ModuleNotFoundError as exc:
-            if _has_grid(r):
-                out[r] = {
-                    "name": r,
-                    "available": True,
-                    "version": "reference_tracer (direct)",
-                    "variant": "",
-                    "reason": f"adapter missing ({exc}); called reference_tracer.render directly",
-                    "install_command": "",
-                    "details": {},
-                }
-            else:
-                out[r] = {
-                    "name": r,
-                    "available": False,
-                    "version": "",
-                    "variant": "",
-                    "reason": str(exc),
-                    "install_command": "",
-                    "details": {},
-                }
         except Exception as exc:  # noqa: BLE001 - a probe failure is reported, not fatal
             out[r] = {
                 "name": r,
@@ -343,68 +268,63 @@ def run_stability(
         for v in variants
     ]
     results: list[dict[str, Any]] = []
-    futures: list[tuple[Variant, Future[list[dict[str, Any]]]]] = []
-    own_executor = isinstance(executor, str)
-    ex: Executor
-    if isinstance(executor, str):
-        from harness.executors import make_executor
+    from harness.run.scheduler import Scheduler, describe, phase
 
-        ex = make_executor(executor, jobs)
-    else:
-        ex = executor
-    try:
+    def on_event(event: str, **info: Any) -> None:
+        line = describe(event, info) or phase(event, info)
+        if line:
+            say(line)
+
+    rendered: dict[Variant, dict[str, dict[str, Any]]] = {}
+    with Scheduler(executor, jobs, progress=on_event) as scheduler:
         order = [c.id for c in cases]
         items = [(cid, texts[cid]) for cid in order]
         for v in variants:
             if not engines[v.engine].get("available"):
                 continue
-            futures.append((v, ex.submit(render_group, v.engine, v.to_dict(), items)))
-        say(f"{len(futures)} engine variants × {len(cases)} cases submitted")
+            got = rendered.setdefault(v, {})
+            jobs_of_v = variant_jobs(v, items)
+            case_of = {j.key: cid for j, (cid, _) in zip(jobs_of_v, items, strict=True)}
+            scheduler.submit(jobs_of_v, lambda r, got=got, case_of=case_of: got.__setitem__(case_of[r.key],
+                                                                                           case_render(r)))
+        scheduler.pump()  # the workers render while the client computes the expectations
+        say(f"{len(rendered)} engine variants × {len(cases)} cases submitted")
         expectations = {cid: by_id[cid].expect(scenes[cid]) for cid in order}
         say("analytic expectations computed")
-        for v in variants:
-            if engines[v.engine].get("available"):
+        scheduler.run()
+    for v in variants:
+        if engines[v.engine].get("available"):
+            continue
+        reason = engines[v.engine].get("reason") or "engine unavailable"
+        for c in cases:
+            results.append(_result(c, v, "skipped", reason))
+    for v, images in rendered.items():
+        base_img = None
+        for c in cases:
+            r = images[c.id]
+            if r["status"] != "ok":
+                results.append(_result(c, v, r["status"], r["reason"]))
                 continue
-            reason = engines[v.engine].get("reason") or "engine unavailable"
-            for c in cases:
-                results.append(_result(c, v, "skipped", reason))
-        for v, fut in futures:
-            try:
-                rendered = fut.result()
-            except Exception as exc:  # noqa: BLE001 - a dead worker errors its variant's cells only
-                for c in cases:
-                    results.append(_result(c, v, "error", f"worker failed: {type(exc).__name__}: {exc}"))
+            if c.baseline is None and c.family == "scale":
+                base_img = r["image"]
+            baseline = images.get(c.baseline, {}).get("image") if c.baseline else None
+            if baseline is None and c.baseline:
+                baseline = base_img
+            m = c.measure(r["image"], expectations[c.id], baseline)
+            rel_img = None
+            if write_images:
+                rel_img = _write_png(output, v, c.id, r["image"])
+            declared = (c.extra.get("declared_deviations") or {}).get(v.engine)
+            if declared and not m.passed and m.metrics.get("deviation_explains"):
+                # the engine declares it cannot render this, and renders exactly the setting-off image
+                results.append(_result(c, v, "skipped", f"{declared}; measured: {m.summary}", m,
+                                       r["render_s"], rel_img, r["wall_s"]))
                 continue
-            images = {r["case"]: r for r in rendered}
-            base_img = None
-            for c in cases:
-                r = images[c.id]
-                if r["status"] != "ok":
-                    results.append(_result(c, v, r["status"], r["reason"]))
-                    continue
-                if c.baseline is None and c.family == "scale":
-                    base_img = r["image"]
-                baseline = images.get(c.baseline, {}).get("image") if c.baseline else None
-                if baseline is None and c.baseline:
-                    baseline = base_img
-                m = c.measure(r["image"], expectations[c.id], baseline)
-                rel_img = None
-                if write_images:
-                    rel_img = _write_png(output, v, c.id, r["image"])
-                declared = (c.extra.get("declared_deviations") or {}).get(v.engine)
-                if declared and not m.passed and m.metrics.get("deviation_explains"):
-                    # the engine declares it cannot render this, and renders exactly the setting-off image
-                    results.append(_result(c, v, "skipped", f"{declared}; measured: {m.summary}", m,
-                                           r["render_s"], rel_img, r["wall_s"]))
-                    continue
-                results.append(
-                    _result(c, v, "pass" if m.passed else "fail", "", m, r["render_s"], rel_img, r["wall_s"])
-                )
-            n_pass = sum(1 for x in results if (x["engine"], x["variant"], x["status"]) == (v.engine, v.name, "pass"))
-            say(f"{v.engine} {v.name}: {n_pass}/{len(cases)} pass")
-    finally:
-        if own_executor:
-            ex.shutdown(wait=True)
+            results.append(
+                _result(c, v, "pass" if m.passed else "fail", "", m, r["render_s"], rel_img, r["wall_s"])
+            )
+        n_pass = sum(1 for x in results if (x["engine"], x["variant"], x["status"]) == (v.engine, v.name, "pass"))
+        say(f"{v.engine} {v.name}: {n_pass}/{len(cases)} pass")
 
     doc: dict[str, Any] = {
         "schema": SCHEMA,
