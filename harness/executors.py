@@ -22,6 +22,7 @@ Locally it is a ``multiprocessing`` queue handed to every worker by the pool's i
 from __future__ import annotations
 
 import multiprocessing
+import queue
 from concurrent.futures import Executor, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -38,15 +39,22 @@ class LocalPool(ProcessPoolExecutor):
 
     def __init__(self, jobs: int):
         ctx = multiprocessing.get_context("spawn")
-        self.notices: Any = ctx.Queue()
+        self._notice_pipe: Any = ctx.SimpleQueue()  # put() writes at once: a notice is never behind its result
+        self.notices = _Notices(self._notice_pipe)
         super().__init__(max_workers=jobs, mp_context=ctx, initializer=install_notice_queue,
-                         initargs=(self.notices,))
+                         initargs=(self._notice_pipe,))
 
-    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        super().shutdown(wait=wait, cancel_futures=cancel_futures)
-        if wait:
-            self.notices.close()
-            self.notices.cancel_join_thread()
+
+class _Notices:
+    """``get_nowait()`` over a :class:`multiprocessing.SimpleQueue` (``queue.Empty`` when nothing is there)."""
+
+    def __init__(self, pipe: Any):
+        self.pipe = pipe
+
+    def get_nowait(self) -> Any:
+        if self.pipe.empty():
+            raise queue.Empty
+        return self.pipe.get()
 
 
 def install_notice_queue(notices: Any) -> None:

@@ -31,7 +31,7 @@ import platform
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
@@ -139,14 +139,15 @@ def variants_for(renderers: Sequence[str], quick: bool = False) -> list[Variant]
 # The cells (rendered by harness.run.cell.render_cell, sent by harness.run.scheduler)
 
 
-def variant_jobs(v: Variant, items: list[tuple[str, str]]) -> list[Any]:
+def variant_jobs(v: Variant, items: list[tuple[str, str]], adapter: str | None = None) -> list[Any]:
     """One :class:`~harness.run.cell.CellJob` per case [(case_id, scene TOML text)] for variant ``v`` (one
-    render each, one thread, :data:`RENDER_TIMEOUT_S`); the scheduler sends them as one task, in order."""
+    render each, one thread, :data:`RENDER_TIMEOUT_S`; ``adapter`` = ``"module:Class"`` overrides the
+    registry's); the scheduler sends them as one task, in order."""
     from harness.run.cell import CellJob
 
     settings = {"precision": v.precision, "threads": 1, "timeout_s": RENDER_TIMEOUT_S, "options": v.options}
     return [CellJob(key=f"stability/{v.engine}/{v.name}/{cid}", scene_toml=text, scene_label=f"<{cid}>",
-                    renderer=v.engine, settings=settings, repeat=1) for cid, text in items]
+                    renderer=v.engine, settings=settings, repeat=1, adapter=adapter) for cid, text in items]
 
 
 def case_render(r: Any) -> dict[str, Any]:
@@ -174,14 +175,17 @@ def case_render(r: Any) -> dict[str, Any]:
 # The client side
 
 
-def probe_engines(renderers: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """EngineInfo dicts per renderer (an adapter that cannot even be imported is reported unavailable)."""
+def probe_engines(renderers: Sequence[str], adapters: Mapping[str, str] | None = None) -> dict[str, dict[str, Any]]:
+    """EngineInfo dicts per renderer (an adapter that cannot even be imported is reported unavailable);
+    ``adapters``: renderer → ``"module:Class"`` overriding the registry's."""
     from harness.engines import get_adapter
+    from harness.run.cell import load_adapter
 
     out: dict[str, dict[str, Any]] = {}
     for r in renderers:
         try:
-            out[r] = get_adapter(r).probe().to_dict()
+            override = (adapters or {}).get(r)
+            out[r] = (load_adapter(r, override) if override else get_adapter(r)).probe().to_dict()
         except Exception as exc:  # noqa: BLE001 - a probe failure is reported, not fatal
             out[r] = {
                 "name": r,
@@ -245,11 +249,13 @@ def run_stability(
     progress: Callable[[str], None] | None = None,
     write_images: bool = True,
     variants: Sequence[Variant] | None = None,
+    adapters: Mapping[str, str] | None = None,
 ) -> dict[str, Any]:
     """Run the suite and write ``output/stability.json`` (+ ``output/stability/scenes/*.toml`` and PNGs).
 
     ``executor``: a spec for :func:`harness.executors.make_executor` or an Executor instance (tests pass a
-    synchronous one); ``variants`` overrides the variants of ``renderers``. Returns the stability document."""
+    synchronous one); ``variants`` overrides the variants of ``renderers``; ``adapters`` (renderer →
+    ``"module:Class"``) overrides the registry's adapters, as compare's and sweep's do. Returns the document."""
     t_start = time.perf_counter()
     say = progress or (lambda _msg: None)
     output = Path(output)
@@ -262,7 +268,7 @@ def run_stability(
 
     renderers = default_renderers() if renderers is None else list(renderers)
     variants = list(variants) if variants is not None else variants_for(renderers, quick)
-    engines = probe_engines(list(dict.fromkeys([*renderers, *(v.engine for v in variants)])))
+    engines = probe_engines(list(dict.fromkeys([*renderers, *(v.engine for v in variants)])), adapters)
     variants = [
         v if _has_grid(v.engine) else replace(v, precision=native_precision(v.engine, engines[v.engine]))
         for v in variants
@@ -283,7 +289,7 @@ def run_stability(
             if not engines[v.engine].get("available"):
                 continue
             got = rendered.setdefault(v, {})
-            jobs_of_v = variant_jobs(v, items)
+            jobs_of_v = variant_jobs(v, items, (adapters or {}).get(v.engine))
             case_of = {j.key: cid for j, (cid, _) in zip(jobs_of_v, items, strict=True)}
             scheduler.submit(jobs_of_v, lambda r, got=got, case_of=case_of: got.__setitem__(case_of[r.key],
                                                                                            case_render(r)))

@@ -223,3 +223,56 @@ class FakeRaysWhereKrIsZero(FakeReferenceRules):
     """The right image and the wrong work: reflection rays spawned where kr = 0."""
 
     extra_reflected = 17
+
+
+class FakeKill(_Base):
+    """SIGKILLs its own worker process (the OOM killer, a user's ``kill -9``)."""
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        import signal
+
+        os.kill(os.getpid(), signal.SIGKILL)
+        raise AssertionError("unreachable")
+
+
+class FakeCrashOn(_Base):
+    """Renders like :class:`FakeExact`, except that a scene whose name contains ``$RTBENCH_TEST_CRASH_ON``
+    kills its worker (``os._exit``; with ``$RTBENCH_TEST_CRASH_HOW=kill``, SIGKILL)."""
+
+    name = "povray"
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        marker = os.environ.get("RTBENCH_TEST_CRASH_ON", "")
+        if marker and marker in scene.name:
+            if os.environ.get("RTBENCH_TEST_CRASH_HOW") == "kill":
+                import signal
+
+                os.kill(os.getpid(), signal.SIGKILL)
+            os._exit(3)
+        return super().render(scene, settings)
+
+
+class FakeHang(_Base):
+    """Hangs where the worker's SIGALRM backstop cannot interrupt it (the signal blocked, as in a C call that
+    never returns): only the client's watchdog can stop it."""
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        import signal
+
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+        time.sleep(120)
+        return super().render(scene, settings)
+
+
+class FakeCompiling(_Base):
+    """Says it is compiling (a :mod:`harness.notices` notice, as the reference's kernels do), then renders."""
+
+    name = "reference"
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        from harness import notices
+
+        notices.emit("compile", "compiling the fake kernels (first run on this machine)")
+        time.sleep(0.2)
+        notices.emit("compile", "compiled the fake kernels in 0.2 s")
+        return super().render(scene, settings)
