@@ -1,10 +1,12 @@
-"""rtbench doctor — list the engines found, their versions, the Mitsuba variant chosen, and what is missing.
+"""rtbench doctor — list the engines found, their versions and variants, and what is missing.
 
-Checks: the reference tracer (numba version), POV-Ray (path and ``povray --version``), Mitsuba 3 (version, the
-variant chosen by a child-process probe and why, the LLVM library Dr.Jit loads), and chromium (used by the
-browser test of the HTML report). Each missing piece is printed with the command that installs it.
-Exit status 0 when everything is found, 1 otherwise. ``--json`` prints the same as one JSON object;
-``--refresh`` re-runs the Mitsuba variant probe instead of using its cache.
+Checks every engine of the registry (:func:`harness.engines.names`, third-party ones included) by its adapter's
+``probe()`` — version, binary path, variant — plus what the engine's spec hook ``doctor`` adds (the reference:
+its numba version; Mitsuba: the LLVM library Dr.Jit loads and why that variant was chosen), and chromium (used
+by the browser test of the HTML report). Each missing piece is printed with the command that installs it (the
+spec's ``install`` unless the probe or the hook names a better one). Exit status 0 when everything is found, 1
+otherwise. ``--json`` prints the same as one JSON object; ``--refresh`` runs the engines' ``refresh`` hooks
+first (Mitsuba: its variant probe again instead of its cache).
 
 ``--warm`` then compiles every reference kernel the default suite uses (the render kernel in float64 and
 float32, the BVH builders, the batch kernels of the stability suite and the benchmarks), so that a CI image or
@@ -26,7 +28,8 @@ CHROMIUM_CANDIDATES = ("chromium", "chromium-browser", "google-chrome")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
-    parser.add_argument("--refresh", action="store_true", help="re-probe the Mitsuba variant (ignore its cache)")
+    parser.add_argument("--refresh", action="store_true",
+                        help="re-run the engines' cached probes (e.g. the Mitsuba variant) instead of their caches")
     parser.add_argument("--warm", action="store_true",
                         help="also compile every reference kernel the default suite uses into numba's on-disk "
                              "cache (set-up time for a CI image or a Dask worker)")
@@ -37,54 +40,32 @@ def _item(name: str, found: bool, version: str = "", detail: str = "", install: 
     return {"name": name, "found": found, "version": version, "detail": detail, "install": install, **extra}
 
 
-def _engine(name: str, install_hint: str) -> dict[str, Any]:
-    from harness.engines import get_adapter
+def _engine(name: str) -> dict[str, Any]:
+    """One engine's line: its probe (version, binary path, variant), what its spec's ``doctor`` hook adds, and
+    its install command (the spec's unless the probe or the hook names a better one)."""
+    from harness import engines
 
+    install_hint = engines.spec(name).install
     try:
-        adapter = get_adapter(name)
+        adapter = engines.get_adapter(name)
     except ImportError as exc:
         return _item(name, False, detail=f"adapter not available ({exc})", install=install_hint)
     try:
         info = adapter.probe()
     except Exception as exc:  # a broken probe is a finding, not a crash
         return _item(name, False, detail=f"probe failed: {type(exc).__name__}: {exc}", install=install_hint)
-    detail_parts = []
     d = dict(info.details or {})
-    for key in ("path", "binary", "numba"):
-        if d.get(key):
-            detail_parts.append(f"{key} {d[key]}")
+    detail_parts = [f"path {d['path']}"] if d.get("path") else []
     if info.variant:
         detail_parts.append(f"variant {info.variant}")
-    if d.get("llvm_path"):
-        detail_parts.append(f"LLVM {d['llvm_path']}")
-    if d.get("variant_reason"):
-        detail_parts.append(f"why: {d['variant_reason']}")
+    notes_of = engines.hook(name, "doctor")
+    notes: dict[str, Any] = notes_of(info) if notes_of is not None else {}
+    detail_parts += list(notes.get("detail") or [])
     if not info.available:
         detail_parts.insert(0, info.reason)
+    install = "" if info.available and not info.install_command else (info.install_command or install_hint)
     return _item(name, info.available, info.version, "; ".join(p for p in detail_parts if p),
-                 "" if info.available and not info.install_command else (info.install_command or install_hint),
-                 engine=info.to_dict())
-
-
-def _reference() -> dict[str, Any]:
-    item = _engine("reference", "pip install -e .")
-    try:
-        import numba
-
-        numba_version = numba.__version__
-    except ImportError:
-        return _item("reference", False, detail="numba is not installed", install="pip install numba")
-    if "numba" not in item["detail"]:
-        item["detail"] = (item["detail"] + "; " if item["detail"] else "") + f"numba {numba_version}"
-    if not item["found"]:
-        try:  # the tracer itself is there; only its harness adapter is not (yet)
-            import reference_tracer  # noqa: F401
-
-            item.update(found=True, install="", detail=f"reference_tracer package found, numba {numba_version} "
-                        f"(harness adapter: {item['detail']})")
-        except ImportError:
-            pass
-    return item
+                 notes.get("install") or install, engine=info.to_dict())
 
 
 def _chromium() -> dict[str, Any]:
@@ -102,18 +83,14 @@ def _chromium() -> dict[str, Any]:
 
 
 def collect(refresh: bool = False) -> list[dict[str, Any]]:
-    """Every check, in display order."""
-    if refresh:
-        from harness.engines.mitsuba.variant import choose_variant
+    """Every check, in display order: each engine of the registry (its ``refresh`` hooks first, each once,
+    with ``refresh``), then chromium."""
+    from harness import engines
 
-        choose_variant(refresh=True)
-    items = [_reference(), _engine("povray", "apt-get install povray"),
-             _engine("mitsuba", "pip install mitsuba drjit"), _engine("mitsuba-physical", "pip install mitsuba drjit")]
-    m = items[2]
-    if m["found"] and m.get("engine", {}).get("variant") == "scalar_rgb":
-        m["install"] = "apt-get install libllvm19  (llvm_ad_rgb is ~10× faster than scalar_rgb)"
-    items.append(_chromium())
-    return items
+    if refresh:
+        for fn in dict.fromkeys(f for f in (engines.hook(n, "refresh") for n in engines.names()) if f):
+            fn()
+    return [*(_engine(name) for name in engines.names()), _chromium()]
 
 
 #: What ``--warm`` compiles, in order: (label, precision, compile_kernels keyword arguments).
@@ -145,10 +122,13 @@ def warm(say: Any = print) -> list[dict[str, Any]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from harness import engines
+
     items = collect(refresh=getattr(args, "refresh", False))
     ok = all(i["found"] for i in items)
     warmed: list[dict[str, Any]] = []
-    if getattr(args, "warm", False) and items[0]["found"]:
+    truth = next((i for i in items if i["name"] == engines.lecture_truth()), None)
+    if getattr(args, "warm", False) and truth is not None and truth["found"]:
         warmed = warm(say=(lambda m: print(m, file=sys.stderr)) if getattr(args, "json", False) else print)
     if getattr(args, "json", False):
         print(json.dumps({"ok": ok, "items": items, **({"warmed": warmed} if warmed else {})}, indent=1,

@@ -21,7 +21,9 @@ field                  meaning
 ``stability``          :class:`StabilitySpec`: how the stability suite runs it
 ``hooks``              named engine functions as ``"module:function"`` (imported on use), e.g.
                        ``rays_per_pixel`` (the sweep's cost model), ``delta_bsdfs`` (physical truth),
-                       ``native_precision`` (stability), ``mutants`` (its planted bugs, ``rtbench selftest``)
+                       ``native_precision`` (stability), ``mutants`` (its planted bugs, ``rtbench selftest``),
+                       ``doctor`` (``notes(info) -> {"detail": [str], "install": str}``: what ``rtbench doctor``
+                       adds to the probe), ``refresh`` (``rtbench doctor --refresh``: forget a cached probe)
 =====================  ===========================================================================================
 """
 

@@ -137,9 +137,12 @@ class Scheduler:
         self.queue.sort(key=lambda t: (t.priority, t.seq))
         while self.queue and (self.max_in_flight is None or len(self.pending) < self.max_in_flight):
             task = self.queue.pop(0)
-            if task.before_send is not None and not task.before_send():
-                continue
-            self._send(task)
+            if task.before_send is not None:
+                if not task.before_send():
+                    continue
+                task.before_send = None  # admitted once: a task sent again is not judged again
+            if not self._send(task):
+                return
 
     def step(self, timeout: float = POLL_S) -> None:
         """Wait up to ``timeout`` s for results; deliver them, relay notices, watch for dead or hung workers."""
@@ -199,10 +202,28 @@ class Scheduler:
             self.executor = (self.factory or make_executor)(self.spec, self.jobs)
         return self.executor
 
-    def _send(self, task: Task) -> None:
+    def _send(self, task: Task) -> bool:
+        """Send ``task``; False when the executor turned out broken (a worker died since the last step): the
+        task goes back to the front, and the broken futures in flight say what happened at the next step."""
+        from harness.executors import is_broken, shutdown_now
+
         fn, arg = task.call()
-        self.pending[self._executor().submit(fn, arg)] = task
+        try:
+            future = self._executor().submit(fn, arg)
+        except Exception as exc:
+            if not is_broken(exc):
+                raise
+            if self.given is not None:
+                self._fail(task, DIED)
+                return False
+            (self.suspects if task.suspect else self.queue).insert(0, task)
+            if not self.pending:  # nothing in flight will report it: make the executor again now
+                shutdown_now(self.executor)  # type: ignore[arg-type]
+                self.executor = None
+            return False
+        self.pending[future] = task
         self.sent += 1
+        return True
 
     def _deliver(self, task: Task, out: Any) -> None:
         results = out if isinstance(out, list) else [out]

@@ -46,5 +46,6 @@ ENGINE = EngineSpec(
     sweep=SweepSpec(axis=AxisSpec("samples"), probes=({"samples": 1}, {"samples": 4})),
     stability=StabilitySpec(default=True),
     hooks={"native_precision": "harness.engines.mitsuba:native_precision",
-           "mutants": "harness.engines.mitsuba.mutants:MUTANTS"},
+           "mutants": "harness.engines.mitsuba.mutants:MUTANTS",
+           "doctor": "harness.engines.mitsuba.doctor:notes", "refresh": "harness.engines.mitsuba.doctor:refresh"},
 )

@@ -38,5 +38,6 @@ ENGINE = EngineSpec(
     stability=StabilitySpec(default=False),
     hooks={"rays_per_pixel": "harness.engines.mitsuba_physical:rays_per_pixel",
            "native_precision": "harness.engines.mitsuba:native_precision",
-           "delta_bsdfs": "harness.engines.mitsuba.converter:delta_materials"},
+           "delta_bsdfs": "harness.engines.mitsuba.converter:delta_materials",
+           "doctor": "harness.engines.mitsuba.doctor:notes", "refresh": "harness.engines.mitsuba.doctor:refresh"},
 )

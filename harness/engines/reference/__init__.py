@@ -38,4 +38,5 @@ ENGINE = EngineSpec(
         truth_settings={"samples": 16, "precision": "float64"},
     ),
     stability=StabilitySpec(default=True, variant_grid=True),
+    hooks={"doctor": "harness.engines.reference.doctor:notes"},
 )

@@ -22,11 +22,7 @@ HARNESS = ROOT / "harness"
 #: the registry's public modules (everything else under harness/engines/ belongs to one engine)
 INTERFACE = {"harness.engines", "harness.engines.base", "harness.engines.spec", "harness.engines.fingerprint"}
 #: modules allowed to break the rules, with the reason (keep this short)
-EXEMPT = {
-    # doctor is being rewritten by another change at the same time: it keeps its own engine list and its
-    # Mitsuba-variant section until that lands (issue 14 part 1 touched its imports only)
-    "harness/commands/doctor.py",
-}
+EXEMPT: set[str] = set()
 ENGINE_NAMES = frozenset(engines.RENDERERS)
 
 
