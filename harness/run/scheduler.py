@@ -178,6 +178,7 @@ class Scheduler:
         """Shut the executor down: at once when tasks are still in flight (Ctrl-C, an error), else cleanly."""
         from harness.executors import shutdown_now
 
+        self._relay_notices()  # the last ones (Dask events travel apart from the results)
         ex, self.executor = self.executor, None
         if ex is None or ex is self.given:
             return

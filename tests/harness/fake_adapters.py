@@ -275,4 +275,5 @@ class FakeCompiling(_Base):
         notices.emit("compile", "compiling the fake kernels (first run on this machine)")
         time.sleep(0.2)
         notices.emit("compile", "compiled the fake kernels in 0.2 s")
+        time.sleep(0.2)  # Dask events travel apart from the result: give the last one time to arrive first
         return super().render(scene, settings)

@@ -257,6 +257,20 @@ def test_dask_run_equals_local_run_and_warm_rerun_submits_nothing(tmp_path: Path
     print(f"dask cold run {cold_s:.2f} s, warm rerun {warm_s:.2f} s")
 
 
+def test_worker_notices_reach_the_client_as_progress(tmp_path: Path, cluster: Any) -> None:
+    """A Dask worker's notices ("compiling kernels", harness.notices) travel as Dask events to the client, where
+    the scheduler makes them ``compile`` progress events naming the cell's renderer, as on the local pool."""
+    events: list[tuple[str, dict[str, Any]]] = []
+    opts = SuiteOptions(outdir=tmp_path, renderers=["reference", "povray"], repeat=1, jobs=2, size_scale=0.1,
+                        executor=_spec(cluster.scheduler_address),
+                        adapters={"reference": "fake_adapters:FakeCompiling", "povray": "fake_adapters:FakeExact"})
+    doc = Suite(opts, progress=lambda e, **i: events.append((e, i))).run(SCENES[:1])
+    assert {r["status"] for r in doc["records"]} == {"reference", "pass"}
+    compiles = [i for e, i in events if e == "compile"]
+    assert compiles and compiles[0]["message"] == "compiling the fake kernels (first run on this machine)"
+    assert all(c["renderer"] == "reference" and c["key"] for c in compiles)
+
+
 # ---------------------------------------------------------------------------------------------------------
 # dask scheduler + dask worker subprocesses: the CLI, and a worker killed mid-run
 
