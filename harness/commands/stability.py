@@ -39,6 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--jobs", type=int, default=1, metavar="N", help="engine variants rendered at once")
     parser.add_argument("--executor", default="local", metavar="SPEC", help="executor spec (default: local)")
+    parser.add_argument("--force", action="store_true",
+                        help="render every case again (default: reuse the renders kept in OUTPUT/.cache)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,28 +60,30 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print("rtbench stability: --jobs: expected an integer ≥ 1", file=sys.stderr)
         return 2
-    from harness.executors import make_executor
+    from harness.executors import ExecutorSpecError
+    from harness.executors_dask import check_executor_spec
 
-    try:
-        executor = make_executor(args.executor, args.jobs)
-    except ValueError as exc:
-        print(f"rtbench stability: --executor: {exc}", file=sys.stderr)
+    problem = check_executor_spec(args.executor)
+    if problem:
+        print(f"rtbench stability: --executor: {problem}", file=sys.stderr)
         return 2
     from harness.stability.runner import register_in_results, run_stability
 
     out: Path = args.output
-    try:
+    try:  # the spec, not an executor: the scheduler makes the executor again when a worker dies
         doc = run_stability(
             out,
             renderers,
             quick=args.quick,
             jobs=args.jobs,
-            executor=executor,
+            executor=args.executor,
             command=["rtbench", *sys.argv[1:]],
             progress=lambda m: print(m, file=sys.stderr),
+            force=args.force,
         )
-    finally:
-        executor.shutdown(wait=True)
+    except ExecutorSpecError as exc:  # e.g. a Dask scheduler that does not answer: usage error, no traceback
+        print(f"rtbench stability: --executor: {exc}", file=sys.stderr)
+        return 2
     print(f"wrote {out / 'stability.json'}")
     if register_in_results(out):
         print(f"registered in {out / 'results.json'}")

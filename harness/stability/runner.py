@@ -10,7 +10,10 @@ The cells go to the one scheduler (:class:`harness.run.scheduler.Scheduler`, on 
 :func:`harness.executors.make_executor` or one given) as one task per (engine, variant), so a worker
 compiles/JITs once and renders its cases in order; a worker that dies is handled there as in compare and sweep
 (its variant's cells are re-sent one at a time, so only the case that kills the worker is an ``error``).
-Analytic expectations are computed in the client while the workers render.
+Analytic expectations are computed in the client while the workers render. Each finished render is kept in
+``OUT/.cache`` (compare's render cache, :func:`variant_jobs` keys it the same way) as soon as its task returns,
+so an interrupted run loses at most the variants in flight, and a rerun renders only what is missing
+(``provenance.cache``: rendered and reused counts; ``force`` renders everything again).
 
 ``stability.json`` (schema ``rtbench.stability`` v1)::
 
@@ -139,29 +142,27 @@ def variants_for(renderers: Sequence[str], quick: bool = False) -> list[Variant]
 # The cells (rendered by harness.run.cell.render_cell, sent by harness.run.scheduler)
 
 
-def variant_jobs(v: Variant, items: list[tuple[str, str]], adapter: str | None = None) -> list[Any]:
-    """One :class:`~harness.run.cell.CellJob` per case [(case_id, scene TOML text)] for variant ``v`` (one
-    render each, one thread, :data:`RENDER_TIMEOUT_S`; ``adapter`` = ``"module:Class"`` overrides the
-    registry's); the scheduler sends them as one task, in order."""
+def variant_jobs(v: Variant, items: list[tuple[str, Any]], adapter: str | None = None) -> list[Any]:
+    """One :class:`~harness.run.cell.CellJob` per case [(case_id, Scene)] for variant ``v`` (one render each,
+    one thread, :data:`RENDER_TIMEOUT_S`; ``adapter`` = ``"module:Class"`` overrides the registry's), keyed as
+    compare keys its renders (:func:`harness.cache.render_key`: scene content, engine, settings, its
+    fingerprint — and the adapter override); the scheduler sends a variant's cells as one task, in order."""
+    from harness.cache import render_key
     from harness.run.cell import CellJob
 
     settings = {"precision": v.precision, "threads": 1, "timeout_s": RENDER_TIMEOUT_S, "options": v.options}
-    return [CellJob(key=f"stability/{v.engine}/{v.name}/{cid}", scene_toml=text, scene_label=f"<{cid}>",
-                    renderer=v.engine, settings=settings, repeat=1, adapter=adapter) for cid, text in items]
+    keyed = {**settings, "adapter": adapter} if adapter else settings
+    return [CellJob(key=render_key(scene.content_hash(), v.engine, keyed, 1), scene_toml=scene.to_toml(),
+                    scene_label=f"<{cid}>", renderer=v.engine, settings=settings, repeat=1, adapter=adapter)
+            for cid, scene in items]
 
 
 def case_render(r: Any) -> dict[str, Any]:
     """A case's render from its :class:`~harness.run.cell.CellResult`: ``{"image": (H, W, 3) float32 | None,
     "status": "ok"|"error"|"skipped", "reason", "render_s", "wall_s"}``. The reason of a failed render names
     the exception (``RenderError: …``), at most 500 characters; a skipped one adds its install command."""
-    timing = r.timing or {}
-
-    def median(name: str) -> float | None:
-        return (timing.get(name) or {}).get("median")
-
     if r.outcome == "ok":
-        return {"image": r.image, "status": "ok", "reason": "", "render_s": median("render_s"),
-                "wall_s": median("wall_s")}
+        return _ok(r.image, r.timing)
     if r.outcome == "skipped":
         reason = r.message + (f" (install: {r.install_command})" if r.install_command else "")
     else:
@@ -169,6 +170,20 @@ def case_render(r: Any) -> dict[str, Any]:
         reason = r.message if not kind or r.message.startswith(f"{kind}: ") else f"{kind}: {r.message}"
         reason = reason[:500]
     return {"image": None, "status": r.outcome, "reason": reason, "render_s": None, "wall_s": None}
+
+
+def cached_render(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """A case's render from its cache entry (:meth:`harness.cache.Cache.load_render`), as :func:`case_render`."""
+    from harness.images import read_image
+
+    return _ok(read_image(Path(meta["dir"]) / "image.exr"), meta.get("timing"))
+
+
+def _ok(image: Any, timing: Mapping[str, Any] | None) -> dict[str, Any]:
+    def median(name: str) -> float | None:
+        return ((timing or {}).get(name) or {}).get("median")
+
+    return {"image": image, "status": "ok", "reason": "", "render_s": median("render_s"), "wall_s": median("wall_s")}
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -250,12 +265,15 @@ def run_stability(
     write_images: bool = True,
     variants: Sequence[Variant] | None = None,
     adapters: Mapping[str, str] | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Run the suite and write ``output/stability.json`` (+ ``output/stability/scenes/*.toml`` and PNGs).
 
     ``executor``: a spec for :func:`harness.executors.make_executor` or an Executor instance (tests pass a
     synchronous one); ``variants`` overrides the variants of ``renderers``; ``adapters`` (renderer →
-    ``"module:Class"``) overrides the registry's adapters, as compare's and sweep's do. Returns the document."""
+    ``"module:Class"``) overrides the registry's adapters, as compare's and sweep's do. Every finished render is
+    kept in ``output/.cache`` (compare's cache) the moment it arrives and reused by the next run (``force``:
+    render again). Returns the document."""
     t_start = time.perf_counter()
     say = progress or (lambda _msg: None)
     output = Path(output)
@@ -264,7 +282,6 @@ def run_stability(
     by_id = {c.id: c for c in cases}
     scenes = {c.id: c.build() for c in cases}
     scene_files = {cid: os.path.relpath(write_scene(s, scenes_dir), output) for cid, s in scenes.items()}
-    texts = {cid: s.to_toml() for cid, s in scenes.items()}
 
     renderers = default_renderers() if renderers is None else list(renderers)
     variants = list(variants) if variants is not None else variants_for(renderers, quick)
@@ -282,19 +299,40 @@ def run_stability(
             say(line)
 
     rendered: dict[Variant, dict[str, dict[str, Any]]] = {}
+    from harness.cache import Cache
+
+    cache = Cache(output / ".cache")
+    counts = {"rendered": 0, "reused": 0}
+
+    def finished(r: Any, got: dict[str, dict[str, Any]], case_of: dict[str, str]) -> None:
+        if r.outcome == "ok":  # kept at once: an interrupted run loses no finished case
+            cache.store_render(r.key, r.image, {"scene_label": case_of[r.key], "renderer": r.renderer,
+                                                "timing": r.timing, "engine": r.engine, "host": r.host,
+                                                "worker": r.worker, "repeat": 1}, {})
+            counts["rendered"] += 1
+        got[case_of[r.key]] = case_render(r)
+
     with Scheduler(executor, jobs, progress=on_event) as scheduler:
         order = [c.id for c in cases]
-        items = [(cid, texts[cid]) for cid in order]
+        items = [(cid, scenes[cid]) for cid in order]
         for v in variants:
             if not engines[v.engine].get("available"):
                 continue
             got = rendered.setdefault(v, {})
-            jobs_of_v = variant_jobs(v, items, (adapters or {}).get(v.engine))
-            case_of = {j.key: cid for j, (cid, _) in zip(jobs_of_v, items, strict=True)}
-            scheduler.submit(jobs_of_v, lambda r, got=got, case_of=case_of: got.__setitem__(case_of[r.key],
-                                                                                           case_render(r)))
+            todo = []
+            for job, (cid, _) in zip(variant_jobs(v, items, (adapters or {}).get(v.engine)), items, strict=True):
+                meta = None if force else cache.load_render(job.key)
+                if meta is not None:
+                    got[cid] = cached_render(meta)
+                    counts["reused"] += 1
+                else:
+                    todo.append((job, cid))
+            if todo:
+                case_of = {j.key: cid for j, cid in todo}
+                scheduler.submit([j for j, _ in todo], lambda r, got=got, case_of=case_of: finished(r, got, case_of))
         scheduler.pump()  # the workers render while the client computes the expectations
-        say(f"{len(rendered)} engine variants × {len(cases)} cases submitted")
+        say(f"{len(rendered)} engine variants × {len(cases)} cases: {counts['reused']} reused from the cache, "
+            f"{len(rendered) * len(cases) - counts['reused']} submitted")
         expectations = {cid: by_id[cid].expect(scenes[cid]) for cid in order}
         say("analytic expectations computed")
         scheduler.run()
@@ -346,6 +384,7 @@ def run_stability(
     attach_mechanisms(doc)
     doc["envelope"] = envelopes(doc)
     doc["provenance"]["elapsed_s"] = round(time.perf_counter() - t_start, 2)
+    doc["provenance"]["cache"] = dict(counts)
     doc = _finite(doc)
     atomic_write_json(output / "stability.json", doc)
     return doc

@@ -465,3 +465,35 @@ def test_real_povray_ray_attenuation_1e_6_is_its_minimum_hit_distance(tmp_path, 
     assert r["metrics"]["primary_lost_pixels"] == r["metrics"]["pixels"]
     assert r["mechanism"]["name"] == "fixed epsilon", r["mechanism"]
     assert "scale-1e-05" in r["mechanism"]["evidence"]
+
+
+def test_a_rerun_renders_only_what_is_missing(fake_adapters, tmp_path):
+    """Every finished render is kept in OUT/.cache as it arrives: a second run renders nothing and gives the same
+    results; a run that lost one case's render (an interrupted run) renders exactly that one again."""
+    from harness.cache import Cache
+
+    def run():
+        return run_stability(tmp_path, ["reference", "povray"], quick=True, executor=SyncExecutor(),
+                             variants=[Variant("reference"), Variant("povray")], write_images=False)
+
+    def verdicts(doc):
+        return [(r["engine"], r["case"], r["status"], r["reason"], r["summary"]) for r in doc["results"]]
+
+    first = run()
+    n = len(first["results"])
+    assert first["provenance"]["cache"] == {"rendered": n, "reused": 0}
+    second = run()
+    assert second["provenance"]["cache"] == {"rendered": 0, "reused": n}
+    assert verdicts(second) == verdicts(first)
+    entries = sorted((tmp_path / ".cache" / "render").iterdir())
+    assert len(entries) == n
+    import shutil
+
+    shutil.rmtree(entries[0])  # as if the run had been killed before this render came back
+    third = run()
+    assert third["provenance"]["cache"] == {"rendered": 1, "reused": n - 1}
+    assert verdicts(third) == verdicts(first)
+    assert Cache(tmp_path / ".cache").load_render(entries[0].name) is not None
+    forced = run_stability(tmp_path, ["reference"], quick=True, executor=SyncExecutor(),
+                           variants=[Variant("reference")], write_images=False, force=True)
+    assert forced["provenance"]["cache"]["reused"] == 0
