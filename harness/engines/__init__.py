@@ -166,6 +166,16 @@ def benchmark_peers() -> list[str]:
     return with_role(BENCHMARK_PEER)
 
 
+def bench_kernel_peer() -> str | None:
+    """The benchmark peer that times the intersection kernels on the same rays (``BenchSpec.kernel_peer``)."""
+    return next((n for n in benchmark_peers() if spec(n).bench.kernel_peer), None)
+
+
+def bench_frame_peer() -> str | None:
+    """The benchmark peer whose own frame render time is the whole-frame yardstick (``BenchSpec.frame``)."""
+    return next((n for n in benchmark_peers() if spec(n).bench.frame), None)
+
+
 def thresholds(name: str) -> dict[str, float]:
     """The engine's default thresholds ({} = not gated; an unknown engine has none)."""
     s = find(name)

@@ -19,6 +19,7 @@ field                  meaning
 ``subprocesses``       modules the engine runs as child processes (their static imports are fingerprinted too)
 ``sweep``              :class:`SweepSpec`: the speed–accuracy sweep's main axis, probes and harness-owned knobs
 ``stability``          :class:`StabilitySpec`: how the stability suite runs it
+``bench``              :class:`BenchSpec`: what it times as a benchmark peer (kernels on the same rays, the frame)
 ``hooks``              named engine functions as ``"module:function"`` (imported on use), e.g.
                        ``rays_per_pixel`` (the sweep's cost model), ``delta_bsdfs`` (physical truth),
                        ``native_precision`` (stability), ``mutants`` (its planted bugs, ``rtbench selftest``),
@@ -105,6 +106,19 @@ class StabilitySpec:
 
 
 @dataclass(frozen=True)
+class BenchSpec:
+    """How ``rtbench bench --peers`` uses a benchmark peer (role :data:`BENCHMARK_PEER`): information beside the
+    reference kernels' figures, never the gate."""
+
+    #: ``"module:Class"`` timing the intersection benchmarks on the same rays in the peer worker:
+    #: ``Class(threads)`` with ``name``, ``version`` and ``prepare(kind, inputs) -> callable | None``
+    #: (harness/engines/mitsuba/bench_peer.py is the model); None: it times no kernel
+    kernel_peer: str | None = None
+    #: the whole-frame yardstick: its own ``render_s`` of the benchmark frame scene beside the reference's
+    frame: bool = False
+
+
+@dataclass(frozen=True)
 class EngineSpec:
     """Everything the harness knows about one engine (module doc)."""
 
@@ -121,6 +135,7 @@ class EngineSpec:
     sources: tuple[str, ...] = ()
     sweep: SweepSpec = field(default_factory=SweepSpec)
     stability: StabilitySpec = field(default_factory=StabilitySpec)
+    bench: BenchSpec = field(default_factory=BenchSpec)
     hooks: Mapping[str, str] = field(default_factory=dict)
     #: the package holding the spec (set by the registry; the folder whose imports are fingerprinted)
     package: str = ""

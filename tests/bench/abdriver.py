@@ -51,7 +51,7 @@ SUBSAMPLES_WALL = 7
 #: samples longer than this (a 512² frame: ~1 s) take 3 per side and round: the minimum of 3 is enough for them
 LONG_SAMPLE_S = 0.2
 LONG_SUBSAMPLES = 3
-#: the Mitsuba peer's samples per round (information, not gated)
+#: the kernel peer's samples per round (information, not gated)
 PEER_SUBSAMPLES = 3
 #: rounds per benchmark and thread configuration (see step 4 of the module docstring). The two-sided exact
 #: signed-rank test over n paired rounds has its smallest p at 2/2ⁿ: 7 rounds can never reach p ≤ 0.01, 9 reach
@@ -72,11 +72,14 @@ class WorkerError(RuntimeError):
 class Worker:
     """One :mod:`bench_worker` process, talked to over its stdin/stdout."""
 
-    def __init__(self, role: str, tree: Path | None = None, env: dict[str, str] | None = None) -> None:
+    def __init__(self, role: str, tree: Path | None = None, env: dict[str, str] | None = None,
+                 engine: str | None = None) -> None:
         self.role = role
         cmd = [sys.executable, str(HERE / "bench_worker.py"), "--role", role]
         if tree is not None:
             cmd += ["--tree", str(tree)]
+        if engine is not None:
+            cmd += ["--engine", engine]
         child_env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
         child_env.update(env or {})
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None,
@@ -135,6 +138,10 @@ class ABSession:
         self.peers = peers
         self.base_reason = "no base tree (rtbench bench --no-base)"
         self.peer_reason = "not requested (rtbench bench --peers)"
+        from harness import engines
+
+        #: the registry's kernel peer (EngineSpec.bench.kernel_peer): timed on the same rays, as information
+        self.peer_engine = engines.bench_kernel_peer()
         self._workers: dict[tuple[str, int], Worker | None] = {}
         self._bounds: dict[tuple[str, int], dict[str, Any]] = {}
 
@@ -166,9 +173,12 @@ class ABSession:
                     self._workers[key] = base
             elif not self.peers:
                 self._workers[key] = None
+            elif self.peer_engine is None:
+                self.peer_reason = "no benchmark peer times kernels (EngineSpec.bench.kernel_peer)"
+                self._workers[key] = None
             else:
                 try:
-                    self._workers[key] = Worker("mitsuba", None, env)
+                    self._workers[key] = Worker("peer", None, env, engine=self.peer_engine)
                 except WorkerError as exc:
                     self.peer_reason = str(exc)
                     self._workers[key] = None
@@ -199,7 +209,7 @@ class ABSession:
                                 "bytes_per_ray": catalogue.bytes_per_ray(name)}
         head_w = self.worker("head", threads)
         base_w = self.worker("base", threads)
-        peer_w = self.worker("mitsuba", threads) if bench.peer is not None else None
+        peer_w = self.worker("peer", threads) if bench.peer is not None else None
         assert head_w is not None
         # head and base set up (compile on a cold cache) at the same time, each on its own core
         t0 = time.perf_counter()
@@ -230,7 +240,8 @@ class ABSession:
             except WorkerError as exc:
                 info["peer_reason"] = str(exc)
         else:
-            info["peer_reason"] = "Mitsuba has no counterpart" if bench.peer is None else self.peer_reason
+            info["peer_reason"] = (f"{self.peer_engine} has no counterpart" if bench.peer is None
+                                   else self.peer_reason)
 
         probe = min(head_w.call("time", reps=1)["s"] for _ in range(2))
         reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(probe, 1e-7)))
@@ -264,7 +275,7 @@ class ABSession:
                 round_hook()
         info.update(reps=reps, rounds=rounds, subsamples=subsamples, head_s=head_s, base_s=base_s)
         if peer_ok:
-            info.update(peer_s=peer_s, peer_reps=p_reps, peer="mitsuba")
+            info.update(peer_s=peer_s, peer_reps=p_reps, peer=self.peer_engine)
         if bench.kernel != "frame":
             info["compute_s"] = min(head_w.call("yardstick", reps=reps)["s"] for _ in range(3))
             info["bound"] = self.bound(bench.dtype, threads)

@@ -1,6 +1,7 @@
-"""One process of the throughput gate: it times one tree's kernels (or Mitsuba's) on request of the driver.
+"""One process of the throughput gate: it times one tree's kernels (or a peer engine's) on request of the driver.
 
-Run as ``python bench_worker.py --role head|base|mitsuba [--tree DIR]``. ``--tree DIR`` is the directory that
+Run as ``python bench_worker.py --role head|base [--tree DIR]`` or ``--role peer --engine NAME`` (the
+registry's kernel peer, :func:`harness.engines.bench_kernel_peer`). ``--tree DIR`` is the directory that
 holds the ``reference_tracer`` package to time (the head's working tree, or a baseline commit's tree that the
 driver materialised); it is put first on ``sys.path``, and the worker refuses to start when the imported
 package does not come from it. Everything else the worker runs (this file, :mod:`catalogue`, :mod:`benchkit`)
@@ -143,60 +144,47 @@ class KernelWorker:
         return B.dram_bound(dtype)
 
 
-class MitsubaWorker:
-    """Times Mitsuba's ``ray_intersect_preliminary`` / ``ray_test`` on the same rays (the peer)."""
+class PeerWorker:
+    """Times a benchmark peer engine on the same rays: the registry's kernel peer
+    (``EngineSpec.bench.kernel_peer``, e.g. ``harness/engines/mitsuba/bench_peer.py``)."""
 
-    def __init__(self) -> None:
-        import mitsuba_peer
+    def __init__(self, engine: str) -> None:
+        import importlib
 
-        ok, info = mitsuba_peer.probe()
-        if not ok:
-            raise RuntimeError(info)
-        self.mp = mitsuba_peer
+        sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the head's harness (the registry)
+        from harness import engines
+
+        target = engines.spec(engine).bench.kernel_peer
+        if not target:
+            raise RuntimeError(f"{engine} times no kernel (its spec's bench.kernel_peer is unset)")
+        module, cls = target.split(":")
+        self.cls = getattr(importlib.import_module(module), cls)
+        self.engine = engine
         self.peer: Any = None
         self.threads = -1
         self.fn: Any = None
         self.clock = time.process_time
 
     def hello(self) -> dict[str, Any]:
-        return {"peer": "mitsuba"}
+        return {"peer": self.engine}
 
     def setup(self, name: str, config: str, threads: int, clock: str,
               frame_scene: dict[str, Any] | None = None) -> dict[str, Any]:
-        import benchkit as B
         import catalogue
-        import numpy as np
 
         bench = catalogue.BY_NAME[name]
         if bench.peer is None:
-            return {"supported": False, "reason": "Mitsuba has no counterpart of this benchmark"}
+            return {"supported": False, "reason": f"{self.engine} has no counterpart of this benchmark"}
         if self.peer is None or threads != self.threads:
-            self.peer = self.mp.MitsubaPeer(threads=threads)
+            self.peer = self.cls(threads)
             self.threads = threads
         self.clock = time.process_time if clock == "cpu" else time.perf_counter
         inputs = catalogue.make_inputs(name, config)
-        o = np.ascontiguousarray(np.asarray(inputs["origins"], np.float32).T)
-        d = np.ascontiguousarray(np.asarray(inputs["dirs"], np.float32).T)
-        p = self.peer
-        if bench.peer == "sphere":
-            self.fn = p.prepare(np.zeros((1, 3)), np.ones(1), o, d)
-        elif bench.peer == "plane":
-            quad = np.array([[-1e5, 0.0, -1e5], [1e5, 0.0, -1e5], [1e5, 0.0, 1e5], [-1e5, 0.0, 1e5]])
-            self.fn = p.prepare_scene(p.mesh_scene(quad, np.array([[0, 2, 1], [0, 3, 2]])), o, d)
-        elif bench.peer == "polygon":
-            verts = np.asarray(inputs["vertices"], np.float32)
-            self.fn = p.prepare_scene(p.mesh_scene(verts, self.mp.ear_clip(verts[:, :2])), o, d)
-        elif bench.peer == "triangle":
-            self.fn = p.prepare_scene(p.mesh_scene(inputs["vertices"], np.array([[0, 1, 2]])), o, d)
-        elif bench.peer == "any-hit":
-            self.fn = p.prepare_scene(p.scene(inputs["centers"], inputs["radii"]), o, d, tmax=inputs["tmax"])
-        elif bench.peer == "closest-hit":
-            self.fn = p.prepare(inputs["centers"], inputs["radii"], o, d)
-        else:
-            return {"supported": False, "reason": f"unknown peer {bench.peer!r}"}
+        self.fn = self.peer.prepare(bench.peer, inputs)
+        if self.fn is None:
+            return {"supported": False, "reason": f"{self.engine} has no counterpart of {bench.peer!r}"}
         self.fn()
         pinned(True)
-        del B
         return {"supported": True, "input_hash": catalogue.input_hash(inputs), "rays": catalogue.n_rays(name, inputs)}
 
     def time(self, reps: int) -> dict[str, Any]:
@@ -208,15 +196,16 @@ class MitsubaWorker:
 
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--role", choices=("head", "base", "mitsuba"), required=True)
+    parser.add_argument("--role", choices=("head", "base", "peer"), required=True)
     parser.add_argument("--tree", type=Path)
+    parser.add_argument("--engine", help="the peer engine (--role peer): a benchmark peer of the registry")
     args = parser.parse_args()
     channel_in = sys.stdin.buffer
     channel_out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints (numba, drjit) must not corrupt the pipe
     sys.stdout = sys.stderr
     try:
-        worker: Any = MitsubaWorker() if args.role == "mitsuba" else KernelWorker(args.tree)
+        worker: Any = PeerWorker(args.engine) if args.role == "peer" else KernelWorker(args.tree)
         write_message(channel_out, {"ok": True, **worker.hello()})
     except Exception as exc:  # noqa: BLE001 — reported to the driver, which says what failed
         write_message(channel_out, {"ok": False, "error": f"{type(exc).__name__}: {exc}"})

@@ -38,23 +38,28 @@ def _frame_scene() -> dict[str, Any]:
     return scene_from_dict(B.frame_scene(catalogue.frame_size(bench_config())), label="<bench frame>").to_dict()
 
 
-def _povray_render_s(threads: int, repeats: int = 3) -> tuple[float | None, str]:
-    """POV-Ray's best own render time for the frame scene (information), or (None, why not)."""
+def _frame_peer_render_s(threads: int, repeats: int = 3) -> tuple[float | None, str]:
+    """The frame peer's (:func:`harness.engines.bench_frame_peer`) best own render time for the frame scene
+    (information), or (None, why not)."""
+    from harness import engines
+
+    name = engines.bench_frame_peer()
+    if name is None:
+        return None, "no benchmark peer renders the frame (EngineSpec.bench.frame)"
     try:
-        from harness.engines import get_adapter
         from harness.engines.base import RenderSettings
         from harness.scene import scene_from_dict
 
-        adapter = get_adapter("povray")
+        adapter = engines.get_adapter(name)
         info = adapter.probe()
         if not info.available:
-            return None, f"povray not available: {info.reason}"
+            return None, f"{name} not available: {info.reason}"
         scene = scene_from_dict(B.frame_scene(catalogue.frame_size(bench_config())), label="<bench frame>")
         times = [float(adapter.render(scene, RenderSettings(threads=threads)).timing["render_s"])
                  for _ in range(repeats)]
-        return min(times), f"povray {info.version}"
+        return min(times), f"{name} {info.version}"
     except Exception as exc:  # noqa: BLE001 — a failing peer must not fail the benchmark
-        return None, f"povray failed: {type(exc).__name__}: {exc}"
+        return None, f"{name} failed: {type(exc).__name__}: {exc}"
 
 
 #: measurements of one benchmark at most: an alarm (regressed or improved) on the first is re-measured, and the
@@ -106,7 +111,8 @@ def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
                        rounds=1, iterations=1, warmup_rounds=0)
     info = holder
     if frame_scene is not None and os.environ.get("RTBENCH_BENCH_PEERS") == "1":
-        info["povray_render_s"], info["povray"] = _povray_render_s(n_threads)
+        # recorded under the bench.json names harness.bench reads (x_povray: the frame peer's yardstick)
+        info["povray_render_s"], info["povray"] = _frame_peer_render_s(n_threads)
     info["thread_config"] = threads
     benchmark.extra_info.update(info)
     assert info["input_hash"] == info["head_input_hash"], "the head worker timed other inputs than the driver's"

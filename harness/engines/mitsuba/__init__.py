@@ -16,7 +16,7 @@ module                     what it holds
 ``mitsuba-physical`` (``harness/engines/mitsuba_physical/``) is its own engine on the same runner and converter.
 """
 
-from harness.engines.spec import BENCHMARK_PEER, AxisSpec, EngineSpec, StabilitySpec, SweepSpec
+from harness.engines.spec import BENCHMARK_PEER, AxisSpec, BenchSpec, EngineSpec, StabilitySpec, SweepSpec
 
 #: Mitsuba lecture mode's default thresholds: 100 dB (warn below 110). It renders the lecture model exactly
 #: but in float32 (relative error ~1e-6: > 130 dB against the reference on every canonical scene at 320×240),
@@ -45,6 +45,7 @@ ENGINE = EngineSpec(
     subprocesses=SUBPROCESSES,
     sweep=SweepSpec(axis=AxisSpec("samples"), probes=({"samples": 1}, {"samples": 4})),
     stability=StabilitySpec(default=True),
+    bench=BenchSpec(kernel_peer="harness.engines.mitsuba.bench_peer:MitsubaBenchPeer"),
     hooks={"native_precision": "harness.engines.mitsuba:native_precision",
            "mutants": "harness.engines.mitsuba.mutants:MUTANTS",
            "doctor": "harness.engines.mitsuba.doctor:notes", "refresh": "harness.engines.mitsuba.doctor:refresh"},

@@ -6,7 +6,7 @@ binary), the sweep's axis and probes and its cost model, the deviation the stabi
 and its role as a benchmark peer (``rtbench bench``'s POV-Ray frame time).
 """
 
-from harness.engines.spec import BENCHMARK_PEER, AxisSpec, EngineSpec, StabilitySpec, SweepSpec
+from harness.engines.spec import BENCHMARK_PEER, AxisSpec, BenchSpec, EngineSpec, StabilitySpec, SweepSpec
 
 #: POV-Ray's default thresholds. 75 dB (warn below 77): POV-Ray writes half-float EXR, whose rounding alone
 #: limits bright images to ≈ 77–81 dB against the float64 reference, so the fail level sits below that floor.
@@ -46,6 +46,7 @@ ENGINE = EngineSpec(
         declared_deviations={"ray-attenuation": "declared deviation ray-attenuation (not converted, "
                                                 "harness/engines/povray/converter.py)"},
     ),
+    bench=BenchSpec(frame=True),
     hooks={"rays_per_pixel": "harness.engines.povray:rays_per_pixel",
            "mutants": "harness.engines.povray.mutants:MUTANTS"},
 )

@@ -1,9 +1,15 @@
-"""The Mitsuba 3 peer of the intersection benchmarks: the same rays through
-``scene.ray_intersect_preliminary``.
+"""Mitsuba 3 as the throughput benchmarks' kernel peer (``EngineSpec.bench.kernel_peer``): the same rays as the
+reference kernels through ``scene.ray_intersect_preliminary`` / ``scene.ray_test``, timed in the benchmark's peer
+worker (``tests/bench/bench_worker.py --role peer``) beside the kernel under test (information, never gated).
+
+:class:`MitsubaBenchPeer` is the interface the worker uses: ``MitsubaBenchPeer(threads)`` (raises when Mitsuba's
+llvm variant does not work here), ``name``, ``version``, and ``prepare(kind, inputs)`` → a zero-argument callable
+timing one query of the benchmark kind (``sphere``, ``plane``, ``polygon``, ``triangle``, ``any-hit``,
+``closest-hit``: the catalogue's ``Benchmark.peer``) on the catalogue's inputs, or None for a kind it has no
+counterpart of.
 
 Mitsuba's variant is process-global and a wrong LLVM aborts the whole process ("LLVM ERROR: Cannot select"),
-so
-:func:`probe` first runs this file as a *subprocess* (``python mitsuba_peer.py --probe``): only when that
+so :func:`probe` first runs this file as a *subprocess* (``python bench_peer.py --probe``): only when that
 child traced a ray with the llvm variant does the benchmark process import Mitsuba itself. In-process timing
 lets each benchmark round time Mitsuba next to the kernel under test (same machine load), see
 ``benchkit.Interleaved``.
@@ -149,6 +155,41 @@ class MitsubaPeer:
         return query
 
 
+class MitsubaBenchPeer:
+    """The kernel peer of the throughput benchmarks (module doc)."""
+
+    name = "mitsuba"
+
+    def __init__(self, threads: int = 0) -> None:
+        ok, info = probe()
+        if not ok:
+            raise RuntimeError(info)
+        self.peer = MitsubaPeer(threads=threads)
+        self.version = f"mitsuba {self.peer.version} {self.peer.variant}"
+
+    def prepare(self, kind: str, inputs: dict[str, Any]) -> Callable[[], None] | None:
+        """One timed query of benchmark ``kind`` on ``inputs`` (rays ``origins``/``dirs`` (N, 3); spheres
+        ``centers``/``radii``; polygon or triangle ``vertices``; shadow rays' ``tmax``), or None."""
+        o = np.ascontiguousarray(np.asarray(inputs["origins"], np.float32).T)
+        d = np.ascontiguousarray(np.asarray(inputs["dirs"], np.float32).T)
+        p = self.peer
+        if kind == "sphere":
+            return p.prepare(np.zeros((1, 3)), np.ones(1), o, d)
+        if kind == "plane":
+            quad = np.array([[-1e5, 0.0, -1e5], [1e5, 0.0, -1e5], [1e5, 0.0, 1e5], [-1e5, 0.0, 1e5]])
+            return p.prepare_scene(p.mesh_scene(quad, np.array([[0, 2, 1], [0, 3, 2]])), o, d)
+        if kind == "polygon":
+            verts = np.asarray(inputs["vertices"], np.float32)
+            return p.prepare_scene(p.mesh_scene(verts, ear_clip(verts[:, :2])), o, d)
+        if kind == "triangle":
+            return p.prepare_scene(p.mesh_scene(inputs["vertices"], np.array([[0, 1, 2]])), o, d)
+        if kind == "any-hit":
+            return p.prepare_scene(p.scene(inputs["centers"], inputs["radii"]), o, d, tmax=inputs["tmax"])
+        if kind == "closest-hit":
+            return p.prepare(inputs["centers"], inputs["radii"], o, d)
+        return None
+
+
 def ear_clip(verts2d: np.ndarray) -> np.ndarray:
     """Triangulate a simple polygon (counter-clockwise 2-D vertices) by ear clipping; (m − 2, 3) indices."""
     idx = list(range(len(verts2d)))
@@ -192,5 +233,5 @@ def _probe_main() -> int:
 if __name__ == "__main__":
     if sys.argv[1:] == ["--probe"]:
         sys.exit(_probe_main())
-    print("usage: mitsuba_peer.py --probe", file=sys.stderr)
+    print("usage: bench_peer.py --probe", file=sys.stderr)
     sys.exit(2)
