@@ -61,6 +61,19 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _readers(setting: str) -> str:
+    """The engines whose spec says they read ``setting`` (``EngineSpec.settings``), for the help text."""
+    return ", ".join(n for n in engines.names() if setting in engines.spec(n).settings) or "no engine"
+
+
+def ignored_settings(renderer: str, args: argparse.Namespace) -> list[str]:
+    """The options given on the command line that ``renderer`` does not read (its spec's ``settings``)."""
+    given = {"precision": args.precision != "float64", "samples": args.samples is not None,
+             "max_depth": args.max_depth is not None, "spp": args.spp is not None, "seed": args.seed != 0}
+    reads = set(engines.spec(renderer).settings)
+    return [f"--{name.replace('_', '-')}" for name, on in given.items() if on and name not in reads]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``render`` options."""
     parser.add_argument("scene", type=Path, metavar="SCENE.toml", help="the scene file")
@@ -70,12 +83,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the EXR to write (default: reports/render/<scene>-<renderer>.exr); "
                              "the PNG and the engine inputs go beside it")
     parser.add_argument("--precision", choices=("float64", "float32"), default="float64",
-                        help="reference tracer arithmetic (default float64)")
+                        help=f"arithmetic precision (default float64; read by {_readers('precision')})")
     parser.add_argument("--samples", type=_positive_int, metavar="N",
                         help="N×N sub-pixel grid per pixel (default: the scene's camera.samples)")
     parser.add_argument("--max-depth", type=_positive_int, metavar="N",
                         help="ray generations, 1 = local shading only (default: the scene's max_depth)")
-    parser.add_argument("--spp", type=_positive_int, metavar="N", help="mitsuba-physical samples per pixel")
+    parser.add_argument("--spp", type=_positive_int, metavar="N",
+                        help=f"samples per pixel of a Monte Carlo engine ({_readers('spp')})")
     parser.add_argument("--threads", type=_non_negative_int, default=0, metavar="N",
                         help="engine threads (default 0 = all cores)")
     parser.add_argument("--timeout", type=_positive_float, default=600.0, metavar="S",
@@ -142,6 +156,10 @@ def run(args: argparse.Namespace) -> int:
     from harness.engines import get_adapter
     from harness.engines.base import EngineUnavailable, RenderError, RenderSettings
 
+    ignored = ignored_settings(args.renderer, args)
+    if ignored:
+        print(f"rtbench render: note: {args.renderer} ignores {', '.join(ignored)} (it reads "
+              f"{', '.join(engines.spec(args.renderer).settings) or 'none of them'})", file=sys.stderr)
     settings = RenderSettings(precision=args.precision, samples=args.samples, max_depth=args.max_depth,
                               spp=args.spp, seed=args.seed, threads=args.threads, timeout_s=args.timeout)
     adapter = get_adapter(args.renderer)

@@ -78,14 +78,16 @@ class EngineInfo:
 class RenderSettings:
     """Per-render settings. ``None`` means "what the scene file says".
 
-    ``options`` carries engine-specific quality knobs by the names the adapter declares in ``quality_knobs()``
-    (e.g. POV-Ray ``antialias_threshold``), so the sweep can set them without special cases.
+    The fields are the harness's common settings; which of the engine-dependent ones (``precision``, ``samples``,
+    ``max_depth``, ``spp``, ``seed``) an engine reads is its spec's fact (``EngineSpec.settings``), the others it
+    ignores. ``options`` carries engine-specific quality knobs by the names the adapter declares in
+    ``quality_knobs()`` (e.g. POV-Ray ``antialias_threshold``), so the sweep can set them without special cases.
     """
 
-    precision: str = "float64"  # reference only: "float64" | "float32"
+    precision: str = "float64"  # arithmetic precision: "float64" | "float32" (an engine with the switch)
     samples: int | None = None  # n: n×n sub-pixel grid (lecture engines)
     max_depth: int | None = None
-    spp: int | None = None  # mitsuba-physical samples per pixel
+    spp: int | None = None  # samples per pixel of a Monte Carlo engine
     seed: int = 0
     threads: int = 0  # 0 = all cores
     timeout_s: float = 600.0

@@ -20,6 +20,7 @@ field                  meaning
 ``sweep``              :class:`SweepSpec`: the speed–accuracy sweep's main axis, probes and harness-owned knobs
 ``stability``          :class:`StabilitySpec`: how the stability suite runs it
 ``bench``              :class:`BenchSpec`: what it times as a benchmark peer (kernels on the same rays, the frame)
+``settings``           the engine-dependent RenderSettings fields it reads (:data:`ENGINE_SETTINGS`)
 ``hooks``              named engine functions as ``"module:function"`` (imported on use), e.g.
                        ``rays_per_pixel`` (the sweep's cost model), ``delta_bsdfs`` (physical truth),
                        ``native_precision`` (stability), ``mutants`` (its planted bugs, ``rtbench selftest``),
@@ -118,6 +119,11 @@ class BenchSpec:
     frame: bool = False
 
 
+#: The :class:`~harness.engines.base.RenderSettings` fields whose meaning depends on the engine (``threads``,
+#: ``timeout_s`` and ``options`` every engine takes; ``options`` holds its own knobs, ``quality_knobs()``).
+ENGINE_SETTINGS = ("precision", "samples", "max_depth", "spp", "seed")
+
+
 @dataclass(frozen=True)
 class EngineSpec:
     """Everything the harness knows about one engine (module doc)."""
@@ -136,6 +142,9 @@ class EngineSpec:
     sweep: SweepSpec = field(default_factory=SweepSpec)
     stability: StabilitySpec = field(default_factory=StabilitySpec)
     bench: BenchSpec = field(default_factory=BenchSpec)
+    #: which of :data:`ENGINE_SETTINGS` the engine reads (the others it ignores: a lecture engine traces the
+    #: scene's n×n samples to its max_depth; ``precision`` is an arithmetic switch, ``spp``/``seed`` a sampler's)
+    settings: tuple[str, ...] = ("samples", "max_depth")
     hooks: Mapping[str, str] = field(default_factory=dict)
     #: the package holding the spec (set by the registry; the folder whose imports are fingerprinted)
     package: str = ""

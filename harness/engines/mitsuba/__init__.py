@@ -45,6 +45,7 @@ ENGINE = EngineSpec(
     subprocesses=SUBPROCESSES,
     sweep=SweepSpec(axis=AxisSpec("samples"), probes=({"samples": 1}, {"samples": 4})),
     stability=StabilitySpec(default=True),
+    settings=("samples", "max_depth", "seed"),
     bench=BenchSpec(kernel_peer="harness.engines.mitsuba.bench_peer:MitsubaBenchPeer"),
     hooks={"native_precision": "harness.engines.mitsuba:native_precision",
            "mutants": "harness.engines.mitsuba.mutants:MUTANTS",

@@ -36,6 +36,7 @@ ENGINE = EngineSpec(
         forward_backward=("ptracer", "path"),  # the integrator knob: Mitsuba's particle tracer vs path tracer
     ),
     stability=StabilitySpec(default=False),
+    settings=("max_depth", "spp", "seed"),
     hooks={"rays_per_pixel": "harness.engines.mitsuba_physical:rays_per_pixel",
            "native_precision": "harness.engines.mitsuba:native_precision",
            "delta_bsdfs": "harness.engines.mitsuba.converter:delta_materials",

@@ -38,5 +38,6 @@ ENGINE = EngineSpec(
         truth_settings={"samples": 16, "precision": "float64"},
     ),
     stability=StabilitySpec(default=True, variant_grid=True),
+    settings=("precision", "samples", "max_depth"),
     hooks={"doctor": "harness.engines.reference.doctor:notes"},
 )

@@ -202,3 +202,22 @@ def test_subprocess_render_reference(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     img = read_image(out)
     assert img.shape == (24, 32, 3) and np.isfinite(img).all() and img.max() > 0
+
+
+def test_a_setting_the_engine_does_not_read_is_named() -> None:
+    """Which engine-dependent settings an engine reads is its spec's fact (EngineSpec.settings): render names
+    the options given that the chosen engine ignores, and no others."""
+    import argparse
+
+    from harness import engines
+    from harness.commands.render import add_arguments, ignored_settings
+    from harness.engines.spec import ENGINE_SETTINGS
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["s.toml", "-r", "povray", "--spp", "16", "--precision", "float32", "--samples", "2"])
+    assert ignored_settings("povray", args) == ["--precision", "--spp"]
+    assert ignored_settings("reference", args) == ["--spp"]
+    assert ignored_settings("mitsuba-physical", args) == ["--precision", "--samples"]
+    for name in engines.names():
+        assert set(engines.spec(name).settings) <= set(ENGINE_SETTINGS), name
