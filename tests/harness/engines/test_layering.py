@@ -1,10 +1,12 @@
-"""The engine layer's boundary, read from the AST of every module under ``harness/`` outside ``engines/``:
+"""The engine layer's boundary, read from the AST of every module under ``harness/`` outside ``engines/`` and of
+the throughput benchmarks' driver and workers (``tests/bench/``):
 
 * no module imports an engine module (``harness.engines.<name>...``): engines are reached through the registry
   (``harness.engines``), the adapter interface (``harness.engines.base``), the specs (``harness.engines.spec``)
   and the fingerprint walker (``harness.engines.fingerprint``) only;
 * no module holds an engine's mapping facts: no dict keyed by engine names, no tuple/list/set of engine names,
-  no comparison with an engine name (``renderer == "povray"``, ``engine.startswith("mitsuba")``). Names in
+  no comparison with an engine name (``renderer == "povray"``, ``engine.startswith("mitsuba")``), no registry
+  call with a literal engine name (``engines.get_adapter("povray")``: ask for a role instead). Names in
   CLI help, docstrings, messages and defaults stay fine: those are text, not facts the code acts on.
 """
 
@@ -26,9 +28,16 @@ EXEMPT: set[str] = set()
 ENGINE_NAMES = frozenset(engines.RENDERERS)
 
 
+#: the throughput benchmarks' driver and workers (they reach the peer engines through the registry too)
+BENCH = ROOT / "tests" / "bench"
+#: registry functions that take an engine name: called with a literal name, they hard-wire that engine
+REGISTRY_CALLS = frozenset({"get_adapter", "spec", "find", "hook", "thresholds", "thresholds_for"})
+
+
 def _modules() -> list[Path]:
-    return sorted(p for p in HARNESS.rglob("*.py")
-                  if not p.is_relative_to(HARNESS / "engines") and str(p.relative_to(ROOT)) not in EXEMPT)
+    found = [p for p in HARNESS.rglob("*.py") if not p.is_relative_to(HARNESS / "engines")]
+    found += list(BENCH.glob("*.py"))
+    return sorted(p for p in found if str(p.relative_to(ROOT)) not in EXEMPT)
 
 
 def _module_name(path: Path) -> str:
@@ -76,6 +85,10 @@ def _facts(tree: ast.AST) -> list[tuple[int, str]]:
                       if _is_name(e)]
             if named:
                 found.append((node.lineno, f"a comparison with the engine name {named[0].value!r}"))
+        elif (isinstance(node, ast.Call) and node.args and _is_name(node.args[0])
+              and (node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", ""))
+              in REGISTRY_CALLS):
+            found.append((node.lineno, f"a registry call naming the engine {node.args[0].value!r}"))
         elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
               and node.func.attr in ("startswith", "endswith") and node.args
               and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)
@@ -101,9 +114,11 @@ def test_the_checks_catch_what_they_are_for() -> None:
                         'if r == "reference": pass\n'
                         'if e.startswith("mitsuba"): pass\n'
                         'help = "engines: reference, povray"\n'
-                        'x = {"reference": rays}\n')
+                        'x = {"reference": rays}\n'
+                        'a = engines.get_adapter("povray")\n'
+                        'b = get_adapter(name)\n')
     kinds = [what.split(" ")[1] for _, what in _facts(planted)]
-    assert kinds == ["dict", "collection", "comparison", "name"], _facts(planted)
+    assert kinds == ["dict", "collection", "comparison", "name", "registry"], _facts(planted)
     assert _engine_module("harness.engines.povray.converter")
     assert _engine_module("harness.engines.mitsuba")
     assert not _engine_module("harness.engines.base") and not _engine_module("harness.engines")
