@@ -277,3 +277,16 @@ class FakeCompiling(_Base):
         notices.emit("compile", "compiled the fake kernels in 0.2 s")
         time.sleep(0.2)  # Dask events travel apart from the result: give the last one time to arrive first
         return super().render(scene, settings)
+
+
+class FakeSlowOn(_Base):
+    """Renders like :class:`FakeExact`, except that a scene whose name contains ``$RTBENCH_TEST_SLOW_ON`` sleeps
+    in Python past any test timeout (the worker's SIGALRM backstop interrupts it)."""
+
+    name = "povray"
+
+    def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
+        marker = os.environ.get("RTBENCH_TEST_SLOW_ON", "")
+        if marker and marker in scene.name:
+            time.sleep(30)
+        return super().render(scene, settings)
