@@ -14,7 +14,7 @@ outputs are wrong (the oracle check, or for the frame: its image against the bas
 frame's rays by kind differ from the base's on the same scene (the same image with twice the rays is a
 regression of the work, and a deliberate change of the model moves the ref), or when the head and the base did
 not time identical inputs. A benchmark the base cannot run (a kernel its ``bench_entry`` lacks) is ``new, not
-gated`` until the ref moves. Yardstick ratios (× DRAM bound, × compute, × Mitsuba) are information and the
+gated`` until the ref moves. Yardstick ratios (× DRAM bound, × compute, × the kernel peer) are information and the
 absolute targets, never the gate: they move with the CPU.
 """
 
@@ -42,13 +42,23 @@ FAILING = frozenset({"regressed", "improved", "wrong-output", "rays-changed", "i
                      "error"})
 
 #: targets of the issues: (label, benchmark row, figure key, comparison, target value, unit). Defined on the
-#: full configuration with all cores.
+#: full configuration with all cores. ``{kernel_peer}`` / ``{frame_peer}`` in a label are the registry's
+#: benchmark peers (:func:`peer_names`); the figures ``x_mitsuba`` and ``x_povray`` keep their bench.json names:
+#: the kernel peer's time over the reference's on the same rays, the frame peer's frame render_s over the
+#: reference's.
 TARGETS: list[tuple[str, str, str, str, float, str]] = [
     ("ray/sphere f32, 1 sphere: × DRAM bound", "sphere[robust-float32]@all", "x_bound", ">=", 0.50, ""),
-    ("ray/sphere f32, 1 sphere: × Mitsuba", "sphere[robust-float32]@all", "x_mitsuba", ">=", 3.0, "×"),
-    ("1 000 spheres: × Mitsuba's BVH", "closest-hit[1000]@all", "x_mitsuba", ">=", 1.0, "×"),
-    ("whole frame: POV-Ray render_s / reference render_s", "frame@all", "x_povray", ">=", 1.0, "×"),
+    ("ray/sphere f32, 1 sphere: × {kernel_peer}", "sphere[robust-float32]@all", "x_mitsuba", ">=", 3.0, "×"),
+    ("1 000 spheres: × {kernel_peer}'s BVH", "closest-hit[1000]@all", "x_mitsuba", ">=", 1.0, "×"),
+    ("whole frame: {frame_peer} render_s / reference render_s", "frame@all", "x_povray", ">=", 1.0, "×"),
 ]
+
+
+def peer_names() -> dict[str, str]:
+    """``{"kernel_peer", "frame_peer"}``: the registry's benchmark peers (``EngineSpec.bench``), or "peer"."""
+    from harness import engines
+
+    return {"kernel_peer": engines.bench_kernel_peer() or "peer", "frame_peer": engines.bench_frame_peer() or "peer"}
 
 
 class BenchError(RuntimeError):
@@ -62,7 +72,8 @@ class BenchError(RuntimeError):
 @dataclass(frozen=True)
 class RunSettings:
     """One ``rtbench bench`` run: ``config`` quick | full; ``head_tree``/``base_tree`` the directories holding
-    the ``reference_tracer`` to time (base None: no gate); ``peers`` time Mitsuba/POV-Ray as information;
+    the ``reference_tracer`` to time (base None: no gate); ``peers`` time the registry's benchmark peers
+    (``EngineSpec.bench``: the kernel peer on the same rays, the frame peer's render) as information;
     ``threads`` "1,all" | "1" | "all"; ``select`` a pytest ``-k`` expression."""
 
     config: str = "quick"
@@ -275,7 +286,9 @@ def targets(table: list[Row], config: str) -> list[Target]:
     """The issues' performance targets on this run's figures (the bar is the figure, not a test)."""
     by_name = {r.name: r for r in table}
     out = []
-    for label, bench, key, op, goal, unit in TARGETS:
+    peers = peer_names()
+    for template, bench, key, op, goal, unit in TARGETS:
+        label = template.format(**peers)
         r = by_name.get(bench)
         raw = getattr(r, key) if r is not None else None
         value = raw.get("median") if isinstance(raw, dict) else raw
@@ -340,7 +353,7 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
              f"{block.get('cpu')} ×{block.get('cores')} — {block.get('config')} configuration")
     t = Table(title=escape(title), show_lines=False)
     for col in ("benchmark", "threads", "Mrays/s [IQR] (info)", "× DRAM bound [IQR] (info)", "× compute (info)",
-                "× Mitsuba [IQR] (info)", "× base [IQR] (GATED)", "p", "status"):
+                f"× {peer_names()['kernel_peer']} [IQR] (info)", "× base [IQR] (GATED)", "p", "status"):
         t.add_column(col, justify="left" if col in ("benchmark", "status") else "right")
     for r in table:
         p = (r.verdict or {}).get("p")
