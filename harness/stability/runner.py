@@ -18,8 +18,9 @@ so an interrupted run loses at most the variants in flight, and a rerun renders 
 ``stability.json`` (schema ``rtbench.stability`` v1)::
 
     {"schema", "schema_version", "provenance": {date, rtbench_version, command, quick, python, platform, cpu,
-       elapsed_s}, "engines": {name: EngineInfo dict}, "variants": [{engine, variant, precision, quadratic,
-       offset}], "cases": [Case.to_dict()], "scenes": {case_id: relative path of its TOML file},
+       elapsed_s, cache: {rendered, reused}}, "engines": {name: EngineInfo dict},
+       "variants": [{engine, variant, precision, quadratic, offset}], "cases": [Case.to_dict()],
+       "scenes": {case_id: relative path of its TOML file},
      "results": [{case, family, param, engine, variant, status: pass|fail|error|skipped, error, metrics,
        summary, reason, render_s, wall_s, image, mechanism: {name, figure, evidence} | null}],
      "degenerate": [{case, what, status, expected_field, fields, message}],
