@@ -78,3 +78,45 @@ def test_stability(tmp_path: Path, crash_on_ambient: str, monkeypatch) -> None:
     assert ref and all(r["status"] == "pass" for r in ref), [(r["case"], r["reason"]) for r in ref
                                                              if r["status"] != "pass"]
     assert json.loads((tmp_path / "stability.json").read_text())["results"]
+
+
+STABILITY_SCRIPT = """
+import json, sys
+sys.path.insert(0, {here!r})
+from harness.stability.runner import Variant, run_stability
+if __name__ == "__main__":  # the pool's spawned workers import this file
+    doc = run_stability({out!r}, ["povray", "mitsuba"], quick=True, jobs=2, executor="local", write_images=False,
+                        variants=[Variant("povray"), Variant("mitsuba")],
+                        adapters={{"povray": "fake_adapters:FakeExact", "mitsuba": "fake_adapters:{slow}"}})
+    print(json.dumps(doc["provenance"]["cache"]))
+"""
+
+
+def test_an_interrupted_stability_run_keeps_its_finished_variants(tmp_path: Path) -> None:
+    """SIGKILL while one variant still renders: the finished variant's renders are in OUT/.cache (complete
+    entries only), and the rerun renders only the variant that was cut off."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "out"
+    script = tmp_path / "run.py"
+    script.write_text(STABILITY_SCRIPT.format(here=str(HERE.parent), out=str(out), slow="FakeSlow"))
+    p = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stdout=subprocess.PIPE)
+    render = out / ".cache" / "render"
+
+    def complete() -> int:
+        return sum((d / "meta.json").is_file() for d in render.iterdir()) if render.is_dir() else 0
+
+    deadline = time.time() + 90
+    while time.time() < deadline and complete() < 24:  # the fast variant's 24 quick cases
+        time.sleep(0.2)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait(timeout=30)
+    assert complete() == 24
+    assert not (out / "stability.json").exists()
+    script.write_text(STABILITY_SCRIPT.format(here=str(HERE.parent), out=str(out), slow="FakeExact"))
+    done = subprocess.run([sys.executable, str(script)], check=True, timeout=180, capture_output=True, text=True)
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == {"rendered": 24, "reused": 24}
+    assert len(json.loads((out / "stability.json").read_text())["results"]) == 48
