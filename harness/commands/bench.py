@@ -3,7 +3,8 @@
 The baseline is a commit (``tests/bench/baseline.toml``: ``ref = "<commit>"``), never a table of numbers: its
 ``reference_tracer/`` is materialised from git and timed beside the working tree, in separate processes, on the
 same rays, in interleaved rounds, in one thread (CPU time) and on all cores (wall clock). Each benchmark prints
-Mrays/s, × DRAM bound, × compute, × Mitsuba (with --peers) and × base, each with its spread over the rounds;
+Mrays/s, × DRAM bound, × compute, × the kernel peer (with --peers: the registry's, ``EngineSpec.bench``) and
+× base, each with its spread over the rounds;
 × base is the gated figure (see harness/bench.py, harness/bench_stats.py). The CI gate is
 
     rtbench bench --quick
@@ -23,6 +24,14 @@ from pathlib import Path
 from typing import Any
 
 
+def _peers() -> str:
+    """The registry's benchmark peers, for the help: who times the kernels, who renders the frame."""
+    from harness import engines
+
+    kernel, frame = engines.bench_kernel_peer(), engines.bench_frame_peer()
+    return f"{kernel or 'no engine'} on the kernels' rays, {frame or 'no engine'} on the frame"
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="the quick CI configuration (128 k rays, 96×96 frame; the gate's)")
@@ -36,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="time the reference_tracer in DIR/reference_tracer instead of this checkout's "
                              "(a patched copy: how the tests plant bugs the gate must catch)")
     parser.add_argument("--peers", action=argparse.BooleanOptionalAction, default=None,
-                        help="also time Mitsuba (and POV-Ray for the frame) on the same work, as information "
+                        help=f"also time the benchmark peers on the same work — {_peers()} — as information "
                              "(default: on for the full configuration, off with --quick)")
     parser.add_argument("--threads", choices=("1,all", "1", "all"), default="1,all",
                         help="thread configurations: one thread (CPU time) and/or all cores (wall clock)")
