@@ -43,14 +43,13 @@ FAILING = frozenset({"regressed", "improved", "wrong-output", "rays-changed", "i
 
 #: targets of the issues: (label, benchmark row, figure key, comparison, target value, unit). Defined on the
 #: full configuration with all cores. ``{kernel_peer}`` / ``{frame_peer}`` in a label are the registry's
-#: benchmark peers (:func:`peer_names`); the figures ``x_mitsuba`` and ``x_povray`` keep their bench.json names:
-#: the kernel peer's time over the reference's on the same rays, the frame peer's frame render_s over the
-#: reference's.
+#: benchmark peers (:func:`peer_names`): ``x_peer`` is the kernel peer's time over the reference's on the same
+#: rays, ``x_frame_peer`` the frame peer's frame render_s over the reference's.
 TARGETS: list[tuple[str, str, str, str, float, str]] = [
     ("ray/sphere f32, 1 sphere: × DRAM bound", "sphere[robust-float32]@all", "x_bound", ">=", 0.50, ""),
-    ("ray/sphere f32, 1 sphere: × {kernel_peer}", "sphere[robust-float32]@all", "x_mitsuba", ">=", 3.0, "×"),
-    ("1 000 spheres: × {kernel_peer}'s BVH", "closest-hit[1000]@all", "x_mitsuba", ">=", 1.0, "×"),
-    ("whole frame: {frame_peer} render_s / reference render_s", "frame@all", "x_povray", ">=", 1.0, "×"),
+    ("ray/sphere f32, 1 sphere: × {kernel_peer}", "sphere[robust-float32]@all", "x_peer", ">=", 3.0, "×"),
+    ("1 000 spheres: × {kernel_peer}'s BVH", "closest-hit[1000]@all", "x_peer", ">=", 1.0, "×"),
+    ("whole frame: {frame_peer} render_s / reference render_s", "frame@all", "x_frame_peer", ">=", 1.0, "×"),
 ]
 
 
@@ -146,10 +145,10 @@ class Row:
     mrays: dict[str, float]
     x_bound: dict[str, float] | None
     x_compute: float | None
-    x_mitsuba: float | None
-    x_mitsuba_spread: dict[str, float] | None
+    x_peer: float | None
+    x_peer_spread: dict[str, float] | None
     x_base: dict[str, float] | None
-    x_povray: float | None
+    x_frame_peer: float | None
     verdict: dict[str, Any] | None
     status: str
     reason: str
@@ -157,6 +156,9 @@ class Row:
     bound_note: str = ""
     frame_rays: dict[str, Any] | None = None
     input_hash: str = ""
+    #: the benchmark peers these figures are of (``x_peer``: the kernel peer, ``x_frame_peer``: the frame peer)
+    peer: str = ""
+    frame_peer: str = ""
 
     @property
     def failed(self) -> bool:
@@ -188,11 +190,11 @@ def _row(b: dict[str, Any]) -> Row:
     compute = _num(e.get("compute_s"))
     x_compute = compute / statistics.median(head_s) if compute and head_s else None
     peer = [float(x) for x in e.get("peer_s") or []]
-    x_mitsuba_spread = (bench_stats.spread([p / h for p, h in zip(peer, head_s, strict=False)])
-                        if peer and head_s else None)
-    x_mitsuba = x_mitsuba_spread["median"] if x_mitsuba_spread else None
-    pov = _num(e.get("povray_render_s"))
-    x_povray = pov / min(head_s) if pov and head_s else None
+    x_peer_spread = (bench_stats.spread([p / h for p, h in zip(peer, head_s, strict=False)])
+                     if peer and head_s else None)
+    x_peer = x_peer_spread["median"] if x_peer_spread else None
+    frame = _num(e.get("frame_peer_render_s"))
+    x_frame_peer = frame / min(head_s) if frame and head_s else None
     check = e.get("check") if isinstance(e.get("check"), dict) else {}
     verdict = None
     x_base = None
@@ -229,10 +231,11 @@ def _row(b: dict[str, Any]) -> Row:
                thread_config=str(e.get("thread_config", "")), threads=e.get("threads"),
                clock=str(e.get("clock", "")), kernel=str(e.get("kernel", "")), dtype=str(e.get("dtype", "")),
                objects=e.get("objects"), rays=rays, mrays=mrays, x_bound=x_bound, x_compute=x_compute,
-               x_mitsuba=x_mitsuba, x_mitsuba_spread=x_mitsuba_spread, x_base=x_base, x_povray=x_povray,
+               x_peer=x_peer, x_peer_spread=x_peer_spread, x_base=x_base, x_frame_peer=x_frame_peer,
                verdict=verdict, status=status,
                reason=reason, check=check, bound_note=note, frame_rays=frame_rays,
-               input_hash=str(e.get("input_hash", "")))
+               input_hash=str(e.get("input_hash", "")), peer=str(e.get("peer") or "") if x_peer else "",
+               frame_peer=str(e.get("frame_peer") or "") if x_frame_peer else "")
 
 
 def _check_reason(check: dict[str, Any]) -> str:
@@ -263,7 +266,7 @@ def missing_rows(table: list[Row], expected: list[str]) -> list[Row]:
     have = {r.name for r in table}
     return [Row(name=n, benchmark=n.split("@")[0], thread_config=n.split("@")[1], threads=None, clock="",
                 kernel="", dtype="", objects=None, rays=None, mrays=bench_stats.spread([]), x_bound=None,
-                x_compute=None, x_mitsuba=None, x_mitsuba_spread=None, x_base=None, x_povray=None, verdict=None,
+                x_compute=None, x_peer=None, x_peer_spread=None, x_base=None, x_frame_peer=None, verdict=None,
                 status="missing",
                 reason="did not run (see the pytest output)") for n in expected if n not in have]
 
@@ -359,7 +362,7 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
         p = (r.verdict or {}).get("p")
         t.add_row(escape(r.benchmark), f"{r.thread_config} ({r.clock})", _spread(r.mrays, 1),
                   _spread(r.x_bound, 2) + (" ⚠" if r.bound_note.startswith("measurement") else ""),
-                  _f(r.x_compute, 2), _spread(r.x_mitsuba_spread, 2), _spread(r.x_base, 3),
+                  _f(r.x_compute, 2), _spread(r.x_peer_spread, 2), _spread(r.x_base, 3),
                   _f(p, 4) if p is not None else "",
                   f"[{COLOURS.get(r.status, 'white')}]{r.status}[/]" + (f" {escape(r.reason)}" if r.reason else ""))
     console.print(t)

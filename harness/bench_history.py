@@ -40,7 +40,7 @@ def make_record(block: dict[str, Any]) -> dict[str, Any]:
                               "mrays_q75": r["mrays"].get("q75"),
                               "x_base": (r.get("x_base") or {}).get("median"),
                               "x_bound": (r.get("x_bound") or {}).get("median"),
-                              "x_mitsuba": r.get("x_mitsuba"), "status": r["status"]}
+                              "x_peer": r.get("x_peer"), "peer": r.get("peer"), "status": r["status"]}
     return {"schema": SCHEMA, "commit": commit, "dirty": dirty, "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "cpu": block.get("cpu"), "cores": block.get("cores"), "config": block.get("config"),
             "base_commit": base.get("commit"), "head_tree": block.get("head_tree"), "failed": block.get("failed"),

@@ -38,14 +38,14 @@ def _frame_scene() -> dict[str, Any]:
     return scene_from_dict(B.frame_scene(catalogue.frame_size(bench_config())), label="<bench frame>").to_dict()
 
 
-def _frame_peer_render_s(threads: int, repeats: int = 3) -> tuple[float | None, str]:
+def _frame_peer_render_s(threads: int, repeats: int = 3) -> tuple[float | None, str, str]:
     """The frame peer's (:func:`harness.engines.bench_frame_peer`) best own render time for the frame scene
-    (information), or (None, why not)."""
+    (information), its name and its version — or (None, name, why not)."""
     from harness import engines
 
     name = engines.bench_frame_peer()
     if name is None:
-        return None, "no benchmark peer renders the frame (EngineSpec.bench.frame)"
+        return None, "", "no benchmark peer renders the frame (EngineSpec.bench.frame)"
     try:
         from harness.engines.base import RenderSettings
         from harness.scene import scene_from_dict
@@ -53,13 +53,13 @@ def _frame_peer_render_s(threads: int, repeats: int = 3) -> tuple[float | None, 
         adapter = engines.get_adapter(name)
         info = adapter.probe()
         if not info.available:
-            return None, f"{name} not available: {info.reason}"
+            return None, name, f"{name} not available: {info.reason}"
         scene = scene_from_dict(B.frame_scene(catalogue.frame_size(bench_config())), label="<bench frame>")
         times = [float(adapter.render(scene, RenderSettings(threads=threads)).timing["render_s"])
                  for _ in range(repeats)]
-        return min(times), f"{name} {info.version}"
+        return min(times), name, f"{name} {info.version}"
     except Exception as exc:  # noqa: BLE001 — a failing peer must not fail the benchmark
-        return None, f"{name} failed: {type(exc).__name__}: {exc}"
+        return None, name, f"{name} failed: {type(exc).__name__}: {exc}"
 
 
 #: measurements of one benchmark at most: an alarm (regressed or improved) on the first is re-measured, and the
@@ -111,8 +111,7 @@ def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
                        rounds=1, iterations=1, warmup_rounds=0)
     info = holder
     if frame_scene is not None and os.environ.get("RTBENCH_BENCH_PEERS") == "1":
-        # recorded under the bench.json names harness.bench reads (x_povray: the frame peer's yardstick)
-        info["povray_render_s"], info["povray"] = _frame_peer_render_s(n_threads)
+        info["frame_peer_render_s"], info["frame_peer"], info["frame_peer_info"] = _frame_peer_render_s(n_threads)
     info["thread_config"] = threads
     benchmark.extra_info.update(info)
     assert info["input_hash"] == info["head_input_hash"], "the head worker timed other inputs than the driver's"

@@ -24,7 +24,7 @@ def _bench_json() -> dict[str, Any]:
                                            "threads": 1 if cfg == "1" else 2, "clock": "cpu", "kernel": "closest-hit",
                                            "objects": count, "rays": 32768, "dtype": "float32", "bytes_per_ray": 32,
                                            "input_hash": "h", "base_input_hash": "h", "head_s": [t] * 5,
-                                           "base_s": [t * 1.01] * 5, "peer_s": [2 * t] * 3,
+                                           "base_s": [t * 1.01] * 5, "peer_s": [2 * t] * 3, "peer": "mitsuba",
                                            "check": {"ok": True, "head": {}},
                                            "bound": {"bytes_per_s": 5e9, "llc_bytes": 1 << 25}}})
     data: dict[str, Any] = {"benchmarks": benches, "datetime": "2026-01-01T00:00:00"}
@@ -50,7 +50,8 @@ def test_section_context_and_plot(tmp_path: Path) -> None:
     assert ctx["plot"] == "plot-bench-scaling.svg" and ctx["trend"] == "plot-bench-trend.svg"
     assert (tmp_path / ctx["plot"]).read_text().lstrip().startswith(("<?xml", "<svg"))
     assert ctx["failed"] is False
-    assert all(r["status"] == "ok" and r["gated"] and r["x_mitsuba"] == 2.0 for r in ctx["rows"])
+    assert all(r["status"] == "ok" and r["gated"] and r["x_peer"] == 2.0 and r["peer"] == "mitsuba"
+               for r in ctx["rows"])
     assert any(t["figure"].startswith("1 000 spheres") and t["met"] for t in ctx["targets"])
 
 
@@ -78,3 +79,18 @@ def test_register_section(tmp_path: Path) -> None:
     assert register_section(tmp_path, "bench", "bench.json")
     assert json.loads((tmp_path / "results.json").read_text())["sections"] == {"sweep": "s.json",
                                                                                "bench": "bench.json"}
+
+
+def test_section_reads_a_bench_json_of_before_the_registry_peers(tmp_path: Path) -> None:
+    """bench.json files written before the peers came from the registry name the peer figures x_mitsuba,
+    x_mitsuba_spread and x_povray: the section reads them as x_peer and x_frame_peer."""
+    data = _bench_json()
+    for r in data["rtbench"]["rows"]:
+        r["x_mitsuba"], r["x_mitsuba_spread"], r["x_povray"] = r.pop("x_peer"), r.pop("x_peer_spread"), 1.5
+        r.pop("x_frame_peer")
+        r.pop("peer")
+    (tmp_path / "bench.json").write_text(json.dumps(data))
+    ctx = section.context(tmp_path, {"sections": {"bench": "bench.json"}})
+    assert ctx is not None
+    assert all(r["x_peer"] == 2.0 and r["x_peer_q25"] == 2.0 and r["x_frame_peer"] == 1.5 for r in ctx["rows"])
+    assert ctx["peer"] == "peer"

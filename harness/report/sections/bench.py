@@ -1,4 +1,4 @@
-"""Throughput: the gate's table (Mrays/s, × DRAM bound, × compute, × Mitsuba, × base with their spreads and the
+"""Throughput: the gate's table (Mrays/s, × DRAM bound, × compute, × the kernel peer, × base with their spreads and the
 verdict per benchmark and thread configuration), the targets, the object-count scaling plot and the history
 trend of every gated figure by commit, grouped by CPU model. Reads ``bench.json``
 (``results["sections"]["bench"]``, written by ``rtbench bench --output DIR``: pytest-benchmark's JSON plus the
@@ -40,10 +40,11 @@ def rows(block: dict[str, Any]) -> list[dict[str, Any]]:
                     "mrays_q75": _num(mrays.get("q75")), "x_bound": _med(r.get("x_bound")),
                     "x_bound_q25": _num((r.get("x_bound") or {}).get("q25")),
                     "x_bound_q75": _num((r.get("x_bound") or {}).get("q75")),
-                    "x_mitsuba_q25": _num((r.get("x_mitsuba_spread") or {}).get("q25")),
-                    "x_mitsuba_q75": _num((r.get("x_mitsuba_spread") or {}).get("q75")),
-                    "x_compute": _num(r.get("x_compute")), "x_mitsuba": _num(r.get("x_mitsuba")),
-                    "x_povray": _num(r.get("x_povray")), "x_base": _med(x_base),
+                    "x_peer_q25": _num((_old(r, "x_peer_spread", "x_mitsuba_spread") or {}).get("q25")),
+                    "x_peer_q75": _num((_old(r, "x_peer_spread", "x_mitsuba_spread") or {}).get("q75")),
+                    "x_compute": _num(r.get("x_compute")), "x_peer": _num(_old(r, "x_peer", "x_mitsuba")),
+                    "peer": str(r.get("peer") or ""),
+                    "x_frame_peer": _num(_old(r, "x_frame_peer", "x_povray")), "x_base": _med(x_base),
                     "x_base_q25": _num(x_base.get("q25")), "x_base_q75": _num(x_base.get("q75")),
                     "p": _num(verdict.get("p")), "status": str(r.get("status", "")),
                     "reason": str(r.get("reason", "")), "bound_note": str(r.get("bound_note", "")),
@@ -51,19 +52,25 @@ def rows(block: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
+def _old(row: dict[str, Any], key: str, before: str) -> Any:
+    """``row[key]``, or in a bench.json written before the peers came from the registry, ``row[before]``
+    (``x_mitsuba``, ``x_mitsuba_spread``, ``x_povray``: the same figures under the peers' names of then)."""
+    return row[key] if key in row else row.get(before)
+
+
 def scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
     """Closest-hit Mrays/s against sphere count (log–log): the reference per thread configuration and, where the
-    peer ran, Mitsuba on the same rays; None when there is nothing to plot."""
+    peer ran, the kernel peer on the same rays; None when there is nothing to plot."""
     series: dict[str, list[tuple[float, float]]] = {}
     peers: set[str] = set()  # the peer's series are drawn dashed
     for r in table:
         if r["kernel"] != "closest-hit" or not r["mrays"] or not isinstance(r["objects"], int):
             continue
         series.setdefault(f"reference ({r['thread_config']} thr.)", []).append((float(r["objects"]), r["mrays"]))
-        if r["x_mitsuba"]:
-            label = f"mitsuba ({r['thread_config']} thr.)"
+        if r["x_peer"]:
+            label = f"{r['peer'] or 'peer'} ({r['thread_config']} thr.)"
             peers.add(label)
-            series.setdefault(label, []).append((float(r["objects"]), r["mrays"] / r["x_mitsuba"]))
+            series.setdefault(label, []).append((float(r["objects"]), r["mrays"] / r["x_peer"]))
     if not series:
         return None
     from harness.report import plots as P
@@ -126,7 +133,9 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
     plot = scaling_plot(table, Path(results_dir) / "plot-bench-scaling.svg")
     trend = trend_plot(block, Path(results_dir) / "plot-bench-trend.svg")
     base = block.get("base") if isinstance(block.get("base"), dict) else None
-    return {"rows": table, "targets": block.get("targets") or [], "base": base, "failed": block.get("failed"),
+    peer = next((r["peer"] for r in table if r["peer"]), "peer")
+    return {"rows": table, "peer": peer, "targets": block.get("targets") or [], "base": base,
+            "failed": block.get("failed"),
             "config": block.get("config"), "plot": plot.name if plot else None,
             "trend": trend.name if trend else None, "datetime": data.get("datetime"), "cpu": block.get("cpu"),
             "cores": block.get("cores"), "min_effect": block.get("min_effect"), "alpha": block.get("alpha"),
