@@ -2,10 +2,7 @@
 
 Work split (so a cell can run on another machine with no shared filesystem):
 
-* **worker side** — :func:`render_cell`, a top-level picklable function: scene TOML text + renderer name +
-  settings in, :class:`CellResult` (image, timings, engine info, deviations, rays, engine inputs, host) out.
-  It never raises for engine problems: ``EngineUnavailable`` → ``skipped``, ``RenderError`` and anything
-  else → ``error`` with the message;
+* **worker side** — :func:`harness.run.cell.render_cell` (the cell type and its timing conventions live there);
 * **client side** — :class:`Suite`: cache look-ups, submission (reference renders of a scene first), files,
   metrics, thresholds, ray-count gate, per-term diagnosis, emulated references, and ``results.json``
   rewritten atomically after every finished cell.
@@ -17,217 +14,36 @@ counts), the record's ``emulation`` block keeps that image and both distances, a
 :func:`harness.thresholds.classify` decides. The record is emitted when its parts (diagnosis, emulation) are
 both done.
 
-Timing conventions (per cell, ``repeat`` = N renders in one worker): run 1 is *cold* (it pays JIT
-compilation, first-touch file caches); ``compile_s`` comes only from run 1;
-``render_s``/``wall_s``/``startup_s`` statistics (median, min, max, values) are over the *warm* runs 2..N.
-With N = 1 there is no warm run: the statistics are of the cold run and ``timing.cold_only`` is true.
-``timing.cold`` keeps run 1's own figures.
-``wall_s`` is the adapter's whole-process/call time (our own ``perf_counter`` around ``render()`` when the
-adapter reports none). An adapter may offer ``render_many(scene, settings, n) -> list[RenderOutput]`` to make
-all N renders in one engine process (the cold one first); the suite then uses it instead of N ``render()``
-calls.
+Timing conventions: :mod:`harness.run.cell` (run 1 cold, the statistics over the warm runs).
 
-Robustness: a worker that dies (``BrokenProcessPool``) breaks every cell in flight; those cells are re-run one
-at a time on a fresh executor and the one that breaks it alone is ``error`` ("worker process died"). A cell
-running longer than ``repeat·(timeout + 10 s) + 30 s`` is stopped by the client watchdog (the adapters enforce
-``timeout_s`` themselves; inside a worker's main thread a SIGALRM backstop fires 0.5 s after ``timeout_s``).
+Robustness: every render goes through :class:`harness.run.scheduler.Scheduler` (the same one the sweep and the
+stability suite use): a worker that dies, a cell the watchdog stops, a worker's "compiling kernels" notice
+(a ``compile`` progress event) are handled there; a failed render comes back as an ``error`` result like any
+other, and the suite goes on.
 """
 
 from __future__ import annotations
 
 import math
 import os
-import socket
-import statistics
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from harness import results as res
 from harness.cache import Cache, copy_atomic, pair_key, render_key
-from harness.scene import FieldError, Scene, SceneError, load_scene, parse_scene, scene_from_dict
+from harness.run.cell import CellJob, CellResult, cell_meshes, render_cell, stats, summarize_timing
+from harness.run.scheduler import Scheduler
+from harness.scene import FieldError, Scene, SceneError, load_scene, scene_from_dict
 
 
 def _default_renderers() -> list[str]:
     from harness import engines
 
     return list(engines.names())
-
-
-# ---------------------------------------------------------------------------------------------------------
-# Worker side
-
-
-@dataclass(frozen=True)
-class CellJob:
-    """Everything one render needs, as plain data. ``adapter`` = ``"module:Class"`` overrides the registry."""
-
-    key: str
-    scene_toml: str
-    scene_label: str
-    renderer: str
-    settings: dict[str, Any]
-    repeat: int = 3
-    adapter: str | None = None
-    #: the meshes the scene TOML names by digest: {digest: harness.mesh_store.pack bytes} (installed in the
-    #: worker's mesh store before the TOML is parsed; empty for a scene without meshes)
-    meshes: dict[str, bytes] = field(default_factory=dict)
-
-
-def cell_meshes(scene: Scene) -> dict[str, bytes]:
-    """What a cell of ``scene`` carries for its meshes (:mod:`harness.mesh_store`)."""
-    from harness import mesh_store
-
-    return mesh_store.payloads(o.geometry for _, o in scene.meshes())
-
-
-@dataclass
-class CellResult:
-    """What a worker sends back. ``outcome``: ``ok`` | ``skipped`` | ``error``."""
-
-    key: str
-    renderer: str
-    outcome: str
-    message: str = ""
-    install_command: str = ""
-    image: Any = None
-    timing: dict[str, Any] = field(default_factory=dict)
-    engine: dict[str, Any] = field(default_factory=dict)
-    deviations: list[dict[str, Any]] = field(default_factory=list)
-    rays: dict[str, int] | None = None
-    engine_inputs: dict[str, str] = field(default_factory=dict)
-    log: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
-    host: str = ""
-    timed_out: bool = False
-    #: the Dask worker address (filled by harness.executors_dask.run_tagged; empty for local runs)
-    worker: str = ""
-
-
-def stats(values: list[float]) -> dict[str, Any] | None:
-    """``{"median", "min", "max", "values"}`` of a list of seconds, or None for an empty list."""
-    vals = [float(v) for v in values if v is not None and math.isfinite(float(v))]
-    if not vals:
-        return None
-    return {"median": statistics.median(vals), "min": min(vals), "max": max(vals), "values": vals}
-
-
-def summarize_timing(runs: list[dict[str, float]]) -> dict[str, Any]:
-    """Timing block of a record from each run's timing dict (run 0 cold, runs 1.. warm; see module doc)."""
-    cold, warm = runs[0], runs[1:]
-    pool = warm or [cold]
-
-    def col(name: str) -> dict[str, Any] | None:
-        return stats([r[name] for r in pool if name in r])
-
-    compile_s = stats([cold["compile_s"]]) if "compile_s" in cold else None
-    return {"render_s": col("render_s"), "wall_s": col("wall_s"), "startup_s": col("startup_s"),
-            "compile_s": compile_s, "warm_runs": len(warm), "cold_only": not warm, "cold": dict(cold)}
-
-
-class _Alarm(Exception):
-    pass
-
-
-def _with_alarm(seconds: float, fn: Callable[[], Any]) -> Any:
-    """Run ``fn`` with a SIGALRM backstop after ``seconds`` (only possible in a process's main thread)."""
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
-        return fn()
-
-    def on_alarm(_sig: int, _frame: Any) -> None:
-        raise _Alarm()
-
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, max(seconds, 1e-3))
-    try:
-        return fn()
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
-
-
-def _load_adapter(renderer: str, override: str | None) -> Any:
-    if override:
-        import importlib
-
-        module, cls = override.split(":")
-        return getattr(importlib.import_module(module), cls)()
-    from harness.engines import get_adapter
-
-    return get_adapter(renderer)
-
-
-def render_cell(job: CellJob) -> CellResult:
-    """Render ``job`` ``repeat`` times in this process; never raises for engine problems (see module doc)."""
-    from harness.engines.base import EngineUnavailable, RenderError, RenderSettings
-
-    host = socket.gethostname()
-    out = CellResult(key=job.key, renderer=job.renderer, outcome="error", host=host)
-    try:
-        if job.meshes:
-            from harness import mesh_store
-
-            mesh_store.install(job.meshes)
-        scene = parse_scene(job.scene_toml, job.scene_label)
-        settings = RenderSettings(**job.settings)
-        adapter = _load_adapter(job.renderer, job.adapter)
-        runs: list[dict[str, float]] = []
-        outputs: list[Any] = []
-        many = getattr(adapter, "render_many", None)
-        n = max(1, job.repeat)
-        if callable(many) and n > 1:  # optional: all repeats in one engine process (cold run first)
-            t0 = time.perf_counter()
-            try:
-                outputs = list(_with_alarm(n * settings.timeout_s + 0.5, lambda: many(scene, settings, n)))
-            except _Alarm:
-                raise RenderError(f"timed out after {n} × {settings.timeout_s:g} s", timed_out=True) from None
-            share = (time.perf_counter() - t0) / max(1, len(outputs))
-            walls = [share] * len(outputs)
-        else:
-            walls = []
-            for _ in range(n):
-                t0 = time.perf_counter()
-                try:
-                    outputs.append(_with_alarm(settings.timeout_s + 0.5, lambda: adapter.render(scene, settings)))
-                except _Alarm:
-                    raise RenderError(f"timed out after {settings.timeout_s:g} s", timed_out=True) from None
-                walls.append(time.perf_counter() - t0)
-        for ro, wall in zip(outputs, walls, strict=True):
-            timing = {k: float(v) for k, v in (ro.timing or {}).items() if v is not None}
-            timing.setdefault("wall_s", wall)
-            timing.setdefault("render_s", wall)
-            runs.append(timing)
-        first = outputs[0]
-        import numpy as np
-
-        img = np.ascontiguousarray(first.image, dtype=np.float32)
-        if img.shape != (scene.camera.height, scene.camera.width, 3):
-            raise RenderError(f"engine returned an image of shape {img.shape}, expected "
-                              f"{(scene.camera.height, scene.camera.width, 3)}")
-        out.outcome = "ok"
-        out.image = img
-        out.timing = summarize_timing(runs)
-        out.engine = first.engine.to_dict()
-        out.deviations = [d.to_dict() for d in first.deviations]
-        out.rays = dict(first.rays) if first.rays else None
-        out.engine_inputs = dict(first.engine_inputs)
-        out.log = first.log[-20000:]
-        out.extra = res.jsonable(first.extra)
-    except EngineUnavailable as exc:
-        out.outcome, out.message, out.install_command = "skipped", exc.reason, exc.install_command
-    except RenderError as exc:
-        out.message, out.log, out.timed_out = exc.message, exc.log[-20000:], exc.timed_out
-    except SceneError as exc:
-        out.message = str(exc)
-    except Exception as exc:  # noqa: BLE001 - an adapter bug must become this cell's error, not the suite's
-        out.message = f"{type(exc).__name__}: {exc}"
-    return out
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -331,11 +147,7 @@ class Suite:
         self.waiters: dict[str, list[Callable[[RenderInfo], None]]] = {}
         self.jobs: dict[str, CellJob] = {}
         self.forced: set[str] = set()
-        self.executor: Executor | None = None
-        self.pending: dict[Future, CellJob] = {}
-        self.running_since: dict[Future, float] = {}
-        self.queue: list[CellJob] = []
-        self.suspects: list[CellJob] = []
+        self.scheduler: Scheduler | None = None
         self.cells: list[_Cell] = []
         self.records_expected = 0
         self.t0 = time.perf_counter()
@@ -417,7 +229,7 @@ class Suite:
         self.forced.add(key)
         self.waiters[key] = [callback]
         self.jobs[key] = job
-        self.queue.append(job)
+        self._send(job)
         return key
 
     def _finished(self, result: CellResult) -> None:
@@ -446,41 +258,29 @@ class Suite:
         for cb in self.waiters.pop(key, []):
             cb(info)
 
-    def _fail_job(self, job: CellJob, message: str) -> None:
-        self._finished(CellResult(key=job.key, renderer=job.renderer, outcome="error", message=message))
+    # -- the scheduler ------------------------------------------------------------------------------------
+    def _send(self, job: CellJob) -> None:
+        """Queue a render on the run's scheduler (:mod:`harness.run.scheduler`: dead workers, the watchdog and
+        worker notices are handled there); the lecture truth's renders go first."""
+        if self.scheduler is None:
+            from harness.run.scheduler import Scheduler
 
-    # -- executor loop ------------------------------------------------------------------------------------
-    def _new_executor(self) -> Executor:
-        from harness.executors import make_executor
-
-        factory = self.o.executor_factory or make_executor
-        return factory(self.o.executor, self.o.jobs)
-
-    def _submit_ready(self) -> None:
-        if self.executor is None:
-            self.executor = self._new_executor()
-        if self.suspects:
-            if not self.pending:  # isolation: one suspect at a time, nothing else in flight
-                job = self.suspects.pop(0)
-                self.pending[self.executor.submit(render_cell, job)] = job
-            return
-        # reference renders first (they are queued first per scene; keep that order across scenes too)
-        self.queue.sort(key=lambda j: j.renderer != self.truth)
-        if self.queue and self.queue[0].renderer == self.truth:
-            self._compile_reference(self.queue[0])
-        while self.queue:
-            job = self.queue.pop(0)
-            self.pending[self.executor.submit(render_cell, job)] = job
+            self.scheduler = Scheduler(self.o.executor, self.o.jobs, factory=self.o.executor_factory,
+                                       progress=self.progress)
+        if job.renderer == self.truth:
+            self._compile_reference(job)
+        self.scheduler.submit(job, self._finished, priority=0 if job.renderer == self.truth else 1)
 
     def _compile_reference(self, job: CellJob) -> None:
         """Compile (or load) the reference kernels once, here, before the first reference render is sent to a
         local pool of several workers: otherwise every worker compiles the same kernels side by side on a cold
         numba cache (~40 s each per precision), and the run shows no progress meanwhile. The ``compile``
         progress events say what is compiling and for how long. Not with one worker (it compiles once anyway
-        and prints the notice on stderr; loading the kernels here too would cost ~1.5 s a run), not for Dask
-        (remote workers have their own caches), not for a test's substitute reference adapter."""
+        and its notices reach the progress through the scheduler; loading the kernels here too would cost
+        ~1.5 s a run), not for Dask (remote workers have their own caches), not for a test's substitute
+        reference adapter."""
         if self.o.executor != "local" or self.o.jobs < 2 or job.adapter or self.reference_compiled:
-            return  # one local worker compiles once anyway (and prints the notice itself)
+            return  # one local worker compiles once anyway (and its notices come through the scheduler)
         self.reference_compiled = True
         from harness import engines
         from harness.engines.base import EngineUnavailable
@@ -493,51 +293,6 @@ class Suite:
                             notify=lambda message: self.progress("compile", message=message))
         except EngineUnavailable:
             return  # the reference cells report the missing engine themselves
-
-    def _watchdog_limit(self) -> float:
-        return self.o.repeat * (self.o.timeout_s + 10.0) + 30.0
-
-    def _loop(self) -> None:
-        from harness.executors import is_broken, shutdown_now
-
-        while self.queue or self.pending or self.suspects:
-            self._submit_ready()
-            done, _ = wait(list(self.pending), timeout=1.0, return_when=FIRST_COMPLETED)
-            now = time.perf_counter()
-            for f in self.pending:
-                if f not in self.running_since and f.running():
-                    self.running_since[f] = now
-            broken: list[CellJob] = []
-            for f in done:
-                job = self.pending.pop(f)
-                self.running_since.pop(f, None)
-                try:
-                    result = f.result()
-                except BaseException as exc:  # noqa: BLE001
-                    if is_broken(exc) or isinstance(exc, Exception) and "terminated abruptly" in str(exc):
-                        broken.append(job)
-                        continue
-                    self._fail_job(job, f"executor error: {type(exc).__name__}: {exc}")
-                    continue
-                self._finished(result)
-            overdue = [f for f, t in self.running_since.items() if now - t > self._watchdog_limit()]
-            if broken or overdue:
-                alone = len(broken) + len(self.pending) == 1 and not overdue
-                victims = [self.pending[f] for f in self.pending if f not in overdue]
-                for f in overdue:
-                    self._fail_job(self.pending[f], f"timed out (watchdog: no result after "
-                                                    f"{self._watchdog_limit():.0f} s)")
-                shutdown_now(self.executor)  # type: ignore[arg-type]
-                self.executor = None
-                self.pending.clear()
-                self.running_since.clear()
-                if alone and broken:
-                    self._fail_job(broken[0], "worker process died while rendering (crash or killed); "
-                                              "the pool was recreated")
-                elif overdue:
-                    self.queue = victims + broken + self.queue
-                else:
-                    self.suspects.extend(broken + victims)
 
     # -- pairs and records --------------------------------------------------------------------------------
     def _pair(self, ref: RenderInfo, test: RenderInfo, c: _Cell) -> dict[str, Any]:
@@ -874,8 +629,6 @@ class Suite:
     # -- the run ------------------------------------------------------------------------------------------
     def run(self, files: list[Path]) -> dict[str, Any]:
         """Run the suite over scene files; returns the results document (also written to ``outdir``)."""
-        from harness.executors import shutdown_now
-
         self.outdir.mkdir(parents=True, exist_ok=True)
         self.cache.sweep_temporaries()
         scenes = self.load(files)
@@ -885,11 +638,12 @@ class Suite:
         try:
             for scene in scenes:
                 self._start_scene(scene)
-            self._loop()
+            if self.scheduler is not None:
+                self.scheduler.run()
         finally:
-            if self.executor is not None:
-                shutdown_now(self.executor) if self.pending else self.executor.shutdown(wait=True)
-                self.executor = None
+            if self.scheduler is not None:
+                self.scheduler.close()
+                self.scheduler = None
         self.write(complete=True)
         return self.doc
 

@@ -2,19 +2,25 @@
 
 Variants: every engine runs its default configuration; the reference tracer runs the full cross product
 precision {float64, float32} × quadratic {robust, textbook} × offset {scale-aware, fixed} (8 variants; the quick
-mode runs the two robust/scale-aware precisions plus float32-textbook and float64-fixed). Renders go through
-``harness.engines.get_adapter(name).render(scene, RenderSettings(precision=…, options={"quadratic": …,
-"offset": …}))``.
+mode runs the two robust/scale-aware precisions plus float32-textbook and float64-fixed). Each case of a variant
+is a cell (:func:`variant_jobs`: ``RenderSettings(precision=…, threads=1, timeout_s=RENDER_TIMEOUT_S,
+options={"quadratic": …, "offset": …})``, one render), the same cell type compare and sweep render.
 
-Work is submitted to an executor (:func:`harness.executors.make_executor`) as one task per (engine, variant) —
-a top-level function with plain-data arguments (scene TOML text), so a worker compiles/JITs once and renders
-its cases in order. Analytic expectations are computed in the client while the workers render.
+The cells go to the one scheduler (:class:`harness.run.scheduler.Scheduler`, on the executor of
+:func:`harness.executors.make_executor` or one given) as one task per (engine, variant), so a worker
+compiles/JITs once and renders its cases in order; a worker that dies is handled there as in compare and sweep
+(its variant's cells are re-sent one at a time, so only the case that kills the worker is an ``error``).
+Analytic expectations are computed in the client while the workers render. Each finished render is kept in
+``OUT/.cache`` (compare's render cache, :func:`variant_jobs` keys it the same way) as soon as its task returns,
+so an interrupted run loses at most the variants in flight, and a rerun renders only what is missing
+(``provenance.cache``: rendered and reused counts; ``force`` renders everything again).
 
 ``stability.json`` (schema ``rtbench.stability`` v1)::
 
     {"schema", "schema_version", "provenance": {date, rtbench_version, command, quick, python, platform, cpu,
-       elapsed_s}, "engines": {name: EngineInfo dict}, "variants": [{engine, variant, precision, quadratic,
-       offset}], "cases": [Case.to_dict()], "scenes": {case_id: relative path of its TOML file},
+       elapsed_s, cache: {rendered, reused}}, "engines": {name: EngineInfo dict},
+       "variants": [{engine, variant, precision, quadratic, offset}], "cases": [Case.to_dict()],
+       "scenes": {case_id: relative path of its TOML file},
      "results": [{case, family, param, engine, variant, status: pass|fail|error|skipped, error, metrics,
        summary, reason, render_s, wall_s, image, mechanism: {name, figure, evidence} | null}],
      "degenerate": [{case, what, status, expected_field, fields, message}],
@@ -29,8 +35,8 @@ import platform
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, Future
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
@@ -134,129 +140,68 @@ def variants_for(renderers: Sequence[str], quick: bool = False) -> list[Variant]
 
 
 # ---------------------------------------------------------------------------------------------------------
-# The worker side (top-level, picklable, plain data in and out)
+# The cells (rendered by harness.run.cell.render_cell, sent by harness.run.scheduler)
 
 
-def _render_reference_direct(scene: Any, variant: dict[str, Any]) -> tuple[np.ndarray, float]:
-    """Fallback while harness.engines.reference.adapter is missing: reference_tracer.render on the canonical dict."""
-    import reference_tracer
+def variant_jobs(v: Variant, items: list[tuple[str, Any]], adapter: str | None = None) -> list[Any]:
+    """One :class:`~harness.run.cell.CellJob` per case [(case_id, Scene)] for variant ``v`` (one render each,
+    one thread, :data:`RENDER_TIMEOUT_S`; ``adapter`` = ``"module:Class"`` overrides the registry's), keyed as
+    compare keys its renders (:func:`harness.cache.render_key`: scene content, engine, settings, its
+    fingerprint — and the adapter override); the scheduler sends a variant's cells as one task, in order."""
+    from harness.cache import render_key
+    from harness.run.cell import CellJob
 
-    res = reference_tracer.render(
-        scene.to_dict(),
-        precision=variant["precision"],
-        quadratic=variant["quadratic"] or "robust",
-        offset=variant["offset"] or "scale-aware",
-        threads=1,
-    )
-    return np.asarray(res.image, dtype=np.float32), float(res.timing.get("render_s", 0.0))
+    settings = {"precision": v.precision, "threads": 1, "timeout_s": RENDER_TIMEOUT_S, "options": v.options}
+    keyed = {**settings, "adapter": adapter} if adapter else settings
+    return [CellJob(key=render_key(scene.content_hash(), v.engine, keyed, 1), scene_toml=scene.to_toml(),
+                    scene_label=f"<{cid}>", renderer=v.engine, settings=settings, repeat=1, adapter=adapter)
+            for cid, scene in items]
 
 
-def render_group(engine: str, variant: dict[str, Any], items: list[tuple[str, str]]) -> list[dict[str, Any]]:
-    """Render ``items`` [(case_id, scene TOML text)] with one engine variant, in order.
+def case_render(r: Any) -> dict[str, Any]:
+    """A case's render from its :class:`~harness.run.cell.CellResult`: ``{"image": (H, W, 3) float32 | None,
+    "status": "ok"|"error"|"skipped", "reason", "render_s", "wall_s"}``. The reason of a failed render names
+    the exception (``RenderError: …``), at most 500 characters; a skipped one adds its install command."""
+    if r.outcome == "ok":
+        return _ok(r.image, r.timing)
+    if r.outcome == "skipped":
+        reason = r.message + (f" (install: {r.install_command})" if r.install_command else "")
+    else:
+        kind = r.error_type
+        reason = r.message if not kind or r.message.startswith(f"{kind}: ") else f"{kind}: {r.message}"
+        reason = reason[:500]
+    return {"image": None, "status": r.outcome, "reason": reason, "render_s": None, "wall_s": None}
 
-    Returns per case ``{"case", "image": (H, W, 3) float32 | None, "status": "ok"|"error"|"skipped",
-    "reason", "render_s"}``; never raises for a render failure (it is that case's ``error``)."""
-    from harness.engines import get_adapter
-    from harness.engines.base import EngineUnavailable, RenderSettings
-    from harness.scene import parse_scene
 
-    out: list[dict[str, Any]] = []
-    adapter = None
-    direct = False
-    try:
-        adapter = get_adapter(engine)
-    except ModuleNotFoundError:
-        if not _has_grid(engine):
-            raise
-        direct = True
-    settings = RenderSettings(
-        precision=variant["precision"],
-        threads=1,
-        timeout_s=RENDER_TIMEOUT_S,
-        options={k: variant[k] for k in ("quadratic", "offset") if variant.get(k)},
-    )
-    for case_id, text in items:
-        t0 = time.perf_counter()
-        try:
-            scene = parse_scene(text, f"<{case_id}>")
-            if direct:
-                image, render_s = _render_reference_direct(scene, variant)
-            else:
-                assert adapter is not None
-                ro = adapter.render(scene, settings)
-                image, render_s = (
-                    np.asarray(ro.image, dtype=np.float32),
-                    float(ro.timing.get("render_s", 0.0)),
-                )
-            out.append(
-                {
-                    "case": case_id,
-                    "image": image,
-                    "status": "ok",
-                    "reason": "",
-                    "render_s": render_s,
-                    "wall_s": time.perf_counter() - t0,
-                }
-            )
-        except EngineUnavailable as exc:
-            out.append(
-                {
-                    "case": case_id,
-                    "image": None,
-                    "status": "skipped",
-                    "reason": str(exc),
-                    "render_s": None,
-                    "wall_s": time.perf_counter() - t0,
-                }
-            )
-        except Exception as exc:  # noqa: BLE001 - a crashing render is this case's error, not the run's
-            msg = getattr(exc, "message", None) or str(exc) or type(exc).__name__
-            out.append(
-                {
-                    "case": case_id,
-                    "image": None,
-                    "status": "error",
-                    "reason": f"{type(exc).__name__}: {msg}"[:500],
-                    "render_s": None,
-                    "wall_s": time.perf_counter() - t0,
-                }
-            )
-    return out
+def cached_render(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """A case's render from its cache entry (:meth:`harness.cache.Cache.load_render`), as :func:`case_render`."""
+    from harness.images import read_image
+
+    return _ok(read_image(Path(meta["dir"]) / "image.exr"), meta.get("timing"))
+
+
+def _ok(image: Any, timing: Mapping[str, Any] | None) -> dict[str, Any]:
+    def median(name: str) -> float | None:
+        return ((timing or {}).get(name) or {}).get("median")
+
+    return {"image": image, "status": "ok", "reason": "", "render_s": median("render_s"), "wall_s": median("wall_s")}
 
 
 # ---------------------------------------------------------------------------------------------------------
 # The client side
 
 
-def probe_engines(renderers: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """EngineInfo dicts per renderer (an adapter that cannot even be imported is reported unavailable)."""
+def probe_engines(renderers: Sequence[str], adapters: Mapping[str, str] | None = None) -> dict[str, dict[str, Any]]:
+    """EngineInfo dicts per renderer (an adapter that cannot even be imported is reported unavailable);
+    ``adapters``: renderer → ``"module:Class"`` overriding the registry's."""
     from harness.engines import get_adapter
+    from harness.run.cell import load_adapter
 
     out: dict[str, dict[str, Any]] = {}
     for r in renderers:
         try:
-            out[r] = get_adapter(r).probe().to_dict()
-        except ModuleNotFoundError as exc:
-            if _has_grid(r):
-                out[r] = {
-                    "name": r,
-                    "available": True,
-                    "version": "reference_tracer (direct)",
-                    "variant": "",
-                    "reason": f"adapter missing ({exc}); called reference_tracer.render directly",
-                    "install_command": "",
-                    "details": {},
-                }
-            else:
-                out[r] = {
-                    "name": r,
-                    "available": False,
-                    "version": "",
-                    "variant": "",
-                    "reason": str(exc),
-                    "install_command": "",
-                    "details": {},
-                }
+            override = (adapters or {}).get(r)
+            out[r] = (load_adapter(r, override) if override else get_adapter(r)).probe().to_dict()
         except Exception as exc:  # noqa: BLE001 - a probe failure is reported, not fatal
             out[r] = {
                 "name": r,
@@ -320,11 +265,16 @@ def run_stability(
     progress: Callable[[str], None] | None = None,
     write_images: bool = True,
     variants: Sequence[Variant] | None = None,
+    adapters: Mapping[str, str] | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Run the suite and write ``output/stability.json`` (+ ``output/stability/scenes/*.toml`` and PNGs).
 
     ``executor``: a spec for :func:`harness.executors.make_executor` or an Executor instance (tests pass a
-    synchronous one); ``variants`` overrides the variants of ``renderers``. Returns the stability document."""
+    synchronous one); ``variants`` overrides the variants of ``renderers``; ``adapters`` (renderer →
+    ``"module:Class"``) overrides the registry's adapters, as compare's and sweep's do. Every finished render is
+    kept in ``output/.cache`` (compare's cache) the moment it arrives and reused by the next run (``force``:
+    render again). Returns the document."""
     t_start = time.perf_counter()
     say = progress or (lambda _msg: None)
     output = Path(output)
@@ -333,78 +283,93 @@ def run_stability(
     by_id = {c.id: c for c in cases}
     scenes = {c.id: c.build() for c in cases}
     scene_files = {cid: os.path.relpath(write_scene(s, scenes_dir), output) for cid, s in scenes.items()}
-    texts = {cid: s.to_toml() for cid, s in scenes.items()}
 
     renderers = default_renderers() if renderers is None else list(renderers)
     variants = list(variants) if variants is not None else variants_for(renderers, quick)
-    engines = probe_engines(list(dict.fromkeys([*renderers, *(v.engine for v in variants)])))
+    engines = probe_engines(list(dict.fromkeys([*renderers, *(v.engine for v in variants)])), adapters)
     variants = [
         v if _has_grid(v.engine) else replace(v, precision=native_precision(v.engine, engines[v.engine]))
         for v in variants
     ]
     results: list[dict[str, Any]] = []
-    futures: list[tuple[Variant, Future[list[dict[str, Any]]]]] = []
-    own_executor = isinstance(executor, str)
-    ex: Executor
-    if isinstance(executor, str):
-        from harness.executors import make_executor
+    from harness.run.scheduler import Scheduler, describe, phase
 
-        ex = make_executor(executor, jobs)
-    else:
-        ex = executor
-    try:
+    def on_event(event: str, **info: Any) -> None:
+        line = describe(event, info) or phase(event, info)
+        if line:
+            say(line)
+
+    rendered: dict[Variant, dict[str, dict[str, Any]]] = {}
+    from harness.cache import Cache
+
+    cache = Cache(output / ".cache")
+    counts = {"rendered": 0, "reused": 0}
+
+    def finished(r: Any, got: dict[str, dict[str, Any]], case_of: dict[str, str]) -> None:
+        if r.outcome == "ok":  # kept at once: an interrupted run loses no finished case
+            cache.store_render(r.key, r.image, {"scene_label": case_of[r.key], "renderer": r.renderer,
+                                                "timing": r.timing, "engine": r.engine, "host": r.host,
+                                                "worker": r.worker, "repeat": 1}, {})
+            counts["rendered"] += 1
+        got[case_of[r.key]] = case_render(r)
+
+    with Scheduler(executor, jobs, progress=on_event) as scheduler:
         order = [c.id for c in cases]
-        items = [(cid, texts[cid]) for cid in order]
+        items = [(cid, scenes[cid]) for cid in order]
         for v in variants:
             if not engines[v.engine].get("available"):
                 continue
-            futures.append((v, ex.submit(render_group, v.engine, v.to_dict(), items)))
-        say(f"{len(futures)} engine variants × {len(cases)} cases submitted")
+            got = rendered.setdefault(v, {})
+            todo = []
+            for job, (cid, _) in zip(variant_jobs(v, items, (adapters or {}).get(v.engine)), items, strict=True):
+                meta = None if force else cache.load_render(job.key)
+                if meta is not None:
+                    got[cid] = cached_render(meta)
+                    counts["reused"] += 1
+                else:
+                    todo.append((job, cid))
+            if todo:
+                case_of = {j.key: cid for j, cid in todo}
+                scheduler.submit([j for j, _ in todo], lambda r, got=got, case_of=case_of: finished(r, got, case_of))
+        scheduler.pump()  # the workers render while the client computes the expectations
+        say(f"{len(rendered)} engine variants × {len(cases)} cases: {counts['reused']} reused from the cache, "
+            f"{len(rendered) * len(cases) - counts['reused']} submitted")
         expectations = {cid: by_id[cid].expect(scenes[cid]) for cid in order}
         say("analytic expectations computed")
-        for v in variants:
-            if engines[v.engine].get("available"):
+        scheduler.run()
+    for v in variants:
+        if engines[v.engine].get("available"):
+            continue
+        reason = engines[v.engine].get("reason") or "engine unavailable"
+        for c in cases:
+            results.append(_result(c, v, "skipped", reason))
+    for v, images in rendered.items():
+        base_img = None
+        for c in cases:
+            r = images[c.id]
+            if r["status"] != "ok":
+                results.append(_result(c, v, r["status"], r["reason"]))
                 continue
-            reason = engines[v.engine].get("reason") or "engine unavailable"
-            for c in cases:
-                results.append(_result(c, v, "skipped", reason))
-        for v, fut in futures:
-            try:
-                rendered = fut.result()
-            except Exception as exc:  # noqa: BLE001 - a dead worker errors its variant's cells only
-                for c in cases:
-                    results.append(_result(c, v, "error", f"worker failed: {type(exc).__name__}: {exc}"))
+            if c.baseline is None and c.family == "scale":
+                base_img = r["image"]
+            baseline = images.get(c.baseline, {}).get("image") if c.baseline else None
+            if baseline is None and c.baseline:
+                baseline = base_img
+            m = c.measure(r["image"], expectations[c.id], baseline)
+            rel_img = None
+            if write_images:
+                rel_img = _write_png(output, v, c.id, r["image"])
+            declared = (c.extra.get("declared_deviations") or {}).get(v.engine)
+            if declared and not m.passed and m.metrics.get("deviation_explains"):
+                # the engine declares it cannot render this, and renders exactly the setting-off image
+                results.append(_result(c, v, "skipped", f"{declared}; measured: {m.summary}", m,
+                                       r["render_s"], rel_img, r["wall_s"]))
                 continue
-            images = {r["case"]: r for r in rendered}
-            base_img = None
-            for c in cases:
-                r = images[c.id]
-                if r["status"] != "ok":
-                    results.append(_result(c, v, r["status"], r["reason"]))
-                    continue
-                if c.baseline is None and c.family == "scale":
-                    base_img = r["image"]
-                baseline = images.get(c.baseline, {}).get("image") if c.baseline else None
-                if baseline is None and c.baseline:
-                    baseline = base_img
-                m = c.measure(r["image"], expectations[c.id], baseline)
-                rel_img = None
-                if write_images:
-                    rel_img = _write_png(output, v, c.id, r["image"])
-                declared = (c.extra.get("declared_deviations") or {}).get(v.engine)
-                if declared and not m.passed and m.metrics.get("deviation_explains"):
-                    # the engine declares it cannot render this, and renders exactly the setting-off image
-                    results.append(_result(c, v, "skipped", f"{declared}; measured: {m.summary}", m,
-                                           r["render_s"], rel_img, r["wall_s"]))
-                    continue
-                results.append(
-                    _result(c, v, "pass" if m.passed else "fail", "", m, r["render_s"], rel_img, r["wall_s"])
-                )
-            n_pass = sum(1 for x in results if (x["engine"], x["variant"], x["status"]) == (v.engine, v.name, "pass"))
-            say(f"{v.engine} {v.name}: {n_pass}/{len(cases)} pass")
-    finally:
-        if own_executor:
-            ex.shutdown(wait=True)
+            results.append(
+                _result(c, v, "pass" if m.passed else "fail", "", m, r["render_s"], rel_img, r["wall_s"])
+            )
+        n_pass = sum(1 for x in results if (x["engine"], x["variant"], x["status"]) == (v.engine, v.name, "pass"))
+        say(f"{v.engine} {v.name}: {n_pass}/{len(cases)} pass")
 
     doc: dict[str, Any] = {
         "schema": SCHEMA,
@@ -420,6 +385,7 @@ def run_stability(
     attach_mechanisms(doc)
     doc["envelope"] = envelopes(doc)
     doc["provenance"]["elapsed_s"] = round(time.perf_counter() - t_start, 2)
+    doc["provenance"]["cache"] = dict(counts)
     doc = _finite(doc)
     atomic_write_json(output / "stability.json", doc)
     return doc
