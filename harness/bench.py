@@ -146,6 +146,8 @@ class Row:
     bound_note: str = ""
     frame_rays: dict[str, Any] | None = None
     input_hash: str = ""
+    x_embreex: dict[str, float] | None = None  # embreex's time / the head's per round (mesh benchmarks)
+    embreex_note: str = ""
 
     @property
     def failed(self) -> bool:
@@ -180,6 +182,8 @@ def _row(b: dict[str, Any]) -> Row:
     x_mitsuba_spread = (bench_stats.spread([p / h for p, h in zip(peer, head_s, strict=False)])
                         if peer and head_s else None)
     x_mitsuba = x_mitsuba_spread["median"] if x_mitsuba_spread else None
+    emb = [float(x) for x in e.get("embreex_s") or []]
+    x_embreex = bench_stats.spread([p / h for p, h in zip(emb, head_s, strict=False)]) if emb and head_s else None
     pov = _num(e.get("povray_render_s"))
     x_povray = pov / min(head_s) if pov and head_s else None
     check = e.get("check") if isinstance(e.get("check"), dict) else {}
@@ -221,7 +225,8 @@ def _row(b: dict[str, Any]) -> Row:
                x_mitsuba=x_mitsuba, x_mitsuba_spread=x_mitsuba_spread, x_base=x_base, x_povray=x_povray,
                verdict=verdict, status=status,
                reason=reason, check=check, bound_note=note, frame_rays=frame_rays,
-               input_hash=str(e.get("input_hash", "")))
+               input_hash=str(e.get("input_hash", "")), x_embreex=x_embreex,
+               embreex_note=str(e.get("embreex_reason", "")))
 
 
 def _check_reason(check: dict[str, Any]) -> str:
@@ -350,6 +355,21 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
                   _f(p, 4) if p is not None else "",
                   f"[{COLOURS.get(r.status, 'white')}]{r.status}[/]" + (f" {escape(r.reason)}" if r.reason else ""))
     console.print(t)
+    mesh_rows = [r for r in table if r.kernel.startswith("mesh-")]
+    if mesh_rows:
+        tm = Table(title="Meshes: the reference against Mitsuba (Embree 3 in Dr.Jit) and embreex (Embree 4, its "
+                         "serial Python run), same rays, same rounds")
+        for col in ("benchmark", "threads", "triangles", "Mrays/s [IQR]", "× Mitsuba [IQR]", "× embreex [IQR]",
+                    "oracle: edge rays / lost / worst ulp"):
+            tm.add_column(col, justify="left" if col == "benchmark" else "right")
+        for r in mesh_rows:
+            head = r.check.get("head") or {}
+            tm.add_row(escape(r.benchmark), f"{r.thread_config} ({r.clock})", _f(r.objects, 0), _spread(r.mrays, 1),
+                       _spread(r.x_mitsuba_spread, 2),
+                       _spread(r.x_embreex, 2) if r.x_embreex else escape(r.embreex_note or "—"),
+                       f"{head.get('edge_rays', '—')} / {head.get('edge_lost', '—')} / "
+                       f"{_f(head.get('worst_ulp'), 1)}")
+        console.print(tm)
     for r in table:
         if r.bound_note.startswith("measurement"):
             console.print(f"  ⚠ {escape(r.name)}: {escape(r.bound_note)}")

@@ -155,6 +155,11 @@ def _compile_bvh(notify: CompileNotice | None = None) -> float:
     t0 = time.perf_counter()
     with _announced("the BVH builders", notify):
         pack_scene(_warmup_scene(), "float64", accel="bvh")
+        from reference_tracer.bvh import build_bvh
+
+        rng = np.random.default_rng(0)  # the parallel phase of a big build, on a small input
+        c = rng.uniform(0.0, 1.0, (64, 3))
+        build_bvh(np.concatenate([c, c + 0.01], axis=1), task_limit=16)
     _compiled["bvh"] = time.perf_counter() - t0
     return _compiled["bvh"]
 

@@ -18,7 +18,7 @@ Traversal (:mod:`.scene_query`) uses the slab test with a conservative far dista
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from reference_tracer.precision import JIT_OPTIONS
 
@@ -39,40 +39,106 @@ def _area(lo0: float, lo1: float, lo2: float, hi0: float, hi1: float, hi2: float
     return 2.0 * (dx * dy + dy * dz + dz * dx)
 
 
-def build_bvh(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+#: Subtrees of at most this many primitives (and at least PARALLEL_MIN_TASK) are built as parallel tasks once the
+#: serial top of the tree has split the primitives down to them (:func:`build_bvh`).
+PARALLEL_TASKS = 64
+PARALLEL_MIN_TASK = 4096
+
+
+def build_bvh(bounds: np.ndarray, task_limit: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Build a binned-SAH BVH over primitive boxes ``bounds`` (N, 6) float64 = (lo, hi).
 
-    Returns ``(node_bounds (M, 6) float64, node_info (M, 3) int32, prims (N,) int32)`` with ``M ≤ 2N − 1``.
-    The arrays are allocated here and filled by :func:`_build_kernel` (no allocation inside numba: the
-    builders' compile time was mostly numba compiling numpy's allocation, sorting and error-message code).
+    Returns ``(node_bounds (M, 6) float64, node_info (M, 3) int32, prims (N,) int32)`` with ``M ≤ 2N − 1``;
+    rows that hold no node (see below) have ``node_info[:, 1] = −1``. The arrays are allocated here and
+    filled by :func:`_build_kernel` (no allocation inside numba: the builders' compile time was mostly numba
+    compiling numpy's allocation, sorting and error-message code).
 
     Speed (1.3 M triangles of the displaced icosphere, one core, same run): the previous builder, which
     re-read every primitive's box and centroid through the index array three times per node, took 4.9 s;
     this one keeps the boxes and centroids in arrays that the partition reorders with the indices
     (sequential access), gets each child's box and centroid box from the parent's bins instead of a pass
-    over its primitives, and so reads each primitive twice per level (binning, partition). Same bins, same
-    axis rule, same partition order: the same tree."""
+    over its primitives, and so reads each primitive twice per level (binning, partition): 2.3 s CPU.
+    Same bins, same axis rule, same partition order: the same tree.
+
+    Parallel: above ``2·PARALLEL_MIN_TASK`` primitives the top of the tree is built serially down to subtrees of
+    at most ``task_limit`` (default ``max(PARALLEL_MIN_TASK, N // PARALLEL_TASKS)``; and more than an eighth
+    of it, smaller ones are built serially) primitives, which are then
+    built by :func:`_build_tasks` on all numba threads, each task in its own node range (its subtree needs at
+    most ``2m − 2`` nodes below its root; unused rows stay −1). Each node's split depends only on its own
+    primitives, so the tree — and its wide collapse, which follows child links — is the serial one."""
     bounds = np.ascontiguousarray(bounds, np.float64)
     n = bounds.shape[0]
     max_nodes = max(2 * n - 1, 1)
     node_bounds = np.empty((max_nodes, 6), np.float64)
     node_info = np.zeros((max_nodes, 3), np.int32)
+    node_info[:, 1] = -1
     prims = np.arange(n, dtype=np.int32)
     cent = 0.5 * (bounds[:, :3] + bounds[:, 3:])
     lo = np.concatenate([bounds[:, :3].min(axis=0), cent.min(axis=0)]) if n else np.zeros(6)
     hi = np.concatenate([bounds[:, 3:].max(axis=0), cent.max(axis=0)]) if n else np.zeros(6)
+    if task_limit is None:
+        task_limit = max(PARALLEL_MIN_TASK, n // PARALLEL_TASKS) if n >= 2 * PARALLEL_MIN_TASK else 0
     # The depth-first stack holds at most one pending sibling per level plus the node popped: depth ≤ SAH_DEPTH
     # SAH levels + ⌈log₂ N⌉ median levels (STACK_SIZE's argument).
     n_stack = min(n + 2, SAH_DEPTH + 2 * max(n, 1).bit_length() + 4)
-    stack_lo = np.empty((n_stack, 6), np.float64)
-    stack_hi = np.empty((n_stack, 6), np.float64)
-    stack_lo[0] = lo
-    stack_hi[0] = hi
-    bins = np.empty((6, N_BINS, 6), np.float64)
-    n_nodes = _build_kernel(bounds.copy(), cent, node_bounds, node_info, prims, stack_lo, stack_hi,
-                            np.empty((n_stack, 4), np.int64), np.empty(N_BINS, np.int64), bins,
-                            np.empty(N_BINS, np.int64))
+    sc = _scratch(1, n_stack)
+    sc["stack"][0, 0] = (0, 0, n, 0)
+    sc["stack_lo"][0, 0] = lo
+    sc["stack_hi"][0, 0] = hi
+    max_tasks = 8 * n // task_limit + 2 if task_limit > 0 else 1  # a task holds > task_limit/8 primitives
+    tasks = np.zeros((max_tasks, 4), np.int64)
+    task_lo = np.empty((max_tasks, 6), np.float64)
+    task_hi = np.empty((max_tasks, 6), np.float64)
+    b = bounds.copy()
+    n_nodes, n_tasks = _build_kernel(b, cent, node_bounds, node_info, prims, sc["stack_lo"][0], sc["stack_hi"][0],
+                                     sc["stack"][0], sc["bin_count"][0], sc["bins"][0], sc["left_count"][0],
+                                     np.int64(1), np.int64(task_limit), tasks, task_lo, task_hi)
+    if n_tasks:
+        order = np.argsort(tasks[:n_tasks, 2] - tasks[:n_tasks, 1])[::-1]  # largest first: balanced threads
+        tasks, task_lo, task_hi = tasks[order], task_lo[order], task_hi[order]
+        sizes = tasks[:, 2] - tasks[:, 1]
+        base = n_nodes + np.concatenate([[0], np.cumsum(2 * sizes - 2)[:-1]]).astype(np.int64)
+        sc = _scratch(n_tasks, n_stack)
+        ends = np.empty(n_tasks, np.int64)
+        _build_tasks(b, cent, node_bounds, node_info, prims, tasks, task_lo, task_hi, base, sc["stack_lo"],
+                     sc["stack_hi"], sc["stack"], sc["bin_count"], sc["bins"], sc["left_count"], ends)
+        n_nodes = int(max(n_nodes, ends.max()))
     return node_bounds[:n_nodes].copy(), node_info[:n_nodes].copy(), prims
+
+
+def _scratch(k: int, n_stack: int) -> dict[str, np.ndarray]:
+    """The builder's scratch for ``k`` tasks (stack entries, their boxes, the bins)."""
+    return {"stack": np.empty((k, n_stack, 4), np.int64), "stack_lo": np.empty((k, n_stack, 6), np.float64),
+            "stack_hi": np.empty((k, n_stack, 6), np.float64), "bin_count": np.empty((k, N_BINS), np.int64),
+            "bins": np.empty((k, 6, N_BINS, 6), np.float64), "left_count": np.empty((k, N_BINS), np.int64)}
+
+
+@njit(parallel=True, **JIT_OPTIONS)
+def _build_tasks(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, ids: np.ndarray,
+                 tasks: np.ndarray, task_lo: np.ndarray, task_hi: np.ndarray, base: np.ndarray,
+                 stack_lo: np.ndarray, stack_hi: np.ndarray, stack: np.ndarray, bin_count: np.ndarray,
+                 bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray) -> None:
+    """The subtrees of :func:`build_bvh`'s parallel phase, one :func:`_build_task` call per task (the parfor
+    body is one call: see TEAM.md on compile time)."""
+    for k in prange(tasks.shape[0]):
+        _build_task(b, c, node_bounds, node_info, ids, tasks, task_lo, task_hi, base, stack_lo, stack_hi, stack,
+                    bin_count, bins, left_count, ends, np.int64(k))
+
+
+@njit(**JIT_OPTIONS)
+def _build_task(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, ids: np.ndarray,
+                tasks: np.ndarray, task_lo: np.ndarray, task_hi: np.ndarray, base: np.ndarray,
+                stack_lo: np.ndarray, stack_hi: np.ndarray, stack: np.ndarray, bin_count: np.ndarray,
+                bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray, k: int) -> None:
+    """Task ``k``: its subtree below its root node ``tasks[k, 0]``, nodes allocated from ``base[k]``."""
+    for j in range(4):
+        stack[k, 0, j] = tasks[k, j]
+    for j in range(6):
+        stack_lo[k, 0, j] = task_lo[k, j]
+        stack_hi[k, 0, j] = task_hi[k, j]
+    end, _ = _build_kernel(b, c, node_bounds, node_info, ids, stack_lo[k], stack_hi[k], stack[k], bin_count[k],
+                           bins[k], left_count[k], base[k], np.int64(0), tasks, task_lo, task_hi)
+    ends[k] = end
 
 
 @njit(**JIT_OPTIONS)
@@ -144,28 +210,28 @@ def _area6(lo: np.ndarray, hi: np.ndarray, q: int) -> float:
 @njit(**JIT_OPTIONS)
 def _build_kernel(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, ids: np.ndarray,
                   stack_lo: np.ndarray, stack_hi: np.ndarray, stack: np.ndarray, bin_count: np.ndarray,
-                  bins: np.ndarray, left_count: np.ndarray) -> int:
+                  bins: np.ndarray, left_count: np.ndarray, next_node: int, task_limit: int, tasks: np.ndarray,
+                  task_lo: np.ndarray, task_hi: np.ndarray) -> tuple[int, int]:
     """The builder of :func:`build_bvh` on preallocated arrays: ``b`` (N, 6) boxes and ``c`` (N, 3) centroids,
     reordered with ``ids`` by the partitions (so a node's primitives are the contiguous rows ``s:e``); the
     stack of pending nodes ``stack`` (node, s, e, depth) with their box and centroid box as lower corners
     ``stack_lo`` (·, 6: box xyz, centroid xyz) and upper corners ``stack_hi`` (row 0: the root's); ``bins``
     (6, N_BINS, 6) = per bin lo, hi, the prefix unions lo, hi (bins 0..q) and the suffix unions lo, hi (bins
     q..), each with the same 6 columns. Every per-node step is a branch-free loop over 6 columns (the
-    per-node work, not the per-primitive work, dominates: most nodes hold a handful of primitives).
-    Returns the node count."""
-    n = b.shape[0]
+    per-node work matters as much as the per-primitive work: most nodes hold a handful of primitives).
+    The caller sets the root in stack row 0; new nodes are numbered from ``next_node``. With ``task_limit > 0``
+    a node of ``task_limit/8`` … ``task_limit`` primitives is not built but written to ``tasks`` (node, s, e,
+    depth) with its boxes ``task_lo``/``task_hi`` (the parallel phase builds it). Returns ``(next free node,
+    tasks written)``."""
     blo = bins[0]
     bhi = bins[1]
     llo = bins[2]
     lhi = bins[3]
     rlo = bins[4]
     rhi = bins[5]
-    stack[0, 0] = 0
-    stack[0, 1] = 0
-    stack[0, 2] = n
-    stack[0, 3] = 0
     sp = 1
-    n_nodes = 1
+    n_nodes = next_node
+    n_tasks = 0
     while sp > 0:
         sp -= 1
         node = stack[sp, 0]
@@ -191,6 +257,14 @@ def _build_kernel(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_in
             node_info[node, 0] = s
             node_info[node, 1] = count
             node_info[node, 2] = axis
+            continue
+        if task_limit // 8 < count <= task_limit:
+            for k in range(4):
+                tasks[n_tasks, k] = stack[sp, k]
+            for k in range(6):
+                task_lo[n_tasks, k] = stack_lo[sp, k]
+                task_hi[n_tasks, k] = stack_hi[sp, k]
+            n_tasks += 1
             continue
         node_area = _area6(stack_lo, stack_hi, sp)
         # Binned SAH along `axis`: per bin its count, box and centroid box.
@@ -275,7 +349,7 @@ def _build_kernel(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_in
         stack[sp + 1, 2] = mid
         stack[sp + 1, 3] = depth + 1
         sp += 2
-    return n_nodes
+    return n_nodes, n_tasks
 
 
 #: Children per node of the wide BVH the kernels traverse.

@@ -51,6 +51,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="instead of the throughput benchmarks: the reference kernels' compile time on an "
                              "empty numba cache, the first render, the warm start, against issue 17's targets "
                              "(harness/cold_start.py; several minutes)")
+    parser.add_argument("--first-hit", action="store_true",
+                        help="instead of the throughput benchmarks: time to first hit on meshes of 1.3 k … 1.3 M "
+                             "triangles (load + validate + build + trace, each in a fresh process), bytes per "
+                             "triangle and peak RSS (tests/bench/first_hit.py)")
     parser.add_argument("-k", dest="select", metavar="EXPR",
                         help="only benchmarks matching this pytest -k expression (e.g. 'sphere and float32')")
 
@@ -77,6 +81,36 @@ def _cold_start(console: Any, json_path: Path | None) -> int:
     return 0
 
 
+def _first_hit(console: Any, json_path: Path | None) -> int:
+    import subprocess
+
+    from rich.table import Table
+
+    from harness.results import write_json
+
+    script = Path(__file__).resolve().parents[2] / "tests" / "bench" / "first_hit.py"
+    console.print("time to first hit on the displaced icosphere (a fresh process per mesh)…")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        print(f"rtbench bench --first-hit: {proc.stderr[-2000:]}", file=sys.stderr)
+        return 1
+    rows = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    t = Table(title="Time to first hit (float32): load + validate + build + trace; sizes; peak RSS")
+    for col in ("triangles", "load s", "validate s", "build s", "trace s", "first hit s", "path",
+                "bytes/triangle (accel)", "peak RSS MiB", "kernels loaded s"):
+        t.add_column(col, justify="right")
+    for r in rows:
+        t.add_row(f"{r['triangles']:,}", f"{r['load_s']:.3f}", f"{r['validate_s']:.3f}", f"{r['build_s']:.3f}",
+                  f"{r['trace_s']:.4f}", f"{r['first_hit_s']:.3f}", r["accel"]["path"],
+                  f"{r['bytes_per_triangle']:.0f} ({r['accel_bytes_per_triangle']:.0f})", f"{r['peak_rss_mib']:.0f}",
+                  f"{r['kernels_s']:.2f}")
+    console.print(t)
+    if json_path is not None:
+        write_json(json_path, {"rtbench": {"first_hit": rows}})
+        console.print(f"written: {json_path}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
@@ -85,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
     console = Console(width=None if sys.stdout.isatty() else 200)
     if getattr(args, "cold_start", False):
         return _cold_start(console, args.json)
+    if getattr(args, "first_hit", False):
+        return _first_hit(console, args.json)
     started = time.perf_counter()
     head_tree = bench.ROOT
     if args.head_tree is not None:

@@ -2,7 +2,8 @@
 
 Processes: one :mod:`bench_worker` for the head tree and one for the base tree (``RTBENCH_BENCH_BASE_TREE``, a
 baseline commit's ``reference_tracer`` materialised by ``rtbench bench``), and optionally one for the Mitsuba
-peer — per thread configuration (see :meth:`ABSession.worker`). Each benchmark, in each thread configuration:
+peer and one for embreex (mesh benchmarks; skipped with its reason when not installed) — per thread
+configuration (see :meth:`ABSession.worker`). Each benchmark, in each thread configuration:
 
 1. every worker builds the same inputs from the same seeds and reports their hash (they must agree);
 2. each worker runs the kernel once (compile or load numba's cache, warm up: never timed);
@@ -135,6 +136,7 @@ class ABSession:
         self.peers = peers
         self.base_reason = "no base tree (rtbench bench --no-base)"
         self.peer_reason = "not requested (rtbench bench --peers)"
+        self.embreex_reason = "not requested (rtbench bench --peers)"
         self._workers: dict[tuple[str, int], Worker | None] = {}
         self._bounds: dict[tuple[str, int], dict[str, Any]] = {}
 
@@ -166,6 +168,12 @@ class ABSession:
                     self._workers[key] = base
             elif not self.peers:
                 self._workers[key] = None
+            elif role == "embreex":
+                try:
+                    self._workers[key] = Worker("embreex", None, env)
+                except WorkerError as exc:
+                    self.embreex_reason = f"embreex skipped: {exc} (pip install embreex)"
+                    self._workers[key] = None
             else:
                 try:
                     self._workers[key] = Worker("mitsuba", None, env)
@@ -200,6 +208,7 @@ class ABSession:
         head_w = self.worker("head", threads)
         base_w = self.worker("base", threads)
         peer_w = self.worker("mitsuba", threads) if bench.peer is not None else None
+        emb_w = self.worker("embreex", threads) if bench.kernel.startswith("mesh-") else None
         assert head_w is not None
         # head and base set up (compile on a cold cache) at the same time, each on its own core
         t0 = time.perf_counter()
@@ -232,6 +241,18 @@ class ABSession:
         else:
             info["peer_reason"] = "Mitsuba has no counterpart" if bench.peer is None else self.peer_reason
 
+        emb_ok = False
+        if emb_w is not None:
+            try:
+                e = emb_w.call("setup", **{**setup, "frame_scene": None})
+                emb_ok = bool(e["supported"])
+                if emb_ok:
+                    info["embreex_input_hash"] = e["input_hash"]
+            except WorkerError as exc:
+                info["embreex_reason"] = str(exc)
+        elif bench.kernel.startswith("mesh-"):
+            info["embreex_reason"] = self.embreex_reason
+
         probe = min(head_w.call("time", reps=1)["s"] for _ in range(2))
         reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(probe, 1e-7)))
         rounds = (FRAME_ROUNDS if bench.kernel == "frame" else ROUNDS)[cfg]
@@ -241,9 +262,14 @@ class ABSession:
         if peer_ok:
             p_probe = peer_w.call("time", reps=1)["s"]  # type: ignore[union-attr]
             p_reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(p_probe, 1e-7)))
+        e_reps = 0
+        if emb_ok:
+            e_probe = emb_w.call("time", reps=1)["s"]  # type: ignore[union-attr]
+            e_reps = max(1, math.ceil(TARGET_SAMPLE_S[cfg] / max(e_probe, 1e-7)))
         head_s: list[float] = []
         base_s: list[float] = []
         peer_s: list[float] = []
+        emb_s: list[float] = []
         for _ in range(rounds):
             head_sub: list[float] = []
             base_sub: list[float] = []
@@ -260,11 +286,16 @@ class ABSession:
             if peer_ok:  # the peer in the same round, so × Mitsuba has a per-round spread too
                 peer_s.append(min(peer_w.call("time", reps=p_reps)["s"]  # type: ignore[union-attr]
                                   for _ in range(PEER_SUBSAMPLES)))
+            if emb_ok:
+                emb_s.append(min(emb_w.call("time", reps=e_reps)["s"]  # type: ignore[union-attr]
+                                 for _ in range(PEER_SUBSAMPLES)))
             if round_hook is not None:
                 round_hook()
         info.update(reps=reps, rounds=rounds, subsamples=subsamples, head_s=head_s, base_s=base_s)
         if peer_ok:
             info.update(peer_s=peer_s, peer_reps=p_reps, peer="mitsuba")
+        if emb_ok:
+            info.update(embreex_s=emb_s, embreex_reps=e_reps)
         if bench.kernel != "frame":
             info["compute_s"] = min(head_w.call("yardstick", reps=reps)["s"] for _ in range(3))
             info["bound"] = self.bound(bench.dtype, threads)

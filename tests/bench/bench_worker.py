@@ -209,9 +209,56 @@ class MitsubaWorker:
         return {"s": (self.clock() - t0) / reps}
 
 
+class EmbreexWorker:
+    """Times embreex (the Embree 4 binding trimesh uses: ``EmbreeScene.run``, a serial loop over the rays in
+    Cython) on the same mesh and rays: ``INTERSECT`` (closest hit, triangle ids) or ``OCCLUDED`` up to tmax.
+    An optional benchmark dependency (``pip install embreex``)."""
+
+    def __init__(self) -> None:
+        from embreex import rtcore_scene  # noqa: F401 — ImportError: the peer is skipped with this message
+
+        self.fn: Any = None
+        self.clock = time.process_time
+
+    def hello(self) -> dict[str, Any]:
+        import embreex
+
+        return {"peer": "embreex", "version": getattr(embreex, "__version__", "?")}
+
+    def setup(self, name: str, config: str, threads: int, clock: str,
+              frame_scene: dict[str, Any] | None = None) -> dict[str, Any]:
+        import catalogue
+        import numpy as np
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        bench = catalogue.BY_NAME[name]
+        if bench.peer not in ("mesh-closest", "mesh-any-hit"):
+            return {"supported": False, "reason": "embreex: meshes only"}
+        self.clock = time.process_time if clock == "cpu" else time.perf_counter
+        inputs = catalogue.make_inputs(name, config)
+        scene = rtcore_scene.EmbreeScene()
+        self.mesh = TriangleMesh(scene, np.asarray(inputs["vertices"], np.float32),
+                                 np.asarray(inputs["triangles"], np.int32))
+        o = np.ascontiguousarray(inputs["origins"], np.float32)
+        d = np.ascontiguousarray(inputs["dirs"], np.float32)
+        tmax = np.ascontiguousarray(inputs["tmax"], np.float32) if "tmax" in inputs else None
+        query = "OCCLUDED" if bench.peer == "mesh-any-hit" else "INTERSECT"
+        self.fn = lambda: scene.run(o, d, dists=tmax, query=query)
+        self.fn()
+        pinned(True)
+        return {"supported": True, "input_hash": catalogue.input_hash(inputs), "rays": catalogue.n_rays(name, inputs)}
+
+    def time(self, reps: int) -> dict[str, Any]:
+        t0 = self.clock()
+        for _ in range(reps):
+            self.fn()
+        return {"s": (self.clock() - t0) / reps}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--role", choices=("head", "base", "mitsuba"), required=True)
+    parser.add_argument("--role", choices=("head", "base", "mitsuba", "embreex"), required=True)
     parser.add_argument("--tree", type=Path)
     args = parser.parse_args()
     channel_in = sys.stdin.buffer
@@ -219,7 +266,8 @@ def main() -> int:
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints (numba, drjit) must not corrupt the pipe
     sys.stdout = sys.stderr
     try:
-        worker: Any = MitsubaWorker() if args.role == "mitsuba" else KernelWorker(args.tree)
+        worker: Any = (MitsubaWorker() if args.role == "mitsuba" else EmbreexWorker() if args.role == "embreex"
+                       else KernelWorker(args.tree))
         write_message(channel_out, {"ok": True, **worker.hello()})
     except Exception as exc:  # noqa: BLE001 — reported to the driver, which says what failed
         write_message(channel_out, {"ok": False, "error": f"{type(exc).__name__}: {exc}"})
