@@ -54,9 +54,13 @@ LIGHT_SIZE = 10
 #:                                                                        fade_power c3, colour scale c1
 #: ==============  ====  =============================================  ======================================
 ATTENUATION_LAWS = {"lecture": 0, "unclamped": 1, "povray-fade": 2}
-#: Brute force up to this many bounded objects (spheres + polygons), a BVH above. Measured (render of n
-#: spheres on a plane, 128×96, one thread, same run): n = 4 BVH 1.1× faster, n = 8 1.2×, n = 16 2.3×,
-#: n = 64 3.7×; below ~8 the difference is within noise and brute force has no build cost.
+#: Brute force up to this many bounded primitives (spheres + polygons + mesh triangles), a BVH above. Measured
+#: (render of n spheres on a plane, 128×96, one thread, same run): n = 4 BVH 1.1× faster, n = 8 1.2×,
+#: n = 16 2.3×, n = 64 3.7×; below ~8 the difference is within noise and brute force has no build cost.
+#: Triangles (closest_hit_batch, 64 k rays into n random triangles, one thread, CPU time, best of 7, load ≈ 5.6
+#: on 2 cores, so ±20 %): n = 1 BVH 1.1×, 2 0.77×, 4 1.4×, 8 2.8×, 16 2.0×, 32 6.0×, 64 9.1×: the break-even
+#: is between 2 and 4 triangles; one threshold for every kind keeps the spheres' 8 (a mesh of 5–8 triangles
+#: pays up to that factor; every benchmark and canonical mesh is far above it).
 BVH_THRESHOLD = 8
 ACCEL_MODES = ("auto", "bvh", "none")
 

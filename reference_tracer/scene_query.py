@@ -26,11 +26,11 @@ from numba import njit
 from reference_tracer.bvh import WIDTH
 from reference_tracer.geometry import (
     RaySpace,
+    edge_function,
     nearest_root,
     ray_plane_t,
     ray_polygon_t_rs,
     ray_space,
-    ray_triangle_t_rs,
     sphere_roots,
     sphere_roots_textbook,
 )
@@ -78,17 +78,49 @@ def sphere_crossings(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tma
 
 
 @njit(**JIT_OPTIONS)
-def tri_hit(verts: np.ndarray, index: np.ndarray, k: int, o: Vec, rs: RaySpace, tmin: float, tmax: float) -> float:
-    """Nearest ``t ∈ (tmin, tmax)`` on triangle row ``k`` of the mesh arrays (vertices ``verts[index[k]]``) by
-    :func:`~.geometry.ray_triangle_t_rs` (watertight; edges and vertices count as inside), +inf on a miss."""
+def permuted_origin(o: Vec, rs: RaySpace) -> Vec:
+    """``(o_kx, o_ky, o_kz)``: the ray origin in the axis order of its :func:`~.geometry.ray_space` (once per ray:
+    :func:`tri_hit` then reads the vertices with these axes as plain array columns)."""
+    return (o[rs[0]], o[rs[1]], o[rs[2]])
+
+
+@njit(**JIT_OPTIONS)
+def tri_hit(verts: np.ndarray, index: np.ndarray, k: int, op: Vec, rs: RaySpace, tmin: float, tmax: float) -> float:
+    """Nearest ``t ∈ (tmin, tmax)`` on triangle row ``k`` of the mesh arrays (vertices ``verts[index[k]]``),
+    +inf on a miss: the arithmetic of :func:`~.geometry.ray_triangle_t_rs` operation for operation (so the same
+    bits: watertight, edges and vertices count as inside), with the ray-space axes ``kx, ky, kz`` applied as
+    array columns of ``verts`` and ``op`` = :func:`permuted_origin` instead of indexing coordinate tuples by a
+    run-time axis (numba lowers that to a switch per access: 12 per triangle)."""
+    kx, ky, kz, sx, sy, sz = rs
     uk = U(k)
     ia = U(index[uk, U(0)])
     ib = U(index[uk, U(1)])
     ic = U(index[uk, U(2)])
-    a = (verts[ia, U(0)], verts[ia, U(1)], verts[ia, U(2)])
-    b = (verts[ib, U(0)], verts[ib, U(1)], verts[ib, U(2)])
-    c = (verts[ic, U(0)], verts[ic, U(1)], verts[ic, U(2)])
-    return ray_triangle_t_rs(o, rs, a, b, c, tmin, tmax)
+    akz = verts[ia, kz] - op[2]
+    bkz = verts[ib, kz] - op[2]
+    ckz = verts[ic, kz] - op[2]
+    ax = (verts[ia, kx] - op[0]) - sx * akz
+    ay = (verts[ia, ky] - op[1]) - sy * akz
+    bx = (verts[ib, kx] - op[0]) - sx * bkz
+    by = (verts[ib, ky] - op[1]) - sy * bkz
+    cx = (verts[ic, kx] - op[0]) - sx * ckz
+    cy = (verts[ic, ky] - op[1]) - sy * ckz
+    inf = lit(np.inf, sz)
+    u64 = edge_function(cx, cy, bx, by)
+    v64 = edge_function(ax, ay, cx, cy)
+    w64 = edge_function(bx, by, ax, ay)
+    if (u64 < 0.0 or v64 < 0.0 or w64 < 0.0) and (u64 > 0.0 or v64 > 0.0 or w64 > 0.0):
+        return inf
+    u = lit(u64, sz)
+    v = lit(v64, sz)
+    w = lit(w64, sz)
+    det = u + v + w
+    if det == lit(0.0, sz):
+        return inf
+    t = (u * (sz * akz) + v * (sz * bkz) + w * (sz * ckz)) / det
+    if tmin < t < tmax:
+        return t
+    return inf
 
 
 @njit(**JIT_OPTIONS)
@@ -123,7 +155,7 @@ def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: fl
     if obj == self_obj and obj >= ps.tri_base:
         return lit(np.inf, tmax)
     if obj >= ps.tri_base:
-        return tri_hit(ps.tri_verts, ps.tri_index, obj - ps.tri_base, o, rs, tmin, tmax)
+        return tri_hit(ps.tri_verts, ps.tri_index, obj - ps.tri_base, permuted_origin(o, rs), rs, tmin, tmax)
     kind = ps.obj_type[obj]
     idx = ps.obj_index[obj]
     if kind == SPHERE:
@@ -141,7 +173,7 @@ def crossings(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: flo
     if obj >= ps.tri_base:
         if obj == self_obj:
             return 0
-        t = tri_hit(ps.tri_verts, ps.tri_index, obj - ps.tri_base, o, rs, tmin, tmax)
+        t = tri_hit(ps.tri_verts, ps.tri_index, obj - ps.tri_base, permuted_origin(o, rs), rs, tmin, tmax)
         return 1 if t < lit(np.inf, t) else 0
     kind = ps.obj_type[obj]
     idx = ps.obj_index[obj]
@@ -220,6 +252,7 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
     WIDTH children at once (:func:`node_mask`), intersect the primitives of entered leaf children at once
     (shrinking ``best``), push entered interior children sorted by entry distance, nearest on top."""
     rs = scene_ray_space(ps, d)
+    op = permuted_origin(o, rs)
     otype = ps.obj_type
     oidx = ps.obj_index
     sph = ps.spheres
@@ -245,7 +278,7 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
         for k in range(prims.shape[0]):
             obj = prims[k]
             if obj >= tbase:
-                t = tri_hit(tverts, tindex, obj - tbase, o, rs, tmin, best) if obj != self_obj else inf
+                t = tri_hit(tverts, tindex, obj - tbase, op, rs, tmin, best) if obj != self_obj else inf
             elif otype[obj] == SPHERE:
                 t = sphere_hit(sph, U(oidx[obj]), o, d, tmin, best, textbook, obj == self_obj, self_inward)
             elif obj != self_obj:
@@ -299,7 +332,7 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
                 obj = prims[k]
                 uo = U(obj)
                 if obj >= tbase:
-                    t = tri_hit(tverts, tindex, obj - tbase, o, rs, tmin, best) if obj != self_obj else inf
+                    t = tri_hit(tverts, tindex, obj - tbase, op, rs, tmin, best) if obj != self_obj else inf
                 elif otype[uo] == SPHERE:
                     t = sphere_hit(sph, U(oidx[uo]), o, d, tmin, best, textbook, obj == self_obj, self_inward)
                 elif obj != self_obj:
@@ -315,8 +348,11 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
 @njit(**INLINE_OPTIONS)
 def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
             textbook: bool) -> bool:
-    """Is anything hit with ``tmin < t < tmax``? (Opaque shadow test; stops at the first hit.)"""
+    """Is anything hit with ``tmin < t < tmax``? (Opaque shadow test; stops at the first hit.) The BVH is walked
+    nearest child first, like :func:`closest_hit` but without pruning: on shadow rays from a mesh (about half of
+    them blocked, often close to the origin) the unordered walk was 0.6× closest hit's speed on the same rays."""
     rs = scene_ray_space(ps, d)
+    op = permuted_origin(o, rs)
     otype = ps.obj_type
     oidx = ps.obj_index
     sph = ps.spheres
@@ -338,7 +374,7 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
         for k in range(prims.shape[0]):
             obj = prims[k]
             if obj >= tbase:
-                t = tri_hit(tverts, tindex, obj - tbase, o, rs, tmin, tmax) if obj != self_obj else inf
+                t = tri_hit(tverts, tindex, obj - tbase, op, rs, tmin, tmax) if obj != self_obj else inf
             elif otype[obj] == SPHERE:
                 t = sphere_hit(sph, U(oidx[obj]), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
             elif obj != self_obj:
@@ -356,26 +392,37 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
     count = ps.node_count
     tb = slab_buffer(tmax)
     stack = node_stack(tmax)
+    stack_t = dist_stack(tmax)
     stack[0] = 0
     sp = U(1)
     while sp > U(0):
         sp -= U(1)
         node = U(stack[sp])
         mask = node_mask(nb, count, node, o, inv, tmin, tmax, fs, tb)
+        base = sp
         while mask != 0:
             c = U(lowest_bit(mask))
             mask &= mask - 1
             n = count[node, c]
             first = child[node, c]
             if n == 0:
-                stack[sp] = first
+                # nearest child on top, as in closest_hit: a blocker near the origin (a shadow ray's own
+                # surface's other side, a neighbour) is found before the far end of the segment is walked
+                tc = tb[c]
+                j = sp
+                while j > base and stack_t[j - U(1)] < tc:
+                    stack[j] = stack[j - U(1)]
+                    stack_t[j] = stack_t[j - U(1)]
+                    j -= U(1)
+                stack[j] = first
+                stack_t[j] = tc
                 sp += U(1)
                 continue
             for k in range(U(first), U(first) + U(n)):
                 obj = prims[k]
                 uo = U(obj)
                 if obj >= tbase:
-                    t = tri_hit(tverts, tindex, obj - tbase, o, rs, tmin, tmax) if obj != self_obj else inf
+                    t = tri_hit(tverts, tindex, obj - tbase, op, rs, tmin, tmax) if obj != self_obj else inf
                 elif otype[uo] == SPHERE:
                     t = sphere_hit(sph, U(oidx[uo]), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
                 elif obj != self_obj:
