@@ -167,6 +167,27 @@ def test_oracle_catches_far_root_and_wrong_object() -> None:
     assert not report["ok"] and report["obj_mismatch"] > 100
 
 
+def test_mesh_oracle_passes_the_kernel_and_catches_a_mesh_with_holes() -> None:
+    """The brute-force float64 mesh oracle accepts the reference's mesh closest hit (no ray through a shared
+    edge or vertex lost) and fails a kernel that lost 5 % of the triangles (rays through the holes)."""
+    import catalogue
+    import oracle
+
+    from reference_tracer import bench_entry
+
+    bm = catalogue.bench_meshes()
+    v, f = bm.icosphere(3)
+    o, d = bm.incoherent_rays(v, 3000, np.float32)
+    inputs = {"origins": o, "dirs": d, "vertices": v, "triangles": f}
+    idx = oracle.mesh_sample(len(o), len(f))
+    good = bench_entry.prepare("mesh-closest", inputs)()
+    report = oracle.check("mesh-closest", inputs, idx, {k: x[idx] for k, x in good.items()}, "float32")
+    assert report["ok"] and report["lost"] == 0 and report["edge_lost"] == 0, report
+    holes = bench_entry.prepare("mesh-closest", {**inputs, "triangles": f[np.arange(len(f)) % 20 != 0]})()
+    report = oracle.check("mesh-closest", inputs, idx, {k: x[idx] for k, x in holes.items()}, "float32")
+    assert not report["ok"] and report["lost"] > 10 and report["hit_mismatch"] > 0
+
+
 # ---------------------------------------------------------------------------------------------------------
 # The baseline commit and the history
 
