@@ -252,8 +252,12 @@ def _any_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np
 
 
 def _interval(x: Any, n: int, dt: type[np.floating]) -> np.ndarray:
-    a = np.asarray(x, dt)
-    return np.ascontiguousarray(np.broadcast_to(a, (n,)), dt)
+    """``x`` (scalar or (n,)) as a new writeable (n,) array: ``broadcast_to`` gives a read-only view, which is
+    contiguous (so passed on as it is) for an (n,) input or n = 1, and numba compiles a kernel once more for a
+    read-only argument (a one-ray batch compiled the closest-hit kernel a second time, ~50 s)."""
+    out = np.empty(n, dt)
+    out[:] = np.asarray(x, dt)
+    return out
 
 
 def _packed(scene: PackedScene | dict[str, Any], dt: np.dtype) -> PackedScene:
