@@ -159,6 +159,8 @@ class Row:
     #: the benchmark peers these figures are of (``x_peer``: the kernel peer, ``x_frame_peer``: the frame peer)
     peer: str = ""
     frame_peer: str = ""
+    x_embreex: dict[str, float] | None = None  # embreex's time / the head's per round (mesh benchmarks)
+    embreex_note: str = ""
 
     @property
     def failed(self) -> bool:
@@ -195,6 +197,8 @@ def _row(b: dict[str, Any]) -> Row:
     x_peer = x_peer_spread["median"] if x_peer_spread else None
     frame = _num(e.get("frame_peer_render_s"))
     x_frame_peer = frame / min(head_s) if frame and head_s else None
+    emb = [float(x) for x in e.get("embreex_s") or []]
+    x_embreex = bench_stats.spread([p / h for p, h in zip(emb, head_s, strict=False)]) if emb and head_s else None
     check = e.get("check") if isinstance(e.get("check"), dict) else {}
     verdict = None
     x_base = None
@@ -235,7 +239,8 @@ def _row(b: dict[str, Any]) -> Row:
                verdict=verdict, status=status,
                reason=reason, check=check, bound_note=note, frame_rays=frame_rays,
                input_hash=str(e.get("input_hash", "")), peer=str(e.get("peer") or "") if x_peer else "",
-               frame_peer=str(e.get("frame_peer") or "") if x_frame_peer else "")
+               frame_peer=str(e.get("frame_peer") or "") if x_frame_peer else "", x_embreex=x_embreex,
+               embreex_note=str(e.get("embreex_reason", "")))
 
 
 def _check_reason(check: dict[str, Any]) -> str:
@@ -366,6 +371,22 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
                   _f(p, 4) if p is not None else "",
                   f"[{COLOURS.get(r.status, 'white')}]{r.status}[/]" + (f" {escape(r.reason)}" if r.reason else ""))
     console.print(t)
+    mesh_rows = [r for r in table if r.kernel.startswith("mesh-")]
+    if mesh_rows:
+        peer = next((r.peer for r in mesh_rows if r.peer), "") or "peer"
+        tm = Table(title=f"Meshes: the reference against {peer} (the kernel peer) and embreex (Embree 4, its "
+                         "serial Python run), same rays, same rounds")
+        for col in ("benchmark", "threads", "triangles", "Mrays/s [IQR]", f"× {peer} [IQR]", "× embreex [IQR]",
+                    "oracle: edge rays / lost / worst ulp"):
+            tm.add_column(col, justify="left" if col == "benchmark" else "right")
+        for r in mesh_rows:
+            head = r.check.get("head") or {}
+            tm.add_row(escape(r.benchmark), f"{r.thread_config} ({r.clock})", _f(r.objects, 0), _spread(r.mrays, 1),
+                       _spread(r.x_peer_spread, 2),
+                       _spread(r.x_embreex, 2) if r.x_embreex else escape(r.embreex_note or "—"),
+                       f"{head.get('edge_rays', '—')} / {head.get('edge_lost', '—')} / "
+                       f"{_f(head.get('worst_ulp'), 1)}")
+        console.print(tm)
     for r in table:
         if r.bound_note.startswith("measurement"):
             console.print(f"  ⚠ {escape(r.name)}: {escape(r.bound_note)}")
