@@ -3,7 +3,8 @@
 Render key = SHA-256 of ``{scene content hash, renderer, RenderSettings.key(), repeat, engine fingerprint,
 CACHE_VERSION}``. The *engine fingerprint* (:func:`engine_fingerprint`) is computed without importing or
 running the engine, so a warm run never imports Mitsuba or compiles numba: the installed distribution
-version of Python engines (``importlib.metadata``), the path/size/mtime of a binary engine (POV-Ray), and the
+version of Python engines (``importlib.metadata``), the path/size/mtime of a binary engine (POV-Ray), a command
+engine's declaration (``EngineSpec.config``: its command, formats and its program files' SHA-256), and the
 SHA-256 of every project source the engine's folder can import (found by walking the imports' AST, with the
 modules it runs as subprocesses: :mod:`harness.engines.fingerprint`), so a change to any file the engine
 imports (``harness/images.py``, ``harness/scene.py``, …) invalidates its entries. The engine's self-reported
@@ -79,6 +80,8 @@ def _engine_fingerprint(renderer: str, _path_env: str) -> str:  # memoised per P
             parts[f"bin:{b}"] = [os.path.realpath(path), st.st_size, int(st.st_mtime)]
         else:
             parts[f"bin:{b}"] = None
+    if s is not None and s.config:  # a command engine's declaration (its command, formats, program hashes)
+        parts["config"] = dict(s.config)
     h = hashlib.sha256()
     for f in engine_source_files(renderer):
         h.update(display_path(f).encode())

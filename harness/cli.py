@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from harness.commands.inputs import ENGINE_VERBS, add_engines_argument
+
 #: verb → one-line help. The verb's module is ``harness.commands.<verb>`` (``-`` becomes ``_``).
 VERBS: dict[str, str] = {
     "validate": "check scene files; print every error of the first bad file",
@@ -22,6 +24,7 @@ VERBS: dict[str, str] = {
     "bench": "run the intersection-throughput benchmarks (pytest-benchmark) and the CI gate",
     "selftest": "plant known engine-port bugs in copies of the harness; print the mutation score",
     "trace": "the reference's ray tree for one pixel, term by term, beside every engine's value there",
+    "schema": "print a published JSON Schema (scene: the JSON input of a command engine)",
 }
 
 EXIT_OK = 0
@@ -51,6 +54,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         p = sub.add_parser(verb, help=help_text, description=(module.__doc__ or help_text).strip(),
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         module.add_arguments(p)
+        if verb in ENGINE_VERBS:
+            add_engines_argument(p)
     return parser
 
 
@@ -78,6 +83,16 @@ def main(argv: list[str] | None = None) -> int:
     if not args.verb:
         parser.print_help()
         return EXIT_USAGE
+    if args.verb in ENGINE_VERBS:  # command engines: registered first, then parsed again (defaults name them)
+        from harness.commands.inputs import UsageError, activate_project
+
+        try:
+            found = activate_project(args)
+        except UsageError as exc:
+            print(f"rtbench {args.verb}: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        if found is not None:
+            args = build_parser(only=args.verb).parse_args(argv)
     try:
         rc = int(_verb_module(args.verb).run(args) or 0)
         if args.verb == "render" and argv_is_process:

@@ -324,6 +324,11 @@ def make_dask_executor(spec: str, jobs: int = 1, *, connect_timeout: float = CON
             addr, ver = next(iter(odd.items()))
             raise ExecutorSpecError(f"{shown}: worker {addr} runs rtbench {ver}, this client {mine}; "
                                     "install the same rtbench on every worker")
+        from harness import engines
+
+        plugin = engines.worker_plugin()  # command engines: their declarations travel to every worker
+        if plugin is not None:
+            client.register_plugin(plugin)
     except BaseException:
         client.close(timeout=connect_timeout)
         raise

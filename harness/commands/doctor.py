@@ -30,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warm", action="store_true",
                         help="also compile every reference kernel the default suite uses into numba's on-disk "
                              "cache (set-up time for a CI image or a Dask worker)")
+    parser.add_argument("--executor", default="local", metavar="dask://HOST:PORT",
+                        help="also check, on every worker of that Dask cluster, that each command engine's "
+                             "program is there (the project file's engines)")
 
 
 def _item(name: str, found: bool, version: str = "", detail: str = "", install: str = "",
@@ -112,6 +115,10 @@ def collect(refresh: bool = False) -> list[dict[str, Any]]:
     m = items[2]
     if m["found"] and m.get("engine", {}).get("variant") == "scalar_rgb":
         m["install"] = "apt-get install libllvm19  (llvm_ad_rgb is ~10× faster than scalar_rgb)"
+    from harness import engines
+
+    for name in engines.project_engines():  # command engines of the project file: the program is there
+        items.append(_engine(name, engines.spec(name).install))
     items.append(_chromium())
     return items
 
@@ -144,8 +151,42 @@ def warm(say: Any = print) -> list[dict[str, Any]]:
     return done
 
 
+def probe_project_engines() -> dict[str, dict[str, Any]]:
+    """Each command engine's probe in this process (run on Dask workers by ``--executor``)."""
+    from harness import engines
+
+    out = {}
+    for name in engines.project_engines():
+        item = _engine(name, engines.spec(name).install)
+        out[name] = {"found": item["found"], "version": item["version"], "detail": item["detail"]}
+    return out
+
+
+def on_workers(spec: str) -> list[dict[str, Any]]:
+    """One doctor item per (Dask worker, command engine): the program found there or not."""
+    from harness.executors_dask import make_dask_executor
+
+    ex = make_dask_executor(spec)  # registers the command engines on every worker
+    try:
+        found = ex.client.run(probe_project_engines)
+    finally:
+        ex.shutdown(wait=False)
+    return [_item(f"{name} @ {worker}", r["found"], r["version"], r["detail"],
+                  "" if r["found"] else "install the program at the same path on that worker")
+            for worker, per in sorted(found.items()) for name, r in per.items()]
+
+
 def run(args: argparse.Namespace) -> int:
     items = collect(refresh=getattr(args, "refresh", False))
+    executor = getattr(args, "executor", "local")
+    if executor != "local":
+        from harness.executors import ExecutorSpecError
+
+        try:
+            items += on_workers(executor)
+        except ExecutorSpecError as exc:
+            print(f"rtbench doctor: --executor: {exc}", file=sys.stderr)
+            return 2
     ok = all(i["found"] for i in items)
     warmed: list[dict[str, Any]] = []
     if getattr(args, "warm", False) and items[0]["found"]:

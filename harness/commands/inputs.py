@@ -1,4 +1,5 @@
-"""Command-line inputs shared by the suite verbs (compare, sweep): executor spec, adapter overrides, scene files."""
+"""Command-line inputs shared by the suite verbs (compare, sweep): executor spec, adapter overrides, scene files,
+and the project file declaring command engines (``--engines FILE``, or ``rtbench.toml`` beside the scenes)."""
 
 from __future__ import annotations
 
@@ -37,3 +38,44 @@ def resolve_suite_inputs(args: argparse.Namespace) -> tuple[dict[str, str], list
     if not files:
         raise UsageError(f"no scene files (*.toml) in {', '.join(paths)}")
     return adapters, files
+
+
+#: verbs that take ``--engines FILE`` (and find ``rtbench.toml`` beside their scenes, or in the current directory)
+ENGINE_VERBS = ("compare", "sweep", "stability", "doctor", "render")
+
+
+def add_engines_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--engines", metavar="FILE", default=None,
+                        help=f"project file declaring command engines ([engines.NAME] tables; default: "
+                             f"{engines.PROJECT_FILE} beside the scenes, else in the current directory)")
+
+
+def project_file(args: argparse.Namespace) -> Path | None:
+    """The project file of this invocation: ``--engines FILE``; else the first ``rtbench.toml`` beside the
+    scene arguments (in a directory given, or beside a file given); else ``./rtbench.toml``; else None."""
+    given = getattr(args, "engines", None)
+    if given:
+        return Path(given)
+    scenes = getattr(args, "scenes", None) or []
+    one = getattr(args, "scene", None)
+    if one is not None:
+        scenes = [one]
+    for p in map(Path, scenes):
+        cand = (p if p.is_dir() else p.parent) / engines.PROJECT_FILE
+        if cand.is_file():
+            return cand
+    cand = Path.cwd() / engines.PROJECT_FILE
+    return cand if cand.is_file() and not scenes else None
+
+
+def activate_project(args: argparse.Namespace) -> Path | None:
+    """Register the command engines of :func:`project_file` (the registry keeps them for child processes);
+    returns the file, or None. A bad file raises :class:`UsageError` naming the file, field and expectation."""
+    path = project_file(args)
+    if path is None:
+        return None
+    try:
+        engines.use_project(path)
+    except ValueError as exc:  # ProjectError: one "file: field: message" per line
+        raise UsageError(str(exc)) from None
+    return path

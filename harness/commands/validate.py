@@ -28,11 +28,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def expand_paths(paths: list[Path]) -> tuple[list[Path], list[str]]:
     """The scene files named by ``paths`` (a directory → its sorted ``*.toml``) and problems found."""
+    from harness.engines import PROJECT_FILE
+
     files: list[Path] = []
     problems: list[str] = []
     for p in paths:
         if p.is_dir():
-            found = sorted(q for q in p.glob("*.toml") if q.is_file())
+            found = sorted(q for q in p.glob("*.toml") if q.is_file() and q.name != PROJECT_FILE)
             if not found:
                 problems.append(f"{p}: no *.toml scene files in this directory")
             files.extend(found)

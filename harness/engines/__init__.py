@@ -26,12 +26,21 @@ Third-party engines: a distribution adds one with an entry point in the group :d
 
 Built-in engines come first, in :data:`BUILTIN` order (the column order of the report); an entry point whose
 name is a built-in one is ignored (with a note in :func:`plugin_errors`), as is one that fails to load.
+
+Command engines (a user's tracer as an external program, :mod:`harness.engines.command`) come last: the
+``[engines.NAME]`` tables of a project file (:data:`PROJECT_FILE` beside the scenes, or ``--engines FILE``)
+registered by :func:`use_project`. Their validated declarations are kept in the environment variable
+:data:`PROJECT_ENV`, so every process started from this one (the spawned cell workers, ``rtbench selftest``'s
+runs) has the same engines; a Dask worker gets them with :func:`project_payload` / :func:`install_payload`.
 """
 
 from __future__ import annotations
 
 import importlib
+import json
+import os
 from functools import cache
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from harness.engines.spec import BENCHMARK_PEER, LECTURE_TRUTH, PHYSICAL_TRUTH, EngineSpec
@@ -54,6 +63,11 @@ BUILTIN: dict[str, str] = {
 RENDERERS: tuple[str, ...] = tuple(BUILTIN)
 
 _PLUGIN_ERRORS: list[str] = []
+
+#: The project file rtbench looks for beside the scenes (never read as a scene file).
+PROJECT_FILE = "rtbench.toml"
+#: Environment variable holding the registered command engines (JSON: {"file", "engines": [declarations]}).
+PROJECT_ENV = "RTBENCH_PROJECT_ENGINES"
 
 
 def _load_builtin(package: str) -> EngineSpec:
@@ -94,7 +108,74 @@ def specs() -> dict[str, EngineSpec]:
             _PLUGIN_ERRORS.append(f"{ep.name} ({ep.value}): its spec is named {s.name!r}; ignored")
             continue
         out[s.name] = s if s.package else _with_package(s, s.adapter.partition(":")[0].rpartition(".")[0])
+    for name, s in _project_specs().items():
+        if name in out:
+            _PLUGIN_ERRORS.append(f"{name} (project file): another engine has this name; ignored")
+            continue
+        out[name] = s
     return out
+
+
+def _project_specs() -> dict[str, EngineSpec]:
+    raw = os.environ.get(PROJECT_ENV)
+    if not raw:
+        return {}
+    from harness.engines.command import spec_for
+    from harness.engines.command.project import CommandEngine
+
+    doc = json.loads(raw)
+    return {d["name"]: spec_for(CommandEngine.from_dict(d)) for d in doc.get("engines", [])}
+
+
+def use_project(path: str | Path) -> tuple[str, ...]:
+    """Register the command engines of project file ``path`` (replacing any registered before) and return
+    their names. Raises :class:`harness.engines.command.project.ProjectError` (a ValueError naming the file,
+    the field and what was expected) for a bad file."""
+    from harness.engines.command.project import load_project
+
+    declared = load_project(path, reserved=tuple(n for n in _builtin_and_plugin_names()))
+    install_payload(json.dumps({"file": str(path), "engines": [e.to_dict() for e in declared]}))
+    return tuple(e.name for e in declared)
+
+
+def _builtin_and_plugin_names() -> list[str]:
+    return [n for n, s in specs().items() if s.package != "harness.engines.command"]
+
+
+def project_payload() -> str | None:
+    """The registered command engines as the JSON text :func:`install_payload` takes (None: none registered)."""
+    return os.environ.get(PROJECT_ENV) or None
+
+
+def install_payload(payload: str | None) -> None:
+    """Register the command engines of a :func:`project_payload` in this process (and its children)."""
+    if payload:
+        os.environ[PROJECT_ENV] = payload
+    else:
+        os.environ.pop(PROJECT_ENV, None)
+    reload()
+
+
+def worker_plugin() -> Any | None:
+    """A Dask worker plugin registering this process's command engines on every worker (None: none)."""
+    payload = project_payload()
+    if not payload:
+        return None
+    from harness.engines.command.dask_plugin import ProjectEngines
+
+    return ProjectEngines(payload)
+
+
+def project_engines() -> tuple[str, ...]:
+    """The names of the registered command engines (from a project file)."""
+    return tuple(n for n, s in specs().items() if s.package == "harness.engines.command")
+
+
+def scene_schema() -> dict[str, Any]:
+    """The published JSON Schema (draft 2020-12) of a command engine's JSON scene input."""
+    from harness.engines.command.scene_json import schema
+
+    return schema()
 
 
 def plugin_errors() -> list[str]:
@@ -128,8 +209,9 @@ def find(name: str) -> EngineSpec | None:
 
 def get_adapter(name: str) -> RendererAdapter:
     """A new adapter for renderer ``name``."""
-    module, cls = spec(name).adapter.split(":")
-    return getattr(importlib.import_module(module), cls)()
+    s = spec(name)
+    module, cls = s.adapter.split(":")
+    return getattr(importlib.import_module(module), cls)(**dict(s.config))
 
 
 def hook(name: str, hook_name: str) -> Any | None:

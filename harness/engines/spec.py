@@ -19,6 +19,8 @@ field                  meaning
 ``subprocesses``       modules the engine runs as child processes (their static imports are fingerprinted too)
 ``sweep``              :class:`SweepSpec`: the speed–accuracy sweep's main axis, probes and harness-owned knobs
 ``stability``          :class:`StabilitySpec`: how the stability suite runs it
+``config``             keyword arguments of the adapter's constructor (plain data, part of the cache fingerprint):
+                       a command engine's declaration (:mod:`harness.engines.command`); empty for the others
 ``hooks``              named engine functions as ``"module:function"`` (imported on use), e.g.
                        ``rays_per_pixel`` (the sweep's cost model), ``delta_bsdfs`` (physical truth),
                        ``native_precision`` (stability), ``mutants`` (its planted bugs, ``rtbench selftest``)
@@ -120,6 +122,8 @@ class EngineSpec:
     sweep: SweepSpec = field(default_factory=SweepSpec)
     stability: StabilitySpec = field(default_factory=StabilitySpec)
     hooks: Mapping[str, str] = field(default_factory=dict)
+    #: the adapter is built as ``Class(**config)`` (JSON-able; hashed into the cache fingerprint when not empty)
+    config: Mapping[str, Any] = field(default_factory=dict)
     #: the package holding the spec (set by the registry; the folder whose imports are fingerprinted)
     package: str = ""
 

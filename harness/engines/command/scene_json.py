@@ -1,0 +1,125 @@
+"""The JSON input of a command engine: the validated scene, normalised, and its published JSON Schema.
+
+A tracer in any language reads one document (``input = "json"``)::
+
+    {"schema": "rtbench.scene", "version": 1,
+     "scene":  {"name", "description", "max_depth", "ambient", "background", "ray_attenuation"?},
+     "camera": {"eye", "look_at", "up", "fov", "width", "height", "samples"},
+     "light":  [{"position", "intensity", "attenuation"}],
+     "material": {NAME: {"color", "ka", "kd", "ks", "n", "kr", "kt", "ior"}},
+     "object": [{"type": "sphere", "center", "radius", "material"}
+              | {"type": "plane", "point", "normal", "material"}
+              | {"type": "polygon", "vertices", "material"}
+              | {"type": "mesh", "file", "material", "transform"?}]}
+
+It is :meth:`harness.scene.Scene.to_dict` (the reference tracer's own input: every default filled in, ``kr``
+resolved to ``ks`` where the file left it out, plane normals unit length) plus the two header fields, without
+the scene's ``[thresholds]`` (they are the harness's, not the tracer's). ``version`` is
+:data:`SCHEMA_VERSION`; it changes only when a field changes meaning or a required field is added (a tracer
+should refuse a version it does not know). A ``mesh`` object keeps its ``file`` as written in the scene file,
+relative to the scene file; rtbench copies every file the scene references beside the input file in
+``{workdir}``, so the path resolves relative to ``{scene}``'s directory.
+
+Conventions are the scene files' (README "Conventions"): right-handed, y up, ``fov`` vertical in degrees, linear
+RGB, a polygon's normal by the right-hand rule of its vertex order, the lecture model of docs/TEAM.md.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from harness.scene import MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SAMPLES, Scene
+
+SCHEMA_ID = "rtbench.scene"
+#: The version field of the JSON input (see the module doc for when it changes).
+SCHEMA_VERSION = 1
+SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
+
+
+def scene_document(scene: Scene) -> dict[str, Any]:
+    """The JSON input for ``scene`` (module doc): ``{"schema", "version"}`` + the canonical scene dict."""
+    d = scene.to_dict()
+    d.pop("thresholds", None)
+    return {"schema": SCHEMA_ID, "version": SCHEMA_VERSION, **d}
+
+
+def _vec3(description: str, minimum: float | None = None) -> dict[str, Any]:
+    item: dict[str, Any] = {"type": "number"}
+    if minimum is not None:
+        item["minimum"] = minimum
+    return {"type": "array", "items": item, "minItems": 3, "maxItems": 3, "description": description}
+
+
+def _number(description: str, **bounds: float) -> dict[str, Any]:
+    return {"type": "number", "description": description, **bounds}
+
+
+def _object(properties: dict[str, Any], required: list[str] | None = None) -> dict[str, Any]:
+    return {"type": "object", "properties": properties, "required": list(properties) if required is None
+            else required, "additionalProperties": False}
+
+
+def schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of :func:`scene_document` (``rtbench schema scene`` prints it)."""
+    material_ref = {"type": "string", "description": "a key of \"material\""}
+    sphere = _object({"type": {"const": "sphere"}, "center": _vec3("centre"),
+                      "radius": _number("radius", exclusiveMinimum=0), "material": material_ref})
+    plane = _object({"type": {"const": "plane"}, "point": _vec3("a point of the plane"),
+                     "normal": _vec3("geometric normal, unit length"), "material": material_ref})
+    polygon = _object({"type": {"const": "polygon"},
+                       "vertices": {"type": "array", "items": _vec3("vertex"), "minItems": 3,
+                                    "description": "a planar simple polygon (convex or concave); its normal "
+                                                   "follows the vertex order by the right-hand rule"},
+                       "material": material_ref})
+    mesh = _object({"type": {"const": "mesh"},
+                    "file": {"type": "string", "description": "the mesh file, relative to the scene file "
+                                                              "(copied beside the input file in {workdir})"},
+                    "material": material_ref,
+                    "transform": {"type": "array", "minItems": 4, "maxItems": 4,
+                                  "items": {"type": "array", "items": {"type": "number"}, "minItems": 4,
+                                            "maxItems": 4},
+                                  "description": "4×4 row-major object-to-world matrix (absent: identity)"}},
+                   required=["type", "file", "material"])
+    scene_props = {"name": {"type": "string", "pattern": "^[a-z0-9-]+$"},
+                   "description": {"type": "string"},
+                   "max_depth": {"type": "integer", "minimum": 1, "maximum": MAX_DEPTH,
+                                 "description": "ray generations; the primary ray is generation 1"},
+                   "ambient": _vec3("I_a", 0), "background": _vec3("radiance of rays that miss", 0),
+                   "ray_attenuation": _vec3("[c1, c2, c3] of w(d) on reflected and refracted rays (absent: off)",
+                                            0)}
+    return {
+        "$schema": SCHEMA_URI,
+        "$id": "https://rtbench.invalid/schemas/scene-v1.json",
+        "title": "rtbench scene (JSON input of a command engine)",
+        "description": "The validated scene, every default filled in (harness/engines/command/scene_json.py).",
+        "type": "object",
+        "required": ["schema", "version", "scene", "camera", "light", "material", "object"],
+        "additionalProperties": False,
+        "properties": {
+            "schema": {"const": SCHEMA_ID},
+            "version": {"const": SCHEMA_VERSION},
+            "scene": _object(scene_props, required=["name", "description", "max_depth", "ambient",
+                                                    "background"]),
+            "camera": _object({"eye": _vec3("eye point"), "look_at": _vec3("point looked at"),
+                               "up": _vec3("up vector"),
+                               "fov": _number("vertical field of view, degrees", exclusiveMinimum=0,
+                                              exclusiveMaximum=180),
+                               "width": {"type": "integer", "minimum": 1, "maximum": MAX_IMAGE_SIDE},
+                               "height": {"type": "integer", "minimum": 1, "maximum": MAX_IMAGE_SIDE},
+                               "samples": {"type": "integer", "minimum": 1, "maximum": MAX_SAMPLES,
+                                           "description": "n: an n×n grid of sub-pixel centres, box-filtered"}}),
+            "light": {"type": "array", "items": _object({
+                "position": _vec3("position"), "intensity": _vec3("I_p", 0),
+                "attenuation": _vec3("[c1, c2, c3]: f_att = min(1, 1/(c1 + c2 d + c3 d²))", 0)})},
+            "material": {"type": "object", "propertyNames": {"pattern": "^[A-Za-z0-9_-]+$"},
+                         "additionalProperties": _object({
+                             "color": _vec3("O_d", 0), "ka": _number("ka", minimum=0),
+                             "kd": _number("kd", minimum=0), "ks": _number("ks", minimum=0),
+                             "n": _number("specular exponent", exclusiveMinimum=0),
+                             "kr": _number("kr (the file's default is ks)", minimum=0),
+                             "kt": _number("kt", minimum=0, maximum=1),
+                             "ior": _number("index of refraction", exclusiveMinimum=0)})},
+            "object": {"type": "array", "minItems": 1,
+                       "items": {"oneOf": [sphere, plane, polygon, mesh]}},
+        },
+    }
