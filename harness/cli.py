@@ -78,21 +78,19 @@ def main(argv: list[str] | None = None) -> int:
     argv_is_process = argv is None  # called as the `rtbench` program, not from Python code or a test
     argv = sys.argv[1:] if argv is None else list(argv)
     verb = next((a for a in argv if not a.startswith("-")), None)
+    if verb in ENGINE_VERBS:  # command engines are registered before parsing: defaults and --help name them
+        from harness.commands.inputs import UsageError, activate_project, pre_parse
+
+        try:
+            activate_project(pre_parse(argv))
+        except UsageError as exc:
+            print(f"rtbench {verb}: {exc}", file=sys.stderr)
+            return EXIT_USAGE
     parser = build_parser(only=verb if verb in VERBS else None)
     args = parser.parse_args(argv)
     if not args.verb:
         parser.print_help()
         return EXIT_USAGE
-    if args.verb in ENGINE_VERBS:  # command engines: registered first, then parsed again (defaults name them)
-        from harness.commands.inputs import UsageError, activate_project
-
-        try:
-            found = activate_project(args)
-        except UsageError as exc:
-            print(f"rtbench {args.verb}: {exc}", file=sys.stderr)
-            return EXIT_USAGE
-        if found is not None:
-            args = build_parser(only=args.verb).parse_args(argv)
     try:
         rc = int(_verb_module(args.verb).run(args) or 0)
         if args.verb == "render" and argv_is_process:

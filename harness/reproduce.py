@@ -50,6 +50,9 @@ def reproduce_command(scene_file: str, renderer: str, *, size_scale: float = DEF
         argv += ["--timeout", f"{timeout_s:g}"]
     from harness import engines
 
+    project = engines.project_file() if renderer in engines.project_engines() else None
+    if project:  # a command engine: the project file that declares it
+        argv += ["--engines", project]
     for name in (engines.lecture_truth(), renderer):
         target = (adapters or {}).get(name)
         if target:

@@ -50,6 +50,16 @@ def add_engines_argument(parser: argparse.ArgumentParser) -> None:
                              f"{engines.PROJECT_FILE} beside the scenes, else in the current directory)")
 
 
+def pre_parse(argv: list[str]) -> argparse.Namespace:
+    """``--engines`` and the existing paths among the arguments (the scenes), read before the verb's parser is
+    built (its defaults and ``--help`` then name the command engines)."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--engines", default=None)
+    known, rest = pre.parse_known_args(argv)
+    paths = [a for a in rest[1:] if not a.startswith("-") and Path(a).exists()]
+    return argparse.Namespace(engines=known.engines, scenes=paths)
+
+
 def project_file(args: argparse.Namespace) -> Path | None:
     """The project file of this invocation: ``--engines FILE``; else the first ``rtbench.toml`` beside the
     scene arguments (in a directory given, or beside a file given); else ``./rtbench.toml``; else None."""

@@ -166,6 +166,12 @@ def worker_plugin() -> Any | None:
     return ProjectEngines(payload)
 
 
+def project_file() -> str | None:
+    """The project file the registered command engines came from (None: none registered)."""
+    payload = project_payload()
+    return json.loads(payload).get("file") if payload else None
+
+
 def project_engines() -> tuple[str, ...]:
     """The names of the registered command engines (from a project file)."""
     return tuple(n for n, s in specs().items() if s.package == "harness.engines.command")

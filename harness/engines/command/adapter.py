@@ -142,6 +142,12 @@ class CommandAdapter:
         first = next((s.strip() for s in (out + "\n" + err).splitlines() if s.strip()), "")
         return EngineInfo(name=self.name, available=True, version=first[:200], variant="command", details=details)
 
+    def _version(self) -> str:
+        """The version command's first line (run once per adapter; "" without one)."""
+        if not hasattr(self, "_version_text"):
+            self._version_text = self.probe().version if self.engine.version else ""
+        return self._version_text
+
     # -- the job -------------------------------------------------------------------------------------------
     def _samples(self, scene: Scene, settings: RenderSettings) -> int:
         return int(settings.samples if settings.samples is not None else scene.camera.samples)
@@ -252,7 +258,8 @@ class CommandAdapter:
         timing = {"wall_s": wall, "render_s": wall if engine_s is None else engine_s}
         if engine_s is not None:
             timing["startup_s"] = max(0.0, wall - engine_s)
-        info = EngineInfo(name=self.name, available=True, variant="command", details={"path": program})
+        info = EngineInfo(name=self.name, available=True, version=self._version(), variant="command",
+                          details={"path": program})
         extra = {"command": argv, "input": e.input, "output": e.output, "supersample": n,
                  "render_s_source": "wall" if engine_s is None else "engine", "referenced_files": referenced}
         return RenderOutput(image=image, timing=timing, engine=info, deviations=deviations,
