@@ -54,12 +54,11 @@ def default_thresholds(output: str) -> dict[str, float]:
 def spec_for(engine: Any) -> EngineSpec:
     """The registry spec of a :class:`~harness.engines.command.project.CommandEngine`.
 
-    The sweep's main axis is ``samples`` when the command uses ``{samples}`` or ``supersample = true`` (rtbench
-    then makes the n×n grid itself), else the first declared knob, else none (one cell at the defaults)."""
+    The sweep's main axis is ``samples`` when the program gets n (:meth:`CommandEngine.takes_samples`), else the
+    first declared knob, else none (one cell at the defaults)."""
     from harness.engines.command.project import INPUT_CONVERTERS, _program_binaries
 
-    used = engine.placeholders()
-    if "samples" in used or engine.supersample:
+    if engine.takes_samples():
         sweep = SweepSpec(axis=AxisSpec("samples"), probes=SAMPLES_PROBES)
     elif engine.knobs:
         first, values = next(iter(engine.knobs.items()))

@@ -268,7 +268,7 @@ class CommandAdapter:
     # -- quality knobs -------------------------------------------------------------------------------------
     def quality_knobs(self) -> list[QualityKnob]:
         out = []
-        if "samples" in self.engine.placeholders() or self.engine.supersample:
+        if self.engine.takes_samples():
             out.append(QualityKnob("samples", SAMPLES_VALUES, "n×n sub-pixel grid: n² primary rays per pixel",
                                    default=None))
         for k, values in self.engine.knobs.items():

@@ -94,6 +94,11 @@ class CommandEngine:
         return cls(**{**d, "command": tuple(d["command"]), "version": tuple(d.get("version") or ()),
                       "knobs": {k: tuple(v) for k, v in (d.get("knobs") or {}).items()}})
 
+    def takes_samples(self) -> bool:
+        """Whether the n of the n×n grid reaches the program: the json/toml input's ``camera.samples``, the
+        ``{samples}`` placeholder, or ``supersample = true`` (rtbench makes the grid)."""
+        return self.input in ("json", "toml") or self.supersample or "samples" in self.placeholders()
+
     def placeholders(self) -> set[str]:
         """The placeholder names the command uses."""
         return {m for arg in self.command for m in PLACEHOLDER_RE.findall(arg)}
