@@ -123,8 +123,12 @@ def _project_specs() -> dict[str, EngineSpec]:
     from harness.engines.command import spec_for
     from harness.engines.command.project import CommandEngine
 
-    doc = json.loads(raw)
-    return {d["name"]: spec_for(CommandEngine.from_dict(d)) for d in doc.get("engines", [])}
+    try:
+        doc = json.loads(raw)
+        return {d["name"]: spec_for(CommandEngine.from_dict(d)) for d in doc.get("engines", [])}
+    except (ValueError, KeyError, TypeError) as exc:  # a hand-edited variable: reported, never fatal
+        _PLUGIN_ERRORS.append(f"{PROJECT_ENV}: cannot read the command engines ({type(exc).__name__}: {exc})")
+        return {}
 
 
 def use_project(path: str | Path) -> tuple[str, ...]:

@@ -167,3 +167,53 @@ def test_referenced_files_are_copied_beside_the_input(tmp_path):
     names = CommandAdapter._copy_referenced(WithMesh(tmp_path / "s.toml"), work)
     assert names == ["meshes/bunny.obj"] and (work / "meshes" / "bunny.obj").read_text() == "v 0 0 0\n"
     assert CommandAdapter._copy_referenced(small_scene(), work) == []  # no referenced_files(): nothing
+
+
+@pytest.mark.parametrize("fmt, atol", [("exr", 0.0), ("hdr", 0.004)])  # RGBE: 8-bit mantissa, ≤ 2⁻⁸ relative
+def test_exr_and_hdr_outputs_are_read_linear(fmt, atol):
+    out = adapter("ok", output=fmt).render(small_scene(), RenderSettings())
+    np.testing.assert_allclose(out.image, toy_image(8, 6), rtol=0, atol=atol)
+
+
+def test_toml_and_mitsuba_xml_inputs_are_the_scene_and_the_builtin_conversion():
+    from harness import engines
+    from harness.scene import parse_scene
+
+    scene = load_scene(ROOT / "scenes" / "polygons.toml")
+    conv = adapter("ok", input="toml").convert(scene, RenderSettings(samples=3))
+    again = parse_scene(conv.engine_inputs["scene.toml"])
+    assert again.content_hash() == scene.with_camera(samples=3).content_hash()
+    conv = adapter("ok", input="mitsuba-xml").convert(scene, RenderSettings())
+    builtin = engines.get_adapter("mitsuba").convert(scene, RenderSettings())
+    assert conv.engine_inputs == builtin.engine_inputs and "scene.xml" in conv.engine_inputs
+    assert [d.to_dict() for d in conv.deviations] == [d.to_dict() for d in builtin.deviations]
+
+
+def test_cells_nan_is_fail_and_a_crash_is_error_with_its_stderr(tmp_path):
+    """Through ``rtbench compare``: the suite's statuses for a command engine's NaN pixel and crash."""
+    import os
+    import subprocess
+
+    from harness import engines
+
+    def decl(mode: str) -> str:
+        cmd = [sys.executable, str(TOY), mode, "{output}", "{width}", "{height}", "{scene}"]
+        return f"[engines.toy-{mode}]\ncommand = {json.dumps(cmd)}\noutput = \"pfm\"\n"
+
+    project = tmp_path / "rtbench.toml"
+    project.write_text(decl("nan") + decl("exit3"))
+    env = {k: v for k, v in os.environ.items() if k != engines.PROJECT_ENV}
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "compare", str(SCENE), "--engines", str(project),
+                        "--renderers", "reference,toy-nan,toy-exit3", "--size-scale", "0.05", "--repeat", "1",
+                        "--output", str(tmp_path / "out"), "--no-report"], capture_output=True, text=True,
+                       env=env, cwd=ROOT, timeout=600)
+    assert r.returncode == 1, r.stdout + r.stderr
+    doc = json.loads((tmp_path / "out" / "results.json").read_text())
+    recs = {x["renderer"]: x for x in doc["records"]}
+    assert recs["toy-nan"]["status"] == "fail" and "non-finite" in recs["toy-nan"]["reason"]
+    assert recs["toy-nan"]["worst_pixel"] == [1, 0]
+    assert recs["toy-exit3"]["status"] == "error"
+    assert "exit status 3" in recs["toy-exit3"]["reason"]
+    assert "cannot parse the scene (line 7)" in recs["toy-exit3"]["reason"]
+    assert f"--engines {project}" in recs["toy-nan"]["reproduce"]

@@ -3,7 +3,7 @@
     python toy_program.py MODE OUT WIDTH HEIGHT
 
 writes a W×H image whose pixel (x, y) is (x/W, y/H, 0.25) in the format of OUT's extension (pfm; png as 8-bit
-sRGB; exr/hdr are not written here), after doing what MODE says: ``ok``, ``exit3`` (stderr, exit status 3),
+sRGB; exr and hdr through OpenImageIO), after doing what MODE says: ``ok``, ``exit3`` (stderr, exit status 3),
 ``nooutput``, ``garbage`` (a file that is no image), ``wrongsize`` (one pixel too wide), ``sleep`` (30 s),
 ``nan`` (pixel (1, 0) is NaN), ``render_s`` (prints ``rtbench: render_s=0.125``), ``child-sleep`` (a child
 process that would outlive a killed parent).
@@ -48,6 +48,14 @@ def write(path: str, img: np.ndarray) -> None:
         with open(path, "wb") as f:
             f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
                     + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+    elif path.endswith((".exr", ".hdr")):  # through OpenImageIO, as a C++ tracer would write them
+        import OpenImageIO as oiio
+
+        h, w, _ = img.shape
+        out = oiio.ImageOutput.create(path)
+        out.open(path, oiio.ImageSpec(w, h, 3, "float" if path.endswith(".exr") else "uint8"))
+        out.write_image(np.ascontiguousarray(img))
+        out.close()
     else:
         raise SystemExit(f"toy_program: cannot write {path}")
 
