@@ -112,7 +112,7 @@ def project(tmp_path, monkeypatch):
     p = write(tmp_path, f'[engines.mine]\ncommand = ["{sys.executable}", "tracer.py", "{{scene}}", '
                         f'"{{output}}", "{{samples}}"]\noutput = "png"\n')
     yield p, prog
-    monkeypatch.delenv(engines.PROJECT_ENV, raising=False)
+    os.environ.pop(engines.PROJECT_ENV, None)  # not monkeypatch: it would record (and restore) this value
     engines.reload()
 
 
