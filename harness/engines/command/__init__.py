@@ -51,6 +51,16 @@ def default_thresholds(output: str) -> dict[str, float]:
     return dict(THRESHOLDS_PNG if output == "png" else THRESHOLDS_FLOAT)
 
 
+def declared_thresholds(output: str, declared: dict[str, float]) -> dict[str, float]:
+    """The defaults for ``output`` with a declaration's ``thresholds`` over them; a declared ``psnr`` without
+    ``psnr_warn`` keeps the default warn margin (as a scene's override does: ``psnr = 50`` ⇒ warn below 60)."""
+    base = default_thresholds(output)
+    out = {**base, **declared}
+    if "psnr" in declared and "psnr_warn" not in declared:
+        out["psnr_warn"] = declared["psnr"] + (base["psnr_warn"] - base["psnr"])
+    return out
+
+
 def spec_for(engine: Any) -> EngineSpec:
     """The registry spec of a :class:`~harness.engines.command.project.CommandEngine`.
 
@@ -72,7 +82,7 @@ def spec_for(engine: Any) -> EngineSpec:
 
         sources = (BUILTIN[converter],)
     return EngineSpec(
-        name=engine.name, adapter=ADAPTER, thresholds={**default_thresholds(engine.output), **engine.thresholds},
+        name=engine.name, adapter=ADAPTER, thresholds=declared_thresholds(engine.output, dict(engine.thresholds)),
         install=f"make {engine.command[0]!r} runnable (engines.{engine.name}.command in {engine.file})",
         binaries=_program_binaries(engine), sources=sources, sweep=sweep,
         stability=StabilitySpec(default=True), package=PACKAGE, config=engine.to_dict())

@@ -144,3 +144,14 @@ def test_cache_fingerprint_covers_the_program_file(project):
     files = {Path(f).name for f in cache.engine_source_files("mine")}
     assert {"adapter.py", "outputs.py", "scene_json.py"} <= files
     cache._engine_fingerprint.cache_clear()
+
+
+def test_declared_thresholds_override_the_defaults_and_keep_the_warn_margin(tmp_path, monkeypatch):
+    from harness.engines.command import spec_for
+
+    p = write(tmp_path, '[engines.a]\ncommand = ["t", "{scene}", "{output}"]\nthresholds = { psnr = 50 }\n'
+                        '[engines.b]\ncommand = ["t", "{scene}", "{output}"]\noutput = "png"\n'
+                        'thresholds = { psnr = 30, psnr_warn = 31, flip_mean = 0.05 }\n')
+    a, b = (spec_for(e).thresholds for e in load_project(p))
+    assert (a["psnr"], a["psnr_warn"]) == (50.0, 60.0)
+    assert (b["psnr"], b["psnr_warn"], b["flip_mean"]) == (30.0, 31.0, 0.05)
