@@ -186,17 +186,18 @@ class CommandAdapter:
     @staticmethod
     def _copy_referenced(scene: Scene, workdir: Path) -> list[str]:
         """Copy the files the scene references (meshes) into ``workdir`` at their path relative to the scene
-        file (by name when outside its directory); returns the relative names written."""
+        file (an absolute path outside its directory: by name); returns the relative names written."""
         files = getattr(scene, "referenced_files", None)
         paths = list(files()) if callable(files) else []
         base = Path(scene.source).resolve().parent if scene.source else None
         out = []
         for p in map(Path, paths):
-            src = p if p.is_absolute() or base is None else base / p
-            try:
-                rel = src.resolve().relative_to(base) if base else Path(src.name)
-            except ValueError:
-                rel = Path(src.name)
+            if p.is_absolute():  # kept at its place relative to the scene file, else by name
+                src = p
+                rel = p.relative_to(base) if base is not None and p.is_relative_to(base) else Path(p.name)
+            else:  # as the scene file wrote it (the JSON's "file"): relative to the scene file
+                src = base / p if base is not None else p
+                rel = p
             dst = workdir / rel
             dst.parent.mkdir(parents=True, exist_ok=True)
             try:

@@ -166,6 +166,15 @@ def test_referenced_files_are_copied_beside_the_input(tmp_path):
     work.mkdir()
     names = CommandAdapter._copy_referenced(WithMesh(tmp_path / "s.toml"), work)
     assert names == ["meshes/bunny.obj"] and (work / "meshes" / "bunny.obj").read_text() == "v 0 0 0\n"
+
+    @dataclass(frozen=True)
+    class Absolute(WithMesh):  # absolute paths: inside the scene's directory they keep their relative place
+        def referenced_files(self):
+            return [mesh]
+
+    work2 = tmp_path / "work2"
+    work2.mkdir()
+    assert CommandAdapter._copy_referenced(Absolute(tmp_path / "s.toml"), work2) == ["meshes/bunny.obj"]
     assert CommandAdapter._copy_referenced(small_scene(), work) == []  # no referenced_files(): nothing
 
 
