@@ -89,7 +89,7 @@ def schema() -> dict[str, Any]:
                                             0)}
     return {
         "$schema": SCHEMA_URI,
-        "$id": "https://rtbench.invalid/schemas/scene-v1.json",
+        "$id": "urn:rtbench:schema:scene:1",
         "title": "rtbench scene (JSON input of a command engine)",
         "description": "The validated scene, every default filled in (harness/engines/command/scene_json.py).",
         "type": "object",

@@ -97,17 +97,19 @@ def test_standalone_tracer_passes_the_canonical_suite(tmp_path, out):
 
 
 #: planted bugs: (name, exact text of the tracer, its replacement, the Scene property naming the scenes that
-#: exercise the term)
+#: exercise the term, the per-term diagnosis's term that must carry the difference)
 BUGS = [
-    ("no-fatt", "f_att = np.minimum(1.0, 1.0 / denom)", "f_att = np.ones_like(denom)", "uses_attenuation"),
-    ("no-kr", "mirror = (kr > 0) | tir", "mirror = tir", "uses_reflection"),
+    ("no-fatt", "f_att = np.minimum(1.0, 1.0 / denom)", "f_att = np.ones_like(denom)", "uses_attenuation",
+     "attenuation"),
+    ("no-kr", "mirror = (kr > 0) | tir", "mirror = tir", "uses_reflection", "reflection"),
     ("snell-inverted", "eta = np.where(entering, 1.0 / ior, ior)", "eta = np.where(entering, ior, 1.0 / ior)",
-     "uses_refraction"),
+     "uses_refraction", "refraction"),
 ]
 
 
-@pytest.mark.parametrize("name, old, new, exercises", BUGS, ids=[b[0] for b in BUGS])
-def test_planted_bug_fails_exactly_the_scenes_that_exercise_its_term(tmp_path, out, name, old, new, exercises):
+@pytest.mark.parametrize("name, old, new, exercises, term", BUGS, ids=[b[0] for b in BUGS])
+def test_planted_bug_fails_exactly_the_scenes_that_exercise_its_term(tmp_path, out, name, old, new, exercises,
+                                                                      term):
     source = TRACER.read_text()
     assert source.count(old) == 1
     bugged = tmp_path / f"lecture_tracer_{name}.py"
@@ -119,3 +121,7 @@ def test_planted_bug_fails_exactly_the_scenes_that_exercise_its_term(tmp_path, o
     failed = {n for n, r in recs.items() if r["status"] == "fail"}
     assert failed == exercised, {n: (r["status"], r["reason"]) for n, r in recs.items()}
     assert all(r["status"] == "pass" for n, r in recs.items() if n not in exercised)
+    for n in failed:  # the diagnosis names the term: its variant fails, or it carries the difference (f_att)
+        diagnosis = recs[n]["diagnosis"] or []
+        assert any(e["term"] == term and (e["status"] == "fail" or e["carrier"]) for e in diagnosis), \
+            (n, [(e["term"], e["status"], e["carrier"]) for e in diagnosis])
