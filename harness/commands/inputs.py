@@ -75,7 +75,7 @@ def project_file(args: argparse.Namespace) -> Path | None:
         if cand.is_file():
             return cand
     cand = Path.cwd() / engines.PROJECT_FILE
-    return cand if cand.is_file() and not scenes else None
+    return cand if cand.is_file() else None
 
 
 def activate_project(args: argparse.Namespace) -> Path | None:
