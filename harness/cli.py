@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from harness.commands.inputs import ENGINE_VERBS, add_engines_argument
+
 #: verb → one-line help. The verb's module is ``harness.commands.<verb>`` (``-`` becomes ``_``).
 VERBS: dict[str, str] = {
     "validate": "check scene files; print every error of the first bad file",
@@ -22,6 +24,7 @@ VERBS: dict[str, str] = {
     "bench": "run the intersection-throughput benchmarks (pytest-benchmark) and the CI gate",
     "selftest": "plant known engine-port bugs in copies of the harness; print the mutation score",
     "trace": "the reference's ray tree for one pixel, term by term, beside every engine's value there",
+    "schema": "print a published JSON Schema (scene: the JSON input of a command engine)",
 }
 
 EXIT_OK = 0
@@ -51,6 +54,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         p = sub.add_parser(verb, help=help_text, description=(module.__doc__ or help_text).strip(),
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         module.add_arguments(p)
+        if verb in ENGINE_VERBS:
+            add_engines_argument(p)
     return parser
 
 
@@ -73,6 +78,14 @@ def main(argv: list[str] | None = None) -> int:
     argv_is_process = argv is None  # called as the `rtbench` program, not from Python code or a test
     argv = sys.argv[1:] if argv is None else list(argv)
     verb = next((a for a in argv if not a.startswith("-")), None)
+    if verb in ENGINE_VERBS:  # command engines are registered before parsing: defaults and --help name them
+        from harness.commands.inputs import UsageError, activate_project, pre_parse
+
+        try:
+            activate_project(pre_parse(argv))
+        except UsageError as exc:
+            print(f"rtbench {verb}: {exc}", file=sys.stderr)
+            return EXIT_USAGE
     parser = build_parser(only=verb if verb in VERBS else None)
     args = parser.parse_args(argv)
     if not args.verb:

@@ -36,6 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warm-jobs", type=int, default=1, metavar="N",
                         help="with --warm: compile in N processes at once, one precision per process (numba "
                              "compiles on one core; 2 processes on 2 cores take about half the wall time)")
+    parser.add_argument("--executor", default="local", metavar="dask://HOST:PORT",
+                        help="also check, on every worker of that Dask cluster, that each command engine's "
+                             "program is there (the project file's engines)")
 
 
 def _item(name: str, found: bool, version: str = "", detail: str = "", install: str = "",
@@ -155,6 +158,31 @@ def _warm_stage(index: int, say: Any) -> dict[str, Any]:
     return {"stage": label, "precision": precision, "seconds": seconds, "index": index}
 
 
+def probe_project_engines() -> dict[str, dict[str, Any]]:
+    """Each command engine's probe in this process (run on Dask workers by ``--executor``)."""
+    from harness import engines
+
+    out = {}
+    for name in engines.project_engines():
+        item = _engine(name)
+        out[name] = {"found": item["found"], "version": item["version"], "detail": item["detail"]}
+    return out
+
+
+def on_workers(spec: str) -> list[dict[str, Any]]:
+    """One doctor item per (Dask worker, command engine): the program found there or not."""
+    from harness.executors_dask import make_dask_executor
+
+    ex = make_dask_executor(spec)  # registers the command engines on every worker
+    try:
+        found = ex.client.run(probe_project_engines)
+    finally:
+        ex.shutdown(wait=False)
+    return [_item(f"{name} @ {worker}", r["found"], r["version"], r["detail"],
+                  "" if r["found"] else "install the program at the same path on that worker")
+            for worker, per in sorted(found.items()) for name, r in per.items()]
+
+
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "warm_jobs", 1) < 1:
         print(f"rtbench doctor: --warm-jobs: expected a whole number >= 1, got {args.warm_jobs}", file=sys.stderr)
@@ -162,6 +190,15 @@ def run(args: argparse.Namespace) -> int:
     from harness import engines
 
     items = collect(refresh=getattr(args, "refresh", False))
+    executor = getattr(args, "executor", "local")
+    if executor != "local":
+        from harness.executors import ExecutorSpecError
+
+        try:
+            items += on_workers(executor)
+        except ExecutorSpecError as exc:
+            print(f"rtbench doctor: --executor: {exc}", file=sys.stderr)
+            return 2
     ok = all(i["found"] for i in items)
     warmed: list[dict[str, Any]] = []
     truth = next((i for i in items if i["name"] == engines.lecture_truth()), None)

@@ -21,6 +21,8 @@ field                  meaning
 ``stability``          :class:`StabilitySpec`: how the stability suite runs it
 ``bench``              :class:`BenchSpec`: what it times as a benchmark peer (kernels on the same rays, the frame)
 ``settings``           the engine-dependent RenderSettings fields it reads (:data:`ENGINE_SETTINGS`)
+``config``             keyword arguments of the adapter's constructor (plain data, part of the cache fingerprint):
+                       a command engine's declaration (:mod:`harness.engines.command`); empty for the others
 ``hooks``              named engine functions as ``"module:function"`` (imported on use), e.g.
                        ``rays_per_pixel`` (the sweep's cost model), ``delta_bsdfs`` (physical truth),
                        ``native_precision`` (stability), ``mutants`` (its planted bugs, ``rtbench selftest``),
@@ -146,6 +148,8 @@ class EngineSpec:
     #: scene's n×n samples to its max_depth; ``precision`` is an arithmetic switch, ``spp``/``seed`` a sampler's)
     settings: tuple[str, ...] = ("samples", "max_depth")
     hooks: Mapping[str, str] = field(default_factory=dict)
+    #: the adapter is built as ``Class(**config)`` (JSON-able; hashed into the cache fingerprint when not empty)
+    config: Mapping[str, Any] = field(default_factory=dict)
     #: the package holding the spec (set by the registry; the folder whose imports are fingerprinted)
     package: str = ""
 
