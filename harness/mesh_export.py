@@ -43,17 +43,21 @@ def write_ply(path: Path, geometry: MeshGeometry) -> None:
     tmp.replace(path)
 
 
+def mesh_files(scene: Scene) -> dict[int, str]:
+    """Object index → the relative file name :func:`export_meshes` gives each mesh (named by digest), without
+    writing anything (the engine inputs a report shows name the files before a render writes them)."""
+    return {k: f"{MESH_DIR}/{o.geometry.digest.removeprefix('sha256:')[:16]}.ply" for k, o in scene.meshes()}
+
+
 def export_meshes(scene: Scene, directory: Path) -> dict[int, str]:
     """Write every mesh of ``scene`` under ``directory`` (module doc); object index → file, relative."""
-    out: dict[int, str] = {}
-    written: dict[str, str] = {}
-    for k, o in scene.meshes():
-        digest = o.geometry.digest
-        if digest not in written:
-            rel = f"{MESH_DIR}/{digest.removeprefix('sha256:')[:16]}.ply"
-            write_ply(Path(directory) / rel, o.geometry)
-            written[digest] = rel
-        out[k] = written[digest]
+    out = mesh_files(scene)
+    geometry = dict(scene.meshes())
+    written: set[str] = set()
+    for k, rel in out.items():
+        if rel not in written:
+            write_ply(Path(directory) / rel, geometry[k].geometry)
+            written.add(rel)
     return out
 
 

@@ -8,9 +8,10 @@ One render, step by step:
    sample positions as the n×n grid, README "Conventions");
 2. the input is written into a fresh ``{workdir}``: ``scene.json`` (:mod:`~.scene_json`), ``scene.toml``
    (:meth:`Scene.to_toml`), or the built-in converters' ``scene.pov`` / ``scene.xml`` reached through the
-   registry, whose declared deviations (with their scopes and emulations) become the cell's; every file the
-   scene references (``Scene.referenced_files()``, meshes) is copied beside it, at its path relative to the
-   scene file;
+   registry, whose declared deviations (with their scopes and emulations) become the cell's; for json and
+   toml inputs each mesh is written beside it as a world-space PLY (``meshes/<digest>.ply``,
+   :mod:`harness.mesh_export`) from the geometry the cell carries, so a Dask worker needs no copy of the
+   original file (pov and mitsuba-xml inputs hold their meshes already);
 3. the command runs with its placeholders filled (``{output}`` = ``{workdir}/output.<ext>``), in the project
    file's directory, in its own process group, stdin closed; after ``timeout_s`` the whole group is killed;
 4. the output is read (:mod:`~.outputs`) and checked: size n·W × n·H (supersample) or W × H, then box-filtered
@@ -31,7 +32,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import signal
 import subprocess
 import tempfile
@@ -174,7 +174,10 @@ class CommandAdapter:
             return {"scene.json": json.dumps(scene_document(job), indent=1, allow_nan=False) + "\n"}, \
                 "scene.json", []
         if fmt == "toml":
-            return {"scene.toml": job.to_toml()}, "scene.toml", []
+            from harness.mesh_export import file_form_toml, mesh_files
+
+            text = file_form_toml(job, mesh_files(job)) if job.meshes() else job.to_toml()
+            return {"scene.toml": text}, "scene.toml", []
         from harness import engines
 
         converter = INPUT_CONVERTERS[fmt]
@@ -183,30 +186,14 @@ class CommandAdapter:
         main = next((f for f in conv.engine_inputs if f.startswith("scene.")), next(iter(conv.engine_inputs)))
         return dict(conv.engine_inputs), main, list(conv.deviations)
 
-    @staticmethod
-    def _copy_referenced(scene: Scene, workdir: Path) -> list[str]:
-        """Copy the files the scene references (meshes) into ``workdir`` at their path relative to the scene
-        file (an absolute path outside its directory: by name); returns the relative names written."""
-        files = getattr(scene, "referenced_files", None)
-        paths = list(files()) if callable(files) else []
-        base = Path(scene.source).resolve().parent if scene.source else None
-        out = []
-        for p in map(Path, paths):
-            if p.is_absolute():  # kept at its place relative to the scene file, else by name
-                src = p
-                rel = p.relative_to(base) if base is not None and p.is_relative_to(base) else Path(p.name)
-            else:  # as the scene file wrote it (the JSON's "file"): relative to the scene file
-                src = base / p if base is not None else p
-                rel = p
-            dst = workdir / rel
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            try:
-                shutil.copyfile(src, dst)
-            except OSError as exc:
-                raise RenderError(f"cannot copy {src}, which the scene references, into the work directory: "
-                                  f"{exc}") from None
-            out.append(str(rel))
-        return out
+    def _write_meshes(self, job: Scene, workdir: Path) -> list[str]:
+        """The meshes a json or toml input names, written into ``workdir`` from the geometry the cell carries
+        (:func:`harness.mesh_export.export_meshes`); pov and mitsuba-xml inputs hold their meshes already."""
+        if self.engine.input not in ("json", "toml") or not job.meshes():
+            return []
+        from harness.mesh_export import export_meshes
+
+        return sorted(set(export_meshes(job, workdir).values()))
 
     # -- render --------------------------------------------------------------------------------------------
     def render(self, scene: Scene, settings: RenderSettings) -> RenderOutput:
@@ -224,7 +211,7 @@ class CommandAdapter:
             inputs, main, deviations = self._inputs(job)
             for fname, text in inputs.items():
                 (workdir / fname).write_text(text, encoding="utf-8")
-            referenced = self._copy_referenced(scene, workdir)
+            referenced = self._write_meshes(job, workdir)
             output = workdir / ("output" + EXTENSIONS[e.output])
             values = {"scene": workdir / main, "output": output, "width": width, "height": height,
                       "samples": job.camera.samples, "seed": settings.seed, "workdir": workdir,

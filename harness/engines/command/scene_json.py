@@ -10,15 +10,19 @@ A tracer in any language reads one document (``input = "json"``)::
      "object": [{"type": "sphere", "center", "radius", "material"}
               | {"type": "plane", "point", "normal", "material"}
               | {"type": "polygon", "vertices", "material"}
-              | {"type": "mesh", "file", "material", "transform"?}]}
+              | {"type": "mesh", "file", "material", "triangle_materials"?}]}
 
 It is :meth:`harness.scene.Scene.to_dict` (the reference tracer's own input: every default filled in, ``kr``
 resolved to ``ks`` where the file left it out, plane normals unit length) plus the two header fields, without
 the scene's ``[thresholds]`` (they are the harness's, not the tracer's). ``version`` is
 :data:`SCHEMA_VERSION`; it changes only when a field changes meaning or a required field is added (a tracer
-should refuse a version it does not know). A ``mesh`` object keeps its ``file`` as written in the scene file,
-relative to the scene file; rtbench copies every file the scene references beside the input file in
-``{workdir}``, so the path resolves relative to ``{scene}``'s directory.
+should refuse a version it does not know). A ``mesh`` object's ``file`` is a binary little-endian PLY that
+rtbench writes into ``{workdir}`` (:mod:`harness.mesh_export`: ``meshes/<digest>.ply``, path relative to
+``{scene}``'s directory), in **world space** (the scene file's transform already applied, so the object has no
+``transform``), ``double`` x, y, z and ``int`` vertex indices in the scene's triangle order (front face
+counter-clockwise, normal (b − a) × (c − a)). It is written from the geometry the cell carries, so it is there on
+a Dask worker that never saw the original file. ``triangle_materials`` (one material name per triangle) is
+present only when the scene gives one.
 
 Conventions are the scene files' (README "Conventions"): right-handed, y up, ``fov`` vertical in degrees, linear
 RGB, a polygon's normal by the right-hand rule of its vertex order, the lecture model of docs/TEAM.md.
@@ -37,8 +41,11 @@ SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
 
 
 def scene_document(scene: Scene) -> dict[str, Any]:
-    """The JSON input for ``scene`` (module doc): ``{"schema", "version"}`` + the canonical scene dict."""
-    d = scene.to_dict()
+    """The JSON input for ``scene`` (module doc): ``{"schema", "version"}`` + the canonical scene dict, each
+    mesh as the file :func:`harness.mesh_export.export_meshes` writes."""
+    from harness.mesh_export import file_form_dict, mesh_files
+
+    d = file_form_dict(scene, mesh_files(scene))
     d.pop("thresholds", None)
     return {"schema": SCHEMA_ID, "version": SCHEMA_VERSION, **d}
 
@@ -72,13 +79,13 @@ def schema() -> dict[str, Any]:
                                                    "follows the vertex order by the right-hand rule"},
                        "material": material_ref})
     mesh = _object({"type": {"const": "mesh"},
-                    "file": {"type": "string", "description": "the mesh file, relative to the scene file "
-                                                              "(copied beside the input file in {workdir})"},
+                    "file": {"type": "string", "description": "binary little-endian PLY in world space "
+                                                              "(double x y z, int vertex_indices), relative to "
+                                                              "the input file (rtbench writes it in {workdir})"},
                     "material": material_ref,
-                    "transform": {"type": "array", "minItems": 4, "maxItems": 4,
-                                  "items": {"type": "array", "items": {"type": "number"}, "minItems": 4,
-                                            "maxItems": 4},
-                                  "description": "4×4 row-major object-to-world matrix (absent: identity)"}},
+                    "triangle_materials": {"type": "array", "items": {"type": "string"},
+                                           "description": "one material name per triangle (overrides "
+                                                          "material)"}},
                    required=["type", "file", "material"])
     scene_props = {"name": {"type": "string", "pattern": "^[a-z0-9-]+$"},
                    "description": {"type": "string"},

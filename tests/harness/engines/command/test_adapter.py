@@ -226,3 +226,55 @@ def test_cells_nan_is_fail_and_a_crash_is_error_with_its_stderr(tmp_path):
     assert "exit status 3" in recs["toy-exit3"]["reason"]
     assert "cannot parse the scene (line 7)" in recs["toy-exit3"]["reason"]
     assert f"--engines {project}" in recs["toy-nan"]["reproduce"]
+
+
+def test_a_mesh_reaches_the_program_as_a_world_space_ply_in_its_workdir():
+    """JSON input of a mesh scene: the program finds each mesh's PLY where the JSON says, holding exactly the
+    world-space vertices and triangles rtbench (and the reference) use."""
+    scene = load_scene(ROOT / "scenes" / "glass-mesh.toml").with_camera(width=8, height=6, samples=1)
+    decl = {"command": [sys.executable, str(TOY), "meshes", "{output}", "{width}", "{height}", "{scene}"],
+            "output": "pfm"}
+    (engine,) = parse_project({"engines": {"toy": decl}}, "test.toml", HERE)
+    out = CommandAdapter(**engine.to_dict()).render(scene, RenderSettings())
+    (k, mesh), = scene.meshes()
+    v, t = mesh.geometry.vertices, mesh.geometry.triangles
+    assert f"{len(v)} vertices, {len(t)} triangles, sum {float(np.asarray(v, np.float64).sum()):.17g}" in out.log
+    assert out.extra["referenced_files"] and all(f.startswith("meshes/") for f in out.extra["referenced_files"])
+
+
+def test_a_mesh_scene_from_a_cell_renders_on_a_worker_without_the_file(tmp_path):
+    """The cell's digest-form TOML in a fresh interpreter (a Dask worker that never saw scenes/meshes/): the
+    mesh arrives with the cell, and the program still gets its PLY."""
+    import subprocess
+
+    from harness.run.cell import CellJob, cell_meshes
+
+    scene = load_scene(ROOT / "scenes" / "glass-mesh.toml").with_camera(width=8, height=6, samples=1)
+    job = CellJob(key="k", scene_toml=scene.to_toml(), scene_label="glass-mesh", renderer="toy", settings={},
+                  repeat=1, meshes=cell_meshes(scene))
+    import pickle
+
+    (tmp_path / "job.pkl").write_bytes(pickle.dumps(job))
+    decl = {"command": [sys.executable, str(TOY), "meshes", "{output}", "{width}", "{height}", "{scene}"],
+            "output": "pfm"}
+    (tmp_path / "decl.json").write_text(json.dumps(decl))
+    code = f"""
+import json, pickle, sys
+sys.path.insert(0, {str(HERE)!r})
+from harness.engines.command.adapter import CommandAdapter
+from harness.engines.command.project import parse_project
+from harness import mesh_store
+from harness.scene import parse_scene
+from harness.engines.base import RenderSettings
+job = pickle.loads(open({str(tmp_path / 'job.pkl')!r}, 'rb').read())
+mesh_store.install(job.meshes)
+scene = parse_scene(job.scene_toml, job.scene_label)
+(engine,) = parse_project({{"engines": {{"toy": json.load(open({str(tmp_path / 'decl.json')!r}))}}}}, "t.toml",
+                          __import__("pathlib").Path({str(HERE)!r}))
+out = CommandAdapter(**engine.to_dict()).render(scene, RenderSettings())
+print(out.log)
+"""
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    (_, mesh), = scene.meshes()
+    assert f"{len(mesh.geometry.vertices)} vertices, {len(mesh.geometry.triangles)} triangles" in p.stdout

@@ -11,9 +11,11 @@ import sys
 from pathlib import Path
 
 import jsonschema
+import numpy as np
 import pytest
 
 from harness.engines.command.scene_json import SCHEMA_VERSION, scene_document, schema
+from harness.mesh_export import export_meshes
 from harness.scene import load_scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[4]
@@ -26,14 +28,25 @@ def validator() -> jsonschema.Draft202012Validator:
 
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
-def test_every_canonical_scene_validates_and_round_trips(path):
+def test_every_canonical_scene_validates_and_round_trips(path, tmp_path):
+    """The JSON (with its meshes written where the document names them, as a render writes them into
+    {workdir}) is the scene: read back, it has the same content hash."""
     scene = load_scene(path)
     doc = json.loads(json.dumps(scene_document(scene)))
     validator().validate(doc)
     assert doc["version"] == SCHEMA_VERSION and "thresholds" not in doc
+    files = export_meshes(scene, tmp_path)
+    assert sorted(o["file"] for o in doc["object"] if o["type"] == "mesh") == sorted(files.values())
     body = {k: v for k, v in doc.items() if k not in ("schema", "version")}
-    again = scene_from_dict(body, str(path))
-    assert again.content_hash() == scene.content_hash()  # the JSON is the scene, nothing lost
+    again = scene_from_dict(body, str(tmp_path / "scene.json"), source=tmp_path / "scene.json")
+    if not files:
+        assert again.content_hash() == scene.content_hash()  # the JSON is the scene, nothing lost
+        return
+    # The PLY holds the exact float64 world vertices the reference traces; rtbench reads any mesh file as
+    # float32 (harness.mesh), so read back they agree to float32 rounding (2^-24 relative), triangles exactly.
+    for (_, a), (_, b) in zip(scene.meshes(), again.meshes(), strict=True):
+        np.testing.assert_array_equal(a.geometry.triangles, b.geometry.triangles)
+        np.testing.assert_allclose(b.geometry.vertices, a.geometry.vertices, rtol=2.0**-24, atol=0)
 
 
 def test_schema_rejects_broken_documents():
@@ -48,11 +61,16 @@ def test_schema_rejects_broken_documents():
         assert not v.is_valid(bad)
 
 
-def test_mesh_object_keeps_its_file_reference():
-    doc = scene_document(load_scene(ROOT / "scenes" / "hard-shadows.toml"))
+def test_a_mesh_is_a_world_space_file_with_no_transform():
+    doc = scene_document(load_scene(ROOT / "scenes" / "glass-mesh.toml"))
+    meshes = [o for o in doc["object"] if o["type"] == "mesh"]
+    assert meshes and all(o["file"].startswith("meshes/") and o["file"].endswith(".ply") for o in meshes)
+    assert all("transform" not in o and "vertices" not in o for o in meshes)
     mat = next(iter(doc["material"]))
-    doc["object"].append({"type": "mesh", "file": "meshes/bunny.obj", "material": mat,
+    doc["object"].append({"type": "mesh", "file": "meshes/bunny.ply", "material": mat,
                           "transform": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})
+    assert not validator().is_valid(doc)  # the file is in world space: a transform is not part of the input
+    doc["object"][-1].pop("transform")
     validator().validate(doc)
     doc["object"][-1].pop("file")
     assert not validator().is_valid(doc)

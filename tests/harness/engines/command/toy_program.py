@@ -6,7 +6,9 @@ writes a W×H image whose pixel (x, y) is (x/W, y/H, 0.25) in the format of OUT'
 sRGB; exr and hdr through OpenImageIO), after doing what MODE says: ``ok``, ``exit3`` (stderr, exit status 3),
 ``nooutput``, ``garbage`` (a file that is no image), ``wrongsize`` (one pixel too wide), ``sleep`` (30 s),
 ``nan`` (pixel (1, 0) is NaN), ``render_s`` (prints ``rtbench: render_s=0.125``), ``child-sleep`` (a child
-process that would outlive a killed parent).
+process that would outlive a killed parent), ``meshes`` (reads the JSON scene, the 5th argument, and each
+mesh's binary PLY beside it; prints ``mesh FILE: V vertices, T triangles, sum S`` on stderr; exit 4 when a
+file is missing).
 """
 
 from __future__ import annotations
@@ -60,6 +62,18 @@ def write(path: str, img: np.ndarray) -> None:
         raise SystemExit(f"toy_program: cannot write {path}")
 
 
+def read_ply(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """A binary little-endian PLY of ``double x y z`` vertices and ``uchar count, int indices`` triangles."""
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    counts = {w[1]: int(w[2]) for w in (line.split() for line in data[:end].decode().splitlines())
+              if w and w[0] == "element"}
+    nv, nf = counts["vertex"], counts["face"]
+    v = np.frombuffer(data, "<f8", nv * 3, end).reshape(nv, 3)
+    faces = np.frombuffer(data, np.dtype([("n", "u1"), ("i", "<i4", 3)]), nf, end + nv * 24)
+    assert (faces["n"] == 3).all()
+    return v, faces["i"]
+
+
 def main() -> int:
     mode, out, w, h = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
     print(f"toy_program: mode {mode}", file=sys.stderr)
@@ -73,6 +87,20 @@ def main() -> int:
     if mode == "child-sleep":
         subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
         time.sleep(30)
+    if mode == "meshes":
+        import json
+        from pathlib import Path
+
+        scene_path = Path(sys.argv[5])
+        for o in json.loads(scene_path.read_text())["object"]:
+            if o["type"] != "mesh":
+                continue
+            ply = scene_path.parent / o["file"]
+            if not ply.is_file():
+                print(f"toy_program: no mesh file {ply}", file=sys.stderr)
+                return 4
+            v, t = read_ply(ply.read_bytes())
+            print(f"mesh {o['file']}: {len(v)} vertices, {len(t)} triangles, sum {v.sum():.17g}", file=sys.stderr)
     if mode == "garbage":
         with open(out, "wb") as f:
             f.write(b"this is not an image")
