@@ -252,7 +252,10 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
     WIDTH children at once (:func:`node_mask`), intersect the primitives of entered leaf children at once
     (shrinking ``best``), push entered interior children sorted by entry distance, nearest on top."""
     rs = scene_ray_space(ps, d)
-    op = permuted_origin(o, rs)
+    # the permuted origin only where triangles read it: a switch per coordinate otherwise paid by every ray of a
+    # scene without meshes (the gate's closest-hit[1]@1, head/base time: 1.153 regressed with it for every ray,
+    # 1.083 without; the rest is the triangle branch per primitive)
+    op = permuted_origin(o, rs) if ps.tri_index.shape[0] > 0 else o
     otype = ps.obj_type
     oidx = ps.obj_index
     sph = ps.spheres
@@ -352,7 +355,10 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
     nearest child first, like :func:`closest_hit` but without pruning: on shadow rays from a mesh (about half of
     them blocked, often close to the origin) the unordered walk was 0.6× closest hit's speed on the same rays."""
     rs = scene_ray_space(ps, d)
-    op = permuted_origin(o, rs)
+    # the permuted origin only where triangles read it: a switch per coordinate otherwise paid by every ray of a
+    # scene without meshes (the gate's closest-hit[1]@1, head/base time: 1.153 regressed with it for every ray,
+    # 1.083 without; the rest is the triangle branch per primitive)
+    op = permuted_origin(o, rs) if ps.tri_index.shape[0] > 0 else o
     otype = ps.obj_type
     oidx = ps.obj_index
     sph = ps.spheres
