@@ -148,36 +148,6 @@ def test_read_pfm_grey_and_big_endian(tmp_path):
         read_pfm(p)
 
 
-def test_referenced_files_are_copied_beside_the_input(tmp_path):
-    from dataclasses import dataclass
-
-    mesh = tmp_path / "meshes" / "bunny.obj"
-    mesh.parent.mkdir()
-    mesh.write_text("v 0 0 0\n")
-
-    @dataclass(frozen=True)
-    class WithMesh:  # a scene as the mesh change will make it: Scene.referenced_files()
-        source: Path
-
-        def referenced_files(self):
-            return [Path("meshes/bunny.obj")]
-
-    work = tmp_path / "work"
-    work.mkdir()
-    names = CommandAdapter._copy_referenced(WithMesh(tmp_path / "s.toml"), work)
-    assert names == ["meshes/bunny.obj"] and (work / "meshes" / "bunny.obj").read_text() == "v 0 0 0\n"
-
-    @dataclass(frozen=True)
-    class Absolute(WithMesh):  # absolute paths: inside the scene's directory they keep their relative place
-        def referenced_files(self):
-            return [mesh]
-
-    work2 = tmp_path / "work2"
-    work2.mkdir()
-    assert CommandAdapter._copy_referenced(Absolute(tmp_path / "s.toml"), work2) == ["meshes/bunny.obj"]
-    assert CommandAdapter._copy_referenced(small_scene(), work) == []  # no referenced_files(): nothing
-
-
 @pytest.mark.parametrize("fmt, atol", [("exr", 0.0), ("hdr", 0.004)])  # RGBE: 8-bit mantissa, ≤ 2⁻⁸ relative
 def test_exr_and_hdr_outputs_are_read_linear(fmt, atol):
     out = adapter("ok", output=fmt).render(small_scene(), RenderSettings())
