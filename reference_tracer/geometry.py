@@ -209,6 +209,15 @@ def ray_triangle_t_rs(o: Vec, rs: RaySpace, a: Vec, b: Vec, c: Vec, tmin: float,
     by = (b[ky] - o[ky]) - sy * bkz
     cx = (c[kx] - o[kx]) - sx * ckz
     cy = (c[ky] - o[ky]) - sy * ckz
+    return woop_t(ax, ay, bx, by, cx, cy, akz, bkz, ckz, sz, tmin, tmax)
+
+
+@njit(**JIT_OPTIONS)
+def woop_t(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, akz: float, bkz: float,
+           ckz: float, sz: float, tmin: float, tmax: float) -> float:
+    """The decision of :func:`ray_triangle_t_rs` from the vertices already in ray space (``A_x, A_y`` … and
+    the unscaled ``A_kz`` …): edge functions, the mixed-sign and ``det = 0`` misses, then ``t`` in ``(tmin,
+    tmax)`` or +inf. Shared with the mesh kernel (:func:`~.scene_query.tri_hit`), so both give the same bits."""
     inf = lit(np.inf, sz)
     u64 = edge_function(cx, cy, bx, by)
     v64 = edge_function(ax, ay, cx, cy)
@@ -221,8 +230,7 @@ def ray_triangle_t_rs(o: Vec, rs: RaySpace, a: Vec, b: Vec, c: Vec, tmin: float,
     det = u + v + w
     if det == lit(0.0, sz):
         return inf
-    tt = u * (sz * akz) + v * (sz * bkz) + w * (sz * ckz)
-    t = tt / det
+    t = (u * (sz * akz) + v * (sz * bkz) + w * (sz * ckz)) / det
     if tmin < t < tmax:
         return t
     return inf

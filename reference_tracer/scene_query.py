@@ -26,13 +26,13 @@ from numba import njit
 from reference_tracer.bvh import WIDTH
 from reference_tracer.geometry import (
     RaySpace,
-    edge_function,
     nearest_root,
     ray_plane_t,
     ray_polygon_t_rs,
     ray_space,
     sphere_roots,
     sphere_roots_textbook,
+    woop_t,
 )
 from reference_tracer.pack import M_KT, PLANE, SPHERE, PackedScene
 from reference_tracer.precision import INLINE_OPTIONS, JIT_OPTIONS, gamma, largest, lit
@@ -105,22 +105,7 @@ def tri_hit(verts: np.ndarray, index: np.ndarray, k: int, op: Vec, rs: RaySpace,
     by = (verts[ib, ky] - op[1]) - sy * bkz
     cx = (verts[ic, kx] - op[0]) - sx * ckz
     cy = (verts[ic, ky] - op[1]) - sy * ckz
-    inf = lit(np.inf, sz)
-    u64 = edge_function(cx, cy, bx, by)
-    v64 = edge_function(ax, ay, cx, cy)
-    w64 = edge_function(bx, by, ax, ay)
-    if (u64 < 0.0 or v64 < 0.0 or w64 < 0.0) and (u64 > 0.0 or v64 > 0.0 or w64 > 0.0):
-        return inf
-    u = lit(u64, sz)
-    v = lit(v64, sz)
-    w = lit(w64, sz)
-    det = u + v + w
-    if det == lit(0.0, sz):
-        return inf
-    t = (u * (sz * akz) + v * (sz * bkz) + w * (sz * ckz)) / det
-    if tmin < t < tmax:
-        return t
-    return inf
+    return woop_t(ax, ay, bx, by, cx, cy, akz, bkz, ckz, sz, tmin, tmax)
 
 
 @njit(**JIT_OPTIONS)

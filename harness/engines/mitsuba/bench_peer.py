@@ -102,21 +102,7 @@ class MitsubaPeer:
         """A zero-argument callable: one timed query of the ``(3, N)`` float32 rays ``o, d`` against the
         spheres.
         Compiled and warmed before it is returned."""
-        mi, dr = self.mi, self.dr
-        scene = self.scene(centers, radii)
-        ray = mi.Ray3f(mi.Point3f(o[0], o[1], o[2]), mi.Vector3f(d[0], d[1], d[2]))
-        dr.eval(ray)
-        dr.sync_thread()
-
-        def query() -> None:
-            pi = scene.ray_intersect_preliminary(ray)
-            dr.eval(pi.t, pi.shape)
-            dr.sync_thread()
-
-        query()
-        query()
-        return query
-
+        return self.prepare_scene(self.scene(centers, radii), o, d)
 
     def mesh_scene(self, vertices: np.ndarray, faces: np.ndarray) -> Any:
         """A scene of one triangle mesh (``vertices`` (V, 3), ``faces`` (F, 3) vertex indices)."""
