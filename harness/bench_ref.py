@@ -12,6 +12,11 @@ mtime, so with ``NUMBA_CACHE_DIR=<cache>/numba/<tree id>`` the base's compiled k
 run on this machine (the first run pays the compile). The directory is written under a temporary name and
 renamed into place, so an interrupted run leaves nothing half-written. ``<cache>`` is ``$RTBENCH_CACHE_DIR``,
 else ``$XDG_CACHE_HOME/rtbench``, else ``~/.cache/rtbench`` — outside the clone.
+
+When the checkout's own ``reference_tracer/`` is byte-identical to the base's (:func:`same_sources`: the ref was
+moved to the last kernel change, so every later commit has the same kernels), ``rtbench bench`` runs the base
+processes from the checkout instead, with the checkout's numba cache: the same code, compiled once. Head and
+base are still separate processes timed in interleaved rounds (an A/A comparison until the kernels change).
 """
 
 from __future__ import annotations
@@ -144,6 +149,29 @@ def materialise(ref: str, repo: Path = ROOT, root: Path | None = None) -> BaseTr
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return BaseTree(ref, commit, tid, target, subject)
+
+
+#: not sources: the caches numba and Python write beside them
+_CACHE_SUFFIXES = (".pyc", ".pyo", ".nbi", ".nbc")
+
+
+def package_files(tree: Path) -> dict[str, bytes]:
+    """Relative path → content of every file of ``tree``'s ``reference_tracer/``, caches excluded."""
+    top = Path(tree) / PACKAGE
+    out: dict[str, bytes] = {}
+    for dirpath, dirnames, filenames in os.walk(top):
+        dirnames[:] = [d for d in dirnames if d != "__pycache__"]
+        for name in filenames:
+            if not name.endswith(_CACHE_SUFFIXES):
+                path = Path(dirpath) / name
+                out[path.relative_to(top).as_posix()] = path.read_bytes()
+    return out
+
+
+def same_sources(base: Path, head: Path) -> bool:
+    """Whether two trees hold byte-identical ``reference_tracer/`` packages (then the base can run from the
+    head's tree and its numba cache: the same code, compiled once)."""
+    return package_files(base) == package_files(head)
 
 
 def head_commit(repo: Path = ROOT) -> tuple[str | None, bool]:

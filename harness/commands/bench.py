@@ -149,6 +149,14 @@ def run(args: argparse.Namespace) -> int:
                      "path": str(base.path)}
         console.print(f"base: {base.ref} = {base.commit[:12]} «{base.subject}» (reference_tracer tree "
                       f"{base.tree_id}, in {base.path})")
+        if bench_ref.same_sources(base.path, bench.ROOT):
+            # the same kernels as this checkout's: the base processes import the checkout, whose kernels are
+            # compiled already (tools/run-tests warms them first), instead of compiling the same sources again
+            # in the materialised copy. A --head-tree (a planted bug) is then timed against the checkout.
+            base_tree = bench.ROOT
+            base_info.update(path=str(bench.ROOT), shares_checkout=True)
+            console.print(f"base: this checkout's reference_tracer is byte-identical to tree {base.tree_id}: the "
+                          f"base runs from {bench.ROOT} and its numba cache")
     config = "quick" if args.quick else "full"
     peers = (not args.quick) if args.peers is None else bool(args.peers)
     settings = bench.RunSettings(config=config, head_tree=head_tree, base_tree=base_tree, peers=peers,

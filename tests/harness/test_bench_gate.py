@@ -217,6 +217,23 @@ def test_materialise_is_stable_and_reused(tmp_path: Path) -> None:
         bench_ref.materialise("HEAD", repo=tmp_path / "cache", root=cache)
 
 
+def test_same_sources_ignores_caches_and_sees_any_byte(tmp_path: Path) -> None:
+    """A base whose reference_tracer is byte-identical to the head's runs from the head's tree (one compile);
+    numba's and Python's cache files do not count, any other byte does."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    for t in (a, b):
+        (t / "reference_tracer" / "__pycache__").mkdir(parents=True)
+        (t / "reference_tracer" / "kernels.py").write_text("X = 1\n")
+    (a / "reference_tracer" / "__pycache__" / "kernels.f-1.py311.nbi").write_bytes(b"cache")
+    (b / "reference_tracer" / "kernels.cpython-311.pyc").write_bytes(b"cache")
+    assert bench_ref.same_sources(a, b)
+    (b / "reference_tracer" / "kernels.py").write_text("X = 2\n")
+    assert not bench_ref.same_sources(a, b)
+    (b / "reference_tracer" / "kernels.py").write_text("X = 1\n")
+    (b / "reference_tracer" / "extra.py").write_text("")
+    assert not bench_ref.same_sources(a, b)
+
+
 def test_committed_baseline_names_a_commit_of_this_history() -> None:
     ref = bench_ref.read_baseline_ref()
     commit, _ = bench_ref.resolve(ref)
