@@ -161,6 +161,9 @@ class Row:
     frame_peer: str = ""
     x_embreex: dict[str, float] | None = None  # embreex's time / the head's per round (mesh benchmarks)
     embreex_note: str = ""
+    #: mesh closest hit: the head's build of the mesh (pack + BVH, wall seconds, once) and the packed bytes
+    build_s: float | None = None
+    packed_bytes: int | None = None
 
     @property
     def failed(self) -> bool:
@@ -240,7 +243,8 @@ def _row(b: dict[str, Any]) -> Row:
                reason=reason, check=check, bound_note=note, frame_rays=frame_rays,
                input_hash=str(e.get("input_hash", "")), peer=str(e.get("peer") or "") if x_peer else "",
                frame_peer=str(e.get("frame_peer") or "") if x_frame_peer else "", x_embreex=x_embreex,
-               embreex_note=str(e.get("embreex_reason", "")))
+               embreex_note=str(e.get("embreex_reason", "")), build_s=_num(e.get("head_build_s")),
+               packed_bytes=int(e["head_packed_bytes"]) if _num(e.get("head_packed_bytes")) else None)
 
 
 def _check_reason(check: dict[str, Any]) -> str:
@@ -377,13 +381,15 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
         tm = Table(title=f"Meshes: the reference against {peer} (the kernel peer) and embreex (Embree 4, its "
                          "serial Python run), same rays, same rounds")
         for col in ("benchmark", "threads", "triangles", "Mrays/s [IQR]", f"× {peer} [IQR]", "× embreex [IQR]",
-                    "oracle: edge rays / lost / worst ulp"):
+                    "build s (B/tri)", "oracle: edge rays / lost / worst ulp"):
             tm.add_column(col, justify="left" if col == "benchmark" else "right")
         for r in mesh_rows:
             head = r.check.get("head") or {}
             tm.add_row(escape(r.benchmark), f"{r.thread_config} ({r.clock})", _f(r.objects, 0), _spread(r.mrays, 1),
                        _spread(r.x_peer_spread, 2),
                        _spread(r.x_embreex, 2) if r.x_embreex else escape(r.embreex_note or "—"),
+                       f"{r.build_s:.3f} ({r.packed_bytes / r.objects:.0f})" if r.build_s is not None
+                       and r.packed_bytes and isinstance(r.objects, int) and r.objects else "—",
                        f"{head.get('edge_rays', '—')} / {head.get('edge_lost', '—')} / "
                        f"{_f(head.get('worst_ulp'), 1)}")
         console.print(tm)

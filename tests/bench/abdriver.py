@@ -227,6 +227,9 @@ class ABSession:
             base_w.send("setup", **setup)
         head = head_w.receive("setup")
         info["head_warmup_s"] = head["warmup_s"]
+        for key in ("build_s", "packed_bytes"):  # mesh closest hit: the build, timed once (bench_worker.setup)
+            if key in head:
+                info[f"head_{key}"] = head[key]
         info["head_input_hash"] = head["input_hash"]
         base_ok = False
         if base_w is not None:

@@ -106,10 +106,18 @@ class KernelWorker:
         t0 = time.perf_counter()
         self.fn()  # compile (or load numba's disk cache) and warm up: never timed
         warm_s = time.perf_counter() - t0
+        build: dict[str, Any] = {}
+        if bench.kernel == "mesh-closest" and "mesh-build" in self.entry.KERNELS:
+            # the mesh's build (pack + BVH, wall clock, after the warm-up compiled the builders): the figure the
+            # report's mesh scaling plot draws beside the throughput
+            make = self.entry.prepare("mesh-build", {**self.inputs, "precision": bench.dtype})
+            t0 = time.perf_counter()
+            size = make()
+            build = {"build_s": time.perf_counter() - t0, "packed_bytes": int(size["bytes"])}
         pinned(True)
         return {"supported": True, "input_hash": catalogue.input_hash(self.inputs),
                 "rays": catalogue.n_rays(name, self.inputs), "warmup_s": warm_s,
-                "threads": numba.get_num_threads()}
+                "threads": numba.get_num_threads(), **build}
 
     def time(self, reps: int) -> dict[str, Any]:
         fn, clock = self.fn, self.clock

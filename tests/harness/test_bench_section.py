@@ -94,3 +94,47 @@ def test_section_reads_a_bench_json_of_before_the_registry_peers(tmp_path: Path)
     assert ctx is not None
     assert all(r["x_peer"] == 2.0 and r["x_peer_q25"] == 2.0 and r["x_frame_peer"] == 1.5 for r in ctx["rows"])
     assert ctx["peer"] == "peer"
+
+
+def _mesh_bench(triangles: int, kind: str, cfg: str, head: float, peer: float | None, emb: float | None,
+                build: float | None) -> dict[str, Any]:
+    label = {1280: "1.3k", 20480: "20k", 327680: "330k"}[triangles]
+    info: dict[str, Any] = {"benchmark": f"mesh[{label}-{kind}]", "thread_config": cfg, "threads": 1, "clock": "cpu",
+                            "kernel": "mesh-closest", "objects": triangles, "rays": 1_000_000, "dtype": "float32",
+                            "input_hash": "h", "base_input_hash": "h", "head_s": [head] * 5, "base_s": [head] * 5,
+                            "check": {"ok": True, "head": {}}}
+    if peer:
+        info.update(peer_s=[peer] * 5, peer="mitsuba")
+    if emb:
+        info["embreex_s"] = [emb] * 5
+    if build is not None:
+        info.update(head_build_s=build, head_packed_bytes=101 * triangles)
+    return {"name": info["benchmark"], "extra_info": info}
+
+
+def test_mesh_scaling_plot_draws_each_engine_against_triangles_and_the_build_time(tmp_path: Path) -> None:
+    """Mrays/s of the reference, the peer (head Mrays/s ÷ × peer) and embreex per ray kind against the triangle
+    count, and the reference's build time beside it; the console table's build column carries the bytes."""
+    benches = [_mesh_bench(n, kind, "1", head=0.1 * (1 + k), peer=0.05 * (1 + k), emb=0.2 * (1 + k),
+                           build=1e-6 * n)
+               for k, n in enumerate((1280, 20480, 327680)) for kind in ("coherent", "incoherent")]
+    benches.append(_mesh_bench(20480, "coherent", "all", head=0.05, peer=None, emb=None, build=None))
+    data: dict[str, Any] = {"benchmarks": benches, "datetime": "2026-01-01T00:00:00"}
+    table = bench.rows(data)
+    r = next(x for x in table if x.name == "mesh[20k-coherent]@1")
+    assert r.build_s == pytest.approx(1e-6 * 20480) and r.packed_bytes == 101 * 20480
+    data["rtbench"] = bench.summary(data, table, None)
+    (tmp_path / "bench.json").write_text(json.dumps(data))
+    ctx = section.context(tmp_path, {"sections": {"bench": "bench.json"}})
+    assert ctx is not None and ctx["mesh_plot"] == "plot-bench-mesh-scaling.svg"
+    assert (tmp_path / ctx["mesh_plot"]).read_text().lstrip().startswith(("<?xml", "<svg"))
+    series, style, build = section.mesh_scaling_series(ctx["rows"])
+    ref = series["reference coherent (1 thr.)"]
+    assert [n for n, _ in ref] == [1280, 20480, 327680]
+    assert ref[0][1] == pytest.approx(10.0)  # 1 M rays in 0.1 s
+    assert series["mitsuba coherent (1 thr.)"][0][1] == pytest.approx(20.0)  # twice as fast: × peer 0.5
+    assert series["embreex incoherent (1 thr.)"][2][1] == pytest.approx(1e6 / 0.6 / 1e6)
+    assert "mitsuba coherent (all thr.)" not in series and "reference coherent (all thr.)" in series
+    assert style["mitsuba coherent (1 thr.)"] == "--" and style["embreex coherent (1 thr.)"] == ":"
+    assert build == {1280: pytest.approx(1.28e-3), 20480: pytest.approx(2.048e-2), 327680: pytest.approx(0.32768)}
+    assert section.mesh_scaling_plot([], tmp_path / "none.svg") is None

@@ -1,5 +1,5 @@
 """Throughput: the gate's table (Mrays/s, × DRAM bound, × compute, × the kernel peer, × base with their spreads and the
-verdict per benchmark and thread configuration), the targets, the object-count scaling plot and the history
+verdict per benchmark and thread configuration), the targets, the object-count and mesh scaling plots and the history
 trend of every gated figure by commit, grouped by CPU model. Reads ``bench.json``
 (``results["sections"]["bench"]``, written by ``rtbench bench --output DIR``: pytest-benchmark's JSON plus the
 ``rtbench`` block of :func:`harness.bench.summary`, which carries the rows and the history records)."""
@@ -46,6 +46,8 @@ def rows(block: dict[str, Any]) -> list[dict[str, Any]]:
                     "peer": str(r.get("peer") or ""),
                     "x_frame_peer": _num(_old(r, "x_frame_peer", "x_povray")), "x_base": _med(x_base),
                     "x_base_q25": _num(x_base.get("q25")), "x_base_q75": _num(x_base.get("q75")),
+                    "x_embreex": _med(r.get("x_embreex")), "build_s": _num(r.get("build_s")),
+                    "packed_bytes": _num(r.get("packed_bytes")),
                     "p": _num(verdict.get("p")), "status": str(r.get("status", "")),
                     "reason": str(r.get("reason", "")), "bound_note": str(r.get("bound_note", "")),
                     "gated": bool(verdict)})
@@ -90,6 +92,70 @@ def scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
     return P.save_svg(fig, path)
 
 
+def _ray_kind(benchmark: str) -> str:
+    """``coherent`` of ``mesh[20k-coherent]`` (the rays a mesh benchmark traces)."""
+    inner = benchmark.partition("[")[2].rstrip("]")
+    return inner.rpartition("-")[2] or inner
+
+
+def mesh_scaling_series(table: list[dict[str, Any]]) -> tuple[dict[str, list[tuple[float, float]]], dict[str, str],
+                                                                dict[float, float]]:
+    """What :func:`mesh_scaling_plot` draws: label → [(triangles, Mrays/s)] — the reference per ray kind and thread
+    configuration, the kernel peer (the reference's Mrays/s ÷ × peer) and embreex (÷ × embreex) on the same
+    rays —, label → line style, and triangles → the reference's build time (the fastest of its rows)."""
+    series: dict[str, list[tuple[float, float]]] = {}
+    style: dict[str, str] = {}
+    build: dict[float, float] = {}
+    for r in table:
+        if r["kernel"] != "mesh-closest" or not r["mrays"] or not isinstance(r["objects"], int):
+            continue
+        n, kind, cfg = float(r["objects"]), _ray_kind(r["benchmark"]), r["thread_config"]
+        for label, x, line in (("reference", 1.0, "-"), (r["peer"] or "peer", r["x_peer"], "--"),
+                               ("embreex", r["x_embreex"], ":")):
+            if x:
+                key = f"{label} {kind} ({cfg} thr.)"
+                series.setdefault(key, []).append((n, r["mrays"] / x))
+                style[key] = line
+        if r["build_s"]:
+            build[n] = min(build.get(n, math.inf), r["build_s"])
+    for pts in series.values():
+        pts.sort()
+    return series, style, build
+
+
+def mesh_scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
+    """Two panels against the mesh's triangle count (log–log): closest-hit Mrays/s of the reference per ray kind
+    and thread configuration, with the kernel peer (dashed) and embreex (dotted) on the same rays where they
+    ran; and the reference's build time of the mesh (pack + BVH, wall seconds). None without mesh rows."""
+    series, style, build = mesh_scaling_series(table)
+    if not series:
+        return None
+    from harness.report import plots as P
+
+    fig = P._figure(9.5, 3.4)
+    ax, bx = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for label, pts in sorted(series.items()):
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label, linestyle=style[label])
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("triangles in the mesh")
+    ax.set_ylabel("closest-hit Mrays/s")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=6)
+    if build:
+        ns = sorted(build)
+        bx.plot(ns, [build[n] for n in ns], marker="o", label="reference: pack + BVH build")
+        bx.set_xscale("log")
+        bx.set_yscale("log")
+        bx.legend(fontsize=6)
+    else:
+        bx.text(0.5, 0.5, "no build time in this bench.json", ha="center", va="center", transform=bx.transAxes)
+    bx.set_xlabel("triangles in the mesh")
+    bx.set_ylabel("build time (s, wall)")
+    bx.grid(True, which="both", alpha=0.3)
+    return P.save_svg(fig, path)
+
+
 def trend_plot(block: dict[str, Any], path: Path) -> Path | None:
     """Small multiples, one per benchmark row: Mrays/s by commit (history order), one line per CPU model. None
     with fewer than two records of this configuration."""
@@ -131,12 +197,14 @@ def context(results_dir: Path, results: dict[str, Any]) -> dict[str, Any] | None
     if not table:
         return None
     plot = scaling_plot(table, Path(results_dir) / "plot-bench-scaling.svg")
+    mesh_plot = mesh_scaling_plot(table, Path(results_dir) / "plot-bench-mesh-scaling.svg")
     trend = trend_plot(block, Path(results_dir) / "plot-bench-trend.svg")
     base = block.get("base") if isinstance(block.get("base"), dict) else None
     peer = next((r["peer"] for r in table if r["peer"]), "peer")
     return {"rows": table, "peer": peer, "targets": block.get("targets") or [], "base": base,
             "failed": block.get("failed"),
             "config": block.get("config"), "plot": plot.name if plot else None,
+            "mesh_plot": mesh_plot.name if mesh_plot else None,
             "trend": trend.name if trend else None, "datetime": data.get("datetime"), "cpu": block.get("cpu"),
             "cores": block.get("cores"), "min_effect": block.get("min_effect"), "alpha": block.get("alpha"),
             "history_path": (block.get("history") or {}).get("path")}
