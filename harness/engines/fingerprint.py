@@ -94,6 +94,9 @@ def closure(modules: Iterable[str], follow: Iterable[str] = ()) -> dict[str, Pat
     modules whose top-level package is a project package or one of ``follow``."""
     allowed = project_packages() | set(follow)
     search = _search_path()
+    #: top-level package → the search-path entry it was found in: its submodules are looked up there only (a
+    #: name that is an attribute, ``from a import b``, then costs two stats instead of a scan of sys.path)
+    home: dict[str, list[Path]] = {}
     found: dict[str, Path] = {}
     todo = list(modules)
     seen: set[str] = set()
@@ -102,9 +105,13 @@ def closure(modules: Iterable[str], follow: Iterable[str] = ()) -> dict[str, Pat
         if name in seen:
             continue
         seen.add(name)
-        if name.split(".")[0] not in allowed:
+        top = name.split(".")[0]
+        if top not in allowed:
             continue
-        path = module_file(name, search)
+        if top not in home:
+            init = module_file(top, search)
+            home[top] = [init.parent.parent if _is_package(init) else init.parent] if init is not None else []
+        path = module_file(name, home[top])
         if path is None:  # an attribute imported with ``from a import b``, or not installed
             continue
         found[name] = path
