@@ -325,11 +325,39 @@ def _gate(tmp_path: Path, tree: Path, select: str, threads: str = "1,all") -> tu
 SPHERE_F32 = "sphere and robust and float32"
 CLOSEST_100 = "closest and 100 and not 1000"
 
+#: the CI proofs' planted trees and the benchmark each one times
+PROOF_TREES = {"far-root": (FAR_ROOT, "sphere[robust-float32]"), "slower": (SLOWER_1_3, "closest-hit[100]"),
+               "serial": (SERIAL, "closest-hit[100]")}
+_WARM = """import sys
+sys.path[:0] = [sys.argv[1], sys.argv[2]]
+import catalogue
+from reference_tracer import bench_entry
+name = sys.argv[3]
+bench_entry.prepare(catalogue.BY_NAME[name].kernel, catalogue.make_inputs(name, "quick"))()
+"""
+
+
+@pytest.fixture(scope="module")
+def proof_trees() -> dict[str, Path]:
+    """The planted trees of the CI proofs, each one's timed kernel compiled before any proof is timed: side by
+    side, one process per tree, into the numba cache ``rtbench bench`` gives that tree (``NUMBA_CACHE_DIR`` =
+    ``<rtbench cache>/numba/<tree>``, tests/bench/abdriver.py ``tree_env``). On an empty cache that is one
+    compile per core instead of one after the other inside the timed runs."""
+    trees = {k: mutant_tree(patches) for k, (patches, _) in PROOF_TREES.items()}
+    procs = [subprocess.Popen([sys.executable, "-c", _WARM, str(trees[k]), str(ROOT / "tests" / "bench"), name],
+                              env={**os.environ, "NUMBA_CACHE_DIR": str(bench_ref.numba_cache_root() / trees[k].name)},
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             for k, (_, name) in PROOF_TREES.items()]
+    for proc in procs:
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err[-2000:]
+    return trees
+
 
 @pytest.mark.timing
 @pytest.mark.slow
-def test_gate_catches_a_fast_kernel_with_wrong_hits(tmp_path: Path) -> None:
-    rc, rows, log = _gate(tmp_path, mutant_tree(FAR_ROOT), SPHERE_F32, threads="1")
+def test_gate_catches_a_fast_kernel_with_wrong_hits(tmp_path: Path, proof_trees: dict[str, Path]) -> None:
+    rc, rows, log = _gate(tmp_path, proof_trees["far-root"], SPHERE_F32, threads="1")
     assert rc == 1, log
     row = rows["sphere[robust-float32]@1"]
     assert row["status"] == "wrong-output", (row, log)
@@ -338,8 +366,8 @@ def test_gate_catches_a_fast_kernel_with_wrong_hits(tmp_path: Path) -> None:
 
 @pytest.mark.timing
 @pytest.mark.slow
-def test_gate_catches_a_1_3x_slowdown(tmp_path: Path) -> None:
-    rc, rows, log = _gate(tmp_path, mutant_tree(SLOWER_1_3), CLOSEST_100)
+def test_gate_catches_a_1_3x_slowdown(tmp_path: Path, proof_trees: dict[str, Path]) -> None:
+    rc, rows, log = _gate(tmp_path, proof_trees["slower"], CLOSEST_100)
     assert rc == 1, log
     for cfg in ("1", "all") if os.cpu_count() and os.cpu_count() > 1 else ("1",):
         row = rows[f"closest-hit[100]@{cfg}"]
@@ -350,8 +378,8 @@ def test_gate_catches_a_1_3x_slowdown(tmp_path: Path) -> None:
 @pytest.mark.timing
 @pytest.mark.slow
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="one core: a serial kernel is as fast as a parallel one")
-def test_gate_catches_a_kernel_that_lost_its_parallelism(tmp_path: Path) -> None:
-    rc, rows, log = _gate(tmp_path, mutant_tree(SERIAL), CLOSEST_100)
+def test_gate_catches_a_kernel_that_lost_its_parallelism(tmp_path: Path, proof_trees: dict[str, Path]) -> None:
+    rc, rows, log = _gate(tmp_path, proof_trees["serial"], CLOSEST_100)
     assert rc == 1, log
     assert rows["closest-hit[100]@all"]["status"] == "regressed", (rows, log)
     assert rows["closest-hit[100]@1"]["status"] == "ok", (rows, log)  # one thread cannot see it
