@@ -134,8 +134,11 @@ def mesh_scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
 
     fig = P._figure(9.5, 3.4)
     ax, bx = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    # one colour per ray kind and thread configuration, one line style per engine
+    colours = {k: f"C{i}" for i, k in enumerate(sorted({lb.partition(" ")[2] for lb in series}))}
     for label, pts in sorted(series.items()):
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label, linestyle=style[label])
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label, linestyle=style[label],
+                color=colours[label.partition(" ")[2]])
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("triangles in the mesh")
