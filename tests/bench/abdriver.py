@@ -222,7 +222,7 @@ class ABSession:
         assert head_w is not None
         # head and base set up (compile on a cold cache) at the same time, each on its own core
         t0 = time.perf_counter()
-        head_w.send("setup", **setup)
+        head_w.send("setup", **setup, time_build=True)
         if base_w is not None:
             base_w.send("setup", **setup)
         head = head_w.receive("setup")

@@ -11,9 +11,10 @@ Protocol: length-prefixed pickles on stdin/stdout (``stdout`` is reserved for it
 Requests are ``(verb, kwargs)``; every reply is ``{"ok": True, ...}`` or ``{"ok": False, "error": text}``.
 
     hello                                 the tree's entry version and kernels, numba's threading layer
-    setup(name, config, threads, clock, frame_scene)
+    setup(name, config, threads, clock, frame_scene[, time_build])
                                           build the inputs, prepare the kernel, run it once (compile/warm-up);
-                                          replies the input hash, rays per call and the warm-up seconds
+                                          replies the input hash, rays per call and the warm-up seconds (and,
+                                          with time_build on a mesh closest hit, build_s and packed_bytes)
     time(reps)                            seconds per call of the prepared kernel (``reps`` calls timed together)
     outputs(index)                        the kernel's outputs (arrays at ``index``, or all for a frame)
     yardstick(reps)                       seconds per call of the compute yardstick on the same rays
@@ -91,7 +92,7 @@ class KernelWorker:
                 "threading_layer": os.environ.get("NUMBA_THREADING_LAYER", "default")}
 
     def setup(self, name: str, config: str, threads: int, clock: str,
-              frame_scene: dict[str, Any] | None = None) -> dict[str, Any]:
+              frame_scene: dict[str, Any] | None = None, time_build: bool = False) -> dict[str, Any]:
         import catalogue
         import numba
 
@@ -107,9 +108,9 @@ class KernelWorker:
         self.fn()  # compile (or load numba's disk cache) and warm up: never timed
         warm_s = time.perf_counter() - t0
         build: dict[str, Any] = {}
-        if bench.kernel == "mesh-closest" and "mesh-build" in self.entry.KERNELS:
-            # the mesh's build (pack + BVH, wall clock, after the warm-up compiled the builders): the figure the
-            # report's mesh scaling plot draws beside the throughput
+        if time_build and bench.kernel == "mesh-closest" and "mesh-build" in self.entry.KERNELS:
+            # the mesh's build (pack + BVH, wall clock, after the warm-up compiled the builders), asked of the
+            # head only: the figure the report's mesh scaling plot draws beside the throughput
             make = self.entry.prepare("mesh-build", {**self.inputs, "precision": bench.dtype})
             t0 = time.perf_counter()
             size = make()

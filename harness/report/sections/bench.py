@@ -47,7 +47,6 @@ def rows(block: dict[str, Any]) -> list[dict[str, Any]]:
                     "x_frame_peer": _num(_old(r, "x_frame_peer", "x_povray")), "x_base": _med(x_base),
                     "x_base_q25": _num(x_base.get("q25")), "x_base_q75": _num(x_base.get("q75")),
                     "x_embreex": _med(r.get("x_embreex")), "build_s": _num(r.get("build_s")),
-                    "packed_bytes": _num(r.get("packed_bytes")),
                     "p": _num(verdict.get("p")), "status": str(r.get("status", "")),
                     "reason": str(r.get("reason", "")), "bound_note": str(r.get("bound_note", "")),
                     "gated": bool(verdict)})
@@ -58,6 +57,17 @@ def _old(row: dict[str, Any], key: str, before: str) -> Any:
     """``row[key]``, or in a bench.json written before the peers came from the registry, ``row[before]``
     (``x_mitsuba``, ``x_mitsuba_spread``, ``x_povray``: the same figures under the peers' names of then)."""
     return row[key] if key in row else row.get(before)
+
+
+def _log_log(ax: Any, xlabel: str, ylabel: str, legend: bool = True) -> None:
+    """Both axes logarithmic, labelled, a light grid, the legend small."""
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    if legend:
+        ax.legend(fontsize=6)
 
 
 def scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
@@ -83,12 +93,7 @@ def scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
         pts.sort()
         ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label,
                 linestyle="--" if label in peers else "-")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("spheres in the scene")
-    ax.set_ylabel("closest-hit Mrays/s")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    _log_log(ax, "spheres in the scene", "closest-hit Mrays/s")
     return P.save_svg(fig, path)
 
 
@@ -102,7 +107,8 @@ def mesh_scaling_series(table: list[dict[str, Any]]) -> tuple[dict[str, list[tup
                                                                 dict[float, float]]:
     """What :func:`mesh_scaling_plot` draws: label → [(triangles, Mrays/s)] — the reference per ray kind and thread
     configuration, the kernel peer (the reference's Mrays/s ÷ × peer) and embreex (÷ × embreex) on the same
-    rays —, label → line style, and triangles → the reference's build time (the fastest of its rows)."""
+    rays —, label → line style, and triangles → the reference's build time (the fastest of its rows: the build is
+    parallel, so the all-cores worker's)."""
     series: dict[str, list[tuple[float, float]]] = {}
     style: dict[str, str] = {}
     build: dict[float, float] = {}
@@ -139,23 +145,15 @@ def mesh_scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
     for label, pts in sorted(series.items()):
         ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label, linestyle=style[label],
                 color=colours[label.partition(" ")[2]])
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("triangles in the mesh")
-    ax.set_ylabel("closest-hit Mrays/s")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=6)
+    _log_log(ax, "triangles in the mesh", "closest-hit Mrays/s")
     if build:
         ns = sorted(build)
         bx.plot(ns, [build[n] for n in ns], marker="o", label="reference: pack + BVH build")
-        bx.set_xscale("log")
-        bx.set_yscale("log")
-        bx.legend(fontsize=6)
+        _log_log(bx, "triangles in the mesh", "build time (s, wall)")
     else:
         bx.text(0.5, 0.5, "no build time in this bench.json", ha="center", va="center", transform=bx.transAxes)
-    bx.set_xlabel("triangles in the mesh")
-    bx.set_ylabel("build time (s, wall)")
-    bx.grid(True, which="both", alpha=0.3)
+        bx.set_xlabel("triangles in the mesh")
+        bx.set_ylabel("build time (s, wall)")
     return P.save_svg(fig, path)
 
 
