@@ -2,7 +2,7 @@
 
 Numba (``cache=True``) invalidates a cached function only when *its own* source file changes; a kernel whose
 callee lives in another module keeps its stale machine code after that module is edited (the callee's code is
-linked, or inlined at numba-IR level, into the caller's cache entry). So each kernel module's cache entries are
+linked, and often inlined by LLVM, into the caller's cache entry). So each kernel module's cache entries are
 stamped with the **closure hash** of the module: SHA-256 over its own source and the sources of every package
 module it imports, transitively (static ``import``/``from`` statements, read with :mod:`ast`; nothing is
 imported). On import, :func:`ensure_consistent_cache` deletes the cache files (``<module>.*.nbi``, ``*.nbc``)

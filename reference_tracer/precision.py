@@ -22,9 +22,14 @@ from numba.extending import overload
 #: checks), and no reference counting (``_nrt=False``): these functions never allocate, and numba's atomic
 #: incref/decref of every array read from the packed scene otherwise costs ~10× the intersection arithmetic.
 JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
-#: The per-ray query functions that receive the whole packed scene are inlined at numba-IR level into their
-#: (few) callers: a call that passes the packed scene by value (≈ 20 arrays, 160 machine words) costs ~80 ns.
-INLINE_OPTIONS: dict[str, Any] = {**JIT_OPTIONS, "inline": "always"}
+#: The per-ray query functions that receive the whole packed scene, and the small hot primitives of the
+#: traversals, are inlined into their callers by LLVM: ``forceinline`` marks the compiled function
+#: ``alwaysinline``. A call that passes the packed scene by value (≈ 20 arrays, 160 machine words) costs ~80 ns.
+#: Numba compiles such a function once per signature and LLVM pastes the optimised code into each caller, where
+#: numba's own IR inlining (``inline="always"``) copied and re-typed the callee at every call site: measured
+#: (issue 17), the float64 render kernel compiled in 25.7 s instead of 34.8 s and rendered the 16 canonical
+#: scenes ×1.35 faster (geometric mean of best-of-3 render_s, one thread), with bit-identical images.
+INLINE_OPTIONS: dict[str, Any] = {**JIT_OPTIONS, "forceinline": True}
 #: The top-level parallel kernels: no reference counting either (all scratch memory is allocated by their
 #: Python wrappers), so nothing inlined into them does atomic refcount traffic.
 KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
@@ -91,7 +96,7 @@ def _largest(x):
     return impl
 
 
-@njit(**INLINE_OPTIONS)  # inlined: its callers pass n as a literal, which would compile it once per value
+@njit(**INLINE_OPTIONS)  # inlined by LLVM: its callers pass n as a literal, a constant it then folds
 def gamma(n: int, x: float) -> float:
     """pbrt's γ(n) = nε/(1 − nε) in the float type of ``x``: the relative error bound of n rounded operations."""
     ne = lit(n, x) * half_ulp(x)

@@ -197,8 +197,8 @@ def render_rows(ps: PackedScene, cam: np.ndarray, width: int, height: int, sampl
     everything inlined into it cost ~15 s per precision; and the threads are Python's, not a ``prange``:
     numba's parfor passes over a body that held all of this cost ~45 s, and even a one-line ``prange`` wrapper
     calling this function cost ~11 s per precision (its gufunc, and LLVM optimising the linked row code once
-    more). The scene queries and :func:`direct_light` are still inlined (a call passing the packed scene by
-    value costs ~80 ns per ray)."""
+    more). The scene queries and :func:`direct_light` are inlined by LLVM (``INLINE_OPTIONS``: a call passing
+    the packed scene by value costs ~80 ns per ray), each compiled once by numba."""
     zero = lit(0.0, eps)
     one = lit(1.0, eps)
     inf = lit(np.inf, eps)
