@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from reference_tracer.geometry import ray_triangle_t
 from reference_tracer.pack import PackedScene, pack_scene
-from reference_tracer.precision import KERNEL_OPTIONS, dtype_of, lit
+from reference_tracer.precision import DEVICE_OPTIONS, KERNEL_OPTIONS, dtype_of, lit
 from reference_tracer.scene_query import any_hit, closest_hit
 
 CHUNK = 4096
@@ -201,7 +201,7 @@ def intersect_triangle_batch(origins: np.ndarray, dirs: np.ndarray, a: Any, b: A
     return out_t
 
 
-@njit(**KERNEL_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _closest_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
                    textbook: bool, out_t: np.ndarray, out_obj: np.ndarray, out_tri: np.ndarray, ch: int) -> None:
     """Rays ``ch·CHUNK … (ch + 1)·CHUNK − 1`` of :func:`_closest_kernel` (the query is inlined here, outside the
@@ -231,7 +231,7 @@ def _closest_kernel(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin
         _closest_chunk(ps, origins, dirs, tmin, tmax, textbook, out_t, out_obj, out_tri, np.int64(ch))
 
 
-@njit(**KERNEL_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _any_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
                textbook: bool, out: np.ndarray, ch: int) -> None:
     """Rays of chunk ``ch`` of :func:`_any_kernel` (see :func:`_closest_chunk`)."""

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from reference_tracer.precision import JIT_OPTIONS
+from reference_tracer.precision import DEVICE_OPTIONS, JIT_OPTIONS
 
 MAX_LEAF = 4
 N_BINS = 12
@@ -29,7 +29,7 @@ N_BINS = 12
 SAH_DEPTH = 48
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _area(lo0: float, lo1: float, lo2: float, hi0: float, hi1: float, hi2: float) -> float:
     dx = hi0 - lo0
     dy = hi1 - lo1
@@ -125,7 +125,7 @@ def _build_tasks(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_inf
                     bin_count, bins, left_count, ends, np.int64(k))
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _build_task(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, ids: np.ndarray,
                 tasks: np.ndarray, task_lo: np.ndarray, task_hi: np.ndarray, base: np.ndarray,
                 stack_lo: np.ndarray, stack_hi: np.ndarray, stack: np.ndarray, bin_count: np.ndarray,
@@ -141,7 +141,7 @@ def _build_task(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info
     ends[k] = end
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _swap(b: np.ndarray, c: np.ndarray, ids: np.ndarray, i: int, j: int) -> None:
     """Swap rows ``i`` and ``j`` of the boxes ``b``, centroids ``c`` and indices ``ids``."""
     for k in range(6):
@@ -186,7 +186,7 @@ def _select_median(b: np.ndarray, c: np.ndarray, ids: np.ndarray, s: int, e: int
     return mid
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _range_box(b: np.ndarray, c: np.ndarray, s: int, e: int, out_lo: np.ndarray, out_hi: np.ndarray,
                row: int) -> None:
     """``out_lo[row], out_hi[row] =`` (box, centroid box) lower and upper corners of rows ``s:e``."""
@@ -201,7 +201,7 @@ def _range_box(b: np.ndarray, c: np.ndarray, s: int, e: int, out_lo: np.ndarray,
             out_hi[row, 3 + k] = max(out_hi[row, 3 + k], c[i, k])
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _area6(lo: np.ndarray, hi: np.ndarray, q: int) -> float:
     """Surface area of the box ``lo[q, :3], hi[q, :3]`` (0 when empty)."""
     return _area(lo[q, 0], lo[q, 1], lo[q, 2], hi[q, 0], hi[q, 1], hi[q, 2])

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from reference_tracer.precision import JIT_OPTIONS, lit
+from reference_tracer.precision import DEVICE_OPTIONS, lit
 from reference_tracer.vecmath import Vec, normalize
 
 #: Layout of the packed camera array: eye (0:3), w (3:6), u (6:9), v (9:12), tan(fov/2) (12), W/H (13).
@@ -40,7 +40,7 @@ def camera_array(camera: Mapping[str, Any], dtype: type[np.floating]) -> np.ndar
     return np.concatenate([eye, w, u, v, [tan_half, aspect]]).astype(dtype)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def primary_direction(cam: np.ndarray, width: int, height: int, fx: float, fy: float) -> Vec:
     """Unit direction through the image point ``(fx, fy) = (px + sx, py + sy)`` (pixel units, row 0 top)."""
     one = lit(1.0, cam)

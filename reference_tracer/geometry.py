@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from reference_tracer.precision import JIT_OPTIONS, half_ulp, lit
+from reference_tracer.precision import DEVICE_OPTIONS, JIT_OPTIONS, half_ulp, lit
 from reference_tracer.vecmath import Vec, dot, sub
 
 RaySpace = tuple[int, int, int, float, float, float]
@@ -100,7 +100,7 @@ def sphere_roots_textbook(o: Vec, d: Vec, c: Vec, r: float) -> tuple[bool, float
     return True, (-bb - root) / two_a, (-bb + root) / two_a
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def nearest_root(hit: bool, t0: float, t1: float, tmin: float, tmax: float) -> float:
     """The smaller of the roots ``t0 ≤ t1`` inside the open interval ``(tmin, tmax)``, or +inf."""
     if hit:
@@ -149,7 +149,7 @@ def ray_plane_t(o: Vec, d: Vec, q: Vec, n: Vec, tmin: float, tmax: float) -> flo
 # Ray space (Woop, Benthin & Wald 2013)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def ray_space(d: Vec) -> RaySpace:
     """The permutation and shear that map the ray direction to +z (Woop et al. 2013, §3).
 
@@ -176,7 +176,7 @@ def ray_space(d: Vec) -> RaySpace:
     return kx, ky, kz, d[kx] / dz, d[ky] / dz, one / dz
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def edge_function(ax: float, ay: float, bx: float, by: float) -> float:
     """The 2D edge function ``ax·by − ay·bx`` (twice the signed area of the triangle (0, a, b)), evaluated in
     float64. For float32 inputs the products are exact in float64, so the sign is exact (Woop et al.'s
@@ -188,7 +188,7 @@ def edge_function(ax: float, ay: float, bx: float, by: float) -> float:
 # Triangles
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def ray_triangle_t_rs(o: Vec, rs: RaySpace, a: Vec, b: Vec, c: Vec, tmin: float, tmax: float) -> float:
     """Watertight ray/triangle test (Woop, Benthin & Wald, JCGT 2(1), 2013) with a precomputed
     :func:`ray_space` ``rs``.
@@ -212,7 +212,7 @@ def ray_triangle_t_rs(o: Vec, rs: RaySpace, a: Vec, b: Vec, c: Vec, tmin: float,
     return woop_t(ax, ay, bx, by, cx, cy, akz, bkz, ckz, sz, tmin, tmax)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def woop_t(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, akz: float, bkz: float,
            ckz: float, sz: float, tmin: float, tmax: float) -> float:
     """The decision of :func:`ray_triangle_t_rs` from the vertices already in ray space (``A_x, A_y`` … and
@@ -247,7 +247,7 @@ def ray_triangle_t(o: Vec, d: Vec, a: Vec, b: Vec, c: Vec, tmin: float, tmax: fl
 # Polygons
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def point_in_polygon_rs(o: Vec, rs: RaySpace, verts: np.ndarray, start: int, end: int) -> bool:
     """Does the ray (the 2D origin of ray space) pass through the polygon ``verts[start:end]``?
 
@@ -286,7 +286,7 @@ def point_in_polygon_rs(o: Vec, rs: RaySpace, verts: np.ndarray, start: int, end
     return inside
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def ray_polygon_t_rs(o: Vec, d: Vec, rs: RaySpace, verts: np.ndarray, start: int, end: int, n: Vec,
                      tmin: float, tmax: float) -> float:
     """Ray/polygon intersection with a precomputed :func:`ray_space`: the supporting-plane hit

@@ -30,13 +30,13 @@ import math
 import numpy as np
 from numba import njit
 
-from reference_tracer.precision import JIT_OPTIONS, gamma, lit
+from reference_tracer.precision import DEVICE_OPTIONS, gamma, lit
 from reference_tracer.vecmath import Vec, dot, max_abs, scale, sub
 
 OFFSET_MODES = ("scale-aware", "fixed")
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def reproject_sphere(p: Vec, c: Vec, r: float) -> Vec:
     """Project ``p`` radially onto the sphere: ``c + r·(p − c)/|p − c|`` (pbrt-v4 §6.8.5)."""
     f = sub(p, c)
@@ -44,20 +44,20 @@ def reproject_sphere(p: Vec, c: Vec, r: float) -> Vec:
     return (c[0] + f[0] * k, c[1] + f[1] * k, c[2] + f[2] * k)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def reproject_plane(p: Vec, q: Vec, n: Vec) -> Vec:
     """Project ``p`` onto the plane through ``q`` with unit normal ``n``: ``p − ((p − q)·n)·n``."""
     h = dot(sub(p, q), n)
     return (p[0] - h * n[0], p[1] - h * n[1], p[2] - h * n[2])
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def point_error(p: Vec, obj_scale: float) -> float:
     """Per-component absolute error bound of a re-projected hit point: ``γ(8)·(‖p‖∞ + s)``."""
     return gamma(8, obj_scale) * (max_abs(p) + obj_scale)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def offset_ray_origin(p: Vec, err: float, n: Vec, w: Vec) -> Vec:
     """pbrt-v4 ``OffsetRayOrigin``: ``p + sign(w·n)·err·(|n_x| + |n_y| + |n_z|)·n``, each component then
     moved one ulp further in the direction of its offset (``nextafter``)."""
@@ -85,7 +85,7 @@ def offset_ray_origin(p: Vec, err: float, n: Vec, w: Vec) -> Vec:
     return (ox, oy, oz)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def shadow_tmax(dist: float) -> float:
     """End a unit-direction shadow ray of length ``dist`` just before the light: ``dist·(1 − γ(4))``."""
     return dist * (lit(1.0, dist) - gamma(4, dist))

@@ -12,8 +12,9 @@ and specular terms; then ``kr·I_r``, ``kt·I_t`` or the total-internal-reflecti
 **Same numerics as the kernel** (tests/reference_tracer/test_pixel_trace.py: equal to ``api.render``'s pixel):
 
 * the scene queries are the kernel's own: :func:`~.scene_query.closest_hit`, :func:`~.scene_query.any_hit`
-  and :func:`~.scene_query.transmittance`, called as compiled numba functions from Python (their first call
-  per precision compiles them, ≈ 30 s, then numba's disk cache has them);
+  and :func:`~.scene_query.transmittance`, compiled, called from Python through one-line compiled entry points
+  (:func:`closest_hit_entry`, …: the queries are device functions, with no Python entry point of their own;
+  the first call per precision compiles them, then numba's disk cache has them);
 * every per-ray helper (:mod:`.vecmath`, :mod:`.shading`, :mod:`.offset`, :func:`~.camera.primary_direction`)
   runs as plain Python through :func:`plain`: the helper's own source (``py_func``), with the numba functions
   it calls made plain in turn and ``math.sqrt`` typed as numba types it (float32 in, float32 out). All values
@@ -36,6 +37,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numba.core.registry import CPUDispatcher
 
 from reference_tracer import camera, offset, shading, vecmath
@@ -56,8 +58,30 @@ from reference_tracer.pack import (
     pack_scene,
     prim_object,
 )
-from reference_tracer.precision import dtype_of, lit
+from reference_tracer.precision import JIT_OPTIONS, dtype_of, lit
 from reference_tracer.scene_query import any_hit, closest_hit, transmittance
+
+
+@njit(**JIT_OPTIONS)
+def closest_hit_entry(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int,
+                      self_inward: bool, textbook: bool) -> tuple[float, int]:
+    """:func:`~.scene_query.closest_hit`, callable from Python."""
+    return closest_hit(ps, o, d, tmin, tmax, self_obj, self_inward, textbook)
+
+
+@njit(**JIT_OPTIONS)
+def any_hit_entry(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
+                  textbook: bool) -> bool:
+    """:func:`~.scene_query.any_hit`, callable from Python."""
+    return any_hit(ps, o, d, tmin, tmax, self_obj, self_inward, textbook)
+
+
+@njit(**JIT_OPTIONS)
+def transmittance_entry(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int,
+                        self_inward: bool, textbook: bool) -> float:
+    """:func:`~.scene_query.transmittance`, callable from Python."""
+    return transmittance(ps, o, d, tmin, tmax, self_obj, self_inward, textbook)
+
 
 QUADRATICS = ("robust", "textbook")
 OBJECT_KINDS = {SPHERE: "sphere", PLANE: "plane", MESH: "mesh"}
@@ -309,7 +333,7 @@ def _blockers(cx: _Context, so: Vec, sd: Vec, tmin: Any, tmax: Any, self_obj: in
     ps = cx.ps
     out: list[Blocker] = []
     while len(out) < MAX_LISTED_BLOCKERS:
-        t, obj = closest_hit(ps, so, sd, tmin, tmax, self_obj, inward, cx.textbook)
+        t, obj = closest_hit_entry(ps, so, sd, tmin, tmax, self_obj, inward, cx.textbook)
         if obj < 0:
             break
         t = tmin.dtype.type(t)
@@ -375,13 +399,13 @@ def direct_light(cx: _Context, obj: int, p: Vec, err: Any, n_geo: Vec, n: Vec, v
         term.shadow_origin, term.shadow_dir, term.shadow_tmin, term.shadow_tmax = so, sd, tmin, tmax
         term.blockers = _blockers(cx, so, sd, tmin, tmax, self_obj, inward)
         if ps.transparent:
-            s = lit(transmittance(ps, so, sd, tmin, tmax, self_obj, inward, cx.textbook), dist)
+            s = lit(transmittance_entry(ps, so, sd, tmin, tmax, self_obj, inward, cx.textbook), dist)
             term.s = s
             if s == zero:
                 term.blocked = True
                 continue
         else:
-            if any_hit(ps, so, sd, tmin, tmax, self_obj, inward, cx.textbook):
+            if any_hit_entry(ps, so, sd, tmin, tmax, self_obj, inward, cx.textbook):
                 term.s = zero
                 term.blocked = True
                 continue
@@ -411,7 +435,7 @@ def _trace(cx: _Context, o: Vec, d: Vec, w: Any, k: Any, tmin: Any, depth: int, 
     mat = ps.materials
     zero = lit(0.0, cx.eps)
     inf = lit(np.inf, cx.eps)
-    t, obj = closest_hit(ps, o, d, tmin, inf, self_obj, inward, cx.textbook)
+    t, obj = closest_hit_entry(ps, o, d, tmin, inf, self_obj, inward, cx.textbook)
     t = lit(t, cx.eps)
     node = RayNode(generation=depth, kind=kind, origin=o, direction=d, tmin=tmin, k=k, weight=w)
     if ps.ray_attenuated and depth > 1:

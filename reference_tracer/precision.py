@@ -22,6 +22,13 @@ from numba.extending import overload
 #: checks), and no reference counting (``_nrt=False``): these functions never allocate, and numba's atomic
 #: incref/decref of every array read from the packed scene otherwise costs ~10× the intersection arithmetic.
 JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+#: Functions that only other kernels call (the per-ray pieces): numba builds no Python entry point for them
+#: (``no_cpython_wrapper``, ``no_cfunc_wrapper``). The wrapper, which unboxes every argument from Python objects,
+#: cost ≈ 0.1 s of compile per function and ~7 s of the float64 render kernel's 25.7 s (issue 17). Such a
+#: function cannot be called from Python (numba would jump to the missing entry point and crash the process):
+#: tests call them through a compiled trampoline (``tests/reference_tracer/device.py``); the package's public
+#: functions (``reference_tracer.__all__``) keep ``JIT_OPTIONS``.
+DEVICE_OPTIONS: dict[str, Any] = {**JIT_OPTIONS, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 #: The per-ray query functions that receive the whole packed scene, and the small hot primitives of the
 #: traversals, are inlined into their callers by LLVM: ``forceinline`` marks the compiled function
 #: ``alwaysinline``. A call that passes the packed scene by value (≈ 20 arrays, 160 machine words) costs ~80 ns.
@@ -29,7 +36,7 @@ JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": Fa
 #: numba's own IR inlining (``inline="always"``) copied and re-typed the callee at every call site: measured
 #: (issue 17), the float64 render kernel compiled in 25.7 s instead of 34.8 s and rendered the 16 canonical
 #: scenes ×1.35 faster (geometric mean of best-of-3 render_s, one thread), with bit-identical images.
-INLINE_OPTIONS: dict[str, Any] = {**JIT_OPTIONS, "forceinline": True}
+INLINE_OPTIONS: dict[str, Any] = {**DEVICE_OPTIONS, "forceinline": True}
 #: The top-level parallel kernels: no reference counting either (all scratch memory is allocated by their
 #: Python wrappers), so nothing inlined into them does atomic refcount traffic.
 KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}

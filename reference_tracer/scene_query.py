@@ -35,7 +35,7 @@ from reference_tracer.geometry import (
     woop_t,
 )
 from reference_tracer.pack import M_KT, PLANE, SPHERE, PackedScene
-from reference_tracer.precision import INLINE_OPTIONS, JIT_OPTIONS, gamma, largest, lit
+from reference_tracer.precision import DEVICE_OPTIONS, INLINE_OPTIONS, gamma, largest, lit
 from reference_tracer.stackmem import dist_stack, lowest_bit, node_stack, slab_buffer
 from reference_tracer.vecmath import Vec
 
@@ -61,7 +61,7 @@ def sphere_hit(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tmax: flo
     return nearest_root(hit, t0, t1, tmin, tmax)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def sphere_crossings(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tmax: float, textbook: bool,
                      is_self: bool, self_inward: bool) -> int:
     """How many roots of sphere row ``idx`` lie in ``(tmin, tmax)`` (same self rule as :func:`sphere_hit`)."""
@@ -77,14 +77,14 @@ def sphere_crossings(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tma
     return (1 if tmin < t0 < tmax else 0) + (1 if tmin < t1 < tmax else 0)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def permuted_origin(o: Vec, rs: RaySpace) -> Vec:
     """``(o_kx, o_ky, o_kz)``: the ray origin in the axis order of its :func:`~.geometry.ray_space` (once per ray:
     :func:`tri_hit` then reads the vertices with these axes as plain array columns)."""
     return (o[rs[0]], o[rs[1]], o[rs[2]])
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def tri_hit(verts: np.ndarray, index: np.ndarray, k: int, op: Vec, rs: RaySpace, tmin: float, tmax: float) -> float:
     """Nearest ``t ∈ (tmin, tmax)`` on triangle row ``k`` of the mesh arrays (vertices ``verts[index[k]]``),
     +inf on a miss: the arithmetic of :func:`~.geometry.ray_triangle_t_rs` operation for operation (so the same
@@ -108,7 +108,7 @@ def tri_hit(verts: np.ndarray, index: np.ndarray, k: int, op: Vec, rs: RaySpace,
     return woop_t(ax, ay, bx, by, cx, cy, akz, bkz, ckz, sz, tmin, tmax)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def prim_material(obj_mat: np.ndarray, tri_mat: np.ndarray, tri_base: int, prim: int) -> int:
     """The material row of primitive ``prim`` (an object's, or a mesh triangle's own)."""
     if prim >= tri_base:
@@ -116,7 +116,7 @@ def prim_material(obj_mat: np.ndarray, tri_mat: np.ndarray, tri_base: int, prim:
     return obj_mat[prim]
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def flat_hit(kind: int, idx: int, planes: np.ndarray, poly_start: np.ndarray, poly_verts: np.ndarray,
              poly_normal: np.ndarray, o: Vec, d: Vec, rs: RaySpace, tmin: float, tmax: float) -> float:
     """Nearest ``t ∈ (tmin, tmax)`` on plane or polygon row ``idx`` (+inf on a miss)."""
@@ -128,7 +128,7 @@ def flat_hit(kind: int, idx: int, planes: np.ndarray, poly_start: np.ndarray, po
     return ray_polygon_t_rs(o, d, rs, poly_verts, poly_start[idx], poly_start[idx + 1], n, tmin, tmax)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: float, tmax: float,
                self_obj: int, self_inward: bool, textbook: bool) -> float:
     """``t ∈ (tmin, tmax)`` of the nearest hit of object ``obj`` or +inf.
@@ -150,7 +150,7 @@ def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: fl
     return flat_hit(kind, idx, ps.planes, ps.poly_start, ps.poly_verts, ps.poly_normal, o, d, rs, tmin, tmax)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def crossings(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: float, tmax: float,
               self_obj: int, self_inward: bool, textbook: bool) -> int:
     """How many times the segment ``(tmin, tmax)`` crosses primitive ``obj`` (0, 1 or 2), with the same exact
@@ -180,7 +180,7 @@ def scene_ray_space(ps: PackedScene, d: Vec) -> RaySpace:
     return 0, 1, 2, zero, zero, zero
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def inverse_direction(d: Vec) -> Vec:
     """``1/d`` per component, with ``±largest`` for a zero component (keeps the slab test free of 0·∞)."""
     big = largest(d[0])
@@ -192,7 +192,7 @@ def inverse_direction(d: Vec) -> Vec:
     return (ix, iy, iz)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def far_scale(x: float) -> float:
     """``1 + 2γ(3)``: the conservative factor on slab far distances (Ize 2013, pbrt-v4 §6.8.2)."""
     return lit(1.0, x) + lit(2.0, x) * gamma(3, x)
@@ -425,7 +425,7 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
     return False
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _kt_power(ps: PackedScene, obj: int, n: int) -> float:
     kt = ps.materials[prim_material(ps.obj_mat, ps.tri_mat, ps.tri_base, obj), M_KT]
     s = lit(1.0, kt)

@@ -19,11 +19,11 @@ import math
 
 from numba import njit
 
-from reference_tracer.precision import JIT_OPTIONS, lit
+from reference_tracer.precision import DEVICE_OPTIONS, lit
 from reference_tracer.vecmath import Vec, dot, neg, normalize
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def f_att(c1: float, c2: float, c3: float, law: float, dist: float) -> float:
     """Light attenuation at distance ``d`` by the law's code (:data:`~.pack.ATTENUATION_LAWS`): 0 the lecture
     ``min(1, 1/(c1 + c2·d + c3·d²))``; 1 the same without the clamp; 2 POV-Ray's fade
@@ -37,7 +37,7 @@ def f_att(c1: float, c2: float, c3: float, law: float, dist: float) -> float:
     return one / denom
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def facing_normal(n_geo: Vec, d: Vec) -> Vec:
     """The shading normal: the geometric normal flipped to face the incoming ray (``N·(−d) > 0``)."""
     if dot(n_geo, d) > lit(0.0, d[0]):
@@ -45,7 +45,7 @@ def facing_normal(n_geo: Vec, d: Vec) -> Vec:
     return n_geo
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def specular_term(n: Vec, l_dir: Vec, v: Vec, shininess: float) -> float:
     """Blinn–Phong highlight ``(N·H)^n`` with ``H = normalize(L + V)`` and ``N·H`` clamped at 0."""
     h = normalize((l_dir[0] + v[0], l_dir[1] + v[1], l_dir[2] + v[2]))
@@ -55,14 +55,14 @@ def specular_term(n: Vec, l_dir: Vec, v: Vec, shininess: float) -> float:
     return ndh**shininess
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def reflect(d: Vec, n: Vec) -> Vec:
     """Mirror direction ``R = d − 2(d·n)·n`` (unit ``d``, ``n``; renormalised)."""
     k = lit(2.0, d[0]) * dot(d, n)
     return normalize((d[0] - k * n[0], d[1] - k * n[1], d[2] - k * n[2]))
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def refract(d: Vec, n_geo: Vec, ior: float) -> tuple[Vec, bool]:
     """Snell refraction of unit ``d`` at a surface with geometric normal ``n_geo`` and index ``ior``.
 

@@ -50,7 +50,7 @@ from reference_tracer.pack import (
     SPHERE,
     PackedScene,
 )
-from reference_tracer.precision import INLINE_OPTIONS, JIT_OPTIONS, KERNEL_OPTIONS, lit
+from reference_tracer.precision import DEVICE_OPTIONS, INLINE_OPTIONS, KERNEL_OPTIONS, lit
 from reference_tracer.scene_query import any_hit, closest_hit, prim_material, transmittance
 from reference_tracer.shading import f_att, facing_normal, reflect, refract, specular_term
 from reference_tracer.vecmath import Vec, dot, length, madd, neg, normalize, scale, sub
@@ -160,7 +160,7 @@ def direct_light(ps: PackedScene, obj: int, m: int, p: Vec, err: float, n_geo: V
     return (r, g, b)
 
 
-@njit(**JIT_OPTIONS)
+@njit(**DEVICE_OPTIONS)
 def _push(sf: np.ndarray, si: np.ndarray, sp: int, o: Vec, d: Vec, w: float, tmin: float, depth: int,
           self_obj: int, inward: bool) -> int:
     sf[sp, 0] = o[0]

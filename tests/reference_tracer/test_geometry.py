@@ -7,12 +7,12 @@ import math
 import mpmath
 import numpy as np
 import pytest
+from device import python_callable
 
+from reference_tracer import geometry
 from reference_tracer.geometry import (
-    point_in_polygon_rs,
     ray_plane_t,
     ray_polygon_t,
-    ray_space,
     ray_sphere_t,
     ray_sphere_t_textbook,
     ray_triangle_t,
@@ -21,6 +21,8 @@ from reference_tracer.geometry import (
 )
 
 INF = math.inf
+ray_space = python_callable(geometry.ray_space)
+point_in_polygon_rs = python_callable(geometry.point_in_polygon_rs)
 
 
 def exact_sphere_roots(o, d, c, r) -> tuple[float, float]:

@@ -84,7 +84,11 @@ def test_triangles_after_other_objects_keep_their_object_ids() -> None:
 def test_a_ray_leaving_a_triangle_excludes_only_that_triangle() -> None:
     """From a point on one triangle, towards the inside: the ray must find the far side of the closed mesh (the
     mesh's other triangles), not its own triangle and not nothing."""
-    from reference_tracer.scene_query import closest_hit
+    from device import python_callable
+
+    from reference_tracer.scene_query import closest_hit as device_closest_hit
+
+    closest_hit = python_callable(device_closest_hit)
 
     ps = pack_scene({"material": {"m": material()}, "object": [_mesh(2)]}, accel="bvh")
     for k in range(0, ps.tri_index.shape[0], 17):

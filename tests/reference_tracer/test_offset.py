@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from device import python_callable
 from rt_scenes import material, plane, polygon, scene, sphere, three_spheres, transform
 
 import reference_tracer as rt
-from reference_tracer.offset import offset_ray_origin, point_error, reproject_sphere
+from reference_tracer import offset, scene_query
 from reference_tracer.pack import pack_scene
-from reference_tracer.scene_query import closest_hit
+
+offset_ray_origin = python_callable(offset.offset_ray_origin)
+point_error = python_callable(offset.point_error)
+reproject_sphere = python_callable(offset.reproject_sphere)
+closest_hit = python_callable(scene_query.closest_hit)
 
 
 def lit_scene() -> dict:
