@@ -61,7 +61,10 @@ def lit(v: float, x: Any) -> Any:
     return np.asarray(x).dtype.type(v)
 
 
-@overload(lit, inline="always")
+#: ``lit`` is compiled once per argument types and inlined by LLVM, not copied into each call site by numba's IR
+#: inlining: there are ~100 call sites, and the float64 render kernel compiled in 11.1 s instead of 20.0 s
+#: (issue 17). The two rare helpers below keep numba's inlining.
+@overload(lit, jit_options={**DEVICE_OPTIONS, "forceinline": True})
 def _lit(v, x):
     nb = _float_type(x)
 
