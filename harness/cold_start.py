@@ -8,7 +8,8 @@
    builders, batch float64, batch float32), timed by ``python -m reference_tracer.compile_report``: wall and
    CPU seconds per stage, the compile time per numba function (self time), per compiler pass, in LLVM;
 2. **first render**: the same empty-cache set-up, then one ``reference_tracer.render`` of a scene that needs a
-   BVH (``whitted-1980``) — import, compile, pack and render, what a user's first render costs;
+   BVH (``whitted-1980``) — import, compile, pack and render, what a user's first render costs (on two or
+   more cores the BVH builders compile in a helper process beside the render kernel: ``api._start_bvh_helper``);
 3. **warm**: ``rtbench render scenes/hard-shadows.toml -r reference`` in this checkout, twice; the second run's
    wall time is the warm start (its kernels load from the on-disk cache).
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -14,7 +17,7 @@ import numba
 import numpy as np
 
 from reference_tracer.camera import camera_array
-from reference_tracer.jit_cache import cache_dirs
+from reference_tracer.jit_cache import PACKAGE_DIR, cache_dirs, has_entries
 from reference_tracer.offset import OFFSET_MODES
 from reference_tracer.pack import BVH_THRESHOLD, accel_path, pack_scene
 from reference_tracer.precision import dtype_of
@@ -124,19 +127,21 @@ def compile_kernels(precision: str = "float64", *, batch: bool = False, bvh: boo
     the BVH builders, with ``batch`` also them and the batch kernels of :mod:`reference_tracer.batch` (which
     :func:`render` otherwise loads on first need, counted in its ``compile_s``). Returns the seconds spent (0.0
     when this process has already done it), so that compile time is reported apart from render time.
-    ``notify`` hears about a compile that takes longer than a cache load (:func:`_announced`)."""
+    ``notify`` hears about a compile that takes longer than a cache load (:func:`_announced`).
+
+    On a machine whose cache has neither the render kernel nor the BVH builders (a first run) and more than one
+    core, the builders compile in a second process (:func:`_start_bvh_helper`) while this one compiles the
+    render kernel, and then load from the cache: numba compiles on one thread, behind a process-wide lock."""
     key = f"{precision}:{'batch' if batch else 'render'}"
     if key in _compiled:
         return _compile_bvh(notify) if bvh else 0.0
     t0 = time.perf_counter()
-    if f"{precision}:render" not in _compiled:
-        # One call loads the one render kernel of this precision (a BVH scene has the same argument types).
-        # The BVH builders are loaded only when a scene needs them (:func:`_compile_bvh`): process start-up of
-        # a small scene pays for nothing else.
-        with _announced(f"the reference render kernel ({precision})", notify):
-            _render(_warmup_scene(), precision=precision, quadratic="robust", offset="scale-aware",
-                    fixed_epsilon=1e-4, samples=1, max_depth=None, accel="none")
-        _compiled[f"{precision}:render"] = time.perf_counter() - t0
+    helper = _start_bvh_helper() if (bvh or batch) and f"{precision}:render" not in _compiled else None
+    try:
+        _compile_render(precision, notify)
+    finally:
+        if helper is not None:
+            _join_bvh_helper(helper, notify)
     if bvh or batch:
         _compile_bvh(notify)
     if batch:
@@ -146,6 +151,55 @@ def compile_kernels(precision: str = "float64", *, batch: bool = False, bvh: boo
             b.warm_up(precision)
         _compiled[key] = time.perf_counter() - t0
     return time.perf_counter() - t0
+
+
+#: How long the render kernel's compile waits for the BVH helper process before compiling the builders itself.
+BVH_HELPER_TIMEOUT_S = 600.0
+
+
+def _start_bvh_helper() -> subprocess.Popen[bytes] | None:
+    """A process that compiles the BVH builders into numba's cache, when it pays: the builders and the render
+    kernel are both missing from the cache (this process is about to compile for ~10 s; the builders take
+    ~4 s) and there is a second core. It imports this package (its parent directory first on ``PYTHONPATH``)
+    and writes the cache this process reads (same environment: ``NUMBA_CACHE_DIR``). None when it does not pay
+    or cannot start (the builders then compile here, as before)."""
+    if "bvh" in _compiled or (os.cpu_count() or 1) < 2 or has_entries("bvh") or has_entries("whitted"):
+        return None
+    paths = [str(PACKAGE_DIR.parent), *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
+    try:
+        return subprocess.Popen([sys.executable, "-c", "from reference_tracer import api; api._compile_bvh()"],
+                                env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+    except OSError:
+        return None
+
+
+def _join_bvh_helper(helper: subprocess.Popen[bytes], notify: CompileNotice | None) -> None:
+    """Wait for the helper (killed after :data:`BVH_HELPER_TIMEOUT_S`); its exit status does not matter: the
+    builders load from the cache it wrote or, if it failed, compile here."""
+    with _announced("the BVH builders (in a second process)", notify):
+        try:
+            helper.wait(timeout=BVH_HELPER_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            helper.kill()
+            helper.wait()
+        except BaseException:
+            helper.kill()
+            raise
+
+
+def _compile_render(precision: str, notify: CompileNotice | None) -> None:
+    """Load (or compile) the render kernel of ``precision`` once per process."""
+    t0 = time.perf_counter()
+    if f"{precision}:render" not in _compiled:
+        # One call loads the one render kernel of this precision (a BVH scene has the same argument types).
+        # The BVH builders are loaded only when a scene needs them (:func:`_compile_bvh`): process start-up of
+        # a small scene pays for nothing else.
+        with _announced(f"the reference render kernel ({precision})", notify):
+            _render(_warmup_scene(), precision=precision, quadratic="robust", offset="scale-aware",
+                    fixed_epsilon=1e-4, samples=1, max_depth=None, accel="none")
+        _compiled[f"{precision}:render"] = time.perf_counter() - t0
 
 
 def _compile_bvh(notify: CompileNotice | None = None) -> float:
@@ -236,9 +290,7 @@ def render(scene: Mapping[str, Any], *, precision: str = "float64", quadratic: s
     cache), with the elapsed time.
     """
     with _threads(threads) as n_threads:
-        compile_s = compile_kernels(precision, notify=on_compile)
-        if _needs_bvh(scene, accel, bvh_threshold):
-            compile_s += _compile_bvh(on_compile)
+        compile_s = compile_kernels(precision, bvh=_needs_bvh(scene, accel, bvh_threshold), notify=on_compile)
         result = _render(scene, precision=precision, quadratic=quadratic, offset=offset,
                          fixed_epsilon=fixed_epsilon, samples=samples, max_depth=max_depth, accel=accel,
                          bvh_threshold=bvh_threshold)

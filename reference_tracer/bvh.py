@@ -17,8 +17,11 @@ Traversal (:mod:`.scene_query`) uses the slab test with a conservative far dista
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
+import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from reference_tracer.precision import DEVICE_OPTIONS, JIT_OPTIONS
 
@@ -62,9 +65,9 @@ def build_bvh(bounds: np.ndarray, task_limit: int | None = None) -> tuple[np.nda
 
     Parallel: above ``2·PARALLEL_MIN_TASK`` primitives the top of the tree is built serially down to subtrees of
     at most ``task_limit`` (default ``max(PARALLEL_MIN_TASK, N // PARALLEL_TASKS)``; and more than an eighth
-    of it, smaller ones are built serially) primitives, which are then
-    built by :func:`_build_tasks` on all numba threads, each task in its own node range (its subtree needs at
-    most ``2m − 2`` nodes below its root; unused rows stay −1). Each node's split depends only on its own
+    of it, smaller ones are built serially) primitives, which are then built by :func:`_build_tasks` on
+    ``numba.get_num_threads()`` Python threads, each task in its own node range (its subtree needs at most
+    ``2m − 2`` nodes below its root; unused rows stay −1). Each node's split depends only on its own
     primitives, so the tree — and its wide collapse, which follows child links — is the serial one."""
     bounds = np.ascontiguousarray(bounds, np.float64)
     n = bounds.shape[0]
@@ -100,8 +103,16 @@ def build_bvh(bounds: np.ndarray, task_limit: int | None = None) -> tuple[np.nda
         base = n_nodes + np.concatenate([[0], np.cumsum(2 * sizes - 2)[:-1]]).astype(np.int64)
         sc = _scratch(n_tasks, n_stack)
         ends = np.empty(n_tasks, np.int64)
-        _build_tasks(b, cent, node_bounds, node_info, prims, tasks, task_lo, task_hi, base, sc["stack_lo"],
-                     sc["stack_hi"], sc["stack"], sc["bin_count"], sc["bins"], sc["left_count"], ends)
+        args = (b, cent, node_bounds, node_info, prims, tasks, task_lo, task_hi, base, sc["stack_lo"],
+                sc["stack_hi"], sc["stack"], sc["bin_count"], sc["bins"], sc["left_count"], ends)
+        n_threads = max(1, min(numba.get_num_threads(), n_tasks))
+        if n_threads == 1:
+            _build_tasks(*args, np.int64(0), np.int64(1))
+        else:
+            with ThreadPoolExecutor(n_threads, thread_name_prefix="rtbench-bvh") as pool:
+                for f in [pool.submit(_build_tasks, *args, np.int64(t), np.int64(n_threads))
+                          for t in range(n_threads)]:
+                    f.result()
         n_nodes = int(max(n_nodes, ends.max()))
     return node_bounds[:n_nodes].copy(), node_info[:n_nodes].copy(), prims
 
@@ -113,14 +124,16 @@ def _scratch(k: int, n_stack: int) -> dict[str, np.ndarray]:
             "bins": np.empty((k, 6, N_BINS, 6), np.float64), "left_count": np.empty((k, N_BINS), np.int64)}
 
 
-@njit(parallel=True, **JIT_OPTIONS)
+@njit(nogil=True, **JIT_OPTIONS)
 def _build_tasks(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, ids: np.ndarray,
                  tasks: np.ndarray, task_lo: np.ndarray, task_hi: np.ndarray, base: np.ndarray,
                  stack_lo: np.ndarray, stack_hi: np.ndarray, stack: np.ndarray, bin_count: np.ndarray,
-                 bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray) -> None:
-    """The subtrees of :func:`build_bvh`'s parallel phase, one :func:`_build_task` call per task (the parfor
-    body is one call: see TEAM.md on compile time)."""
-    for k in prange(tasks.shape[0]):
+                 bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray, first: int, step: int) -> None:
+    """Tasks ``first, first + step, …`` of :func:`build_bvh`'s parallel phase, one :func:`_build_task` call
+    each. ``nogil``: :func:`build_bvh` runs one call per thread on Python threads (the tasks are sorted largest
+    first, so interleaving balances them), as :func:`~.whitted.render_rows` does: the ``prange`` this replaced
+    cost 2.8 s of the builders' 5.9 s compile (numba's parfor passes; TEAM.md on compile time)."""
+    for k in range(first, tasks.shape[0], step):
         _build_task(b, c, node_bounds, node_info, ids, tasks, task_lo, task_hi, base, stack_lo, stack_hi, stack,
                     bin_count, bins, left_count, ends, np.int64(k))
 

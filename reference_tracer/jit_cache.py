@@ -155,3 +155,9 @@ def ensure_consistent_cache() -> list[str]:
         except OSError:
             continue
     return sorted(dropped)
+
+
+def has_entries(module: str) -> bool:
+    """Whether numba's cache holds compiled functions of ``module`` (its index files, ``<module>.*.nbi``; the
+    package import removed them if the module's closure changed). False on a new machine or a fresh clone."""
+    return any(any(d.glob(f"{module}.*.nbi")) for d in cache_dirs() if d.is_dir())

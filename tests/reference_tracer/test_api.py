@@ -42,3 +42,21 @@ def test_the_notice_reaches_render(monkeypatch: pytest.MonkeyPatch) -> None:
     heard: list[str] = []
     api.render(api._warmup_scene(), on_compile=heard.append)
     assert seen == [heard.append]
+
+
+def test_the_bvh_builders_compile_beside_the_render_kernel_only_on_a_cold_cache(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A first run (no cache entries for the builders or the render kernel) on two cores starts the helper
+    process, and the helper's command works (it exits 0 after loading or compiling the builders into this
+    package's cache); a cache that has them, or one core, starts nothing."""
+    monkeypatch.setattr(api, "_compiled", {})
+    monkeypatch.setattr(api.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(api, "has_entries", lambda module: False)
+    helper = api._start_bvh_helper()
+    assert helper is not None
+    assert helper.wait(timeout=600) == 0
+    monkeypatch.setattr(api, "has_entries", lambda module: module == "bvh")
+    assert api._start_bvh_helper() is None
+    monkeypatch.setattr(api, "has_entries", lambda module: False)
+    monkeypatch.setattr(api.os, "cpu_count", lambda: 1)
+    assert api._start_bvh_helper() is None

@@ -33,6 +33,29 @@ def test_every_primitive_is_in_exactly_one_leaf_inside_its_boxes(n: int) -> None
     assert np.all(np.isinf(wb[:, :3, :][np.broadcast_to(empty[:, None, :], wb[:, :3, :].shape)]))
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_the_parallel_phase_builds_the_serial_tree(threads: int) -> None:
+    """Subtrees built as tasks on Python threads (``task_limit``) give the serial build's tree: the same
+    primitive order and, after the wide collapse (which follows child links, not node rows), the same nodes."""
+    import numba
+
+    rng = np.random.default_rng(11)
+    c = rng.uniform(-5, 5, (20000, 3))
+    bounds = np.hstack([c - 0.05, c + 0.05])
+    serial = collapse_bvh(*build_bvh(bounds, task_limit=0)[:2])
+    prims_serial = build_bvh(bounds, task_limit=0)[2]
+    previous = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        nb, info, prims = build_bvh(bounds, task_limit=600)
+    finally:
+        numba.set_num_threads(previous)
+    assert np.count_nonzero(info[:, 1] == -1) > 0  # the tasks' node ranges left unused rows: the phase ran
+    assert np.array_equal(prims, prims_serial)
+    for a, b in zip(collapse_bvh(nb, info), serial, strict=True):
+        assert np.array_equal(a, b)
+
+
 def test_median_select_partitions_rows_and_keeps_them_together() -> None:
     rng = np.random.default_rng(7)
     c = np.round(rng.uniform(0, 5, (500, 3)))  # many ties
