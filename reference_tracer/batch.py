@@ -213,7 +213,7 @@ def _closest_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin:
         j = np.uint64(i) * np.uint64(3)
         o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
         d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
-        t, prim = closest_hit(ps, o, d, tmin[i], tmax[i], np.int64(-1), False, textbook)
+        t, prim = closest_hit(ps, o, d, tmin[i], tmax[i], np.int64(-1), np.bool_(False), textbook)
         if prim >= tbase:
             out_obj[i] = ps.tri_obj[prim - tbase]
             out_tri[i] = ps.tri_local[prim - tbase]
@@ -240,7 +240,7 @@ def _any_chunk(ps: PackedScene, origins: np.ndarray, dirs: np.ndarray, tmin: np.
         j = np.uint64(i) * np.uint64(3)
         o = (origins[j], origins[j + np.uint64(1)], origins[j + np.uint64(2)])
         d = (dirs[j], dirs[j + np.uint64(1)], dirs[j + np.uint64(2)])
-        out[i] = any_hit(ps, o, d, tmin[i], tmax[i], np.int64(-1), False, textbook)
+        out[i] = any_hit(ps, o, d, tmin[i], tmax[i], np.int64(-1), np.bool_(False), textbook)
 
 
 @njit(parallel=True, **KERNEL_OPTIONS)
