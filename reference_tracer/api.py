@@ -163,7 +163,7 @@ def _start_bvh_helper() -> subprocess.Popen[bytes] | None:
     ~4 s) and there is a second core. It imports this package (its parent directory first on ``PYTHONPATH``)
     and writes the cache this process reads (same environment: ``NUMBA_CACHE_DIR``). None when it does not pay
     or cannot start (the builders then compile here, as before)."""
-    if "bvh" in _compiled or (os.cpu_count() or 1) < 2 or has_entries("bvh") or has_entries("whitted"):
+    if "bvh" in _compiled or available_cores() < 2 or has_entries("bvh") or has_entries("whitted"):
         return None
     paths = [str(PACKAGE_DIR.parent), *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
@@ -173,6 +173,14 @@ def _start_bvh_helper() -> subprocess.Popen[bytes] | None:
                                 stderr=subprocess.DEVNULL)
     except OSError:
         return None
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS has one: a container's or ``taskset``'s
+    limit, not the machine's count)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 def _join_bvh_helper(helper: subprocess.Popen[bytes], notify: CompileNotice | None) -> None:

@@ -50,7 +50,7 @@ def test_the_bvh_builders_compile_beside_the_render_kernel_only_on_a_cold_cache(
     process, and the helper's command works (it exits 0 after loading or compiling the builders into this
     package's cache); a cache that has them, or one core, starts nothing."""
     monkeypatch.setattr(api, "_compiled", {})
-    monkeypatch.setattr(api.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(api, "available_cores", lambda: 2)
     monkeypatch.setattr(api, "has_entries", lambda module: False)
     helper = api._start_bvh_helper()
     assert helper is not None
@@ -58,5 +58,5 @@ def test_the_bvh_builders_compile_beside_the_render_kernel_only_on_a_cold_cache(
     monkeypatch.setattr(api, "has_entries", lambda module: module == "bvh")
     assert api._start_bvh_helper() is None
     monkeypatch.setattr(api, "has_entries", lambda module: False)
-    monkeypatch.setattr(api.os, "cpu_count", lambda: 1)
+    monkeypatch.setattr(api, "available_cores", lambda: 1)
     assert api._start_bvh_helper() is None
