@@ -277,7 +277,7 @@ class Suite:
     def _compile_reference(self, job: CellJob) -> None:
         """Compile (or load) the reference kernels once, here, before the first reference render is sent to a
         local pool of several workers: otherwise every worker compiles the same kernels side by side on a cold
-        numba cache (~40 s each per precision), and the run shows no progress meanwhile. The ``compile``
+        numba cache (~10 s each per precision), and the run shows no progress meanwhile. The ``compile``
         progress events say what is compiling and for how long. Not with one worker (it compiles once anyway
         and its notices reach the progress through the scheduler; loading the kernels here too would cost
         ~1.5 s a run), not for Dask (remote workers have their own caches), not for a test's substitute

@@ -35,7 +35,7 @@ QUADRATICS = ("robust", "textbook")
 
 _compiled: dict[str, float] = {}
 #: A compile that has not finished after this many seconds is announced (a load from numba's on-disk cache takes
-#: 0.2–0.6 s here, a compile 10–80 s).
+#: 0.2–0.6 s here, a compile 3–10 s).
 NOTICE_AFTER_S = 1.5
 #: While compiling, the elapsed time is repeated this often.
 NOTICE_EVERY_S = 15.0

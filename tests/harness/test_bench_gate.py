@@ -8,10 +8,10 @@ committed baseline commit) that the gate must catch:
     wrong hits, fast        the robust float32 sphere kernel returns the far root     → wrong-output    (CI)
     a 1.3× slowdown         the closest-hit kernel also re-traces 30 % of the rays    → regressed       (CI)
     lost parallelism        its ``prange`` became ``range``                           → regressed @all  (CI)
-    twice the rays          every shadow ray of a frame is traced twice               → rays-changed    (opt-in)
+    twice the rays          every shadow ray of a frame is traced twice               → rays-changed    (CI)
 
-The last one recompiles the whole float64 render kernel for the patched tree (~90 s cold), so it runs only with
-``RTBENCH_GATE_PROOFS=1`` (the README's "proofs of the gate" command runs all four).
+The last one compiles the float64 render kernel of the patched tree (~10 s cold since issue 17; it was ~90 s and
+ran only on request then).
 """
 
 from __future__ import annotations
@@ -387,8 +387,6 @@ def test_gate_catches_a_kernel_that_lost_its_parallelism(tmp_path: Path, proof_t
 
 @pytest.mark.timing
 @pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("RTBENCH_GATE_PROOFS") != "1",
-                    reason="recompiles the float64 render kernel (~90 s cold): RTBENCH_GATE_PROOFS=1 runs it")
 def test_gate_catches_a_frame_that_traces_twice_the_rays(tmp_path: Path) -> None:
     rc, rows, log = _gate(tmp_path, mutant_tree(TWICE_THE_SHADOW_RAYS), "frame", threads="1")
     assert rc == 1, log
