@@ -153,8 +153,9 @@ def compile_kernels(precision: str = "float64", *, batch: bool = False, bvh: boo
     return time.perf_counter() - t0
 
 
-#: How long the render kernel's compile waits for the BVH helper process before compiling the builders itself.
-BVH_HELPER_TIMEOUT_S = 600.0
+#: How long the render kernel's compile waits for the BVH helper process before compiling the builders itself:
+#: ~30× the builders' compile time here (~4 s), so only a helper that hangs is cut short.
+BVH_HELPER_TIMEOUT_S = 120.0
 
 
 def _start_bvh_helper() -> subprocess.Popen[bytes] | None:
@@ -163,7 +164,9 @@ def _start_bvh_helper() -> subprocess.Popen[bytes] | None:
     ~4 s) and there is a second core. It imports this package (its parent directory first on ``PYTHONPATH``)
     and writes the cache this process reads (same environment: ``NUMBA_CACHE_DIR``). None when it does not pay
     or cannot start (the builders then compile here, as before)."""
-    if "bvh" in _compiled or available_cores() < 2 or has_entries("bvh") or has_entries("whitted"):
+    from reference_tracer.bvh import _build_kernel
+
+    if "bvh" in _compiled or available_cores() < 2 or has_entries(_build_kernel) or has_entries(render_rows):
         return None
     paths = [str(PACKAGE_DIR.parent), *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}

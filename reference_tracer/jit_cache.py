@@ -157,7 +157,15 @@ def ensure_consistent_cache() -> list[str]:
     return sorted(dropped)
 
 
-def has_entries(module: str) -> bool:
-    """Whether numba's cache holds compiled functions of ``module`` (its index files, ``<module>.*.nbi``; the
-    package import removed them if the module's closure changed). False on a new machine or a fresh clone."""
-    return any(any(d.glob(f"{module}.*.nbi")) for d in cache_dirs() if d.is_dir())
+def has_entries(dispatcher: Any) -> bool:
+    """Whether numba's cache holds compiled code of ``dispatcher`` (a ``cache=True`` numba function): its index
+    file in the directory numba itself reads it from (its cache locator's choice: ``__pycache__``,
+    ``NUMBA_CACHE_DIR``'s folder, or the user-wide cache of a read-only install). False on a new machine or a
+    fresh clone, and after an edit of its module or of one it imports (the package import removed the files)."""
+    py = dispatcher.py_func
+    stem = Path(py.__code__.co_filename).stem
+    try:
+        folder = Path(dispatcher._cache._cache_path)
+    except AttributeError:  # not cached on disk
+        return False
+    return any(folder.glob(f"{stem}.{py.__qualname__}-*.nbi"))

@@ -51,12 +51,12 @@ def test_the_bvh_builders_compile_beside_the_render_kernel_only_on_a_cold_cache(
     package's cache); a cache that has them, or one core, starts nothing."""
     monkeypatch.setattr(api, "_compiled", {})
     monkeypatch.setattr(api, "available_cores", lambda: 2)
-    monkeypatch.setattr(api, "has_entries", lambda module: False)
+    monkeypatch.setattr(api, "has_entries", lambda fn: False)
     helper = api._start_bvh_helper()
     assert helper is not None
-    assert helper.wait(timeout=600) == 0
-    monkeypatch.setattr(api, "has_entries", lambda module: module == "bvh")
+    assert helper.wait(timeout=api.BVH_HELPER_TIMEOUT_S) == 0
+    monkeypatch.setattr(api, "has_entries", lambda fn: fn.py_func.__name__ == "_build_kernel")
     assert api._start_bvh_helper() is None
-    monkeypatch.setattr(api, "has_entries", lambda module: False)
+    monkeypatch.setattr(api, "has_entries", lambda fn: False)
     monkeypatch.setattr(api, "available_cores", lambda: 1)
     assert api._start_bvh_helper() is None

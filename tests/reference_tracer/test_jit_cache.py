@@ -73,3 +73,16 @@ def test_user_cache_dir_is_covered(package: Path, tmp_path: Path, monkeypatch: p
     (package / "bvh.py").write_text("x = 2\n")
     assert jit_cache.ensure_consistent_cache() == ["bvh"]
     assert not (dirs[1] / "bvh.build-1.py311.nbi").exists()
+
+
+def test_has_entries_looks_where_numba_reads_the_cache() -> None:
+    """A kernel that has run in this process (loaded or compiled, so numba wrote or read its index) has
+    entries; the check looks in the folder numba's own locator chose, whatever it is."""
+    from numba import njit
+
+    from reference_tracer import api
+    from reference_tracer.whitted import render_rows
+
+    api.compile_kernels("float64")
+    assert jit_cache.has_entries(render_rows)
+    assert not jit_cache.has_entries(njit(lambda x: x))  # not cached on disk
