@@ -139,9 +139,13 @@ def compile_kernels(precision: str = "float64", *, batch: bool = False, bvh: boo
     helper = _start_bvh_helper() if (bvh or batch) and f"{precision}:render" not in _compiled else None
     try:
         _compile_render(precision, notify)
-    finally:
+    except BaseException:  # an interrupted or failed compile does not wait for the helper
         if helper is not None:
-            _join_bvh_helper(helper, notify)
+            helper.kill()
+            helper.wait()
+        raise
+    if helper is not None:
+        _join_bvh_helper(helper, notify)
     if bvh or batch:
         _compile_bvh(notify)
     if batch:
