@@ -24,8 +24,8 @@ from numba.extending import overload
 JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
 #: Functions that only other kernels call (the per-ray pieces): numba builds no Python entry point for them
 #: (``no_cpython_wrapper``, ``no_cfunc_wrapper``). The wrapper, which unboxes every argument from Python objects,
-#: cost ≈ 0.1 s of compile per function and ~7 s of the float64 render kernel's 25.7 s (issue 17). Such a
-#: function cannot be called from Python (numba would jump to the missing entry point and crash the process):
+#: cost ≈ 0.1 s of compile per function: the float64 render kernel compiled in 20.0 s instead of 25.7 s (issue 17).
+#: Such a function cannot be called from Python (numba would jump to the missing entry point and crash the process):
 #: tests call them through a compiled trampoline (``tests/reference_tracer/device.py``); the package's public
 #: functions (``reference_tracer.__all__``) keep ``JIT_OPTIONS``.
 DEVICE_OPTIONS: dict[str, Any] = {**JIT_OPTIONS, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
@@ -35,7 +35,8 @@ DEVICE_OPTIONS: dict[str, Any] = {**JIT_OPTIONS, "no_cpython_wrapper": True, "no
 #: Numba compiles such a function once per signature and LLVM pastes the optimised code into each caller, where
 #: numba's own IR inlining (``inline="always"``) copied and re-typed the callee at every call site: measured
 #: (issue 17), the float64 render kernel compiled in 25.7 s instead of 34.8 s and rendered the 16 canonical
-#: scenes ×1.35 faster (geometric mean of best-of-3 render_s, one thread), with bit-identical images.
+#: scenes ×1.35 faster (geometric mean of best-of-3 render_s, one thread), with bit-identical images. With all of
+#: issue 17's changes (``lit`` below among them): ×1.14 faster in float64, ×1.49 in float32 (best of 15).
 INLINE_OPTIONS: dict[str, Any] = {**DEVICE_OPTIONS, "forceinline": True}
 #: The top-level parallel kernels: no reference counting either (all scratch memory is allocated by their
 #: Python wrappers), so nothing inlined into them does atomic refcount traffic.
