@@ -8,7 +8,6 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -21,6 +20,7 @@ from reference_tracer.jit_cache import PACKAGE_DIR, cache_dirs, has_entries
 from reference_tracer.offset import OFFSET_MODES
 from reference_tracer.pack import BVH_THRESHOLD, accel_path, pack_scene
 from reference_tracer.precision import dtype_of
+from reference_tracer.threads import run_interleaved
 from reference_tracer.whitted import (
     N_RAY_KINDS,
     RAY_PRIMARY,
@@ -233,17 +233,6 @@ def _compile_bvh(notify: CompileNotice | None = None) -> float:
     return _compiled["bvh"]
 
 
-_pools: dict[int, ThreadPoolExecutor] = {}
-
-
-def _row_pool(n_threads: int) -> ThreadPoolExecutor:
-    """The threads :func:`render` runs :func:`~.whitted.render_rows` on (kept for the process: a render of a
-    small image takes milliseconds, starting threads each time would show)."""
-    if n_threads not in _pools:
-        _pools[n_threads] = ThreadPoolExecutor(n_threads, thread_name_prefix="rtbench-rows")
-    return _pools[n_threads]
-
-
 def _needs_bvh(scene: Mapping[str, Any], accel: str, bvh_threshold: int) -> bool:
     """Whether :func:`~.pack.pack_scene` will build a BVH for ``scene`` (same rule)."""
     n = sum(1 if o.get("type") in ("sphere", "polygon") else
@@ -276,13 +265,8 @@ def _render(scene: Mapping[str, Any], *, precision: str, quadratic: str, offset:
     t1 = time.perf_counter()
     args = (ps, cam, width, height, n, depth, offset == "fixed", dt(fixed_epsilon), quadratic == "textbook", image,
             counts, *rows)
-    n_threads = min(numba.get_num_threads(), height)
-    if n_threads <= 1:
-        render_rows(*args, 0, 1)
-    else:  # one nogil call per thread, rows interleaved (row r on thread r mod n: neighbouring rows cost alike)
-        pool = _row_pool(n_threads)
-        for f in [pool.submit(render_rows, *args, t, n_threads) for t in range(n_threads)]:
-            f.result()
+    # one nogil call per thread, rows interleaved (row r on thread r mod n: neighbouring rows cost alike)
+    run_interleaved(render_rows, args, min(numba.get_num_threads(), height))
     render_s = time.perf_counter() - t1
     c = counts.sum(axis=0)
     rays = {"primary": int(c[RAY_PRIMARY]), "shadow": int(c[RAY_SHADOW]), "reflected": int(c[RAY_REFLECTED]),

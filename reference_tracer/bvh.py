@@ -17,13 +17,12 @@ Traversal (:mod:`.scene_query`) uses the slab test with a conservative far dista
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numba
 import numpy as np
 from numba import njit
 
 from reference_tracer.precision import DEVICE_OPTIONS, JIT_OPTIONS
+from reference_tracer.threads import run_interleaved
 
 MAX_LEAF = 4
 N_BINS = 12
@@ -105,14 +104,7 @@ def build_bvh(bounds: np.ndarray, task_limit: int | None = None) -> tuple[np.nda
         ends = np.empty(n_tasks, np.int64)
         args = (b, cent, node_bounds, node_info, prims, tasks, task_lo, task_hi, base, sc["stack_lo"],
                 sc["stack_hi"], sc["stack"], sc["bin_count"], sc["bins"], sc["left_count"], ends)
-        n_threads = max(1, min(numba.get_num_threads(), n_tasks))
-        if n_threads == 1:
-            _build_tasks(*args, np.int64(0), np.int64(1))
-        else:
-            with ThreadPoolExecutor(n_threads, thread_name_prefix="rtbench-bvh") as pool:
-                for f in [pool.submit(_build_tasks, *args, np.int64(t), np.int64(n_threads))
-                          for t in range(n_threads)]:
-                    f.result()
+        run_interleaved(_build_tasks, args, min(numba.get_num_threads(), n_tasks))
         n_nodes = int(max(n_nodes, ends.max()))
     return node_bounds[:n_nodes].copy(), node_info[:n_nodes].copy(), prims
 
@@ -131,8 +123,8 @@ def _build_tasks(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_inf
                  bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray, first: int, step: int) -> None:
     """Tasks ``first, first + step, …`` of :func:`build_bvh`'s parallel phase, one :func:`_build_task` call
     each. ``nogil``: :func:`build_bvh` runs one call per thread on Python threads (the tasks are sorted largest
-    first, so interleaving balances them), as :func:`~.whitted.render_rows` does: the ``prange`` this replaced
-    cost 2.8 s of the builders' 5.9 s compile (numba's parfor passes; TEAM.md on compile time)."""
+    first, so interleaving balances them; :mod:`.threads`): the ``prange`` this replaced cost 2.8 s of the
+    builders' 5.9 s compile."""
     for k in range(first, tasks.shape[0], step):
         _build_task(b, c, node_bounds, node_info, ids, tasks, task_lo, task_hi, base, stack_lo, stack_hi, stack,
                     bin_count, bins, left_count, ends, np.int64(k))

@@ -30,7 +30,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 PACKAGE = PACKAGE_DIR.name
 STAMP_NAME = "rtbench_numba_source.json"
 #: Modules without numba kernels (or types/constants they freeze in): editing them needs no recompilation.
-NOT_JITTED = frozenset({"__init__", "api", "jit_cache", "compile_report"})
+NOT_JITTED = frozenset({"__init__", "api", "jit_cache", "compile_report", "threads"})
 
 
 def _module_sources() -> dict[str, bytes]:
