@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from reference_tracer.camera import camera_array
-from reference_tracer.jit_cache import PACKAGE_DIR, cache_dirs, has_entries
+from reference_tracer.jit_cache import PACKAGE_DIR, cache_dir_of, cache_dirs, has_entries
 from reference_tracer.offset import OFFSET_MODES
 from reference_tracer.pack import BVH_THRESHOLD, accel_path, pack_scene
 from reference_tracer.precision import dtype_of
@@ -73,8 +73,9 @@ def _warmup_scene() -> dict[str, Any]:
 
 
 def kernel_cache_dir() -> str:
-    """Where numba writes the compiled kernels of this package (``NUMBA_CACHE_DIR``'s folder when set)."""
-    return str(cache_dirs()[-1])
+    """Where numba writes the compiled kernels of this package (its cache locator's folder for the render kernel:
+    ``__pycache__``, ``NUMBA_CACHE_DIR``'s folder, or the user-wide cache of a read-only install)."""
+    return str(cache_dir_of(render_rows) or cache_dirs()[-1])
 
 
 @contextmanager

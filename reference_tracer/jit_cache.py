@@ -157,15 +157,23 @@ def ensure_consistent_cache() -> list[str]:
     return sorted(dropped)
 
 
-def has_entries(dispatcher: Any) -> bool:
-    """Whether numba's cache holds compiled code of ``dispatcher`` (a ``cache=True`` numba function): its index
-    file in the directory numba itself reads it from (its cache locator's choice: ``__pycache__``,
-    ``NUMBA_CACHE_DIR``'s folder, or the user-wide cache of a read-only install). False on a new machine or a
-    fresh clone, and after an edit of its module or of one it imports (the package import removed the files)."""
-    py = dispatcher.py_func
-    stem = Path(py.__code__.co_filename).stem
+
+def cache_dir_of(dispatcher: Any) -> Path | None:
+    """The folder numba reads and writes ``dispatcher``'s cache files in (a ``cache=True`` numba function): its
+    cache locator's choice — ``__pycache__``, ``NUMBA_CACHE_DIR``'s folder, or the user-wide cache of a
+    read-only install. None for a function not cached on disk."""
     try:
-        folder = Path(dispatcher._cache._cache_path)
-    except AttributeError:  # not cached on disk
+        return Path(dispatcher._cache._cache_path)
+    except AttributeError:
+        return None
+
+
+def has_entries(dispatcher: Any) -> bool:
+    """Whether numba's cache holds compiled code of ``dispatcher``: its index file in :func:`cache_dir_of`.
+    False on a new machine or a fresh clone, and after an edit of its module or of one it imports (the package
+    import removed the files)."""
+    folder = cache_dir_of(dispatcher)
+    if folder is None:
         return False
-    return any(folder.glob(f"{stem}.{py.__qualname__}-*.nbi"))
+    py = dispatcher.py_func
+    return any(folder.glob(f"{Path(py.__code__.co_filename).stem}.{py.__qualname__}-*.nbi"))

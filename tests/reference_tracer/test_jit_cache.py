@@ -85,4 +85,5 @@ def test_has_entries_looks_where_numba_reads_the_cache() -> None:
 
     api.compile_kernels("float64")
     assert jit_cache.has_entries(render_rows)
+    assert str(jit_cache.cache_dir_of(render_rows)) == api.kernel_cache_dir()  # the notice names that folder
     assert not jit_cache.has_entries(njit(lambda x: x))  # not cached on disk
