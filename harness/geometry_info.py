@@ -58,6 +58,8 @@ def describe(geometry: Mapping[str, Any] | None, accel: Mapping[str, Any] | None
         prims, nodes = path_info.get("primitives"), path_info.get("nodes")
         if path_info["path"] == "bvh":
             s = f"reference: BVH over {_thousands(prims)} primitives, {_thousands(nodes)} nodes"
+            if int(path_info.get("leaf_lanes") or 1) > 1:
+                s += f", leaves tested {path_info['leaf_lanes']} triangles at a time"
         else:
             s = f"reference: brute force over {_thousands(prims)} primitives"
             if path_info.get("threshold") is not None:

@@ -1,8 +1,9 @@
 """Bounding-volume hierarchy over the bounded primitives (spheres and polygons; infinite planes stay outside).
 
 Built at pack time by a numba kernel (float64): top-down, binned surface-area heuristic (SAH, 12 bins along the
-axis of largest centroid extent; Wald 2007, pbrt-v4 §7.3), leaves of at most :data:`MAX_LEAF` primitives, a
-median split when the SAH finds no useful plane. Layout: the two children of an interior node are adjacent.
+axis of largest centroid extent; Wald 2007, pbrt-v4 §7.3), leaves of at most :data:`MAX_LEAF` primitives (of up
+to :data:`LANES` in a BVH of triangles only, whose leaves are tested LANES at once), a median split when the SAH
+finds no useful plane. Layout: the two children of an interior node are adjacent.
 
 * ``node_bounds[i] = (lo_x, lo_y, lo_z, hi_x, hi_y, hi_z)`` in the working precision, rounded outward when
   cast to float32 so that a box always contains its primitives;
@@ -25,6 +26,12 @@ from reference_tracer.precision import DEVICE_OPTIONS, JIT_OPTIONS
 from reference_tracer.threads import run_interleaved
 
 MAX_LEAF = 4
+#: Triangles one leaf test intersects at once (:func:`~.scene_query.leaf_triangles_hit`: branch-free lanes that
+#: LLVM vectorises, 8 float32 lanes = one 256-bit AVX2 register, the float64 edge functions two). A BVH of
+#: triangles only is built with leaves of up to LANES triangles (``build_bvh(lane_leaves=True)``). Measured (gate
+#: A/B against the scalar per-triangle loop with SAH leaves of ≤ MAX_LEAF, quick configuration, 20 k-triangle
+#: displaced icosphere, same run): 4 lanes 1.17–1.42×, 8 lanes 1.31–1.85×, 16 lanes 1.12–1.73×.
+LANES = 8
 N_BINS = 12
 #: Below this depth the builder uses SAH; from it on, median splits (balanced), so the tree depth is at most
 #: SAH_DEPTH + log2(N) + 1 and a traversal stack of :data:`STACK_SIZE` entries always suffices.
@@ -47,7 +54,8 @@ PARALLEL_TASKS = 64
 PARALLEL_MIN_TASK = 4096
 
 
-def build_bvh(bounds: np.ndarray, task_limit: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def build_bvh(bounds: np.ndarray, task_limit: int | None = None,
+              lane_leaves: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Build a binned-SAH BVH over primitive boxes ``bounds`` (N, 6) float64 = (lo, hi).
 
     Returns ``(node_bounds (M, 6) float64, node_info (M, 3) int32, prims (N,) int32)`` with ``M ≤ 2N − 1``;
@@ -67,7 +75,12 @@ def build_bvh(bounds: np.ndarray, task_limit: int | None = None) -> tuple[np.nda
     of it, smaller ones are built serially) primitives, which are then built by :func:`_build_tasks` on
     ``numba.get_num_threads()`` Python threads, each task in its own node range (its subtree needs at most
     ``2m − 2`` nodes below its root; unused rows stay −1). Each node's split depends only on its own
-    primitives, so the tree — and its wide collapse, which follows child links — is the serial one."""
+    primitives, so the tree — and its wide collapse, which follows child links — is the serial one.
+
+    ``lane_leaves`` (every primitive a triangle, tested :data:`LANES` at a time): every node of at most LANES
+    primitives becomes a leaf, without the SAH's leaf test — a leaf of up to LANES triangles costs one leaf test,
+    so splitting it only adds node visits and tests. Scenes with spheres or polygons keep the SAH leaves of at
+    most MAX_LEAF (their leaves are scalar: the same rule with 4 primitives cost them 0.70–0.85×, gate A/B)."""
     bounds = np.ascontiguousarray(bounds, np.float64)
     n = bounds.shape[0]
     max_nodes = max(2 * n - 1, 1)
@@ -94,7 +107,8 @@ def build_bvh(bounds: np.ndarray, task_limit: int | None = None) -> tuple[np.nda
     b = bounds.copy()
     n_nodes, n_tasks = _build_kernel(b, cent, node_bounds, node_info, prims, sc["stack_lo"][0], sc["stack_hi"][0],
                                      sc["stack"][0], sc["bin_count"][0], sc["bins"][0], sc["left_count"][0],
-                                     np.int64(1), np.int64(task_limit), tasks, task_lo, task_hi)
+                                     np.int64(1), np.int64(task_limit), tasks, task_lo, task_hi,
+                                     np.bool_(lane_leaves))
     if n_tasks:
         order = np.argsort(tasks[:n_tasks, 2] - tasks[:n_tasks, 1])[::-1]  # largest first: balanced threads
         tasks, task_lo, task_hi = tasks[order], task_lo[order], task_hi[order]
@@ -103,7 +117,7 @@ def build_bvh(bounds: np.ndarray, task_limit: int | None = None) -> tuple[np.nda
         sc = _scratch(n_tasks, n_stack)
         ends = np.empty(n_tasks, np.int64)
         args = (b, cent, node_bounds, node_info, prims, tasks, task_lo, task_hi, base, sc["stack_lo"],
-                sc["stack_hi"], sc["stack"], sc["bin_count"], sc["bins"], sc["left_count"], ends)
+                sc["stack_hi"], sc["stack"], sc["bin_count"], sc["bins"], sc["left_count"], ends, np.bool_(lane_leaves))
         run_interleaved(_build_tasks, args, min(numba.get_num_threads(), n_tasks))
         n_nodes = int(max(n_nodes, ends.max()))
     return node_bounds[:n_nodes].copy(), node_info[:n_nodes].copy(), prims
@@ -120,21 +134,22 @@ def _scratch(k: int, n_stack: int) -> dict[str, np.ndarray]:
 def _build_tasks(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, ids: np.ndarray,
                  tasks: np.ndarray, task_lo: np.ndarray, task_hi: np.ndarray, base: np.ndarray,
                  stack_lo: np.ndarray, stack_hi: np.ndarray, stack: np.ndarray, bin_count: np.ndarray,
-                 bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray, first: int, step: int) -> None:
+                 bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray, lane_leaves: bool, first: int,
+                 step: int) -> None:
     """Tasks ``first, first + step, …`` of :func:`build_bvh`'s parallel phase, one :func:`_build_task` call
     each. ``nogil``: :func:`build_bvh` runs one call per thread on Python threads (the tasks are sorted largest
     first, so interleaving balances them; :mod:`.threads`): the ``prange`` this replaced cost 2.8 s of the
     builders' 5.9 s compile."""
     for k in range(first, tasks.shape[0], step):
         _build_task(b, c, node_bounds, node_info, ids, tasks, task_lo, task_hi, base, stack_lo, stack_hi, stack,
-                    bin_count, bins, left_count, ends, np.int64(k))
+                    bin_count, bins, left_count, ends, lane_leaves, np.int64(k))
 
 
 @njit(**DEVICE_OPTIONS)
 def _build_task(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, ids: np.ndarray,
                 tasks: np.ndarray, task_lo: np.ndarray, task_hi: np.ndarray, base: np.ndarray,
                 stack_lo: np.ndarray, stack_hi: np.ndarray, stack: np.ndarray, bin_count: np.ndarray,
-                bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray, k: int) -> None:
+                bins: np.ndarray, left_count: np.ndarray, ends: np.ndarray, lane_leaves: bool, k: int) -> None:
     """Task ``k``: its subtree below its root node ``tasks[k, 0]``, nodes allocated from ``base[k]``."""
     for j in range(4):
         stack[k, 0, j] = tasks[k, j]
@@ -142,7 +157,7 @@ def _build_task(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info
         stack_lo[k, 0, j] = task_lo[k, j]
         stack_hi[k, 0, j] = task_hi[k, j]
     end, _ = _build_kernel(b, c, node_bounds, node_info, ids, stack_lo[k], stack_hi[k], stack[k], bin_count[k],
-                           bins[k], left_count[k], base[k], np.int64(0), tasks, task_lo, task_hi)
+                           bins[k], left_count[k], base[k], np.int64(0), tasks, task_lo, task_hi, lane_leaves)
     ends[k] = end
 
 
@@ -216,7 +231,7 @@ def _area6(lo: np.ndarray, hi: np.ndarray, q: int) -> float:
 def _build_kernel(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_info: np.ndarray, ids: np.ndarray,
                   stack_lo: np.ndarray, stack_hi: np.ndarray, stack: np.ndarray, bin_count: np.ndarray,
                   bins: np.ndarray, left_count: np.ndarray, next_node: int, task_limit: int, tasks: np.ndarray,
-                  task_lo: np.ndarray, task_hi: np.ndarray) -> tuple[int, int]:
+                  task_lo: np.ndarray, task_hi: np.ndarray, lane_leaves: bool) -> tuple[int, int]:
     """The builder of :func:`build_bvh` on preallocated arrays: ``b`` (N, 6) boxes and ``c`` (N, 3) centroids,
     reordered with ``ids`` by the partitions (so a node's primitives are the contiguous rows ``s:e``); the
     stack of pending nodes ``stack`` (node, s, e, depth) with their box and centroid box as lower corners
@@ -226,8 +241,9 @@ def _build_kernel(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_in
     per-node work matters as much as the per-primitive work: most nodes hold a handful of primitives).
     The caller sets the root in stack row 0; new nodes are numbered from ``next_node``. With ``task_limit > 0``
     a node of ``task_limit/8`` … ``task_limit`` primitives is not built but written to ``tasks`` (node, s, e,
-    depth) with its boxes ``task_lo``/``task_hi`` (the parallel phase builds it). Returns ``(next free node,
-    tasks written)``."""
+    depth) with its boxes ``task_lo``/``task_hi`` (the parallel phase builds it). With ``lane_leaves`` every
+    node of at most LANES primitives is a leaf (see :func:`build_bvh`). Returns ``(next free node, tasks
+    written)``."""
     blo = bins[0]
     bhi = bins[1]
     llo = bins[2]
@@ -258,7 +274,7 @@ def _build_kernel(b: np.ndarray, c: np.ndarray, node_bounds: np.ndarray, node_in
             axis = 2
             ext = ext2
         clo = stack_lo[sp, 3 + axis]
-        if count <= 2 or ext <= 0.0:
+        if count <= 2 or ext <= 0.0 or (lane_leaves and count <= LANES):
             node_info[node, 0] = s
             node_info[node, 1] = count
             node_info[node, 2] = axis

@@ -32,7 +32,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from reference_tracer.bvh import WIDTH, build_bvh, collapse_bvh, triangle_boxes_normals
+from reference_tracer.bvh import LANES, WIDTH, build_bvh, collapse_bvh, triangle_boxes_normals
 from reference_tracer.precision import dtype_of
 
 SPHERE, PLANE, POLYGON, MESH = 0, 1, 2, 3
@@ -94,7 +94,9 @@ class PackedScene(NamedTuple):
     tri_obj: np.ndarray  # (T,) int32: the triangle's mesh object id
     tri_mat: np.ndarray  # (T,) int32: the triangle's material row
     tri_local: np.ndarray  # (T,) int32: the triangle's index in its mesh's "triangles"
+    tri_lanes: np.ndarray  # (9, T + LANES − 1) float: triangle_lanes, leaf order; (9, 0) without lane_leaves
     use_bvh: bool
+    lane_leaves: bool  # the BVH holds triangles only: slot k of bvh_prims is triangle k (scene_query.mesh_closest_hit)
     transparent: bool  # some object's material has kt > 0: shadow rays walk transmittance
     ray_att: np.ndarray  # (4,) float: [scene] ray_attenuation c1, c2, c3 and w(∞) (see ray_attenuation_row)
     ray_attenuated: bool  # ray_attenuation set: reflected/refracted rays are weighted by w(d)
@@ -214,7 +216,8 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
     bounded_ids = np.concatenate([np.asarray(bounded, np.int32), n_obj + np.arange(n_tri, dtype=np.int32)])
     if use_bvh:
         all_boxes = np.concatenate([np.array(boxes, np.float64).reshape(-1, 6), tri["boxes"]])
-        nb64, info, prims = build_bvh(all_boxes)
+        lane_leaves = n_tri == n_bounded
+        nb64, info, prims = build_bvh(all_boxes, lane_leaves=lane_leaves)
         wb64, node_child, node_count = collapse_bvh(nb64, info)
         node_bounds = np.concatenate([_outward(wb64[:, :3], dt, False), _outward(wb64[:, 3:], dt, True)], axis=1)
         bvh_prims = bounded_ids[prims]
@@ -229,7 +232,9 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
         node_child = np.zeros((0, WIDTH), np.int32)
         node_count = np.zeros((0, WIDTH), np.int32)
         bvh_prims = np.zeros(0, np.int32)
+        lane_leaves = False
 
+    lanes = triangle_lanes(tri["verts"], tri["index"]) if lane_leaves else np.zeros((9, 0), dt)
     used = np.unique(np.concatenate([np.asarray(obj_mat, np.int64), tri["mat"].astype(np.int64)]))
     transparent = bool(np.any(materials[used, M_KT] > 0.0)) if used.size else False
     sc = scene.get("scene", {})
@@ -250,7 +255,8 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
         node_count=np.ascontiguousarray(node_count, np.int32),
         bvh_prims=np.ascontiguousarray(bvh_prims, np.int32), tri_base=n_obj, tri_verts=tri["verts"],
         tri_index=tri["index"], tri_normal=tri["normal"], tri_obj=tri["obj"], tri_mat=tri["mat"],
-        tri_local=tri["local"], use_bvh=bool(use_bvh), transparent=transparent,
+        tri_local=tri["local"], tri_lanes=lanes, use_bvh=bool(use_bvh),
+        lane_leaves=bool(lane_leaves), transparent=transparent,
         ray_att=np.asarray(ray_attenuation_row(ray_att), np.float64).astype(dt),
         ray_attenuated=ray_att is not None,
     )
@@ -293,6 +299,16 @@ def _triangles(meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]],
             "mat": mat, "local": local, "boxes": boxes}
 
 
+def triangle_lanes(verts: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """The triangles' vertices as columns (9, T + LANES − 1): rows ``a_x a_y a_z b_x b_y b_z c_x c_y c_z``, one
+    column per triangle (leaf order), LANES − 1 zero columns after the last (a lane past the end reads zeros)."""
+    t = index.shape[0]
+    out = np.zeros((9, t + LANES - 1), verts.dtype)
+    for j in range(3):
+        out[3 * j:3 * j + 3, :t] = verts[index[:, j]].T
+    return out
+
+
 def prim_object(ps: PackedScene, prim: Any) -> Any:
     """The object id of primitive id(s) ``prim`` (module docstring): ``prim`` itself below ``tri_base``, the
     triangle's mesh above; −1 stays −1. Works on an int or an int array."""
@@ -304,16 +320,17 @@ def prim_object(ps: PackedScene, prim: Any) -> Any:
 
 def accel_path(ps: PackedScene) -> dict[str, Any]:
     """Which path the scene's queries take: ``{"path": "bvh" | "brute-force", "primitives": bounded primitive
-    count, "triangles", "threshold": BVH_THRESHOLD, "nodes": wide nodes}``."""
+    count, "triangles", "threshold": BVH_THRESHOLD, "nodes": wide nodes, "leaf_lanes": triangles a leaf test
+    intersects at once}`` (LANES for a BVH of triangles only, :func:`~.scene_query.mesh_closest_hit`; else 1)."""
     return {"path": "bvh" if ps.use_bvh else "brute-force", "primitives": int(ps.bounded.shape[0]),
             "triangles": int(ps.tri_index.shape[0]), "threshold": BVH_THRESHOLD,
-            "nodes": int(ps.node_child.shape[0])}
+            "nodes": int(ps.node_child.shape[0]), "leaf_lanes": LANES if ps.lane_leaves else 1}
 
 
 def packed_bytes(ps: PackedScene) -> dict[str, int]:
-    """Array bytes of the packed scene: ``{"total", "accel"}`` (the BVH's node and leaf-order arrays) and
-    per field."""
+    """Array bytes of the packed scene: ``{"total", "accel"}`` (the BVH's node and leaf-order arrays, the leaf
+    test's vertex columns among them) and per field."""
     out = {k: int(v.nbytes) for k, v in ps._asdict().items() if isinstance(v, np.ndarray)}
-    out["accel"] = out["node_bounds"] + out["node_child"] + out["node_count"] + out["bvh_prims"]
+    out["accel"] = out["node_bounds"] + out["node_child"] + out["node_count"] + out["bvh_prims"] + out["tri_lanes"]
     out["total"] = sum(v for k, v in out.items() if k != "accel")
     return out

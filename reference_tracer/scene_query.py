@@ -13,7 +13,10 @@ BVH traversal (all three queries): a fixed-size traversal stack and the slab buf
 yields a bit mask of the children entered (:func:`node_mask`), walked lowest bit first (``cttz``) instead of
 8 unpredictable branches; leaf children are intersected at once. :func:`closest_hit` is *ordered*: interior
 children are pushed sorted by entry distance (nearest on top) with that distance, and a popped node whose
-entry is ≥ the best hit so far is skipped (early out with a shrinking ``t_max``). The hot loop of
+entry is ≥ the best hit so far is skipped (early out with a shrinking ``t_max``). A BVH of triangles only
+(``ps.lane_leaves``) has walks of its own (:func:`mesh_closest_hit`, :func:`mesh_any_hit`) whose leaves of up to
+:data:`~.bvh.LANES` triangles are intersected in one branch-free, vectorised test (:func:`leaf_triangles_hit`,
+the arithmetic of :func:`tri_hit` per lane, from leaf-order vertex columns ``ps.tri_lanes``). The hot loop of
 :func:`closest_hit` and :func:`node_mask` index with unsigned integers (:data:`U`): a signed index costs a
 wrap-around select per load (measured ~1.1× on 1 000-sphere closest hit).
 """
@@ -23,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from reference_tracer.bvh import WIDTH
+from reference_tracer.bvh import LANES, WIDTH
 from reference_tracer.geometry import (
     RaySpace,
     nearest_root,
@@ -36,7 +39,7 @@ from reference_tracer.geometry import (
 )
 from reference_tracer.pack import M_KT, PLANE, SPHERE, PackedScene
 from reference_tracer.precision import DEVICE_OPTIONS, INLINE_OPTIONS, gamma, largest, lit
-from reference_tracer.stackmem import dist_stack, lowest_bit, node_stack, slab_buffer
+from reference_tracer.stackmem import dist_stack, lane_buffer, lowest_bit, node_stack, slab_buffer
 from reference_tracer.vecmath import Vec
 
 #: Unsigned index cast: numba emits a negative-index wrap-around select for every signed array index; with
@@ -106,6 +109,51 @@ def tri_hit(verts: np.ndarray, index: np.ndarray, k: int, op: Vec, rs: RaySpace,
     cx = (verts[ic, kx] - op[0]) - sx * ckz
     cy = (verts[ic, ky] - op[1]) - sy * ckz
     return woop_t(ax, ay, bx, by, cx, cy, akz, bkz, ckz, sz, tmin, tmax)
+
+
+@njit(**INLINE_OPTIONS)
+def leaf_triangles_hit(lanes: np.ndarray, k0: int, n: int, op: Vec, rs: RaySpace, tmin: float, tmax: float,
+                       self_tri: int, tl: np.ndarray) -> tuple[float, int]:
+    """Nearest ``(t, j)`` with ``t ∈ (tmin, tmax)`` over triangles ``k0 … k0 + n − 1`` (``n ≤ LANES``; ``j`` the
+    offset of the nearest, −1 and ``tmax`` on a miss), triangle ``self_tri`` excluded: the arithmetic of
+    :func:`tri_hit` on LANES triangles at once, branch-free per lane (so LLVM vectorises it), from the
+    vertex columns of :func:`~.pack.triangle_lanes`; lanes ≥ ``n`` are computed and discarded."""
+    kx, ky, kz, sx, sy, sz = rs
+    inf = lit(np.inf, sz)
+    zero = np.float64(0.0)
+    fzero = lit(0.0, sz)
+    k = U(k0)
+    rax, ray, raz = U(kx), U(ky), U(kz)
+    for c in range(LANES):
+        col = k + U(c)
+        akz = lanes[raz, col] - op[2]
+        bkz = lanes[U(3) + raz, col] - op[2]
+        ckz = lanes[U(6) + raz, col] - op[2]
+        ax = (lanes[rax, col] - op[0]) - sx * akz
+        ay = (lanes[ray, col] - op[1]) - sy * akz
+        bx = (lanes[U(3) + rax, col] - op[0]) - sx * bkz
+        by = (lanes[U(3) + ray, col] - op[1]) - sy * bkz
+        cx = (lanes[U(6) + rax, col] - op[0]) - sx * ckz
+        cy = (lanes[U(6) + ray, col] - op[1]) - sy * ckz
+        u64 = np.float64(cx) * np.float64(by) - np.float64(cy) * np.float64(bx)
+        v64 = np.float64(ax) * np.float64(cy) - np.float64(ay) * np.float64(cx)
+        w64 = np.float64(bx) * np.float64(ay) - np.float64(by) * np.float64(ax)
+        # not of mixed signs (a NaN edge fails here, and is a miss in tri_hit too: its t is NaN)
+        one_sign = ((u64 >= zero) & (v64 >= zero) & (w64 >= zero)) | ((u64 <= zero) & (v64 <= zero) & (w64 <= zero))
+        u = lit(u64, sz)
+        v = lit(v64, sz)
+        w = lit(w64, sz)
+        det = u + v + w
+        t = (u * (sz * akz) + v * (sz * bkz) + w * (sz * ckz)) / det
+        ok = one_sign & (det != fzero) & (tmin < t) & (t < tmax) & (c < n) & (k0 + c != self_tri)
+        tl[c] = t if ok else inf
+    best = tmax
+    j = -1
+    for c in range(LANES):
+        if tl[c] < best:
+            best = tl[c]
+            j = c
+    return best, j
 
 
 @njit(**DEVICE_OPTIONS)
@@ -229,6 +277,105 @@ def node_mask(nb: np.ndarray, count: np.ndarray, node: int, o: Vec, inv: Vec, tm
 
 
 @njit(**INLINE_OPTIONS)
+def mesh_closest_hit(ps: PackedScene, o: Vec, d: Vec, op: Vec, rs: RaySpace, tmin: float, best: float,
+                     best_obj: int, self_tri: int) -> tuple[float, int]:
+    """:func:`closest_hit`'s BVH walk when the BVH holds triangles only (``ps.lane_leaves``: slot ``k`` of the
+    leaf order is triangle ``k``), from the best hit ``(best, best_obj)`` of the unbounded objects: the same
+    ordered walk, each leaf intersected :data:`~.bvh.LANES` triangles at a time (:func:`leaf_triangles_hit`).
+    A walk of its own, not a branch in :func:`closest_hit`'s leaf loop: that branch, never taken, cost scenes of
+    spheres 0.86–0.95× (gate rows closest-hit[10], any-hit-shadow, same run)."""
+    tbase = ps.tri_base
+    lanes = ps.tri_lanes
+    inv = inverse_direction(d)
+    fs = far_scale(tmin)
+    nb = ps.node_bounds
+    child = ps.node_child
+    count = ps.node_count
+    tb = slab_buffer(best)
+    tl = lane_buffer(best)
+    stack = node_stack(best)
+    stack_t = dist_stack(best)
+    stack[0] = 0
+    stack_t[0] = tmin
+    sp = U(1)
+    while sp > U(0):
+        sp -= U(1)
+        if stack_t[sp] >= best:
+            continue
+        node = U(stack[sp])
+        mask = node_mask(nb, count, node, o, inv, tmin, best, fs, tb)
+        base = sp
+        while mask != 0:
+            c = U(lowest_bit(mask))
+            mask &= mask - 1
+            n = count[node, c]
+            first = child[node, c]
+            tc = tb[c]
+            if n == 0:
+                j = sp
+                while j > base and stack_t[j - U(1)] < tc:
+                    stack[j] = stack[j - U(1)]
+                    stack_t[j] = stack_t[j - U(1)]
+                    j -= U(1)
+                stack[j] = first
+                stack_t[j] = tc
+                sp += U(1)
+                continue
+            if tc >= best:
+                continue
+            for k0 in range(first, first + n, LANES):
+                t, j = leaf_triangles_hit(lanes, k0, min(LANES, first + n - k0), op, rs, tmin, best, self_tri, tl)
+                if j >= 0:
+                    best = t
+                    best_obj = tbase + k0 + j
+    return best, best_obj
+
+
+@njit(**INLINE_OPTIONS)
+def mesh_any_hit(ps: PackedScene, o: Vec, d: Vec, op: Vec, rs: RaySpace, tmin: float, tmax: float,
+                 self_tri: int) -> bool:
+    """:func:`any_hit`'s BVH walk when the BVH holds triangles only (see :func:`mesh_closest_hit`)."""
+    lanes = ps.tri_lanes
+    inv = inverse_direction(d)
+    fs = far_scale(tmin)
+    nb = ps.node_bounds
+    child = ps.node_child
+    count = ps.node_count
+    tb = slab_buffer(tmax)
+    tl = lane_buffer(tmax)
+    stack = node_stack(tmax)
+    stack_t = dist_stack(tmax)
+    stack[0] = 0
+    sp = U(1)
+    while sp > U(0):
+        sp -= U(1)
+        node = U(stack[sp])
+        mask = node_mask(nb, count, node, o, inv, tmin, tmax, fs, tb)
+        base = sp
+        while mask != 0:
+            c = U(lowest_bit(mask))
+            mask &= mask - 1
+            n = count[node, c]
+            first = child[node, c]
+            if n == 0:
+                tc = tb[c]
+                j = sp
+                while j > base and stack_t[j - U(1)] < tc:
+                    stack[j] = stack[j - U(1)]
+                    stack_t[j] = stack_t[j - U(1)]
+                    j -= U(1)
+                stack[j] = first
+                stack_t[j] = tc
+                sp += U(1)
+                continue
+            for k0 in range(first, first + n, LANES):
+                if leaf_triangles_hit(lanes, k0, min(LANES, first + n - k0), op, rs, tmin, tmax, self_tri, tl)[1] >= 0:
+                    return True
+    return False
+
+
+
+@njit(**INLINE_OPTIONS)
 def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj: int, self_inward: bool,
                 textbook: bool) -> tuple[float, int]:
     """The nearest hit ``(t, obj)`` with ``tmin < t < tmax``; ``(tmax, −1)`` when nothing is hit.
@@ -277,6 +424,8 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
                 best = t
                 best_obj = obj
         return best, best_obj
+    if ps.lane_leaves:
+        return mesh_closest_hit(ps, o, d, op, rs, tmin, best, best_obj, self_obj - tbase)
     prims = ps.bvh_prims
     inv = inverse_direction(d)
     fs = far_scale(tmin)
@@ -375,6 +524,8 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
             if t < inf:
                 return True
         return False
+    if ps.lane_leaves:
+        return mesh_any_hit(ps, o, d, op, rs, tmin, tmax, self_obj - tbase)
     prims = ps.bvh_prims
     inv = inverse_direction(d)
     fs = far_scale(tmin)

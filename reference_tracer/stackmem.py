@@ -16,7 +16,7 @@ from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-from reference_tracer.bvh import STACK_SIZE, WIDTH
+from reference_tracer.bvh import LANES, STACK_SIZE, WIDTH
 
 
 def _stack_array(count: int, fixed_dtype: Any = None) -> Any:
@@ -48,6 +48,8 @@ def _stack_array(count: int, fixed_dtype: Any = None) -> Any:
 
 #: ``slab_buffer(x)``: WIDTH floats (of ``x``'s float type) for one wide node's child entry distances.
 slab_buffer = _stack_array(WIDTH)
+#: ``lane_buffer(x)``: LANES floats: the leaf triangle test's per-lane ``t``.
+lane_buffer = _stack_array(LANES)
 #: ``node_stack(x)``: STACK_SIZE int32 traversal-stack node indices.
 node_stack = _stack_array(STACK_SIZE, types.int32)
 #: ``dist_stack(x)``: STACK_SIZE floats: the entry distance of each stacked node (culled when ≥ the best hit).

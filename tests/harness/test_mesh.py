@@ -354,6 +354,8 @@ def test_validate_reports_dropped_triangles(tmp_path: Path, capsys: pytest.Captu
     accel = {"bvh": True, "bvh_nodes": 9, "accel": {"path": "bvh", "primitives": 1234, "triangles": 1,
                                                     "threshold": 8, "nodes": 9}}
     assert describe(g, accel).endswith("reference: BVH over 1\u202f234 primitives, 9 nodes")
+    accel["accel"]["leaf_lanes"] = 8
+    assert describe(g, accel).endswith("9 nodes, leaves tested 8 triangles at a time")
     accel["accel"] = {"path": "brute-force", "primitives": 3, "threshold": 8}
     assert describe(g, accel).endswith("reference: brute force over 3 primitives (a BVH above 8)")
 

@@ -21,6 +21,7 @@ from rt_scenes import material, scene
 import reference_tracer as rt
 from harness.bench_meshes import icosphere
 from reference_tracer.batch import any_hit_batch, closest_hit_batch, intersect_triangle_batch
+from reference_tracer.bvh import LANES
 from reference_tracer.pack import accel_path, pack_scene, packed_bytes, prim_object
 from reference_tracer.pixel_trace import trace_pixel
 
@@ -52,6 +53,7 @@ def test_mesh_closest_hit_equals_brute_force_triangles_bit_for_bit(precision: st
     sc = {"material": {"m": material()}, "object": [obj]}
     ps = pack_scene(sc, precision, accel=accel)
     assert accel_path(ps)["path"] == ("bvh" if accel == "bvh" else "brute-force")
+    assert accel_path(ps)["leaf_lanes"] == (LANES if accel == "bvh" else 1)  # the lane walk is what is tested
     o, d = _rays(3000, 1, dt)
     t, ob, tri = closest_hit_batch(ps, o, d, triangles=True)
     per_tri = np.stack([intersect_triangle_batch(o, d, *obj["vertices"][k]) for k in obj["triangles"]], 1)
@@ -61,6 +63,34 @@ def test_mesh_closest_hit_equals_brute_force_triangles_bit_for_bit(precision: st
     assert 0.3 < hit.mean() < 0.9  # both branches exercised
     assert np.all(ob[hit] == 0) and np.all(ob[~hit] == -1) and np.all(tri[~hit] == -1)
     assert np.array_equal(per_tri[np.flatnonzero(hit), tri[hit]], best[hit])  # the triangle reported has that t
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_leaves_past_the_lane_width_are_tested_whole(precision: str) -> None:
+    """Triangles with one common box centroid cannot be split (the builder's ``ext = 0`` leaf), so a BVH leaf
+    holds more than LANES of them: the lane walk must test every chunk. Closest and any hit equal brute force."""
+    dt = np.dtype(precision).type
+    n = 3 * LANES + 3
+    # every triangle spans the box [−1, 1]³ (so all have one box, one centroid): a, b on y = −1, c on y = 1
+    x = np.linspace(-1.0, 1.0, n)
+    zs = np.array([[-1.0, 1.0, 0.0], [1.0, -1.0, 0.5], [-1.0, 0.25, 1.0], [1.0, -0.5, -1.0]])[np.arange(n) % 4]
+    verts = np.stack([np.column_stack([-np.ones(n), -np.ones(n), zs[:, 0]]),
+                      np.column_stack([np.ones(n), -np.ones(n), zs[:, 1]]),
+                      np.column_stack([x, np.ones(n), zs[:, 2]])], 1).reshape(-1, 3)
+    tris = np.arange(3 * n).reshape(n, 3)
+    obj = {"type": "mesh", "vertices": verts, "triangles": tris, "material": "m"}
+    ps = pack_scene({"material": {"m": material()}, "object": [obj]}, precision, accel="bvh")
+    assert ps.lane_leaves and ps.node_count.max() > LANES  # the case under test exists
+    rng = np.random.default_rng(3)
+    o = np.column_stack([rng.uniform(-1.5, 1.5, (4000, 2)), np.full(4000, 5.0)]).astype(dt)
+    d = np.tile(np.array([0.0, 0.0, -1.0], dt), (4000, 1))
+    t, ob, tri = closest_hit_batch(ps, o, d, triangles=True)
+    per_tri = np.stack([intersect_triangle_batch(o, d, *verts[k]) for k in tris], 1)
+    assert np.array_equal(t, per_tri.min(axis=1))
+    hit = np.isfinite(t)
+    assert 0.2 < hit.mean() < 0.95
+    assert np.array_equal(per_tri[np.flatnonzero(hit), tri[hit]], t[hit])
+    assert np.array_equal(any_hit_batch(ps, o, d), hit)
 
 
 def test_triangles_after_other_objects_keep_their_object_ids() -> None:
