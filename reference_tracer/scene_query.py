@@ -276,21 +276,19 @@ def node_mask(nb: np.ndarray, count: np.ndarray, node: int, o: Vec, inv: Vec, tm
     return mask
 
 
-@njit(**INLINE_OPTIONS)
-def mesh_closest_hit(ps: PackedScene, o: Vec, d: Vec, op: Vec, rs: RaySpace, tmin: float, best: float,
-                     best_obj: int, self_tri: int) -> tuple[float, int]:
-    """:func:`closest_hit`'s BVH walk when the BVH holds triangles only (``ps.lane_leaves``: slot ``k`` of the
-    leaf order is triangle ``k``), from the best hit ``(best, best_obj)`` of the unbounded objects: the same
-    ordered walk, each leaf intersected :data:`~.bvh.LANES` triangles at a time (:func:`leaf_triangles_hit`).
+@njit(**DEVICE_OPTIONS)
+def mesh_closest_hit(nb: np.ndarray, child: np.ndarray, count: np.ndarray, lanes: np.ndarray, o: Vec, d: Vec,
+                     op: Vec, rs: RaySpace, tmin: float, best: float, self_tri: int) -> tuple[float, int]:
+    """The nearest triangle hit ``(t, k)`` with ``tmin < t < best`` (``(best, −1)`` if none): :func:`closest_hit`'s
+    BVH walk when the BVH holds triangles only (``ps.lane_leaves``: slot ``k`` of the leaf order is triangle
+    ``k``), ``best`` the unbounded objects' best hit; the same ordered walk, each leaf intersected
+    :data:`~.bvh.LANES` triangles at a time (:func:`leaf_triangles_hit`). (No object id passes in: a literal
+    −1 would compile the walk a second time.)
     A walk of its own, not a branch in :func:`closest_hit`'s leaf loop: that branch, never taken, cost scenes of
     spheres 0.86–0.95× (gate rows closest-hit[10], any-hit-shadow, same run)."""
-    tbase = ps.tri_base
-    lanes = ps.tri_lanes
+    best_tri = -1
     inv = inverse_direction(d)
     fs = far_scale(tmin)
-    nb = ps.node_bounds
-    child = ps.node_child
-    count = ps.node_count
     tb = slab_buffer(best)
     tl = lane_buffer(best)
     stack = node_stack(best)
@@ -327,20 +325,16 @@ def mesh_closest_hit(ps: PackedScene, o: Vec, d: Vec, op: Vec, rs: RaySpace, tmi
                 t, j = leaf_triangles_hit(lanes, k0, min(LANES, first + n - k0), op, rs, tmin, best, self_tri, tl)
                 if j >= 0:
                     best = t
-                    best_obj = tbase + k0 + j
-    return best, best_obj
+                    best_tri = k0 + j
+    return best, best_tri
 
 
-@njit(**INLINE_OPTIONS)
-def mesh_any_hit(ps: PackedScene, o: Vec, d: Vec, op: Vec, rs: RaySpace, tmin: float, tmax: float,
-                 self_tri: int) -> bool:
+@njit(**DEVICE_OPTIONS)
+def mesh_any_hit(nb: np.ndarray, child: np.ndarray, count: np.ndarray, lanes: np.ndarray, o: Vec, d: Vec, op: Vec,
+                 rs: RaySpace, tmin: float, tmax: float, self_tri: int) -> bool:
     """:func:`any_hit`'s BVH walk when the BVH holds triangles only (see :func:`mesh_closest_hit`)."""
-    lanes = ps.tri_lanes
     inv = inverse_direction(d)
     fs = far_scale(tmin)
-    nb = ps.node_bounds
-    child = ps.node_child
-    count = ps.node_count
     tb = slab_buffer(tmax)
     tl = lane_buffer(tmax)
     stack = node_stack(tmax)
@@ -425,7 +419,9 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
                 best_obj = obj
         return best, best_obj
     if ps.lane_leaves:
-        return mesh_closest_hit(ps, o, d, op, rs, tmin, best, best_obj, self_obj - tbase)
+        t, k = mesh_closest_hit(ps.node_bounds, ps.node_child, ps.node_count, ps.tri_lanes, o, d, op, rs, tmin,
+                                best, self_obj - tbase)
+        return (t, tbase + k) if k >= 0 else (best, best_obj)
     prims = ps.bvh_prims
     inv = inverse_direction(d)
     fs = far_scale(tmin)
@@ -525,7 +521,8 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
                 return True
         return False
     if ps.lane_leaves:
-        return mesh_any_hit(ps, o, d, op, rs, tmin, tmax, self_obj - tbase)
+        return mesh_any_hit(ps.node_bounds, ps.node_child, ps.node_count, ps.tri_lanes, o, d, op, rs, tmin, tmax,
+                            self_obj - tbase)
     prims = ps.bvh_prims
     inv = inverse_direction(d)
     fs = far_scale(tmin)
