@@ -282,10 +282,15 @@ def mesh_closest_hit(nb: np.ndarray, child: np.ndarray, count: np.ndarray, lanes
     """The nearest triangle hit ``(t, k)`` with ``tmin < t < best`` (``(best, −1)`` if none): :func:`closest_hit`'s
     BVH walk when the BVH holds triangles only (``ps.lane_leaves``: slot ``k`` of the leaf order is triangle
     ``k``), ``best`` the unbounded objects' best hit; the same ordered walk, each leaf intersected
-    :data:`~.bvh.LANES` triangles at a time (:func:`leaf_triangles_hit`). (No object id passes in: a literal
-    −1 would compile the walk a second time.)
+    :data:`~.bvh.LANES` triangles at a time (:func:`leaf_triangles_hit`). No object id passes in: a literal −1
+    would compile the walk a second time.
+
     A walk of its own, not a branch in :func:`closest_hit`'s leaf loop: that branch, never taken, cost scenes of
-    spheres 0.86–0.95× (gate rows closest-hit[10], any-hit-shadow, same run)."""
+    spheres 0.86–0.95× (gate rows closest-hit[10], any-hit-shadow, same run). A plain call, not inlined into each
+    kernel: the same speed (0.97–1.01×), ~1 s less compile per precision. Measured and rejected: entry/exit
+    planes picked once per ray by the direction's signs (pbrt-v4's ``dirIsNeg``) instead of ``min``/``max`` in
+    :func:`node_mask` — the run-time row index keeps LLVM from vectorising the slab loop, 0.61–0.80× on every
+    BVH row; for :func:`mesh_any_hit`, pushing children unsorted: 0.91× on the shadow rays."""
     best_tri = -1
     inv = inverse_direction(d)
     fs = far_scale(tmin)
@@ -366,7 +371,6 @@ def mesh_any_hit(nb: np.ndarray, child: np.ndarray, count: np.ndarray, lanes: np
                 if leaf_triangles_hit(lanes, k0, min(LANES, first + n - k0), op, rs, tmin, tmax, self_tri, tl)[1] >= 0:
                     return True
     return False
-
 
 
 @njit(**INLINE_OPTIONS)
