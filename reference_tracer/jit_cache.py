@@ -157,7 +157,6 @@ def ensure_consistent_cache() -> list[str]:
     return sorted(dropped)
 
 
-
 def cache_dir_of(dispatcher: Any) -> Path | None:
     """The folder numba reads and writes ``dispatcher``'s cache files in (a ``cache=True`` numba function): its
     cache locator's choice — ``__pycache__``, ``NUMBA_CACHE_DIR``'s folder, or the user-wide cache of a

@@ -276,6 +276,21 @@ def node_mask(nb: np.ndarray, count: np.ndarray, node: int, o: Vec, inv: Vec, tm
     return mask
 
 
+@njit(**INLINE_OPTIONS)
+def push_by_entry(stack: np.ndarray, stack_t: np.ndarray, base: int, sp: int, node: int, t: float) -> int:
+    """Push ``node`` with entry distance ``t`` onto the traversal stack, inserted into ``stack[base:sp]`` (the
+    children pushed by the node being visited) so that they stay sorted by decreasing entry distance — the
+    nearest on top, popped first. Returns the new stack size ``sp + 1``."""
+    j = sp
+    while j > base and stack_t[j - U(1)] < t:
+        stack[j] = stack[j - U(1)]
+        stack_t[j] = stack_t[j - U(1)]
+        j -= U(1)
+    stack[j] = node
+    stack_t[j] = t
+    return sp + U(1)
+
+
 @njit(**DEVICE_OPTIONS)
 def mesh_closest_hit(nb: np.ndarray, child: np.ndarray, count: np.ndarray, lanes: np.ndarray, o: Vec, d: Vec,
                      op: Vec, rs: RaySpace, tmin: float, best: float, self_tri: int) -> tuple[float, int]:
@@ -315,14 +330,7 @@ def mesh_closest_hit(nb: np.ndarray, child: np.ndarray, count: np.ndarray, lanes
             first = child[node, c]
             tc = tb[c]
             if n == 0:
-                j = sp
-                while j > base and stack_t[j - U(1)] < tc:
-                    stack[j] = stack[j - U(1)]
-                    stack_t[j] = stack_t[j - U(1)]
-                    j -= U(1)
-                stack[j] = first
-                stack_t[j] = tc
-                sp += U(1)
+                sp = push_by_entry(stack, stack_t, base, sp, first, tc)
                 continue
             if tc >= best:
                 continue
@@ -357,15 +365,7 @@ def mesh_any_hit(nb: np.ndarray, child: np.ndarray, count: np.ndarray, lanes: np
             n = count[node, c]
             first = child[node, c]
             if n == 0:
-                tc = tb[c]
-                j = sp
-                while j > base and stack_t[j - U(1)] < tc:
-                    stack[j] = stack[j - U(1)]
-                    stack_t[j] = stack_t[j - U(1)]
-                    j -= U(1)
-                stack[j] = first
-                stack_t[j] = tc
-                sp += U(1)
+                sp = push_by_entry(stack, stack_t, base, sp, first, tb[c])
                 continue
             for k0 in range(first, first + n, LANES):
                 if leaf_triangles_hit(lanes, k0, min(LANES, first + n - k0), op, rs, tmin, tmax, self_tri, tl)[1] >= 0:
@@ -453,15 +453,7 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
             first = child[node, c]
             tc = tb[c]
             if n == 0:
-                # insertion into stack[base:sp], kept sorted by decreasing entry distance
-                j = sp
-                while j > base and stack_t[j - U(1)] < tc:
-                    stack[j] = stack[j - U(1)]
-                    stack_t[j] = stack_t[j - U(1)]
-                    j -= U(1)
-                stack[j] = first
-                stack_t[j] = tc
-                sp += U(1)
+                sp = push_by_entry(stack, stack_t, base, sp, first, tc)
                 continue
             if tc >= best:  # best shrank on an earlier leaf of this node
                 continue
@@ -551,15 +543,7 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
             if n == 0:
                 # nearest child on top, as in closest_hit: a blocker near the origin (a shadow ray's own
                 # surface's other side, a neighbour) is found before the far end of the segment is walked
-                tc = tb[c]
-                j = sp
-                while j > base and stack_t[j - U(1)] < tc:
-                    stack[j] = stack[j - U(1)]
-                    stack_t[j] = stack_t[j - U(1)]
-                    j -= U(1)
-                stack[j] = first
-                stack_t[j] = tc
-                sp += U(1)
+                sp = push_by_entry(stack, stack_t, base, sp, first, tb[c])
                 continue
             for k in range(U(first), U(first) + U(n)):
                 obj = prims[k]

@@ -21,6 +21,8 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import numpy as np
+
 _pools: dict[int, ThreadPoolExecutor] = {}
 
 
@@ -35,8 +37,6 @@ def run_interleaved(kernel: Callable[..., Any], args: tuple[Any, ...], n_threads
     """``kernel(*args, t, n_threads)`` for ``t = 0 … n_threads − 1``, each on its own thread (on this one when
     ``n_threads ≤ 1``); returns when all have, re-raising the first error. ``kernel`` must release the GIL
     (``nogil=True``), or the threads run one after another."""
-    import numpy as np
-
     if n_threads <= 1:
         kernel(*args, np.int64(0), np.int64(1))
         return
