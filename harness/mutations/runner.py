@@ -84,8 +84,12 @@ def check_tree_is_imported(tree: Path, root: Path | None = None) -> None:
 
 def run_compare(tree: Path, scenes: list[str], engine: str, size_scale: float, outdir: Path,
                 timeout_s: float = DEFAULT_TIMEOUT_S, root: Path | None = None) -> dict[str, CellOutcome]:
-    """One ``rtbench compare`` run of ``scenes`` × ``engine`` importing ``tree``; scene → outcome."""
-    outdir = Path(outdir)
+    """One ``rtbench compare`` run of ``scenes`` × ``engine`` importing ``tree``; scene → outcome.
+
+    The child runs in ``outdir`` (see below), so every path it is handed is absolute: a relative ``outdir``
+    would make it write beneath itself, where this process never looks.
+    """
+    outdir = Path(outdir).resolve()
     shutil.rmtree(outdir, ignore_errors=True)
     outdir.mkdir(parents=True)
     cmd = [sys.executable, "-m", "harness.cli", "compare", *(str(scene_file(s, root)) for s in scenes),
@@ -145,7 +149,7 @@ def run_selftest(mutants: list[Mutant], outdir: Path, quick: bool = False, jobs:
                  root: Path | None = None) -> dict[str, Any]:
     """Run the clean cells, then the mutants (``jobs`` compare runs at a time); the selftest document."""
     say = progress or (lambda _msg: None)
-    outdir = Path(outdir)
+    outdir = Path(outdir).resolve()  # the compare children run elsewhere: hand them absolute paths
     runs_dir = outdir / "selftest-runs"
     t0 = time.perf_counter()
     trees = {m.name: mutant_tree(m.patches, root=root) for m in mutants}  # every patch applies once, or raise

@@ -109,3 +109,29 @@ def test_prune_removes_only_old_unused_trees(tmp_path: Path) -> None:
         os.utime(d / ".complete", (1.0, 1.0))
     assert prune_trees([kept], cache=tmp_path) == 1
     assert kept.is_dir() and recent.is_dir() and not old.exists()
+
+
+def test_run_compare_hands_its_child_an_absolute_output_from_a_relative_one(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The child compare runs with cwd = its output folder: a relative ``--output`` would land beneath itself
+    (issue 25: run-suite's ``selftest --output reports/latest`` scored 0 / 10 on a fresh clone)."""
+    import subprocess
+
+    from harness.mutations import runner
+
+    seen: dict[str, object] = {}
+
+    def fake_run(cmd: list[str], **kw: object) -> subprocess.CompletedProcess[str]:
+        seen["cmd"], seen["cwd"] = cmd, kw.get("cwd")
+        out = Path(cmd[cmd.index("--output") + 1])
+        (out / "results.json").write_text('{"records": [{"scene": "hard-shadows", "renderer": "povray", '
+                                          '"status": "pass", "metrics": {"psnr": 90.0}}]}')
+        return subprocess.CompletedProcess(cmd, 0, "", "")
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(runner.subprocess, "run", fake_run)
+    got = runner.run_compare(Path("."), ["hard-shadows"], "povray", 0.25, Path("reports/latest/run"))
+    out = Path(seen["cmd"][seen["cmd"].index("--output") + 1])  # type: ignore[index, union-attr]
+    assert out.is_absolute() and out == (tmp_path / "reports/latest/run")
+    assert Path(str(seen["cwd"])).is_absolute()
+    assert got["hard-shadows"].status == "pass"
