@@ -138,7 +138,8 @@ def use_project(path: str | Path) -> tuple[str, ...]:
     from harness.engines.command.project import load_project
 
     declared = load_project(path, reserved=tuple(n for n in _builtin_and_plugin_names()))
-    install_payload(json.dumps({"file": str(path), "engines": [e.to_dict() for e in declared]}))
+    # absolute: the payload travels to processes with another working directory (selftest runs, Dask workers)
+    install_payload(json.dumps({"file": str(Path(path).resolve()), "engines": [e.to_dict() for e in declared]}))
     return tuple(e.name for e in declared)
 
 

@@ -23,6 +23,7 @@ import shutil
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
+from harness.child_paths import with_search_path_first
 from harness.mutations.catalogue import Patch
 
 #: Subdirectory of the rtbench cache (``harness.bench_ref.cache_root``) holding the trees.
@@ -137,8 +138,4 @@ def child_env(tree: Path, root: Path | None = None, base: Mapping[str, str] | No
     """The environment of a process that must import ``tree``'s harness: ``PYTHONPATH = tree : root [: old]``
     (``root`` supplies ``reference_tracer``)."""
     env = dict(os.environ if base is None else base)
-    parts = [str(tree), str(Path(root) if root is not None else source_root())]
-    if env.get("PYTHONPATH"):
-        parts.append(env["PYTHONPATH"])
-    env["PYTHONPATH"] = os.pathsep.join(parts)
-    return env
+    return with_search_path_first(env, tree, Path(root) if root is not None else source_root())

@@ -42,7 +42,6 @@ import atexit
 import collections
 import itertools
 import json
-import os
 import queue
 import subprocess
 import sys
@@ -55,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.child_paths import with_search_path_first
 from harness.engines.base import EngineInfo, EngineUnavailable, RenderError
 from harness.engines.mitsuba.variant import INSTALL_MITSUBA, VariantChoice, choose_variant
 
@@ -141,8 +141,8 @@ class MitsubaWorker:
 
     def start(self, timeout_s: float) -> None:
         env = self.choice.env()
-        root = str(Path(__file__).resolve().parents[3])  # harness/engines/mitsuba/runner.py → the root
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        # harness/engines/mitsuba/runner.py → the root that holds this harness; the worker may run elsewhere
+        with_search_path_first(env, Path(__file__).resolve().parents[3])
         env.setdefault("PYTHONUNBUFFERED", "1")
         self._lines = queue.Queue()
         self._stderr.clear()
