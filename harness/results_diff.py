@@ -9,8 +9,9 @@ equals NaN). Both files may be any schema version :func:`harness.results.load_re
 upgraded first). Two ``stability.json`` files (schema ``rtbench.stability``) are compared the same way, per
 (engine, variant, case) result — status, reason, error, metrics, summary, mechanism — and per degenerate input;
 two ``sweep.json`` (``rtbench.sweep``) per scene and cell id — the grid (knobs, axis, series, role, settings),
-status and errors against both truths, the truths, the delta BSDFs, each engine's knobs and axes — leaving out
-what depends on timings (times, estimates, Pareto fronts, time-to-reach tables).
+status and errors against both truths, the truths, the delta BSDFs, each engine's knobs and axes, the grid's
+notes — leaving out what depends on timings (times, estimates, Pareto fronts, time-to-reach tables) and whether
+an engine's probe came from its cache. (A cell cut by the budget is compared by its status.)
 Exit 0 when every cell agrees, 1 with the differences listed, 2 on unreadable input.
 """
 
@@ -30,8 +31,9 @@ VERDICT_FIELDS = ("status", "reason", "metrics", "thresholds", "rays", "ray_chec
                   "matched_deviations", "probable_causes", "emulation", "diagnosis", "noise", "worst_pixel",
                   "reproduce")
 #: Keys ignored at any depth inside those fields (paths of files written by the run, timings).
+#: ``cached_probe``: whether an engine's probe (sweep.json ``engines.<name>.info``) came from its own cache.
 IGNORED_KEYS = frozenset({"images", "image", "timing", "cache", "dir", "files", "key", "host", "wall_s",
-                          "render_s", "compile_s", "startup_s", "cost_model"})
+                          "render_s", "compile_s", "startup_s", "cost_model", "cached_probe"})
 STABILITY_SCHEMA = "rtbench.stability"
 SWEEP_SCHEMA = "rtbench.sweep"
 #: Sweep cell fields that make up the grid and its errors (compared).
@@ -126,6 +128,9 @@ def sweep_diff(a: Mapping[str, Any], b: Mapping[str, Any], rtol: float = 0.0, at
     lines = []
     _diff((a.get("config") or {}).get("axes"), (b.get("config") or {}).get("axes"), "", rtol, atol, lines)
     out += [f"config.axes{line}" for line in lines]
+    lines = []
+    _diff(a.get("notes") or [], b.get("notes") or [], "", rtol, atol, lines)
+    out += [f"notes{line}" for line in lines]
     sa, sb = a.get("scenes") or {}, b.get("scenes") or {}
     for name in sorted(set(sa) | set(sb)):
         if name not in sa or name not in sb:

@@ -83,13 +83,22 @@ def test_sweep_documents() -> None:
                 "knobs": {"antialias": None}, "axis": "main", "role": "cell", "status": "ok",
                 "errors": {"lecture": {"flip_mean": flip}}, "time": {"median": 0.1}, "on_front": {"lecture": True}}
         return {"schema": "rtbench.sweep", "schema_version": 1, "config": {"axes": {}},
-                "engines": {"povray": {"knobs": [], "cost_model": {"a_s": 0.1}}},
-                "scenes": {"s": {"cells": [cell], "truths": {}, "delta_bsdfs": []}}}
+                "engines": {"povray": {"knobs": [], "cost_model": {"a_s": 0.1},
+                                       "info": {"version": "3.7", "details": {"cached_probe": True}}}},
+                "scenes": {"s": {"cells": [cell], "truths": {}, "delta_bsdfs": []}},
+                "notes": ["povray max_trace_level: values above the scene's max_depth 1 (2) not swept"]}
 
     a, b = doc(0.01), doc(0.01)
     b["scenes"]["s"]["cells"][0]["time"] = {"median": 7.0}
     b["scenes"]["s"]["cells"][0]["on_front"] = {"lecture": False}
     b["engines"]["povray"]["cost_model"] = {"a_s": 0.2}
+    b["engines"]["povray"]["info"]["details"]["cached_probe"] = False  # the engine's probe cache: run-specific
     assert results_diff.sweep_diff(a, b) == []
     assert results_diff.sweep_diff(a, doc(0.02)) == [
         "cell s|povray|antialias=off|cell: errors.lecture.flip_mean: 0.01 → 0.02"]
+    # a tight tolerance absorbs an engine's last-digit noise (Mitsuba's ptracer splats atomically), not a change
+    assert results_diff.sweep_diff(a, doc(0.01 * (1 + 1e-10)), rtol=1e-8) == []
+    assert results_diff.sweep_diff(a, doc(0.0101), rtol=1e-8) != []
+    c = doc(0.01)
+    c["notes"] = []
+    assert results_diff.sweep_diff(a, c) == ["notes: 1 items → 0 items"]
