@@ -418,7 +418,7 @@ def test_calibration_charges_warm_metrics(tmp_path, monkeypatch):
 
     import numpy as np
 
-    import harness.sweep as sw
+    import harness.sweep.measure as sw  # where time_metrics looks sweep_metrics up
 
     monkeypatch.syspath_prepend(str(ROOT / "tests" / "harness"))
 
