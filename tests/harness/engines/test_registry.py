@@ -100,8 +100,10 @@ def test_an_entry_point_adds_an_engine(plugin_path) -> None:
     out = engines.get_adapter("toy").render(scene, RenderSettings())
     assert out.image.shape == (3, 4, 3) and np.all(out.image == np.float32(0.25))
     # its fingerprint follows its own package's imports (shading.py) without importing it anew
-    files = {p.name for p in cache.engine_source_files("toy")}
-    assert {"__init__.py", "adapter.py", "shading.py", "base.py", "scene.py"} <= files
+    sources = cache.engine_source_files("toy")
+    files = {p.name for p in sources}
+    assert {"__init__.py", "adapter.py", "shading.py", "base.py"} <= files
+    assert ROOT / "harness" / "scene" / "__init__.py" in sources  # base.py imports the scene model
     # the CLI sees it too
     from harness.thresholds import thresholds_for
 
