@@ -12,7 +12,7 @@ stability runner use it exactly like the local process pool (through
 * **no shared filesystem** — arguments and results travel through Dask (pickle): the suite's ``CellJob``
   carries the scene TOML text and settings, its ``CellResult`` the image, timings and engine inputs;
 * **meshes once per worker** — a job with ``meshes`` (the suite's ``CellJob``: {digest: bytes},
-  :mod:`harness.mesh_store`) is sent without them; each distinct mesh is scattered once (``client.scatter``,
+  :mod:`harness.scene.mesh_store`) is sent without them; each distinct mesh is scattered once (``client.scatter``,
   kept by digest for the executor's life) and the task gets the futures (keyword :data:`MESHES_KWARG`), so Dask
   moves each mesh to a worker once and :func:`run_tagged` installs it in the worker's mesh store;
 * **notices** — inside :func:`run_tagged` a worker's :mod:`harness.notices` (the reference's "compiling
@@ -159,7 +159,7 @@ def run_tagged(fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
 
     meshes = kwargs.pop(MESHES_KWARG, None)
     if meshes:
-        from harness import mesh_store
+        from harness.scene import mesh_store
 
         mesh_store.install(meshes)
     sink = _worker_notice_sink()

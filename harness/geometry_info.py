@@ -1,7 +1,7 @@
 """What a scene's geometry is, and which acceleration path the reference tracer took for it (issue 16).
 
 :func:`geometry_summary` counts a scene's objects by type and its meshes' triangles (with the zero-area
-triangles dropped when they were read: :mod:`harness.mesh`); :func:`acceleration_info` keeps, from a reference
+triangles dropped when they were read: :mod:`harness.scene.mesh`); :func:`acceleration_info` keeps, from a reference
 render's ``extra`` (``reference_tracer.render``'s ``info``: ``bvh``, ``bvh_nodes``, and whatever the tracer adds
 about its acceleration structures: keys starting ``bvh``, ``accel``, ``mesh`` or ``triangle``), the path it
 took. Both go into ``results.json`` ``scenes.<name>.geometry`` / ``.acceleration`` and the report's scene

@@ -42,14 +42,14 @@ class CellJob:
     settings: dict[str, Any]
     repeat: int = 3
     adapter: str | None = None
-    #: the meshes the scene TOML names by digest: {digest: harness.mesh_store.pack bytes} (installed in the
+    #: the meshes the scene TOML names by digest: {digest: harness.scene.mesh_store.pack bytes} (installed in the
     #: worker's mesh store before the TOML is parsed; empty for a scene without meshes)
     meshes: dict[str, bytes] = field(default_factory=dict)
 
 
 def cell_meshes(scene: Scene) -> dict[str, bytes]:
-    """What a cell of ``scene`` carries for its meshes (:mod:`harness.mesh_store`)."""
-    from harness import mesh_store
+    """What a cell of ``scene`` carries for its meshes (:mod:`harness.scene.mesh_store`)."""
+    from harness.scene import mesh_store
 
     return mesh_store.payloads(o.geometry for _, o in scene.meshes())
 
@@ -157,7 +157,7 @@ def _render_cell(job: CellJob) -> CellResult:
     out = CellResult(key=job.key, renderer=job.renderer, outcome="error", host=host)
     try:
         if job.meshes:
-            from harness import mesh_store
+            from harness.scene import mesh_store
 
             mesh_store.install(job.meshes)
         scene = parse_scene(job.scene_toml, job.scene_label)

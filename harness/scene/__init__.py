@@ -22,7 +22,7 @@ The file format (fields fixed by the scene-format contract; unknown keys are err
                  matrix; optional triangle_materials), material
     [thresholds.RENDERER] psnr, flip_mean, ... (read by the comparison suite)
 
-A mesh (:mod:`harness.mesh`: reading, transform, validation, digest; :mod:`harness.mesh_store`: by digest)
+A mesh (:mod:`harness.scene.mesh`: reading, transform, validation, digest; :mod:`harness.scene.mesh_store`: by digest)
 is held as world-space arrays; ``to_dict()`` gives them as ``vertices`` (V, 3) float64 and ``triangles`` (T, 3)
 int32 (the reference tracer's input), ``to_toml()`` names them by digest (``geometry = "sha256:…"``), and
 :func:`scene_from_dict` accepts all three forms (``file``, inline arrays, ``geometry``).
@@ -49,8 +49,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from harness import mesh_store
-from harness.mesh import MeshError, MeshGeometry, build_geometry, load_mesh, transform_matrix
+from harness.scene import mesh_store
+from harness.scene.mesh import MeshError, MeshGeometry, build_geometry, load_mesh, transform_matrix
 
 Vec3 = tuple[float, float, float]
 
@@ -201,7 +201,7 @@ class Polygon:
 
 @dataclass(frozen=True)
 class Mesh:
-    """A triangle mesh (:mod:`harness.mesh`): world-space geometry, flat shaded, each triangle a polygon of the
+    """A triangle mesh (:mod:`harness.scene.mesh`): world-space geometry, flat shaded, each triangle a polygon of the
     lecture model with normal ``(b − a) × (c − a)``. ``triangle_materials`` (one name per triangle, or None:
     all ``material``) is what the object-ID check's per-triangle pass sets; with it, ``material`` is the first
     triangle's (so every converter's per-object lookup names a used material). ``file`` is the path as the scene
@@ -321,7 +321,7 @@ class Scene:
 
     def to_toml(self) -> str:
         """The scene as a TOML scene file that :func:`load_scene` reads back to an equal scene (meshes by digest:
-        in a process that holds them, :mod:`harness.mesh_store`)."""
+        in a process that holds them, :mod:`harness.scene.mesh_store`)."""
         return dict_to_toml(self.to_dict())
 
     def content_hash(self) -> str:

@@ -6,9 +6,9 @@ writes a binary PLY (trimesh, not timed), then a **fresh child process** per mes
 mesh's — loads the reference kernels from numba's cache (timed apart: ``kernels_s``; a cold cache compiles
 them) and then times, stage by stage, on the mesh:
 
-* ``load``: read the PLY (``harness.mesh.read_mesh_file``, trimesh; its own fallback to ``trimesh.load``
-  when this checkout has no ``harness.mesh``);
-* ``validate``: ``harness.mesh.build_geometry`` (finite vertices, indices in range, zero-area triangles
+* ``load``: read the PLY (``harness.scene.mesh.read_mesh_file``, trimesh; its own fallback to ``trimesh.load``
+  when this checkout has no ``harness.scene.mesh``);
+* ``validate``: ``harness.scene.mesh.build_geometry`` (finite vertices, indices in range, zero-area triangles
   dropped; the fallback: the same checks in numpy);
 * ``build``: ``pack_scene`` — the packed arrays and the acceleration structure (BVH build + collapse);
 * ``trace``: the closest hit of one ray through the mesh's centre (the first hit).
@@ -39,7 +39,7 @@ LEVELS = (3, 4, 5, 6, 7, 8)
 
 def _load_validate(path: Path) -> tuple[np.ndarray, np.ndarray, float, float]:
     try:
-        from harness import mesh as hm
+        from harness.scene import mesh as hm
     except ImportError:  # a checkout without the mesh loader: trimesh and the same checks in numpy
         hm = None
     t0 = time.perf_counter()

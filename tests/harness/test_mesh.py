@@ -1,4 +1,4 @@
-"""Meshes in the scene format (harness/mesh.py, harness/mesh_store.py, harness/scene.py's mesh object): reading,
+"""Meshes in the scene format (harness/scene/mesh.py, mesh_store.py, the scene model's mesh object): reading,
 transform, validation errors naming file and field, the zero-area drop, the digest, round trips, transport."""
 
 from __future__ import annotations
@@ -11,11 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import mesh_store
 from harness.diagnose import variant_scenes
 from harness.emulation import apply_emulation
-from harness.mesh import MeshError, build_geometry, digest_of, transform_matrix
-from harness.scene import Mesh, SceneError, load_scene, parse_scene, scene_from_dict
+from harness.scene import Mesh, SceneError, load_scene, mesh_store, parse_scene, scene_from_dict
+from harness.scene.mesh import MeshError, build_geometry, digest_of, transform_matrix
 from harness.suite import CellJob, cell_meshes
 from tests import meshgen
 
@@ -250,7 +249,7 @@ def test_store_blob_round_trip_and_corruption(tmp_path: Path, ico: Path) -> None
 
 _WORKER = r"""
 import pickle, sys
-from harness import mesh_store
+from harness.scene import mesh_store
 from harness.scene import SceneError, parse_scene
 job = pickle.loads(sys.stdin.buffer.read())
 try:
@@ -365,7 +364,7 @@ def test_export_meshes_for_programs_that_read_files(tmp_path: Path) -> None:
     file-form scene, which rtbench reads back to the same geometry when the vertices are float32 values."""
     import json
 
-    from harness.mesh_export import export_meshes, file_form_dict, file_form_toml
+    from harness.scene.mesh_export import export_meshes, file_form_dict, file_form_toml
 
     v, t = meshgen.icosphere(1, displace=0.05)
     meshgen.write_ply(tmp_path / "ico.ply", v, t)

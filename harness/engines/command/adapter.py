@@ -10,7 +10,7 @@ One render, step by step:
    (:meth:`Scene.to_toml`), or the built-in converters' ``scene.pov`` / ``scene.xml`` reached through the
    registry, whose declared deviations (with their scopes and emulations) become the cell's; for json and
    toml inputs each mesh is written beside it as a world-space PLY (``meshes/<digest>.ply``,
-   :mod:`harness.mesh_export`) from the geometry the cell carries, so a Dask worker needs no copy of the
+   :mod:`harness.scene.mesh_export`) from the geometry the cell carries, so a Dask worker needs no copy of the
    original file (pov and mitsuba-xml inputs hold their meshes already);
 3. the command runs with its placeholders filled (``{output}`` = ``{workdir}/output.<ext>``), in the project
    file's directory, in its own process group, stdin closed; after ``timeout_s`` the whole group is killed;
@@ -174,7 +174,7 @@ class CommandAdapter:
             return {"scene.json": json.dumps(scene_document(job), indent=1, allow_nan=False) + "\n"}, \
                 "scene.json", []
         if fmt == "toml":
-            from harness.mesh_export import file_form_toml, mesh_files
+            from harness.scene.mesh_export import file_form_toml, mesh_files
 
             text = file_form_toml(job, mesh_files(job)) if job.meshes() else job.to_toml()
             return {"scene.toml": text}, "scene.toml", []
@@ -188,10 +188,10 @@ class CommandAdapter:
 
     def _write_meshes(self, job: Scene, workdir: Path) -> list[str]:
         """The meshes a json or toml input names, written into ``workdir`` from the geometry the cell carries
-        (:func:`harness.mesh_export.export_meshes`); pov and mitsuba-xml inputs hold their meshes already."""
+        (:func:`harness.scene.mesh_export.export_meshes`); pov and mitsuba-xml inputs hold their meshes already."""
         if self.engine.input not in ("json", "toml") or not job.meshes():
             return []
-        from harness.mesh_export import export_meshes
+        from harness.scene.mesh_export import export_meshes
 
         return sorted(set(export_meshes(job, workdir).values()))
 

@@ -17,7 +17,7 @@ resolved to ``ks`` where the file left it out, plane normals unit length) plus t
 the scene's ``[thresholds]`` (they are the harness's, not the tracer's). ``version`` is
 :data:`SCHEMA_VERSION`; it changes only when a field changes meaning or a required field is added (a tracer
 should refuse a version it does not know). A ``mesh`` object's ``file`` is a binary little-endian PLY that
-rtbench writes into ``{workdir}`` (:mod:`harness.mesh_export`: ``meshes/<digest>.ply``, path relative to
+rtbench writes into ``{workdir}`` (:mod:`harness.scene.mesh_export`: ``meshes/<digest>.ply``, path relative to
 ``{scene}``'s directory), in **world space** (the scene file's transform already applied, so the object has no
 ``transform``), ``double`` x, y, z and ``int`` vertex indices in the scene's triangle order (front face
 counter-clockwise, normal (b − a) × (c − a)). It is written from the geometry the cell carries, so it is there on
@@ -42,8 +42,8 @@ SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
 
 def scene_document(scene: Scene) -> dict[str, Any]:
     """The JSON input for ``scene`` (module doc): ``{"schema", "version"}`` + the canonical scene dict, each
-    mesh as the file :func:`harness.mesh_export.export_meshes` writes."""
-    from harness.mesh_export import file_form_dict, mesh_files
+    mesh as the file :func:`harness.scene.mesh_export.export_meshes` writes."""
+    from harness.scene.mesh_export import file_form_dict, mesh_files
 
     d = file_form_dict(scene, mesh_files(scene))
     d.pop("thresholds", None)

@@ -233,7 +233,7 @@ import json, pickle, sys
 sys.path.insert(0, {str(HERE)!r})
 from harness.engines.command.adapter import CommandAdapter
 from harness.engines.command.project import parse_project
-from harness import mesh_store
+from harness.scene import mesh_store
 from harness.scene import parse_scene
 from harness.engines.base import RenderSettings
 job = pickle.loads(open({str(tmp_path / 'job.pkl')!r}, 'rb').read())

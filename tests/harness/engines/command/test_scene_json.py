@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from harness.engines.command.scene_json import SCHEMA_VERSION, scene_document, schema
-from harness.mesh_export import export_meshes
 from harness.scene import load_scene, scene_from_dict
+from harness.scene.mesh_export import export_meshes
 
 ROOT = Path(__file__).resolve().parents[4]
 SCENES = sorted((ROOT / "scenes").glob("*.toml"))
@@ -43,7 +43,7 @@ def test_every_canonical_scene_validates_and_round_trips(path, tmp_path):
         assert again.content_hash() == scene.content_hash()  # the JSON is the scene, nothing lost
         return
     # The PLY holds the exact float64 world vertices the reference traces; rtbench reads any mesh file as
-    # float32 (harness.mesh), so read back they agree to float32 rounding (2^-24 relative), triangles exactly.
+    # float32 (harness.scene.mesh), so read back they agree to float32 rounding (2^-24 relative), triangles exactly.
     for (_, a), (_, b) in zip(scene.meshes(), again.meshes(), strict=True):
         np.testing.assert_array_equal(a.geometry.triangles, b.geometry.triangles)
         np.testing.assert_allclose(b.geometry.vertices, a.geometry.vertices, rtol=2.0**-24, atol=0)

@@ -1,8 +1,8 @@
 """The mesh store: mesh geometry by content digest, in this process, and its transport to render workers.
 
 A scene written by :meth:`harness.scene.Scene.to_toml` names each mesh by its digest (``geometry =
-"sha256:…"``, :mod:`harness.mesh`) instead of 10⁶ numbers; reading that TOML back looks the digest up here.
-Every :class:`~harness.mesh.MeshGeometry` the scene model builds is registered (:func:`put`), so a scene
+"sha256:…"``, :mod:`harness.scene.mesh`) instead of 10⁶ numbers; reading that TOML back looks the digest up here.
+Every :class:`~harness.scene.mesh.MeshGeometry` the scene model builds is registered (:func:`put`), so a scene
 round-trips through TOML in the process that loaded it.
 
 Transport (no shared filesystem, as the rest of a cell): the client packs the meshes a cell needs into
@@ -23,7 +23,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from harness.mesh import MeshGeometry, digest_of
+from harness.scene.mesh import MeshGeometry, digest_of
 
 MAGIC = b"RTMESH1\n"
 #: Geometry bytes kept alive in this process beyond the scenes that use them (the most recently used first):

@@ -1,6 +1,6 @@
 """Meshes as files, for programs that read a scene from disk (command engines, a scene handed to a user).
 
-On a render worker a scene's meshes exist only as geometry (they travelled in the cell, :mod:`harness.mesh_store`;
+On a render worker a scene's meshes exist only as geometry (they travelled in the cell, :mod:`harness.scene.mesh_store`;
 the worker has no copy of the original file, and ``Scene.referenced_files()`` of a scene parsed from a cell's
 TOML is empty). :func:`export_meshes` writes each mesh's **world-space** geometry (the transform already
 applied) as a binary little-endian PLY with ``double`` x, y, z (exact: no rounding of the float64 vertices the
@@ -9,7 +9,7 @@ reference tracer sees) and ``int`` vertex indices in the scene's triangle order 
 :func:`file_form_dict` is ``Scene.to_dict()`` with each mesh's arrays replaced by ``"file"`` (relative to the
 directory written into; no transform key: the file is already in world space), JSON-serialisable;
 :func:`file_form_toml` is that as a scene file. rtbench reading such a scene back rounds the vertices to
-float32 like any mesh file (:mod:`harness.mesh`): exact when they were float32 values to begin with.
+float32 like any mesh file (:mod:`harness.scene.mesh`): exact when they were float32 values to begin with.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.mesh import MeshGeometry
 from harness.scene import Scene, dict_to_toml
+from harness.scene.mesh import MeshGeometry
 
 MESH_DIR = "meshes"
 

@@ -19,7 +19,7 @@ Conventions (README "Conventions"; the reference tracer's input, docs/TEAM.md):
 * a triangle whose area is zero by :data:`DEGENERATE_TOL` (world space) is dropped and counted
   (:attr:`MeshGeometry.dropped`); a mesh left with no triangle is an error;
 * :attr:`MeshGeometry.digest` = SHA-256 of the world float64 vertices and int32 triangles (little-endian,
-  with their counts): the content address of the mesh store (:mod:`harness.mesh_store`) and the part of
+  with their counts): the content address of the mesh store (:mod:`harness.scene.mesh_store`) and the part of
   :meth:`harness.scene.Scene.content_hash` that covers the geometry.
 """
 
