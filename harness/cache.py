@@ -7,7 +7,7 @@ version of Python engines (``importlib.metadata``), the path/size/mtime of a bin
 engine's declaration (``EngineSpec.config``: its command, formats and its program files' SHA-256), and the
 SHA-256 of every project source the engine's folder can import (found by walking the imports' AST, with the
 modules it runs as subprocesses: :mod:`harness.engines.fingerprint`), so a change to any file the engine
-imports (``harness/images.py``, ``harness/scene.py``, …) invalidates its entries. The engine's self-reported
+imports (``harness/images.py``, ``harness/scene/model.py``, …) invalidates its entries. The engine's self-reported
 version and variant are stored in the entry's ``meta.json`` (and in the results' provenance).
 
 Pair key (metrics of one engine image against its reference) = SHA-256 of ``{reference key, test key,

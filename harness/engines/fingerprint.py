@@ -13,8 +13,9 @@ following only modules of the project (the packages beside ``harness/``, e.g. ``
 libraries (their distribution versions are part of the fingerprint instead). Importing ``a.b.c`` runs
 ``a/__init__.py`` and ``a/b/__init__.py`` too, so those are included. Nothing is imported: the files are parsed
 with :mod:`ast`, so a warm ``rtbench compare`` never imports Mitsuba or compiles numba to learn that its cache
-is valid, and the list cannot drift from the code (``harness/images.py`` and ``harness/scene.py`` are covered
-because the adapters and converters import them).
+is valid, and the list cannot drift from the code (``harness/images.py`` and the ``harness/scene/`` modules are
+covered because the adapters and converters import them: ``harness.scene`` runs its ``__init__.py``, whose
+imports bring in the package's modules).
 """
 
 from __future__ import annotations

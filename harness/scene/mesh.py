@@ -38,7 +38,7 @@ import numpy as np
 #: The file types read (trimesh's loaders for them).
 MESH_SUFFIXES = (".ply", ".obj")
 #: A triangle is degenerate (dropped) when |(b − a) × (c − a)| ≤ DEGENERATE_TOL · (longest edge)²: the same
-#: relative zero-area test as the polygon validator's (harness.scene, ``area2 <= 1e-12·extent²``).
+#: relative zero-area test as the polygon validator's (harness.scene.validate, ``area2 <= 1e-12·extent²``).
 DEGENERATE_TOL = 1e-12
 #: A transform matrix is singular when |det| ≤ SINGULAR_TOL · (largest |entry| of its 3×3 part)³.
 SINGULAR_TOL = 1e-12

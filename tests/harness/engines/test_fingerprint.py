@@ -24,7 +24,7 @@ def _rel(paths: list[Path]) -> set[str]:
 def test_sources_cover_the_shared_modules_the_old_lists_missed() -> None:
     files = {n: _rel(cache.engine_source_files(n)) for n in engines.RENDERERS}
     for name, fs in files.items():
-        assert "harness/scene/__init__.py" in fs, name  # Polygon.normal etc. feed every converter/adapter
+        assert "harness/scene/model.py" in fs, name  # Polygon.normal etc. feed every converter/adapter
         assert "harness/engines/base.py" in fs, name
     assert "harness/images.py" in files["mitsuba"]  # box_downsample of the n·W × n·H film
     assert "harness/images.py" in files["povray"]  # read_image, box_downsample

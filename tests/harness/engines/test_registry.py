@@ -103,7 +103,7 @@ def test_an_entry_point_adds_an_engine(plugin_path) -> None:
     sources = cache.engine_source_files("toy")
     files = {p.name for p in sources}
     assert {"__init__.py", "adapter.py", "shading.py", "base.py"} <= files
-    assert ROOT / "harness" / "scene" / "__init__.py" in sources  # base.py imports the scene model
+    assert ROOT / "harness" / "scene" / "model.py" in sources  # base.py imports the scene model
     # the CLI sees it too
     from harness.thresholds import thresholds_for
 
