@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -111,20 +111,6 @@ def scale_scene(scene: Scene, factor: float) -> Scene:
         return scene
     return scene.with_camera(width=max(1, round(scene.camera.width * factor)),
                              height=max(1, round(scene.camera.height * factor)))
-
-
-def collect_scene_files(paths: Iterable[str | Path]) -> list[Path]:
-    """Scene files named directly or found (``*.toml``, sorted) in named directories (not the project file
-    ``rtbench.toml`` that declares command engines)."""
-    from harness.engines import PROJECT_FILE
-
-    out: list[Path] = []
-    for p in map(Path, paths):
-        if p.is_dir():
-            out.extend(f for f in sorted(p.glob("*.toml")) if f.name != PROJECT_FILE)
-        else:
-            out.append(p)
-    return out
 
 
 class Suite:
@@ -680,5 +666,5 @@ def exit_code(doc: dict[str, Any]) -> int:
     return 1 if any(r["status"] in res.FAILING_STATUSES for r in doc["records"]) else 0
 
 
-__all__ = ["CellJob", "CellResult", "Suite", "SuiteOptions", "cell_meshes", "collect_scene_files", "exit_code",
+__all__ = ["CellJob", "CellResult", "Suite", "SuiteOptions", "cell_meshes", "exit_code",
            "render_cell", "scale_scene", "scene_from_dict", "stats", "summarize_timing"]

@@ -16,6 +16,7 @@ canonical, fully defaulted dict back (the reference tracer's input). Modules (on
   :data:`MAX_RADIANCE`, image side, samples, depth) and :func:`radiance_bound`;
 * :mod:`~harness.scene.toml_format` — the TOML format: its fields, :func:`load_scene` / :func:`parse_scene`
   (reading) and :func:`dict_to_toml` (writing);
+* :mod:`~harness.scene.files` — scene files: :func:`collect_scene_files` finds them in directories;
 * :mod:`~harness.scene.mesh` — triangle meshes: reading PLY/OBJ, the object transform, validation, the digest;
 * :mod:`~harness.scene.mesh_store` — meshes by digest in this process, and their transport to workers;
 * :mod:`~harness.scene.mesh_export` — world-space PLY files of a scene's meshes, for programs that read files;
@@ -36,6 +37,7 @@ from harness.scene.bounds import (
     radiance_bound,
 )
 from harness.scene.errors import FieldError, SceneError
+from harness.scene.files import collect_scene_files
 from harness.scene.model import (
     Camera,
     Light,
@@ -63,7 +65,7 @@ from harness.scene.vectors import Vec3
 __all__ = [
     "COINCIDENT_TOL", "MATERIAL_NAME_RE", "MAX_COORDINATE", "MAX_DEPTH", "MAX_IMAGE_SIDE", "MAX_RADIANCE",
     "MAX_SAMPLES", "MAX_SCALAR", "PLANAR_TOL", "SCENE_NAME_RE", "THRESHOLD_KEYS", "Camera", "FieldError", "Light",
-    "Material", "Mesh", "Plane", "Polygon", "Scene", "SceneError", "SceneObject", "Sphere", "Vec3", "dict_to_toml",
-    "load_scene", "parse_scene", "radiance_bound", "ray_attenuation_at_infinity", "ray_attenuation_weight",
-    "scene_from_dict",
+    "Material", "Mesh", "Plane", "Polygon", "Scene", "SceneError", "SceneObject", "Sphere", "Vec3",
+    "collect_scene_files", "dict_to_toml", "load_scene", "parse_scene", "radiance_bound",
+    "ray_attenuation_at_infinity", "ray_attenuation_weight", "scene_from_dict",
 ]
