@@ -19,7 +19,7 @@ def resolve_suite_inputs(args: argparse.Namespace) -> tuple[dict[str, str], list
     """Check ``--executor`` and ``--adapter RENDERER=MODULE:CLASS`` and expand the scene arguments (default: the
     repository's scenes/) into scene files. Returns (adapter overrides, scene files); raises :class:`UsageError`."""
     from harness.executors_dask import check_executor_spec
-    from harness.scene import collect_scene_files
+    from harness.scene import SCENE_PATTERNS, collect_scene_files
 
     bad_executor = check_executor_spec(args.executor)
     if bad_executor:
@@ -36,7 +36,7 @@ def resolve_suite_inputs(args: argparse.Namespace) -> tuple[dict[str, str], list
         raise UsageError(f"{missing[0]}: file not found")
     files = collect_scene_files(paths)
     if not files:
-        raise UsageError(f"no scene files (*.toml) in {', '.join(paths)}")
+        raise UsageError(f"no scene files ({', '.join(SCENE_PATTERNS)}) in {', '.join(paths)}")
     return adapters, files
 
 

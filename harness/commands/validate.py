@@ -3,7 +3,7 @@
 Prints ``ok NAME (FILE)`` for every good file, with a note per mesh that lost zero-area triangles. At the
 first bad file, prints every error of that file as
 ``FILE: FIELD: what was expected`` and exits 2 (later files are not checked). A directory stands for its
-``*.toml`` files (sorted, not recursive).
+scene files (:data:`harness.scene.SCENE_PATTERNS`, today ``*.toml``; sorted, not recursive; not ``rtbench.toml``).
 
 Examples:
   rtbench validate scenes
@@ -28,16 +28,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def expand_paths(paths: list[Path]) -> tuple[list[Path], list[str]]:
-    """The scene files named by ``paths`` (a directory → its sorted ``*.toml``) and problems found."""
-    from harness.engines import PROJECT_FILE
+    """The scene files named by ``paths`` (a directory → its scene files, :func:`harness.scene.scene_files_in`)
+    and problems found."""
+    from harness.scene import SCENE_PATTERNS, scene_files_in
 
     files: list[Path] = []
     problems: list[str] = []
     for p in paths:
         if p.is_dir():
-            found = sorted(q for q in p.glob("*.toml") if q.is_file() and q.name != PROJECT_FILE)
+            found = scene_files_in(p)
             if not found:
-                problems.append(f"{p}: no *.toml scene files in this directory")
+                problems.append(f"{p}: no {' or '.join(SCENE_PATTERNS)} scene files in this directory")
             files.extend(found)
         else:
             files.append(p)  # a missing file is reported by load_scene as "file not found"

@@ -14,9 +14,11 @@ canonical, fully defaulted dict back (the reference tracer's input). Modules (on
   collected (names, vectors, materials, polygons, meshes, :data:`THRESHOLD_KEYS`);
 * :mod:`~harness.scene.bounds` — the value bounds (:data:`MAX_COORDINATE`, :data:`MAX_SCALAR`,
   :data:`MAX_RADIANCE`, image side, samples, depth) and :func:`radiance_bound`;
-* :mod:`~harness.scene.toml_format` — the TOML format: its fields, :func:`load_scene` / :func:`parse_scene`
-  (reading) and :func:`dict_to_toml` (writing);
-* :mod:`~harness.scene.files` — scene files: :func:`collect_scene_files` finds them in directories;
+* :mod:`~harness.scene.files` — scene files: :data:`READERS` (suffix → reader, the one table of formats),
+  :func:`load_scene` (reads a file with the reader of its suffix), :func:`collect_scene_files` (the scene
+  files of named directories, :data:`SCENE_PATTERNS`, never the project file ``rtbench.toml``);
+* :mod:`~harness.scene.toml_format` — the TOML format: its fields, :func:`parse_scene` (the ``*.toml``
+  reader) and :func:`dict_to_toml` (writing);
 * :mod:`~harness.scene.mesh` — triangle meshes: reading PLY/OBJ, the object transform, validation, the digest;
 * :mod:`~harness.scene.mesh_store` — meshes by digest in this process, and their transport to workers;
 * :mod:`~harness.scene.mesh_export` — world-space PLY files of a scene's meshes, for programs that read files;
@@ -37,7 +39,7 @@ from harness.scene.bounds import (
     radiance_bound,
 )
 from harness.scene.errors import FieldError, SceneError
-from harness.scene.files import collect_scene_files
+from harness.scene.files import READERS, SCENE_PATTERNS, collect_scene_files, load_scene, scene_files_in
 from harness.scene.model import (
     Camera,
     Light,
@@ -51,7 +53,7 @@ from harness.scene.model import (
     ray_attenuation_at_infinity,
     ray_attenuation_weight,
 )
-from harness.scene.toml_format import dict_to_toml, load_scene, parse_scene
+from harness.scene.toml_format import dict_to_toml, parse_scene
 from harness.scene.validate import (
     COINCIDENT_TOL,
     MATERIAL_NAME_RE,
@@ -64,8 +66,8 @@ from harness.scene.vectors import Vec3
 
 __all__ = [
     "COINCIDENT_TOL", "MATERIAL_NAME_RE", "MAX_COORDINATE", "MAX_DEPTH", "MAX_IMAGE_SIDE", "MAX_RADIANCE",
-    "MAX_SAMPLES", "MAX_SCALAR", "PLANAR_TOL", "SCENE_NAME_RE", "THRESHOLD_KEYS", "Camera", "FieldError", "Light",
-    "Material", "Mesh", "Plane", "Polygon", "Scene", "SceneError", "SceneObject", "Sphere", "Vec3",
-    "collect_scene_files", "dict_to_toml", "load_scene", "parse_scene", "radiance_bound",
-    "ray_attenuation_at_infinity", "ray_attenuation_weight", "scene_from_dict",
+    "MAX_SAMPLES", "MAX_SCALAR", "PLANAR_TOL", "READERS", "SCENE_NAME_RE", "SCENE_PATTERNS", "THRESHOLD_KEYS",
+    "Camera", "FieldError", "Light", "Material", "Mesh", "Plane", "Polygon", "Scene", "SceneError", "SceneObject",
+    "Sphere", "Vec3", "collect_scene_files", "dict_to_toml", "load_scene", "parse_scene", "radiance_bound",
+    "ray_attenuation_at_infinity", "ray_attenuation_weight", "scene_files_in", "scene_from_dict",
 ]

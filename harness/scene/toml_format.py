@@ -1,5 +1,6 @@
-"""The TOML scene format: reading a scene file (:func:`load_scene`, :func:`parse_scene`) and writing one
-(:func:`dict_to_toml`, what :meth:`Scene.to_toml() <harness.scene.model.Scene.to_toml>` returns).
+"""The TOML scene format: reading a scene file's text (:func:`parse_scene`, the reader
+:func:`~harness.scene.files.load_scene` calls for ``*.toml``) and writing one (:func:`dict_to_toml`, what
+:meth:`Scene.to_toml() <harness.scene.model.Scene.to_toml>` returns).
 
 The file format (fields fixed by the scene-format contract; unknown keys are errors)::
 
@@ -31,19 +32,6 @@ from typing import Any
 from harness.scene.errors import FieldError, SceneError
 from harness.scene.model import Scene, _mesh_by_digest
 from harness.scene.validate import scene_from_dict
-
-
-def load_scene(path: str | Path) -> Scene:
-    """Read and validate one scene file. Raises :class:`SceneError` listing every problem found."""
-    path = Path(path)
-    label = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SceneError([FieldError(label, "", "file not found")]) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError([FieldError(label, "", f"cannot read the file: {exc}")]) from None
-    return parse_scene(text, label, default_name=path.stem, source=path)
 
 
 def parse_scene(text: str, label: str = "<scene>", default_name: str | None = None,

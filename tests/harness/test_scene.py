@@ -16,15 +16,19 @@ from harness.scene import (
     MAX_COORDINATE,
     MAX_RADIANCE,
     MAX_SCALAR,
+    READERS,
+    SCENE_PATTERNS,
     FieldError,
     Light,
     Polygon,
     Scene,
     SceneError,
+    collect_scene_files,
     dict_to_toml,
     load_scene,
     parse_scene,
     radiance_bound,
+    scene_files_in,
     scene_from_dict,
 )
 
@@ -567,6 +571,51 @@ def test_not_utf8(tmp_path: Path) -> None:
     with pytest.raises(SceneError) as info:
         load_scene(p)
     assert "cannot read" in str(info.value)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Scene files: the suffix decides the reader, directories collect every format's files
+
+
+def test_unknown_suffix_names_the_file_and_the_suffixes(tmp_path: Path) -> None:
+    p = tmp_path / "scene.txt"
+    p.write_text(dict_to_toml(base()), encoding="utf-8")  # valid TOML: the suffix alone decides
+    with pytest.raises(SceneError) as info:
+        load_scene(p)
+    assert info.value.file == str(p) and str(info.value).startswith(f"{p}: not a scene file")
+    assert all(suffix in str(info.value) for suffix in READERS) and "'.txt'" in str(info.value)
+    (tmp_path / "SHOUT.TOML").write_text(dict_to_toml(base()), encoding="utf-8")
+    assert load_scene(tmp_path / "SHOUT.TOML").name == "t"  # suffixes match in any case
+
+
+def test_load_scene_dispatches_on_the_suffix(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A format is one line of the table: load_scene hands that reader the text, label, stem and path."""
+    from harness.scene import files
+
+    assert READERS[".toml"] is parse_scene and SCENE_PATTERNS == tuple(f"*{s}" for s in READERS)
+    seen = []
+
+    def reader(text: str, label: str, default_name: str | None = None, source: Path | None = None) -> Scene:
+        seen.append((text, label, default_name, source))
+        return scene_from_dict(base(), label, default_name=default_name, source=source)
+
+    monkeypatch.setitem(files.READERS, ".fmt", reader)
+    p = tmp_path / "odd.fmt"
+    p.write_text("whatever the format says", encoding="utf-8")
+    assert load_scene(p).source == p
+    assert seen == [("whatever the format says", str(p), "odd", p)]
+
+
+def test_collect_scene_files(tmp_path: Path) -> None:
+    for name in ("b.toml", "a.toml", "rtbench.toml", "notes.txt"):
+        (tmp_path / name).write_text(dict_to_toml(base()), encoding="utf-8")
+    (tmp_path / "folder.toml").mkdir()
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "c.toml").write_text("", encoding="utf-8")
+    named = tmp_path / "sub" / "named.txt"  # a file named directly is taken as given (load_scene judges it)
+    # sorted; neither the project file nor a folder; not recursive
+    assert scene_files_in(tmp_path) == [tmp_path / "a.toml", tmp_path / "b.toml"]
+    assert collect_scene_files([tmp_path, str(named)]) == [tmp_path / "a.toml", tmp_path / "b.toml", named]
 
 
 # ---------------------------------------------------------------------------------------------------------
