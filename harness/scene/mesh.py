@@ -19,7 +19,7 @@ Conventions (README "Conventions"; the reference tracer's input, docs/TEAM.md):
 * a triangle whose area is zero by :data:`DEGENERATE_TOL` (world space) is dropped and counted
   (:attr:`MeshGeometry.dropped`); a mesh left with no triangle is an error;
 * :attr:`MeshGeometry.digest` = SHA-256 of the world float64 vertices and int32 triangles (little-endian,
-  with their counts): the content address of the mesh store (:mod:`harness.mesh_store`) and the part of
+  with their counts): the content address of the mesh store (:mod:`harness.scene.mesh_store`) and the part of
   :meth:`harness.scene.Scene.content_hash` that covers the geometry.
 """
 
@@ -38,7 +38,7 @@ import numpy as np
 #: The file types read (trimesh's loaders for them).
 MESH_SUFFIXES = (".ply", ".obj")
 #: A triangle is degenerate (dropped) when |(b − a) × (c − a)| ≤ DEGENERATE_TOL · (longest edge)²: the same
-#: relative zero-area test as the polygon validator's (harness.scene, ``area2 <= 1e-12·extent²``).
+#: relative zero-area test as the polygon validator's (harness.scene.validate, ``area2 <= 1e-12·extent²``).
 DEGENERATE_TOL = 1e-12
 #: A transform matrix is singular when |det| ≤ SINGULAR_TOL · (largest |entry| of its 3×3 part)³.
 SINGULAR_TOL = 1e-12
