@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-GATE_TESTS = "tests/harness/test_bench_gate.py"
+GATE_TESTS = "tests/harness/bench/test_gate.py"
 
 
 def _collected(*args: str) -> set[str]:

@@ -1,17 +1,17 @@
 """rtbench bench — the throughput benchmarks, the working tree against a baseline commit, and the CI gate.
 
-The baseline is a commit (``tests/bench/baseline.toml``: ``ref = "<commit>"``), never a table of numbers: its
+The baseline is a commit (``harness/bench/baseline.toml``: ``ref = "<commit>"``), never a table of numbers: its
 ``reference_tracer/`` is materialised from git and timed beside the working tree, in separate processes, on the
 same rays, in interleaved rounds, in one thread (CPU time) and on all cores (wall clock). Each benchmark prints
 Mrays/s, × DRAM bound, × compute, × the kernel peer (with --peers: the registry's, ``EngineSpec.bench``) and
 × base, each with its spread over the rounds;
-× base is the gated figure (see harness/bench.py, harness/bench_stats.py). The CI gate is
+× base is the gated figure (see harness/bench/gate.py, harness/bench/stats.py). The CI gate is
 
     rtbench bench --quick
 
 Exit codes: 0 gate passed (or no base), 1 a benchmark regressed, improved, or its outputs are wrong, 2 bad
 usage or the baseline commit cannot be read. Deliberately changing the kernels' speed means moving the ref in
-tests/bench/baseline.toml to the commit that changed them.
+harness/bench/baseline.toml to the commit that changed them.
 """
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="the quick CI configuration (128 k rays, 96×96 frame; the gate's)")
     parser.add_argument("--compare-ref", metavar="REF",
-                        help="compare against this commit instead of the one tests/bench/baseline.toml names "
+                        help="compare against this commit instead of the one harness/bench/baseline.toml names "
                              "(e.g. HEAD for a same-commit A/A run, which measures the noise)")
     parser.add_argument("--baseline", metavar="FILE", type=Path,
-                        help="the baseline file naming the ref (default tests/bench/baseline.toml)")
+                        help="the baseline file naming the ref (default harness/bench/baseline.toml)")
     parser.add_argument("--no-base", action="store_true", help="time the head only (no gate)")
     parser.add_argument("--head-tree", metavar="DIR", type=Path,
                         help="time the reference_tracer in DIR/reference_tracer instead of this checkout's "
@@ -59,11 +59,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cold-start", action="store_true",
                         help="instead of the throughput benchmarks: the reference kernels' compile time on an "
                              "empty numba cache, the first render, the warm start, against issue 17's targets "
-                             "(harness/cold_start.py; several minutes)")
+                             "(harness/bench/cold_start.py; several minutes)")
     parser.add_argument("--first-hit", action="store_true",
                         help="instead of the throughput benchmarks: time to first hit on meshes of 1.3 k … 1.3 M "
                              "triangles (load + validate + build + trace, each in a fresh process), bytes per "
-                             "triangle and peak RSS (tests/bench/first_hit.py)")
+                             "triangle and peak RSS (harness/bench/first_hit.py)")
     parser.add_argument("-k", dest="select", metavar="EXPR",
                         help="only benchmarks matching this pytest -k expression (e.g. 'sphere and float32')")
 
@@ -74,7 +74,7 @@ def _usage(message: str) -> int:
 
 
 def _cold_start(console: Any, json_path: Path | None) -> int:
-    from harness import cold_start
+    from harness.bench import cold_start
     from harness.results import write_json
 
     console.print("cold start: compiling the reference kernels on an empty numba cache (a few minutes)…")
@@ -95,11 +95,12 @@ def _first_hit(console: Any, json_path: Path | None) -> int:
 
     from rich.table import Table
 
+    from harness.bench import gate
     from harness.results import write_json
 
-    script = Path(__file__).resolve().parents[2] / "tests" / "bench" / "first_hit.py"
     console.print("time to first hit on the displaced icosphere (a fresh process per mesh)…")
-    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, check=False)
+    proc = subprocess.run([sys.executable, "-m", "harness.bench.first_hit"], capture_output=True, text=True,
+                          check=False, cwd=str(gate.ROOT))
     if proc.returncode != 0:
         print(f"rtbench bench --first-hit: {proc.stderr[-2000:]}", file=sys.stderr)
         return 1
@@ -123,7 +124,9 @@ def _first_hit(console: Any, json_path: Path | None) -> int:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from harness import bench, bench_history, bench_ref
+    from harness.bench import gate
+    from harness.bench import history as bench_history
+    from harness.bench import ref as bench_ref
 
     console = Console(width=None if sys.stdout.isatty() else 200)
     if getattr(args, "cold_start", False):
@@ -131,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "first_hit", False):
         return _first_hit(console, args.json)
     started = time.perf_counter()
-    head_tree = bench.ROOT
+    head_tree = gate.ROOT
     if args.head_tree is not None:
         head_tree = args.head_tree.resolve()
         if not (head_tree / "reference_tracer" / "__init__.py").is_file():
@@ -149,30 +152,30 @@ def run(args: argparse.Namespace) -> int:
                      "path": str(base.path)}
         console.print(f"base: {base.ref} = {base.commit[:12]} «{base.subject}» (reference_tracer tree "
                       f"{base.tree_id}, in {base.path})")
-        if bench_ref.same_sources(base.path, bench.ROOT):
+        if bench_ref.same_sources(base.path, gate.ROOT):
             # the same kernels as this checkout's: the base processes import the checkout, whose kernels are
             # compiled already (tools/run-tests warms them first), instead of compiling the same sources again
             # in the materialised copy. A --head-tree (a planted bug) is then timed against the checkout.
-            base_tree = bench.ROOT
-            base_info.update(path=str(bench.ROOT), shares_checkout=True)
+            base_tree = gate.ROOT
+            base_info.update(path=str(gate.ROOT), shares_checkout=True)
             console.print(f"base: this checkout's reference_tracer is byte-identical to tree {base.tree_id}: the "
-                          f"base runs from {bench.ROOT} and its numba cache")
+                          f"base runs from {gate.ROOT} and its numba cache")
     config = "quick" if args.quick else "full"
     peers = (not args.quick) if args.peers is None else bool(args.peers)
-    settings = bench.RunSettings(config=config, head_tree=head_tree, base_tree=base_tree, peers=peers,
+    settings = gate.RunSettings(config=config, head_tree=head_tree, base_tree=base_tree, peers=peers,
                                  threads=args.threads, select=args.select)
     console.print(f"head: {head_tree}; {config} configuration; threads {args.threads}; peers "
-                  f"{'on' if peers else 'off'}; CPU {bench.cpu_model()} ×{_cores()}")
+                  f"{'on' if peers else 'off'}; CPU {gate.cpu_model()} ×{_cores()}")
     try:
-        data = bench.run_once(settings)
-    except bench.BenchError as exc:
+        data = gate.run_once(settings)
+    except gate.BenchError as exc:
         print(f"rtbench bench: {exc}", file=sys.stderr)
         return 1
-    table = bench.rows(data)
+    table = gate.rows(data)
     if not args.select:
         expected = _expected_rows(args.threads, config)
-        table += bench.missing_rows(table, expected)
-    block = bench.summary(data, table, base_info)
+        table += gate.missing_rows(table, expected)
+    block = gate.summary(data, table, base_info)
     block.update(head_tree=str(head_tree), command=" ".join(["rtbench", *sys.argv[1:]]),
                  wall_s=round(time.perf_counter() - started, 1))
     history_path = args.history or bench_history.default_path()
@@ -180,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
     bench_history.append(history_path, record)
     block["history"] = {"path": str(history_path), "records": bench_history.read(history_path)[-500:]}
     data["rtbench"] = block
-    bench.print_tables(table, block, console)
+    gate.print_tables(table, block, console)
     setup_s = sum(float((b.get("extra_info") or {}).get("base_setup_s") or 0) for b in data.get("benchmarks", []))
     console.print(f"bench wall time {block['wall_s']:.0f} s (of which setting up head and base side by side, "
                   f"numba compiles included: {setup_s:.0f} s)")
@@ -202,7 +205,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"rtbench bench: a benchmark failed (pytest exit {data['rtbench']['pytest_exit']}):\n"
               f"{data['rtbench'].get('pytest_tail', '')}", file=sys.stderr)
         return 1
-    return 1 if (base_info and bench.gate_failed(table)) or any(r.status in ("wrong-output", "missing", "error")
+    return 1 if (base_info and gate.gate_failed(table)) or any(r.status in ("wrong-output", "missing", "error")
                                                                for r in table) else 0
 
 
@@ -213,8 +216,7 @@ def _cores() -> int:
 
 
 def _expected_rows(threads: str, config: str) -> list[str]:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "bench"))
-    import catalogue
+    from harness.bench import catalogue
 
     configs = threads.split(",")
     if _cores() < 2:

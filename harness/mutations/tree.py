@@ -25,7 +25,7 @@ from pathlib import Path
 
 from harness.mutations.catalogue import Patch
 
-#: Subdirectory of the rtbench cache (``harness.bench_ref.cache_root``) holding the trees.
+#: Subdirectory of the rtbench cache (``harness.bench.ref.cache_root``) holding the trees.
 CACHE_SUBDIR = "mutants-harness"
 #: Trees unused for this many days are removed by :func:`prune_trees` (run at the end of every selftest).
 PRUNE_AGE_DAYS = 7.0
@@ -83,7 +83,7 @@ def digest(files: Mapping[str, bytes]) -> str:
 
 
 def cache_dir() -> Path:
-    from harness.bench_ref import cache_root
+    from harness.bench.ref import cache_root
 
     return cache_root() / CACHE_SUBDIR
 

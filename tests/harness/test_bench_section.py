@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from harness import bench
+from harness.bench import gate
 from harness.report.sections import bench as section
 from harness.results import register_section
 
@@ -28,8 +28,8 @@ def _bench_json() -> dict[str, Any]:
                                            "check": {"ok": True, "head": {}},
                                            "bound": {"bytes_per_s": 5e9, "llc_bytes": 1 << 25}}})
     data: dict[str, Any] = {"benchmarks": benches, "datetime": "2026-01-01T00:00:00"}
-    table = bench.rows(data)
-    block = bench.summary(data, table, {"ref": "abc", "commit": "abc123", "tree_id": "t", "subject": "s"})
+    table = gate.rows(data)
+    block = gate.summary(data, table, {"ref": "abc", "commit": "abc123", "tree_id": "t", "subject": "s"})
     block["config"] = "quick"
     rec = {"schema": "rtbench.bench-history/1", "cpu": "X", "cores": 2, "config": "quick", "dirty": False,
            "figures": {"closest-hit[10]@1": {"mrays": 5.0}}}
@@ -120,10 +120,10 @@ def test_mesh_scaling_plot_draws_each_engine_against_triangles_and_the_build_tim
                for k, n in enumerate((1280, 20480, 327680)) for kind in ("coherent", "incoherent")]
     benches.append(_mesh_bench(20480, "coherent", "all", head=0.05, peer=None, emb=None, build=None))
     data: dict[str, Any] = {"benchmarks": benches, "datetime": "2026-01-01T00:00:00"}
-    table = bench.rows(data)
+    table = gate.rows(data)
     r = next(x for x in table if x.name == "mesh[20k-coherent]@1")
     assert r.build_s == pytest.approx(1e-6 * 20480) and r.packed_bytes == 101 * 20480
-    data["rtbench"] = bench.summary(data, table, None)
+    data["rtbench"] = gate.summary(data, table, None)
     (tmp_path / "bench.json").write_text(json.dumps(data))
     ctx = section.context(tmp_path, {"sections": {"bench": "bench.json"}})
     assert ctx is not None and ctx["mesh_plot"] == "plot-bench-mesh-scaling.svg"

@@ -19,7 +19,7 @@ import pytest
 from rt_scenes import material, scene
 
 import reference_tracer as rt
-from harness.bench_meshes import icosphere
+from harness.bench.meshes import icosphere
 from reference_tracer.batch import any_hit_batch, closest_hit_batch, intersect_triangle_batch
 from reference_tracer.bvh import LANES
 from reference_tracer.pack import accel_path, pack_scene, packed_bytes, prim_object

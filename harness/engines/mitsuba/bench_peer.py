@@ -1,6 +1,6 @@
 """Mitsuba 3 as the throughput benchmarks' kernel peer (``EngineSpec.bench.kernel_peer``): the same rays as the
 reference kernels through ``scene.ray_intersect_preliminary`` / ``scene.ray_test``, timed in the benchmark's peer
-worker (``tests/bench/bench_worker.py --role peer``) beside the kernel under test (information, never gated).
+worker (``python -m harness.bench.worker --role peer``) beside the kernel under test (information, never gated).
 
 :class:`MitsubaBenchPeer` is the interface the worker uses: ``MitsubaBenchPeer(threads)`` (raises when Mitsuba's
 llvm variant does not work here), ``name``, ``version``, and ``prepare(kind, inputs)`` → a zero-argument callable
@@ -12,7 +12,7 @@ Mitsuba's variant is process-global and a wrong LLVM aborts the whole process ("
 so :func:`probe` first runs this file as a *subprocess* (``python bench_peer.py --probe``): only when that
 child traced a ray with the llvm variant does the benchmark process import Mitsuba itself. In-process timing
 lets each benchmark round time Mitsuba next to the kernel under test (same machine load), see
-``benchkit.Interleaved``.
+``harness.bench.driver``.
 
 Timing excludes JIT compilation: :meth:`MitsubaPeer.prepare` runs the query twice (compile + cache) before any
 timed call, and every timed call ends with ``dr.eval`` of the outputs and ``dr.sync_thread()``.

@@ -2,7 +2,7 @@
 verdict per benchmark and thread configuration), the targets, the object-count and mesh scaling plots and the history
 trend of every gated figure by commit, grouped by CPU model. Reads ``bench.json``
 (``results["sections"]["bench"]``, written by ``rtbench bench --output DIR``: pytest-benchmark's JSON plus the
-``rtbench`` block of :func:`harness.bench.summary`, which carries the rows and the history records)."""
+``rtbench`` block of :func:`harness.bench.gate.summary`, which carries the rows and the history records)."""
 
 from __future__ import annotations
 
@@ -160,7 +160,7 @@ def mesh_scaling_plot(table: list[dict[str, Any]], path: Path) -> Path | None:
 def trend_plot(block: dict[str, Any], path: Path) -> Path | None:
     """Small multiples, one per benchmark row: Mrays/s by commit (history order), one line per CPU model. None
     with fewer than two records of this configuration."""
-    from harness import bench_history
+    from harness.bench import history as bench_history
 
     records = (block.get("history") or {}).get("records") or []
     trend = bench_history.trend(records, str(block.get("config", "quick")))

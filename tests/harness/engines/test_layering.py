@@ -1,5 +1,5 @@
-"""The engine layer's boundary, read from the AST of every module under ``harness/`` outside ``engines/`` and of
-the throughput benchmarks' driver and workers (``tests/bench/``):
+"""The engine layer's boundary, read from the AST of every module under ``harness/`` outside ``engines/`` (the
+throughput benchmarks' driver and workers in ``harness/bench/`` included):
 
 * no module imports an engine module (``harness.engines.<name>...``): engines are reached through the registry
   (``harness.engines``), the adapter interface (``harness.engines.base``), the specs (``harness.engines.spec``)
@@ -27,16 +27,15 @@ INTERFACE = {"harness.engines", "harness.engines.base", "harness.engines.spec", 
 EXEMPT: set[str] = set()
 ENGINE_NAMES = frozenset(engines.RENDERERS)
 
-
-#: the throughput benchmarks' driver and workers (they reach the peer engines through the registry too)
-BENCH = ROOT / "tests" / "bench"
+#: the throughput benchmarks' driver and workers: they reach the peer engines through the registry too
+BENCH = HARNESS / "bench"
 #: registry functions that take an engine name: called with a literal name, they hard-wire that engine
 REGISTRY_CALLS = frozenset({"get_adapter", "spec", "find", "hook", "thresholds", "thresholds_for"})
 
 
 def _modules() -> list[Path]:
     found = [p for p in HARNESS.rglob("*.py") if not p.is_relative_to(HARNESS / "engines")]
-    found += list(BENCH.glob("*.py"))
+    assert any(p.is_relative_to(BENCH) for p in found), f"{BENCH}: the benchmarks' modules are not walked"
     return sorted(p for p in found if str(p.relative_to(ROOT)) not in EXEMPT)
 
 

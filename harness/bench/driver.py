@@ -1,6 +1,6 @@
 """The driver of the throughput gate: head and base trees timed side by side, in interleaved rounds.
 
-Processes: one :mod:`bench_worker` for the head tree and one for the base tree (``RTBENCH_BENCH_BASE_TREE``, a
+Processes: one :mod:`~harness.bench.worker` for the head tree and one for the base tree (``RTBENCH_BENCH_BASE_TREE``, a
 baseline commit's ``reference_tracer`` materialised by ``rtbench bench``), and optionally one for the Mitsuba
 peer and one for embreex (mesh benchmarks; skipped with its reason when not installed) — per thread
 configuration (see :meth:`ABSession.worker`). Each benchmark, in each thread configuration:
@@ -13,13 +13,18 @@ configuration (see :meth:`ABSession.worker`). Each benchmark, in each thread con
    of each side is the minimum of its samples (interference only adds time); the peer is sampled in the same
    round. Rounds (11 quick, see ``ROUNDS``): a 1.3× change shows in every round, signed-rank p = 2/2¹¹ ≈ 10⁻³,
    and still p < 0.01 with a round or two reversed by a burst of load; same-commit rounds stay within ±6 %
-   (harness/bench_stats.py);
-5. the outputs are checked: the head's and the base's kernels against the oracle (:mod:`oracle`) on a sample
-   of the timed rays; a frame's image and rays by kind against the base's.
+   (:mod:`harness.bench.stats`);
+5. the outputs are checked: the head's and the base's kernels against the oracle (:mod:`~harness.bench.oracle`)
+   on a sample of the timed rays; a frame's image and rays by kind against the base's.
 
-Clocks (see :mod:`bench_worker`): one thread → process CPU time; all cores → wall clock.
+Clocks (see :mod:`~harness.bench.worker`): one thread → process CPU time; all cores → wall clock.
 Everything is returned raw (per-round seconds, checks, hashes); the statistics and the verdict are
-``harness.bench``'s.
+:mod:`harness.bench.gate`'s.
+
+The workers run ``python -m harness.bench.worker`` in :data:`ROOT` (the directory holding the driver's own
+``harness``) with ``PYTHONPATH`` removed: each worker imports this very ``harness`` (the head's driver code,
+one driver for both trees) and puts the tree it times first on ``sys.path`` before it imports
+``reference_tracer`` (:class:`~harness.bench.worker.KernelWorker`).
 """
 
 from __future__ import annotations
@@ -32,13 +37,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-import catalogue
 import numpy as np
-import oracle
-from bench_worker import read_message, write_message
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
+from harness.bench import catalogue, oracle
+from harness.bench.worker import read_message, write_message
+
+#: the directory holding the driver's ``harness`` (and the head's ``reference_tracer``): the workers' cwd
+ROOT = Path(__file__).resolve().parents[2]
 
 #: seconds one timed sample should last at least (quick, full): long against the clock's resolution (1 µs) and
 #: the kernels' own call overhead (~20 µs), short enough that most samples see no interruption by other users
@@ -71,12 +76,12 @@ class WorkerError(RuntimeError):
 
 
 class Worker:
-    """One :mod:`bench_worker` process, talked to over its stdin/stdout."""
+    """One :mod:`~harness.bench.worker` process, talked to over its stdin/stdout."""
 
     def __init__(self, role: str, tree: Path | None = None, env: dict[str, str] | None = None,
                  engine: str | None = None) -> None:
         self.role = role
-        cmd = [sys.executable, str(HERE / "bench_worker.py"), "--role", role]
+        cmd = [sys.executable, "-m", "harness.bench.worker", "--role", role]
         if tree is not None:
             cmd += ["--tree", str(tree)]
         if engine is not None:
@@ -84,7 +89,7 @@ class Worker:
         child_env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
         child_env.update(env or {})
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None,
-                                     env=child_env, cwd=str(HERE))
+                                     env=child_env, cwd=str(ROOT))
         hello = read_message(self.proc.stdout)  # type: ignore[arg-type]
         if not hello.get("ok"):
             self.close()
@@ -227,7 +232,7 @@ class ABSession:
             base_w.send("setup", **setup)
         head = head_w.receive("setup")
         info["head_warmup_s"] = head["warmup_s"]
-        for key in ("build_s", "packed_bytes"):  # mesh closest hit: the build, timed once (bench_worker.setup)
+        for key in ("build_s", "packed_bytes"):  # mesh closest hit: the build, timed once (worker.KernelWorker.setup)
             if key in head:
                 info[f"head_{key}"] = head[key]
         info["head_input_hash"] = head["input_hash"]

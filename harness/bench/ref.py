@@ -1,8 +1,8 @@
 """The throughput gate's baseline: a commit, and its ``reference_tracer`` tree materialised from git.
 
-``tests/bench/baseline.toml`` names the baseline commit (``ref``). The gate does not compare against numbers
+``harness/bench/baseline.toml`` names the baseline commit (``ref``). The gate does not compare against numbers
 recorded on some machine: it checks out that commit's ``reference_tracer/`` and times it beside the working
-tree on the machine it runs on (see ``harness/bench.py``).
+tree on the machine it runs on (see :mod:`harness.bench.gate`).
 
 Materialisation (:func:`materialise`): ``git archive REF reference_tracer`` extracted into
 ``<cache>/trees/<tree id>/reference_tracer/``, where ``<tree id>`` is the first 16 hex digits of git's object
@@ -31,8 +31,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-BASELINE_FILE = ROOT / "tests" / "bench" / "baseline.toml"
+#: the directory holding ``harness/`` and ``reference_tracer/`` (the git checkout whose history holds the ref)
+ROOT = Path(__file__).resolve().parents[2]
+BASELINE_FILE = Path(__file__).resolve().parent / "baseline.toml"
 #: 2001-09-09 01:46:40 UTC: any fixed value works; numba compares the mtime it stored with the file's
 FIXED_MTIME = 1_000_000_000
 PACKAGE = "reference_tracer"
@@ -99,7 +100,7 @@ def resolve(ref: str, repo: Path = ROOT) -> tuple[str, str]:
     if proc.returncode != 0:
         shallow = _git("rev-parse", "--is-shallow-repository", repo=repo).stdout.strip() == "true"
         hint = ("this clone is shallow: `git fetch --unshallow` brings the history" if shallow else
-                "fetch the history that contains it, or move the ref (tests/bench/baseline.toml)")
+                "fetch the history that contains it, or move the ref (harness/bench/baseline.toml)")
         raise BaselineRefError(f"baseline commit {ref!r} is not in this clone's history ({hint})")
     commit = proc.stdout.strip()
     subject = _git("log", "-1", "--format=%s", commit, repo=repo).stdout.strip()

@@ -1,7 +1,7 @@
 """The throughput history: one JSON line per ``rtbench bench`` run, so a slow drift shows that no A/B shows.
 
 Every run appends one record to the history file (``--history FILE``; default ``<cache>/bench-history.jsonl``,
-the per-machine cache of :func:`harness.bench_ref.cache_root`): the head commit (and whether
+the per-machine cache of :func:`harness.bench.ref.cache_root`): the head commit (and whether
 ``reference_tracer/`` had uncommitted changes), the date, the CPU model and core count, the configuration, the
 base it was compared against, and per benchmark row its Mrays/s (median and interquartile range), × base,
 × bound and status. A same-run A/B compares two neighbouring commits; a regression of 10 % per commit over
@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from harness.bench_ref import cache_root, head_commit
+from harness.bench.ref import cache_root, head_commit
 
 HISTORY_NAME = "bench-history.jsonl"
 SCHEMA = "rtbench.bench-history/1"
@@ -31,7 +31,7 @@ def default_path() -> Path:
 
 
 def make_record(block: dict[str, Any]) -> dict[str, Any]:
-    """The history record of a run's ``rtbench`` block (see :func:`harness.bench.summary`)."""
+    """The history record of a run's ``rtbench`` block (see :func:`harness.bench.gate.summary`)."""
     commit, dirty = head_commit()
     base = block.get("base") or {}
     figures = {}

@@ -1,10 +1,12 @@
 """Intersection throughput of the reference tracer, head against base, in two thread configurations.
 
-One test per benchmark of :mod:`catalogue` and thread configuration: ``1`` (one thread, process CPU time) and
-``all`` (every core, wall clock — only this one sees a kernel that lost its parallelism). pytest-benchmark
-records the run (machine and commit info, one round = the whole interleaved A/B measurement of
-:meth:`abdriver.ABSession.measure`); the per-round head and base times, the output checks and the yardsticks are
-in each benchmark's ``extra_info``, from which ``harness.bench`` computes the figures and the verdict.
+One test per benchmark of :mod:`~harness.bench.catalogue` and thread configuration: ``1`` (one thread, process
+CPU time) and ``all`` (every core, wall clock — only this one sees a kernel that lost its parallelism).
+pytest-benchmark records the run (machine and commit info, one round = the whole interleaved A/B measurement of
+:meth:`harness.bench.driver.ABSession.measure`); the per-round head and base times, the output checks and the
+yardsticks are in each benchmark's ``extra_info``, from which :mod:`harness.bench.gate` computes the figures and
+the verdict. ``rtbench bench`` runs this file with :mod:`harness.bench.pytest_plugin` (the marker, the ``ab``
+fixture); it is not under ``tests/``: the benchmark's cases ship with rtbench.
 
 A benchmark whose outputs fail the check (oracle or base image) fails here too: a fast wrong kernel is not a
 figure.
@@ -15,10 +17,11 @@ from __future__ import annotations
 import os
 from typing import Any
 
-import benchkit as B
-import catalogue
 import pytest
-from conftest import bench_config
+
+from harness.bench import catalogue
+from harness.bench import kit as B
+from harness.bench.pytest_plugin import bench_config
 
 pytestmark = pytest.mark.bench
 
@@ -69,15 +72,15 @@ MAX_ATTEMPTS = 3
 
 def measure_confirmed(ab: Any, name: str, threads: int, clock: str,
                       frame_scene: dict[str, Any] | None) -> dict[str, Any]:
-    """:meth:`abdriver.ABSession.measure`, re-measured when its verdict is an alarm.
+    """:meth:`harness.bench.driver.ABSession.measure`, re-measured when its verdict is an alarm.
 
     On a shared machine another user's burst can slow one side for seconds — longer than a round — and the
     all-cores wall clock sees every such burst. A real regression persists; a burst does not come back on the
     same side in a fresh measurement. So an alarm is confirmed by measuring again (up to ``MAX_ATTEMPTS`` in
-    all, stopping once a majority agrees), and ``harness.bench`` takes the majority verdict. The first
+    all, stopping once a majority agrees), and :mod:`harness.bench.gate` takes the majority verdict. The first
     attempt's times are the row's figures; every attempt's times are kept in ``attempts``.
     """
-    from harness.bench_stats import ab_verdict
+    from harness.bench.stats import ab_verdict
 
     info = ab.measure(name, threads, clock, frame_scene)
     info["load_average"] = list(os.getloadavg())

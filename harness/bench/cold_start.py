@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 #: Issue 17's targets, in seconds.
 FIRST_RENDER_TARGET_S = 15.0
 ALL_KERNELS_TARGET_S = 45.0

@@ -5,21 +5,20 @@ One :class:`Benchmark` per row of ``rtbench bench``. Its inputs are regenerated 
 the driver's oracle), so every process times and checks the very same rays; :func:`input_hash` of them is
 compared across the processes and printed in the JSON.
 
-Ray sets (see :mod:`benchkit`): about half of the rays hit the target, so the hit/miss branch is exercised
+Ray sets (see :mod:`~harness.bench.kit`): about half of the rays hit the target, so the hit/miss branch is exercised
 both ways. Sizes are per configuration (``quick`` for CI, ``full`` for the figures of the targets).
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib.util
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-import benchkit as B
 import numpy as np
+
+from harness.bench import kit as B
+from harness.bench import meshes as BM
 
 
 @dataclass(frozen=True)
@@ -34,7 +33,7 @@ class Benchmark:
     peer: str | None
     description: str
     configs: tuple[str, ...] = ("quick", "full")
-    mesh: str = ""  # the benchmark mesh (harness.bench_meshes.MESH_LEVELS key) of a mesh-* kernel
+    mesh: str = ""  # the benchmark mesh (harness.bench.meshes.MESH_LEVELS key) of a mesh-* kernel
     rays: str = ""  # its ray set: coherent | incoherent | shadow
 
 
@@ -45,7 +44,7 @@ RAYS = {"quick": {"rays": 1 << 17, "shadow": 1 << 15, "scaling": {1: 1 << 17, 10
                                                                  1000: 1 << 20}, "frame": 512, "mesh": 1 << 20}}
 
 SCALING_COUNTS = (1, 10, 100, 1000)
-#: the benchmark meshes (harness.bench_meshes.MESH_LEVELS) and their triangle counts; the quick (CI) configuration
+#: the benchmark meshes (harness.bench.meshes.MESH_LEVELS) and their triangle counts; the quick (CI) configuration
 #: runs only the small ones
 MESH_TRIANGLES = {"1k": 1280, "20k": 20480, "330k": 327680, "1m": 1310720}
 QUICK_MESHES = ("20k",)
@@ -88,22 +87,8 @@ _MESH_CACHE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 def mesh(key: str) -> tuple[np.ndarray, np.ndarray]:
     """The benchmark mesh ``key`` (vertices float64, triangles int32), generated once per process."""
     if key not in _MESH_CACHE:
-        bm = bench_meshes()
-        _MESH_CACHE[key] = bm.icosphere(bm.MESH_LEVELS[key])
+        _MESH_CACHE[key] = BM.icosphere(BM.MESH_LEVELS[key])
     return _MESH_CACHE[key]
-
-
-def bench_meshes() -> Any:
-    """This checkout's ``harness/bench_meshes.py`` (numpy only), loaded by path: the workers run with the
-    tree under test first on ``sys.path`` and must not pick up another checkout's ``harness``."""
-    name = "_rtbench_bench_meshes"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[2] / "harness" /
-                                                      "bench_meshes.py")
-        module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
-        sys.modules[name] = module
-        spec.loader.exec_module(module)  # type: ignore[union-attr]
-    return sys.modules[name]
 
 
 def frame_size(config: str) -> int:
@@ -143,7 +128,6 @@ def make_inputs(name: str, config: str, *, frame_scene: dict[str, Any] | None = 
         return {"origins": o, "dirs": d, "scene": B.spheres_scene(centers, radii), "centers": centers,
                 "radii": radii}
     if b.kernel in ("mesh-closest", "mesh-any-hit"):
-        BM = bench_meshes()
         v, f = mesh(b.mesh)
         n = sizes["mesh"]
         if b.rays == "shadow":

@@ -1,11 +1,14 @@
 """One process of the throughput gate: it times one tree's kernels (or a peer engine's) on request of the driver.
 
-Run as ``python bench_worker.py --role head|base [--tree DIR]`` or ``--role peer --engine NAME`` (the
+Run as ``python -m harness.bench.worker --role head|base [--tree DIR]`` or ``--role peer --engine NAME`` (the
 registry's kernel peer, :func:`harness.engines.bench_kernel_peer`). ``--tree DIR`` is the directory that
 holds the ``reference_tracer`` package to time (the head's working tree, or a baseline commit's tree that the
 driver materialised); it is put first on ``sys.path``, and the worker refuses to start when the imported
-package does not come from it. Everything else the worker runs (this file, :mod:`catalogue`, :mod:`benchkit`)
-is the head's: one driver, two trees.
+package does not come from it. Everything else the worker runs (this file, :mod:`~harness.bench.catalogue`,
+:mod:`~harness.bench.kit`) is the head's ``harness``, imported before the tree is put on ``sys.path`` (a
+submodule of an imported package is found through that package, not ``sys.path``): one driver, two trees.
+Nothing this module imports at its top (``harness``, ``harness.bench``: no imports) may import
+``reference_tracer``: the tree's must be the first.
 
 Protocol: length-prefixed pickles on stdin/stdout (``stdout`` is reserved for it; prints go to stderr).
 Requests are ``(verb, kwargs)``; every reply is ``{"ok": True, ...}`` or ``{"ok": False, "error": text}``.
@@ -18,7 +21,7 @@ Requests are ``(verb, kwargs)``; every reply is ``{"ok": True, ...}`` or ``{"ok"
     time(reps)                            seconds per call of the prepared kernel (``reps`` calls timed together)
     outputs(index)                        the kernel's outputs (arrays at ``index``, or all for a frame)
     yardstick(reps)                       seconds per call of the compute yardstick on the same rays
-    bound(dtype, threads)                 DRAM streaming bandwidth in bytes/s (see :func:`benchkit.dram_bound`)
+    bound(dtype, threads)                 DRAM streaming bandwidth in bytes/s (see :func:`harness.bench.kit.dram_bound`)
 
 Clocks: ``cpu`` = process CPU time (one-thread configuration: pre-emption by other users is not charged),
 ``wall`` = ``perf_counter`` (all-cores configuration: only wall time sees a loss of parallelism).
@@ -93,8 +96,9 @@ class KernelWorker:
 
     def setup(self, name: str, config: str, threads: int, clock: str,
               frame_scene: dict[str, Any] | None = None, time_build: bool = False) -> dict[str, Any]:
-        import catalogue
         import numba
+
+        from harness.bench import catalogue
 
         bench = catalogue.BY_NAME[name]
         if bench.kernel not in self.entry.KERNELS:
@@ -134,8 +138,9 @@ class KernelWorker:
         return {"outputs": {k: v[index] for k, v in out.items()}}
 
     def yardstick(self, reps: int) -> dict[str, Any]:
-        import benchkit as B
         import numpy as np
+
+        from harness.bench import kit as B
 
         o, d = self.inputs["origins"], self.inputs["dirs"]
         out = np.empty(o.shape[0], o.dtype)
@@ -146,8 +151,9 @@ class KernelWorker:
         return {"s": (self.clock() - t0) / reps}
 
     def bound(self, dtype: str, threads: int) -> dict[str, Any]:
-        import benchkit as B
         import numba
+
+        from harness.bench import kit as B
 
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
         return B.dram_bound(dtype)
@@ -160,8 +166,7 @@ class PeerWorker:
     def __init__(self, engine: str) -> None:
         import importlib
 
-        sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the head's harness (the registry)
-        from harness import engines
+        from harness import engines  # the head's harness (this module's own package): the registry
 
         target = engines.spec(engine).bench.kernel_peer
         if not target:
@@ -179,7 +184,7 @@ class PeerWorker:
 
     def setup(self, name: str, config: str, threads: int, clock: str,
               frame_scene: dict[str, Any] | None = None) -> dict[str, Any]:
-        import catalogue
+        from harness.bench import catalogue
 
         bench = catalogue.BY_NAME[name]
         if bench.peer is None:
@@ -221,10 +226,11 @@ class EmbreexWorker:
 
     def setup(self, name: str, config: str, threads: int, clock: str,
               frame_scene: dict[str, Any] | None = None) -> dict[str, Any]:
-        import catalogue
         import numpy as np
         from embreex import rtcore_scene
         from embreex.mesh_construction import TriangleMesh
+
+        from harness.bench import catalogue
 
         bench = catalogue.BY_NAME[name]
         if bench.peer not in ("mesh-closest", "mesh-any-hit"):

@@ -1,9 +1,9 @@
 """Time to first hit on meshes: load + validate + build + trace, with bytes per triangle and peak RSS.
 
-``python first_hit.py [--levels 3,4,5,6,7,8] [--precision float32]`` (run by ``rtbench bench --first-hit``):
-for each displaced icosphere (``harness/bench_meshes.py``, 20·4^level triangles: 1.3 k … 1.3 M) the parent
-writes a binary PLY (trimesh, not timed), then a **fresh child process** per mesh — so its peak RSS is that
-mesh's — loads the reference kernels from numba's cache (timed apart: ``kernels_s``; a cold cache compiles
+``python -m harness.bench.first_hit [--levels 3,4,5,6,7,8] [--precision float32]`` (run by ``rtbench bench
+--first-hit``): for each displaced icosphere (:mod:`harness.bench.meshes`, 20·4^level triangles: 1.3 k … 1.3 M)
+the parent writes a binary PLY (trimesh, not timed), then a **fresh child process** per mesh — so its peak RSS
+is that mesh's — loads the reference kernels from numba's cache (timed apart: ``kernels_s``; a cold cache compiles
 them) and then times, stage by stage, on the mesh:
 
 * ``load``: read the PLY (``harness.mesh.read_mesh_file``, trimesh; its own fallback to ``trimesh.load``
@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
+#: the directory holding ``harness/`` and ``reference_tracer/``: the child's cwd and the first entry of its path
+ROOT = Path(__file__).resolve().parents[2]
 LEVELS = (3, 4, 5, 6, 7, 8)
 
 
@@ -97,7 +97,7 @@ def measure(levels: tuple[int, ...] = LEVELS, precision: str = "float32") -> lis
     sys.path.insert(0, str(ROOT))
     import trimesh
 
-    from harness.bench_meshes import icosphere
+    from harness.bench.meshes import icosphere
 
     out = []
     with tempfile.TemporaryDirectory(prefix="rtbench-first-hit-") as tmp:
@@ -106,7 +106,7 @@ def measure(levels: tuple[int, ...] = LEVELS, precision: str = "float32") -> lis
             path = Path(tmp) / f"icosphere-{level}.ply"
             trimesh.Trimesh(v.astype(np.float32), f, process=False).export(str(path), encoding="binary")
             del v, f
-            proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", str(path),
+            proc = subprocess.run([sys.executable, "-m", "harness.bench.first_hit", "--child", str(path),
                                    "--precision", precision], capture_output=True, text=True, check=False,
                                   cwd=str(ROOT))
             if proc.returncode != 0:

@@ -1,7 +1,7 @@
 """The throughput gate's statistics: is the head significantly and materially slower (or faster) than the base?
 
 Input: per round ``r``, the head's time ``h_r`` and the base's ``b_r`` for the same work, measured back to back
-in one run on one machine (``tests/bench/abdriver.py``). Output (:func:`ab_verdict`):
+in one run on one machine (:mod:`harness.bench.driver`). Output (:func:`ab_verdict`):
 
 * ``ratio`` = median over rounds of ``h_r / b_r`` — the time ratio (> 1: the head is slower);
 * ``ci`` = the 95 % bootstrap confidence interval of that median (:data:`BOOTSTRAP` resamples of the rounds,
@@ -15,7 +15,7 @@ in one run on one machine (``tests/bench/abdriver.py``). Output (:func:`ab_verdi
   ``improved`` in the mirror case (``ratio ≤ 1 / (1 + MIN_EFFECT)``): a faster head also stops the gate, since
   an old baseline would let a later regression hide inside an earlier speed-up; ``ok`` otherwise.
 
-**Confirmation.** An alarm is measured again with fresh rounds (``tests/bench/test_bench_throughput.py``,
+**Confirmation.** An alarm is measured again with fresh rounds (:mod:`harness.bench.cases`,
 up to 3 measurements) and the benchmark's status is the :func:`majority` of their verdicts: a burst of another
 user's load can slow one side for longer than a round (seen here: 26 % on the all-cores wall clock while two
 test suites compiled on both cores), but it does not come back on the same side in a fresh measurement, and a

@@ -1,15 +1,15 @@
 """The runner behind ``rtbench bench``: the throughput benchmarks, head against a baseline commit, and the gate.
 
-Flow: :func:`run_pytest` runs ``pytest tests/bench -m bench`` in a child process (pytest-benchmark records the
-run; ``RTBENCH_BENCH=1`` un-skips the benchmarks) with the head tree, the materialised base tree
-(:mod:`harness.bench_ref`) and the configuration in its environment; every benchmark's ``extra_info`` carries the
-raw measurement of ``tests/bench/abdriver.py`` (per-round head and base seconds, output checks, yardsticks);
-:func:`rows` turns those into figures and :func:`gate` into verdicts; :mod:`harness.bench_history` appends the
-run to the history.
+Flow: :func:`run_pytest` runs ``pytest -p harness.bench.pytest_plugin harness/bench/cases.py -m bench`` in a
+child process (pytest-benchmark records the run; ``RTBENCH_BENCH=1`` un-skips the benchmarks) with the head
+tree, the materialised base tree (:mod:`harness.bench.ref`) and the configuration in its environment; every
+benchmark's ``extra_info`` carries the raw measurement of :mod:`harness.bench.driver` (per-round head and base
+seconds, output checks, yardsticks); :func:`rows` turns those into figures and :func:`gate_failed` into the
+verdict; :mod:`harness.bench.history` appends the run to the history.
 
 **What is gated**, per benchmark and thread configuration (one thread on CPU time, all cores on wall clock):
 the head/base time ratio of the same work measured in interleaved rounds in the same run, judged by
-:func:`harness.bench_stats.ab_verdict` (significance *and* a minimum effect). A benchmark also fails when its
+:func:`harness.bench.stats.ab_verdict` (significance *and* a minimum effect). A benchmark also fails when its
 outputs are wrong (the oracle check, or for the frame: its image against the base's, PSNR ≥ 100 dB), when a
 frame's rays by kind differ from the base's on the same scene (the same image with twice the rays is a
 regression of the work, and a deliberate change of the model moves the ref), or when the head and the base did
@@ -32,10 +32,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from harness import bench_stats
+from harness.bench import stats
 
-ROOT = Path(__file__).resolve().parent.parent
-BENCH_DIR = ROOT / "tests" / "bench"
+#: the directory holding ``harness/`` and ``reference_tracer/``: this checkout, or site-packages of an install
+ROOT = Path(__file__).resolve().parents[2]
+#: the benchmark cases pytest-benchmark runs, and the plugin that gives them their marker, fixture and settings
+CASES = Path(__file__).resolve().parent / "cases.py"
+PLUGIN = "harness.bench.pytest_plugin"
 
 #: statuses that fail the gate
 FAILING = frozenset({"regressed", "improved", "wrong-output", "rays-changed", "inputs-differ", "missing",
@@ -85,9 +88,9 @@ class RunSettings:
 
 def run_pytest(settings: RunSettings, json_path: Path, timeout_s: float = 3600.0) -> tuple[int, str]:
     """Run the benchmarks; pytest-benchmark writes its JSON to ``json_path``. Returns (exit code, output)."""
-    from harness.bench_ref import numba_cache_root
+    from harness.bench.ref import numba_cache_root
 
-    cmd = [sys.executable, "-m", "pytest", str(BENCH_DIR), "-m", "bench", "-q", "-p", "no:cacheprovider",
+    cmd = [sys.executable, "-m", "pytest", str(CASES), "-p", PLUGIN, "-m", "bench", "-q", "-p", "no:cacheprovider",
            f"--benchmark-json={json_path}", "--benchmark-columns=min,rounds", "--benchmark-sort=name"]
     if settings.select:
         cmd += ["-k", settings.select]
@@ -176,7 +179,7 @@ def _row(b: dict[str, Any]) -> Row:
     rays = int(e["rays"]) if _num(e.get("rays")) is not None else None
     head_s = [float(x) for x in e.get("head_s") or []]
     base_s = [float(x) for x in e.get("base_s") or []]
-    mrays = bench_stats.spread([rays / s / 1e6 for s in head_s if s > 0]) if rays else bench_stats.spread([])
+    mrays = stats.spread([rays / s / 1e6 for s in head_s if s > 0]) if rays else stats.spread([])
     x_bound = None
     note = ""
     bound = e.get("bound") if isinstance(e.get("bound"), dict) else None
@@ -195,13 +198,13 @@ def _row(b: dict[str, Any]) -> Row:
     compute = _num(e.get("compute_s"))
     x_compute = compute / statistics.median(head_s) if compute and head_s else None
     peer = [float(x) for x in e.get("peer_s") or []]
-    x_peer_spread = (bench_stats.spread([p / h for p, h in zip(peer, head_s, strict=False)])
+    x_peer_spread = (stats.spread([p / h for p, h in zip(peer, head_s, strict=False)])
                      if peer and head_s else None)
     x_peer = x_peer_spread["median"] if x_peer_spread else None
     frame = _num(e.get("frame_peer_render_s"))
     x_frame_peer = frame / min(head_s) if frame and head_s else None
     emb = [float(x) for x in e.get("embreex_s") or []]
-    x_embreex = bench_stats.spread([p / h for p, h in zip(emb, head_s, strict=False)]) if emb and head_s else None
+    x_embreex = stats.spread([p / h for p, h in zip(emb, head_s, strict=False)]) if emb and head_s else None
     check = e.get("check") if isinstance(e.get("check"), dict) else {}
     verdict = None
     x_base = None
@@ -220,12 +223,12 @@ def _row(b: dict[str, Any]) -> Row:
     elif not base_s:
         status, reason = "new", f"not gated: {e.get('base_reason', 'no base')}"
     else:
-        v = bench_stats.ab_verdict(head_s, base_s)
+        v = stats.ab_verdict(head_s, base_s)
         verdict = v.as_dict()
-        x_base = bench_stats.spread(list(1.0 / bench_stats.paired_ratios(head_s, base_s)))
+        x_base = stats.spread(list(1.0 / stats.paired_ratios(head_s, base_s)))
         attempts = [a for a in e.get("attempts") or [] if a.get("head_s") and a.get("base_s")]
-        votes = [bench_stats.ab_verdict(a["head_s"], a["base_s"]).status for a in attempts] or [v.status]
-        status = bench_stats.majority(votes)
+        votes = [stats.ab_verdict(a["head_s"], a["base_s"]).status for a in attempts] or [v.status]
+        status = stats.majority(votes)
         verdict["attempts"] = votes
         confirm = f" — confirmed by {votes.count(status)} of {len(votes)} measurements" if len(votes) > 1 else ""
         load = e.get("load_average")
@@ -233,7 +236,7 @@ def _row(b: dict[str, Any]) -> Row:
         reason = {"ok": "" if len(votes) == 1 else f"an alarm ({votes[0]}) not confirmed: {votes}{load_note}",
                   "regressed": f"slower than the base: time ×{v.ratio:.2f} (p = {v.p:.2g}){confirm}",
                   "improved": f"improved by ×{1 / v.ratio:.2f} (p = {v.p:.2g}){confirm}: move the ref to HEAD "
-                              "(tests/bench/baseline.toml)"}[status]
+                              "(harness/bench/baseline.toml)"}[status]
     return Row(name=name, benchmark=str(e.get("benchmark", b.get("name"))),
                thread_config=str(e.get("thread_config", "")), threads=e.get("threads"),
                clock=str(e.get("clock", "")), kernel=str(e.get("kernel", "")), dtype=str(e.get("dtype", "")),
@@ -274,7 +277,7 @@ def missing_rows(table: list[Row], expected: list[str]) -> list[Row]:
     """Rows for benchmarks that should have run and did not (a crash inside pytest)."""
     have = {r.name for r in table}
     return [Row(name=n, benchmark=n.split("@")[0], thread_config=n.split("@")[1], threads=None, clock="",
-                kernel="", dtype="", objects=None, rays=None, mrays=bench_stats.spread([]), x_bound=None,
+                kernel="", dtype="", objects=None, rays=None, mrays=stats.spread([]), x_bound=None,
                 x_compute=None, x_peer=None, x_peer_spread=None, x_base=None, x_frame_peer=None, verdict=None,
                 status="missing",
                 reason="did not run (see the pytest output)") for n in expected if n not in have]
@@ -332,7 +335,7 @@ def summary(data: dict[str, Any], table: list[Row], base: dict[str, Any] | None)
     """The ``rtbench`` block stored in bench.json beside pytest-benchmark's own keys."""
     block = dict(data.get("rtbench") or {})
     block.update(cpu=cpu_model(), cores=os.cpu_count(), base=base, rows=[asdict(r) for r in table],
-                 failed=gate_failed(table), min_effect=bench_stats.MIN_EFFECT, alpha=bench_stats.ALPHA,
+                 failed=gate_failed(table), min_effect=stats.MIN_EFFECT, alpha=stats.ALPHA,
                  targets=[asdict(t) for t in targets(table, str(block.get("config", "quick")))])
     return block
 
@@ -410,7 +413,7 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
     if base:
         verdict = "[red]FAILED[/]" if n_fail else "[green]passed[/]"
         console.print(f"gate {verdict}: {n_fail} failing of {len(table)} ({gated} gated on × base; "
-                      f"regression = time ratio ≥ {1 + bench_stats.MIN_EFFECT:.2f} with signed-rank p ≤ "
-                      f"{bench_stats.ALPHA}, improvement likewise) against {escape(base.get('ref', ''))} = "
+                      f"regression = time ratio ≥ {1 + stats.MIN_EFFECT:.2f} with signed-rank p ≤ "
+                      f"{stats.ALPHA}, improvement likewise) against {escape(base.get('ref', ''))} = "
                       f"{base.get('commit', '')[:12]} «{escape(base.get('subject', ''))}» on "
                       f"{escape(str(block.get('cpu')))}")

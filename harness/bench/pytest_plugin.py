@@ -1,8 +1,9 @@
-"""Fixtures of the throughput benchmarks (run by ``rtbench bench``; see ``harness/bench.py``).
+"""The pytest plugin of ``rtbench bench``: the ``bench`` marker and the ``ab`` fixture of :mod:`harness.bench.cases`.
 
-The benchmarks are marked ``bench`` and are *skipped* unless ``RTBENCH_BENCH=1`` is set (``rtbench bench``
-sets it), so a plain ``pytest tests/`` never spends CI minutes on them. ``rtbench bench`` passes the rest of
-the run's settings in the environment:
+``rtbench bench`` runs ``pytest -p harness.bench.pytest_plugin harness/bench/cases.py`` (see
+:func:`harness.bench.gate.run_pytest`); pytest-benchmark, a plugin too, records the run. The benchmarks are
+marked ``bench`` and are *skipped* unless ``RTBENCH_BENCH=1`` is set (``rtbench bench`` sets it).
+``rtbench bench`` passes the rest of the run's settings in the environment:
 
     RTBENCH_BENCH_CONFIG      quick | full
     RTBENCH_BENCH_HEAD_TREE   the directory holding the head's ``reference_tracer`` (default: this checkout)
@@ -21,11 +22,18 @@ from pathlib import Path
 import pytest
 
 HERE = Path(__file__).resolve().parent
+#: the directory holding ``harness/`` and ``reference_tracer/`` (the default head tree)
 ROOT = HERE.parents[1]
+MARKER = "bench: a pytest-benchmark benchmark (run by rtbench bench)"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Register the ``bench`` marker (``--strict-markers`` runs need it declared)."""
+    config.addinivalue_line("markers", MARKER)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Skip this directory's benchmarks unless ``RTBENCH_BENCH=1`` (only items under tests/bench: the hook sees
+    """Skip this package's benchmarks unless ``RTBENCH_BENCH=1`` (only items under harness/bench: the hook sees
     the whole session's items)."""
     if os.environ.get("RTBENCH_BENCH") == "1":
         return
@@ -36,6 +44,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 
 def bench_config() -> str:
+    """The run's configuration, quick | full (``RTBENCH_BENCH_CONFIG``)."""
     value = os.environ.get("RTBENCH_BENCH_CONFIG", "quick")
     if value not in ("quick", "full"):
         raise ValueError(f"RTBENCH_BENCH_CONFIG: expected quick or full, got {value!r}")
@@ -44,13 +53,13 @@ def bench_config() -> str:
 
 @pytest.fixture(scope="session")
 def ab() -> Iterator[object]:
-    """The head/base/peer workers of this run (:class:`abdriver.ABSession`)."""
-    import abdriver
+    """The head/base/peer workers of this run (:class:`harness.bench.driver.ABSession`)."""
+    from harness.bench import driver
 
     head = Path(os.environ.get("RTBENCH_BENCH_HEAD_TREE") or ROOT)
     base_raw = os.environ.get("RTBENCH_BENCH_BASE_TREE", "")
-    session = abdriver.ABSession(bench_config(), head, Path(base_raw) if base_raw else None,
-                                 peers=os.environ.get("RTBENCH_BENCH_PEERS") == "1")
+    session = driver.ABSession(bench_config(), head, Path(base_raw) if base_raw else None,
+                               peers=os.environ.get("RTBENCH_BENCH_PEERS") == "1")
     try:
         yield session
     finally:

@@ -1,10 +1,10 @@
 """Printed benchmark of ``rtbench compare``: the canonical suite cold (empty cache), then warm (unchanged).
 
-Run: ``.venv/bin/python tests/bench/suite_speed.py [--size-scale 1] [--jobs 1] [--repeat 3] [--keep DIR]``.
+Run: ``.venv/bin/python -m harness.bench.suite_speed [--size-scale 1] [--jobs 1] [--repeat 3] [--keep DIR]``.
 Targets (docs: issue "Cache and resume"): cold ≤ 3 min on 2 cores at default sizes; warm rerun ≤ 10 s. Each
 figure is the wall time of the whole ``rtbench compare`` process (interpreter start, imports, report build),
 measured here; nothing is asserted (the machine is shared, so the figures are indicative).
-This is a script, not a pytest file, so neither ``pytest tests/`` nor ``rtbench bench`` runs it.
+A script, not a benchmark case: neither ``pytest tests/`` nor ``rtbench bench`` runs it.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[2]  # the checkout (its scenes/)
 
 
 def run(outdir: Path, extra: list[str]) -> tuple[float, int, dict]:

@@ -1,6 +1,6 @@
 """Mesh scaling figures in one run: the reference, Mitsuba and embreex on the same rays, interleaved.
 
-``python tests/bench/mesh_scaling.py [--config full] [--rounds 3] [--threads 1,all]`` prints one JSON line per
+``python -m harness.bench.mesh_scaling [--config full] [--rounds 3] [--threads 1,all]`` prints one JSON line per
 (benchmark, thread configuration): Mrays/s of each engine (best of ``--rounds`` interleaved rounds: reference,
 Mitsuba, embreex in turn, each a timed call of all the rays) and the ratios × Mitsuba and × embreex (the others'
 time / the reference's). A lighter cousin of ``rtbench bench --peers -k mesh`` for the big meshes of the full
@@ -14,13 +14,8 @@ import argparse
 import json
 import os
 import sys
-from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-
-import abdriver  # noqa: E402
-import catalogue  # noqa: E402
+from harness.bench import catalogue, driver
 
 
 def main() -> int:
@@ -35,7 +30,7 @@ def main() -> int:
         threads = 1 if cfg == "1" else cores
         clock = "cpu" if cfg == "1" else "wall"
         env = {"NUMBA_NUM_THREADS": str(threads), "OMP_WAIT_POLICY": "passive"}
-        workers = {"reference": abdriver.Worker("head", abdriver.ROOT, {**env, **abdriver.tree_env(abdriver.ROOT)})}
+        workers = {"reference": driver.Worker("head", driver.ROOT, {**env, **driver.tree_env(driver.ROOT)})}
         from harness import engines
 
         peer = engines.bench_kernel_peer()
@@ -43,9 +38,9 @@ def main() -> int:
             if role is None:
                 continue
             try:
-                workers[role] = (abdriver.Worker("embreex", None, env) if role == "embreex"
-                                 else abdriver.Worker("peer", None, env, engine=role))
-            except abdriver.WorkerError as exc:
+                workers[role] = (driver.Worker("embreex", None, env) if role == "embreex"
+                                 else driver.Worker("peer", None, env, engine=role))
+            except driver.WorkerError as exc:
                 print(json.dumps({"peer": role, "skipped": str(exc)}), flush=True)
         for b in catalogue.benchmarks(args.config):
             if args.select not in b.name:

@@ -1,4 +1,4 @@
-"""The throughput gate (harness/bench.py, bench_stats.py, bench_ref.py, bench_history.py; tests/bench/oracle.py).
+"""The throughput gate (harness/bench/: gate.py, stats.py, ref.py, history.py, oracle.py).
 
 Unit tests of the verdict logic on planted measurements, of the baseline materialisation on a scratch git
 repository, of the history file and of the oracle on planted wrong outputs; then end to end, bugs planted in
@@ -28,10 +28,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from harness import bench, bench_history, bench_ref, bench_stats
+from harness.bench import catalogue, oracle
+from harness.bench import gate as bench
+from harness.bench import history as bench_history
+from harness.bench import meshes as bench_meshes
+from harness.bench import ref as bench_ref
+from harness.bench import stats as bench_stats
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "tests" / "bench"))
+ROOT = Path(__file__).resolve().parents[3]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -147,9 +151,6 @@ def test_missing_rows_fail() -> None:
 
 
 def test_oracle_catches_far_root_and_wrong_object() -> None:
-    import catalogue
-    import oracle
-
     inputs = catalogue.make_inputs("sphere[robust-float32]", "quick")
     idx = oracle.sample_index(inputs["origins"].shape[0])
     want = oracle.expected("sphere", inputs, idx)
@@ -170,12 +171,9 @@ def test_oracle_catches_far_root_and_wrong_object() -> None:
 def test_mesh_oracle_passes_the_kernel_and_catches_a_mesh_with_holes() -> None:
     """The brute-force float64 mesh oracle accepts the reference's mesh closest hit (no ray through a shared
     edge or vertex lost) and fails a kernel that lost 5 % of the triangles (rays through the holes)."""
-    import catalogue
-    import oracle
-
     from reference_tracer import bench_entry
 
-    bm = catalogue.bench_meshes()
+    bm = bench_meshes
     v, f = bm.icosphere(3)
     o, d = bm.incoherent_rays(v, 3000, np.float32)
     inputs = {"origins": o, "dirs": d, "vertices": v, "triangles": f}
@@ -329,10 +327,10 @@ CLOSEST_100 = "closest and 100 and not 1000"
 PROOF_TREES = {"far-root": (FAR_ROOT, "sphere[robust-float32]"), "slower": (SLOWER_1_3, "closest-hit[100]"),
                "serial": (SERIAL, "closest-hit[100]")}
 _WARM = """import sys
-sys.path[:0] = [sys.argv[1], sys.argv[2]]
-import catalogue
+sys.path.insert(0, sys.argv[1])
+from harness.bench import catalogue
 from reference_tracer import bench_entry
-name = sys.argv[3]
+name = sys.argv[2]
 bench_entry.prepare(catalogue.BY_NAME[name].kernel, catalogue.make_inputs(name, "quick"))()
 """
 
@@ -341,10 +339,10 @@ bench_entry.prepare(catalogue.BY_NAME[name].kernel, catalogue.make_inputs(name, 
 def proof_trees() -> dict[str, Path]:
     """The planted trees of the CI proofs, each one's timed kernel compiled before any proof is timed: side by
     side, one process per tree, into the numba cache ``rtbench bench`` gives that tree (``NUMBA_CACHE_DIR`` =
-    ``<rtbench cache>/numba/<tree>``, tests/bench/abdriver.py ``tree_env``). On an empty cache that is one
+    ``<rtbench cache>/numba/<tree>``, harness/bench/driver.py ``tree_env``). On an empty cache that is one
     compile per core instead of one after the other inside the timed runs."""
     trees = {k: mutant_tree(patches) for k, (patches, _) in PROOF_TREES.items()}
-    procs = [subprocess.Popen([sys.executable, "-c", _WARM, str(trees[k]), str(ROOT / "tests" / "bench"), name],
+    procs = [subprocess.Popen([sys.executable, "-c", _WARM, str(trees[k]), name],
                               env={**os.environ, "NUMBA_CACHE_DIR": str(bench_ref.numba_cache_root() / trees[k].name)},
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
              for k, (_, name) in PROOF_TREES.items()]

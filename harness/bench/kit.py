@@ -1,7 +1,7 @@
 """Shared pieces of the intersection-throughput benchmarks: ray sets, scenes, the yardsticks and the DRAM bound.
 
-Everything a benchmark needs except the timing itself lives here (the timing is :mod:`abdriver`'s, the kernels
-are ``reference_tracer.bench_entry``'s).
+Everything a benchmark needs except the timing itself lives here (the timing is :mod:`harness.bench.driver`'s,
+the kernels are ``reference_tracer.bench_entry``'s).
 
 * **Ray sets** (:func:`sphere_rays`, :func:`plane_rays`, ...) are deterministic (seeded) ``(N, 3)``
   C-contiguous (AoS) origin and direction arrays — the layout of ``reference_tracer``'s batch kernels in the
