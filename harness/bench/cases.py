@@ -21,27 +21,26 @@ import pytest
 
 from harness.bench import catalogue
 from harness.bench import kit as B
-from harness.bench.pytest_plugin import bench_config
+from harness.bench.pytest_plugin import Settings, settings
 
 pytestmark = pytest.mark.bench
 
 
-def _thread_configs() -> list[str]:
-    raw = os.environ.get("RTBENCH_BENCH_THREADS", "1,all")
-    configs = [c.strip() for c in raw.split(",") if c.strip()]
-    bad = [c for c in configs if c not in ("1", "all")]
-    if bad or not configs:
-        raise ValueError(f"RTBENCH_BENCH_THREADS: expected '1', 'all' or '1,all', got {raw!r}")
-    return configs
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    """One case per benchmark of the run's configuration × thread configuration (the plugin's options)."""
+    if {"name", "threads"} <= set(metafunc.fixturenames):
+        s = settings(metafunc.config)
+        metafunc.parametrize("name", [b.name for b in catalogue.benchmarks(s.config)])
+        metafunc.parametrize("threads", list(s.threads))
 
 
-def _frame_scene() -> dict[str, Any]:
+def _frame_scene(config: str) -> dict[str, Any]:
     from harness.scene import scene_from_dict
 
-    return scene_from_dict(B.frame_scene(catalogue.frame_size(bench_config())), label="<bench frame>").to_dict()
+    return scene_from_dict(B.frame_scene(catalogue.frame_size(config)), label="<bench frame>").to_dict()
 
 
-def _frame_peer_render_s(threads: int, repeats: int = 3) -> tuple[float | None, str, str]:
+def _frame_peer_render_s(config: str, threads: int, repeats: int = 3) -> tuple[float | None, str, str]:
     """The frame peer's (:func:`harness.engines.bench_frame_peer`) best own render time for the frame scene
     (information), its name and its version — or (None, name, why not)."""
     from harness import engines
@@ -57,7 +56,7 @@ def _frame_peer_render_s(threads: int, repeats: int = 3) -> tuple[float | None, 
         info = adapter.probe()
         if not info.available:
             return None, name, f"{name} not available: {info.reason}"
-        scene = scene_from_dict(B.frame_scene(catalogue.frame_size(bench_config())), label="<bench frame>")
+        scene = scene_from_dict(B.frame_scene(catalogue.frame_size(config)), label="<bench frame>")
         times = [float(adapter.render(scene, RenderSettings(threads=threads)).timing["render_s"])
                  for _ in range(repeats)]
         return min(times), name, f"{name} {info.version}"
@@ -98,9 +97,7 @@ def measure_confirmed(ab: Any, name: str, threads: int, clock: str,
     return info
 
 
-@pytest.mark.parametrize("threads", _thread_configs())
-@pytest.mark.parametrize("name", [b.name for b in catalogue.benchmarks(bench_config())])
-def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
+def test_throughput(benchmark: Any, ab: Any, bench_settings: Settings, name: str, threads: str) -> None:
     import numba
 
     cores = numba.config.NUMBA_NUM_THREADS
@@ -108,13 +105,14 @@ def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
         pytest.skip("one core: the all-cores configuration is the one-thread one")
     n_threads = 1 if threads == "1" else cores
     clock = "cpu" if threads == "1" else "wall"
-    frame_scene = _frame_scene() if catalogue.BY_NAME[name].kernel == "frame" else None
+    frame_scene = _frame_scene(bench_settings.config) if catalogue.BY_NAME[name].kernel == "frame" else None
     holder: dict[str, Any] = {}
     benchmark.pedantic(lambda: holder.update(measure_confirmed(ab, name, n_threads, clock, frame_scene)),
                        rounds=1, iterations=1, warmup_rounds=0)
     info = holder
-    if frame_scene is not None and os.environ.get("RTBENCH_BENCH_PEERS") == "1":
-        info["frame_peer_render_s"], info["frame_peer"], info["frame_peer_info"] = _frame_peer_render_s(n_threads)
+    if frame_scene is not None and bench_settings.peers:
+        info["frame_peer_render_s"], info["frame_peer"], info["frame_peer_info"] = \
+            _frame_peer_render_s(bench_settings.config, n_threads)
     info["thread_config"] = threads
     benchmark.extra_info.update(info)
     assert info["input_hash"] == info["head_input_hash"], "the head worker timed other inputs than the driver's"

@@ -1,7 +1,7 @@
 """The driver of the throughput gate: head and base trees timed side by side, in interleaved rounds.
 
-Processes: one :mod:`~harness.bench.worker` for the head tree and one for the base tree (``RTBENCH_BENCH_BASE_TREE``, a
-baseline commit's ``reference_tracer`` materialised by ``rtbench bench``), and optionally one for the Mitsuba
+Processes: one :mod:`~harness.bench.worker` for the head tree and one for the base tree (``--rtbench-base-tree``:
+a baseline commit's ``reference_tracer`` materialised by ``rtbench bench``), and optionally one for the Mitsuba
 peer and one for embreex (mesh benchmarks; skipped with its reason when not installed) — per thread
 configuration (see :meth:`ABSession.worker`). Each benchmark, in each thread configuration:
 
@@ -125,23 +125,24 @@ class Worker:
             self.proc.kill()
 
 
-def tree_env(tree: Path) -> dict[str, str]:
-    """``NUMBA_CACHE_DIR`` for a materialised tree, outside any clone (``RTBENCH_BENCH_NUMBA_CACHE``, set by
-    ``rtbench bench``); nothing for the working tree (its own ``__pycache__``)."""
-    cache = os.environ.get("RTBENCH_BENCH_NUMBA_CACHE", "")
-    if not cache or tree.resolve() == ROOT.resolve():
+def tree_env(tree: Path, numba_cache: Path | None = None) -> dict[str, str]:
+    """``NUMBA_CACHE_DIR`` for a materialised tree, outside any clone (``numba_cache/<tree id>``; ``rtbench
+    bench`` passes ``<rtbench cache>/numba``); nothing for the working tree (its own ``__pycache__``)."""
+    if numba_cache is None or tree.resolve() == ROOT.resolve():
         return {}
-    return {"NUMBA_CACHE_DIR": str(Path(cache) / tree.resolve().name)}
+    return {"NUMBA_CACHE_DIR": str(Path(numba_cache).absolute() / tree.resolve().name)}
 
 
 class ABSession:
     """The workers of one ``rtbench bench`` run and the measurement of one benchmark (:meth:`measure`)."""
 
-    def __init__(self, config: str, head_tree: Path, base_tree: Path | None, peers: bool) -> None:
+    def __init__(self, config: str, head_tree: Path, base_tree: Path | None, peers: bool,
+                 numba_cache: Path | None = None) -> None:
         self.config = config
         self.head_tree = head_tree
         self.base_tree = base_tree
         self.peers = peers
+        self.numba_cache = numba_cache
         self.base_reason = "no base tree (rtbench bench --no-base)"
         self.peer_reason = "not requested (rtbench bench --peers)"
         from harness import engines
@@ -166,12 +167,13 @@ class ABSession:
             if threads == 1 and hasattr(os, "sched_getaffinity"):
                 env["RTBENCH_BENCH_PIN_CPU"] = str(max(os.sched_getaffinity(0)))
             if role == "head":
-                self._workers[key] = Worker("head", self.head_tree, {**env, **tree_env(self.head_tree)})
+                self._workers[key] = Worker("head", self.head_tree,
+                                            {**env, **tree_env(self.head_tree, self.numba_cache)})
             elif role == "base":
                 if self.base_tree is None:
                     self._workers[key] = None
                 else:
-                    base = Worker("base", self.base_tree, {**env, **tree_env(self.base_tree)})
+                    base = Worker("base", self.base_tree, {**env, **tree_env(self.base_tree, self.numba_cache)})
                     head = self.worker("head", threads)
                     if base.hello["entry_version"] != head.hello["entry_version"]:  # type: ignore[union-attr]
                         base.close()

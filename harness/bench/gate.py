@@ -1,11 +1,12 @@
 """The runner behind ``rtbench bench``: the throughput benchmarks, head against a baseline commit, and the gate.
 
-Flow: :func:`run_pytest` runs ``pytest -p harness.bench.pytest_plugin harness/bench/cases.py -m bench`` in a
-child process (pytest-benchmark records the run; ``RTBENCH_BENCH=1`` un-skips the benchmarks) with the head
-tree, the materialised base tree (:mod:`harness.bench.ref`) and the configuration in its environment; every
-benchmark's ``extra_info`` carries the raw measurement of :mod:`harness.bench.driver` (per-round head and base
-seconds, output checks, yardsticks); :func:`rows` turns those into figures and :func:`gate_failed` into the
-verdict; :mod:`harness.bench.history` appends the run to the history.
+Flow: :func:`run_pytest` runs pytest-benchmark on this package's benchmark cases (:mod:`harness.bench.cases`,
+by path, with :mod:`harness.bench.pytest_plugin` and this package's ``pytest.ini``: no repository, no
+``tests/``) in a child process, with the head tree, the materialised base tree (:mod:`harness.bench.ref`) and
+the configuration as the plugin's options; every benchmark's ``extra_info`` carries the raw measurement of
+:mod:`harness.bench.driver` (per-round head and base seconds, output checks, yardsticks); :func:`rows` turns
+those into figures and :func:`gate_failed` into the verdict; :mod:`harness.bench.history` appends the run to
+the history.
 
 **What is gated**, per benchmark and thread configuration (one thread on CPU time, all cores on wall clock):
 the head/base time ratio of the same work measured in interleaved rounds in the same run, judged by
@@ -36,9 +37,13 @@ from harness.bench import stats
 
 #: the directory holding ``harness/`` and ``reference_tracer/``: this checkout, or site-packages of an install
 ROOT = Path(__file__).resolve().parents[2]
-#: the benchmark cases pytest-benchmark runs, and the plugin that gives them their marker, fixture and settings
+#: the benchmark cases pytest-benchmark runs, the whole pytest configuration of that run, and the plugins it
+#: loads (autoload off): pytest-benchmark and the one that gives the cases their marker, options and fixtures
 CASES = Path(__file__).resolve().parent / "cases.py"
-PLUGIN = "harness.bench.pytest_plugin"
+PYTEST_INI = Path(__file__).resolve().parent / "pytest.ini"
+PLUGINS = ("pytest_benchmark.plugin", "harness.bench.pytest_plugin")
+#: what a user's environment could add to the pytest run (options, plugins): removed from its environment
+PYTEST_ENV = ("PYTEST_ADDOPTS", "PYTEST_PLUGINS")
 
 #: statuses that fail the gate
 FAILING = frozenset({"regressed", "improved", "wrong-output", "rays-changed", "inputs-differ", "missing",
@@ -86,20 +91,38 @@ class RunSettings:
     select: str | None = None
 
 
-def run_pytest(settings: RunSettings, json_path: Path, timeout_s: float = 3600.0) -> tuple[int, str]:
-    """Run the benchmarks; pytest-benchmark writes its JSON to ``json_path``. Returns (exit code, output)."""
+def pytest_command(settings: RunSettings, json_path: Path) -> list[str]:
+    """The pytest child's command line (see the module docstring). Every path in it is absolute: the child runs
+    in :data:`ROOT`, so that it imports this very ``harness``, not one in the caller's working directory."""
     from harness.bench.ref import numba_cache_root
 
-    cmd = [sys.executable, "-m", "pytest", str(CASES), "-p", PLUGIN, "-m", "bench", "-q", "-p", "no:cacheprovider",
-           f"--benchmark-json={json_path}", "--benchmark-columns=min,rounds", "--benchmark-sort=name"]
+    cmd = [sys.executable, "-m", "pytest", str(CASES), "-c", str(PYTEST_INI), "--rootdir", str(CASES.parent)]
+    for plugin in PLUGINS:
+        cmd += ["-p", plugin]
+    cmd += ["-m", "bench", "-q", f"--benchmark-json={Path(json_path).absolute()}", "--benchmark-columns=min,rounds",
+            "--benchmark-sort=name", f"--rtbench-config={settings.config}",
+            f"--rtbench-head-tree={Path(settings.head_tree).absolute()}",
+            f"--rtbench-numba-cache={numba_cache_root().absolute()}", f"--rtbench-threads={settings.threads}"]
+    if settings.base_tree is not None:
+        cmd.append(f"--rtbench-base-tree={Path(settings.base_tree).absolute()}")
+    if settings.peers:
+        cmd.append("--rtbench-peers")
     if settings.select:
         cmd += ["-k", settings.select]
-    env = {**os.environ, "RTBENCH_BENCH": "1", "RTBENCH_BENCH_CONFIG": settings.config,
-           "RTBENCH_BENCH_HEAD_TREE": str(settings.head_tree),
-           "RTBENCH_BENCH_BASE_TREE": str(settings.base_tree) if settings.base_tree else "",
-           "RTBENCH_BENCH_NUMBA_CACHE": str(numba_cache_root()),
-           "RTBENCH_BENCH_PEERS": "1" if settings.peers else "0", "RTBENCH_BENCH_THREADS": settings.threads}
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env, timeout=timeout_s)
+    return cmd
+
+
+def pytest_env() -> dict[str, str]:
+    """The pytest child's environment: this one without :data:`PYTEST_ENV`, plugin autoload off."""
+    env = {k: v for k, v in os.environ.items() if k not in PYTEST_ENV}
+    env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"
+    return env
+
+
+def run_pytest(settings: RunSettings, json_path: Path, timeout_s: float = 3600.0) -> tuple[int, str]:
+    """Run the benchmarks; pytest-benchmark writes its JSON to ``json_path``. Returns (exit code, output)."""
+    proc = subprocess.run(pytest_command(settings, json_path), cwd=ROOT, capture_output=True, text=True,
+                          env=pytest_env(), timeout=timeout_s)
     return proc.returncode, proc.stdout + proc.stderr
 
 

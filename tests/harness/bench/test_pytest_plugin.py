@@ -1,0 +1,42 @@
+"""The pytest run of ``rtbench bench`` (harness/bench/gate.py ``pytest_command``, harness/bench/pytest_plugin.py):
+it collects the installed cases by path with its own configuration, from any working directory, whatever
+pytest options or plugins the caller's environment names; its options are checked."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from harness.bench import catalogue, gate
+
+
+def _collect(tmp_path: Path, settings: gate.RunSettings, *extra: str) -> subprocess.CompletedProcess:
+    cmd = [*gate.pytest_command(settings, tmp_path / "bench.json"), "--collect-only", *extra]
+    return subprocess.run(cmd, cwd=gate.ROOT, capture_output=True, text=True, timeout=120, env=gate.pytest_env())
+
+
+def test_the_cases_are_collected_by_path_with_their_marker_and_options(tmp_path: Path,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    # what a user's environment could add must not reach the benchmark run
+    monkeypatch.setenv("PYTEST_ADDOPTS", "--no-such-option")
+    monkeypatch.setenv("PYTEST_PLUGINS", "no_such_plugin")
+    quick = _collect(tmp_path, gate.RunSettings(threads="1"))
+    assert quick.returncode == 0, quick.stdout + quick.stderr
+    collected = [line for line in quick.stdout.splitlines() if "::test_throughput[" in line]
+    assert len(collected) == len(catalogue.benchmarks("quick")), quick.stdout
+    assert all(line.endswith("-1]") for line in collected)
+    full = _collect(tmp_path, gate.RunSettings(config="full"))
+    assert full.returncode == 0, full.stdout + full.stderr
+    assert full.stdout.count("::test_throughput[") == 2 * len(catalogue.benchmarks("full"))
+    assert not (tmp_path / ".pytest_cache").exists()
+
+
+def test_bad_options_are_usage_errors(tmp_path: Path) -> None:
+    relative = _collect(tmp_path, gate.RunSettings(), "--rtbench-head-tree=some/tree")
+    assert relative.returncode == 4 and "expected an absolute directory" in relative.stderr, relative.stderr
+    threads = _collect(tmp_path, gate.RunSettings(threads="2"))
+    assert threads.returncode == 4 and "--rtbench-threads" in threads.stderr, threads.stderr
+
