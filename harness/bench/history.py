@@ -1,12 +1,13 @@
 """The throughput history: one JSON line per ``rtbench bench`` run, so a slow drift shows that no A/B shows.
 
 Every run appends one record to the history file (``--history FILE``; default ``<cache>/bench-history.jsonl``,
-the per-machine cache of :func:`harness.bench.ref.cache_root`): the head commit (and whether
-``reference_tracer/`` had uncommitted changes), the date, the CPU model and core count, the configuration, the
-base it was compared against, and per benchmark row its Mrays/s (median and interquartile range), × base,
-× bound and status. A same-run A/B compares two neighbouring commits; a regression of 10 % per commit over
-five commits passes each A/B and shows only here. Absolute figures are comparable only on one CPU model, so
-the report draws the trend grouped by CPU model (:func:`trend`).
+the per-machine cache of :func:`harness.bench.ref.cache_root`): rtbench's version, the head commit (and whether
+``reference_tracer/`` had uncommitted changes; none for an installed rtbench, which is no checkout), the date,
+the CPU model and core count, the configuration, the base it was compared against, and per benchmark row its
+Mrays/s (median and interquartile range), × base, × bound and status. A same-run A/B compares two neighbouring
+commits; a regression of 10 % per commit over five commits passes each A/B and shows only here. Absolute
+figures are comparable only on one CPU model, so the report draws the trend grouped by CPU model
+(:func:`trend`).
 
 The file is append-only, one record per line (a crashed run cannot corrupt earlier lines; a torn last line
 is skipped on reading).
@@ -32,6 +33,8 @@ def default_path() -> Path:
 
 def make_record(block: dict[str, Any]) -> dict[str, Any]:
     """The history record of a run's ``rtbench`` block (see :func:`harness.bench.gate.summary`)."""
+    from harness import __version__
+
     commit, dirty = head_commit()
     base = block.get("base") or {}
     figures = {}
@@ -41,7 +44,8 @@ def make_record(block: dict[str, Any]) -> dict[str, Any]:
                               "x_base": (r.get("x_base") or {}).get("median"),
                               "x_bound": (r.get("x_bound") or {}).get("median"),
                               "x_peer": r.get("x_peer"), "peer": r.get("peer"), "status": r["status"]}
-    return {"schema": SCHEMA, "commit": commit, "dirty": dirty, "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    return {"schema": SCHEMA, "rtbench_version": __version__, "commit": commit, "dirty": dirty,
+            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "cpu": block.get("cpu"), "cores": block.get("cores"), "config": block.get("config"),
             "base_commit": base.get("commit"), "head_tree": block.get("head_tree"), "failed": block.get("failed"),
             "figures": figures}
@@ -78,13 +82,14 @@ def read(path: Path) -> list[dict[str, Any]]:
 
 def trend(records: list[dict[str, Any]], config: str) -> dict[str, dict[str, list[tuple[str, float]]]]:
     """Benchmark row → CPU model → [(commit label, Mrays/s)] in file order, for one configuration. Runs of a
-    tree with uncommitted changes are labelled ``<commit>+``; a commit measured several times keeps its last
-    figure."""
+    tree with uncommitted changes are labelled ``<commit>+``, those of an installed rtbench (no commit) ``v<version>``;
+    a commit measured several times keeps its last figure."""
     out: dict[str, dict[str, dict[str, float]]] = {}
     for rec in records:
         if rec.get("config") != config:
             continue
-        label = (rec.get("commit") or "?")[:8] + ("+" if rec.get("dirty") else "")
+        commit = rec.get("commit")
+        label = (commit[:8] if commit else f"v{rec.get('rtbench_version') or '?'}") + ("+" if rec.get("dirty") else "")
         cpu = f"{rec.get('cpu')} ×{rec.get('cores')}"
         for name, fig in rec["figures"].items():
             value = fig.get("mrays")

@@ -20,6 +20,10 @@ registers everything the cases rely on: the ``bench`` marker (the cases are mark
     --rtbench-threads 1,all|1|all   the thread configurations to run
 
 Directories must be absolute (the workers run in another directory); a relative one is a usage error.
+
+pytest-benchmark's ``commit_info`` is rtbench's own (:func:`pytest_benchmark_generate_commit_info`): the
+commit of the checkout this ``harness`` runs from, none for an installed rtbench — never the commit of some
+repository that happens to hold the working directory or the virtual environment.
 """
 
 from __future__ import annotations
@@ -101,6 +105,19 @@ def pytest_configure(config: pytest.Config) -> None:
 def settings(config: pytest.Config) -> Settings:
     """This run's :class:`Settings` (for ``pytest_generate_tests`` of the cases)."""
     return config.stash[SETTINGS]
+
+
+@pytest.hookimpl(tryfirst=True, optionalhook=True)
+def pytest_benchmark_generate_commit_info(config: pytest.Config) -> dict[str, object]:
+    """rtbench's version and the commit of the checkout it runs from (``id`` None for an installed rtbench: no
+    git is run then); ``dirty``: ``reference_tracer/`` differs from that commit
+    (:func:`harness.bench.ref.head_commit`)."""
+    from harness import __version__
+    from harness.bench.ref import head_commit
+
+    commit, dirty = head_commit(ROOT)
+    return {"id": commit, "dirty": dirty, "project": "rtbench", "rtbench_version": __version__, "branch": None,
+            "time": None, "author_time": None}
 
 
 @pytest.fixture(scope="session")

@@ -13,6 +13,10 @@ run on this machine (the first run pays the compile). The directory is written u
 renamed into place, so an interrupted run leaves nothing half-written. ``<cache>`` is ``$RTBENCH_CACHE_DIR``,
 else ``$XDG_CACHE_HOME/rtbench``, else ``~/.cache/rtbench`` — outside the clone.
 
+Only a git checkout of rtbench has the history (:func:`is_checkout`): an installed rtbench (a wheel in
+site-packages) cannot read a baseline commit, and says so (exit 2; ``rtbench bench --no-base`` times the
+installed kernels without one, and runs no git).
+
 When the checkout's own ``reference_tracer/`` is byte-identical to the base's (:func:`same_sources`: the ref was
 moved to the last kernel change, so every later commit has the same kernels), ``rtbench bench`` runs the base
 processes from the checkout instead, with the checkout's numba cache: the same code, compiled once. Head and
@@ -57,15 +61,32 @@ class BaseTree:
 
 def cache_root() -> Path:
     """Where rtbench keeps per-machine state: ``$RTBENCH_CACHE_DIR``, ``$XDG_CACHE_HOME/rtbench`` or
-    ``~/.cache/rtbench``."""
+    ``~/.cache/rtbench`` — absolute (a relative variable is taken from the working directory), since the bench
+    workers that use it run in another one."""
     if os.environ.get("RTBENCH_CACHE_DIR"):
-        return Path(os.environ["RTBENCH_CACHE_DIR"])
+        return Path(os.environ["RTBENCH_CACHE_DIR"]).expanduser().absolute()
     xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "rtbench"
+    return ((Path(xdg) if xdg else Path.home() / ".cache") / "rtbench").expanduser().absolute()
 
 
 def numba_cache_root() -> Path:
+    """The numba caches of materialised trees: ``<cache>/numba/<tree id>``."""
     return cache_root() / "numba"
+
+
+def is_checkout(repo: Path = ROOT) -> bool:
+    """Whether ``repo`` is the top of a git work tree (it has ``.git``: a directory in a clone, a file in a linked
+    worktree) — decided without running git. False for an installed rtbench, whose ``ROOT`` is site-packages,
+    even when the virtual environment sits inside some other repository."""
+    return (Path(repo) / ".git").exists()
+
+
+def _not_a_checkout(repo: Path, ref: str) -> BaselineRefError:
+    return BaselineRefError(
+        f"{repo} is not a git checkout of rtbench (an installed rtbench has no history), so the baseline commit "
+        f"{ref!r} cannot be read: comparing against a commit (the default base, or --compare-ref) needs a git "
+        "clone of rtbench, with rtbench run from it (pip install -e .); --no-base times the installed kernels "
+        "without a base and needs no git")
 
 
 def read_baseline_ref(path: Path = BASELINE_FILE) -> str:
@@ -91,11 +112,12 @@ def _git(*args: str, repo: Path = ROOT, text: bool = True) -> subprocess.Complet
 
 
 def resolve(ref: str, repo: Path = ROOT) -> tuple[str, str]:
-    """``(full commit hash, subject line)`` of ``ref`` in ``repo``'s history."""
+    """``(full commit hash, subject line)`` of ``ref`` in ``repo``'s history (``repo`` must be a checkout)."""
+    if not is_checkout(repo):
+        raise _not_a_checkout(repo, ref)
     inside = _git("rev-parse", "--is-inside-work-tree", repo=repo)
     if inside.returncode != 0:
-        raise BaselineRefError(f"{repo}: not a git checkout, so the baseline commit {ref} cannot be read; run the "
-                               "gate in a clone of the repository (git clone), or pass --no-base")
+        raise _not_a_checkout(repo, ref)
     proc = _git("rev-parse", "--verify", "--quiet", f"{ref}^{{commit}}", repo=repo)
     if proc.returncode != 0:
         shallow = _git("rev-parse", "--is-shallow-repository", repo=repo).stdout.strip() == "true"
@@ -108,6 +130,7 @@ def resolve(ref: str, repo: Path = ROOT) -> tuple[str, str]:
 
 
 def tree_id(commit: str, repo: Path = ROOT) -> str:
+    """The first 16 hex digits of git's object id of ``commit``'s ``reference_tracer`` tree."""
     proc = _git("rev-parse", "--verify", "--quiet", f"{commit}:{PACKAGE}", repo=repo)
     if proc.returncode != 0:
         raise BaselineRefError(f"baseline commit {commit[:12]} has no {PACKAGE}/ directory")
@@ -176,8 +199,14 @@ def same_sources(base: Path, head: Path) -> bool:
 
 
 def head_commit(repo: Path = ROOT) -> tuple[str | None, bool]:
-    """``(HEAD's full hash or None, whether reference_tracer/ differs from it)`` — for the history record."""
-    proc = _git("rev-parse", "HEAD", repo=repo)
+    """``(HEAD's full hash or None, whether reference_tracer/ differs from it)`` — for the history record. An
+    installed rtbench (not a checkout: no git is run) or a machine without git gives ``(None, False)``."""
+    if not is_checkout(repo):
+        return None, False
+    try:
+        proc = _git("rev-parse", "HEAD", repo=repo)
+    except BaselineRefError:  # git is not installed
+        return None, False
     if proc.returncode != 0:
         return None, True
     dirty = _git("status", "--porcelain", "--", PACKAGE, repo=repo).stdout.strip() != ""

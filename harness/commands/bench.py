@@ -10,8 +10,12 @@ Mrays/s, × DRAM bound, × compute, × the kernel peer (with --peers: the regist
     rtbench bench --quick
 
 Exit codes: 0 gate passed (or no base), 1 a benchmark regressed, improved, or its outputs are wrong, 2 bad
-usage or the baseline commit cannot be read. Deliberately changing the kernels' speed means moving the ref in
-harness/bench/baseline.toml to the commit that changed them.
+usage, pytest-benchmark missing, or the baseline commit cannot be read. Deliberately changing the kernels'
+speed means moving the ref in harness/bench/baseline.toml to the commit that changed them.
+
+An installed rtbench (a wheel, no repository) runs ``rtbench bench --no-base``: the installed kernels with
+their peers, from any directory, with the benchmark's code and cases from the package (:mod:`harness.bench`).
+A base commit (the default, or ``--compare-ref``) is read from git and needs a git checkout of rtbench.
 """
 
 from __future__ import annotations
@@ -22,6 +26,10 @@ import sys
 import time
 from pathlib import Path
 from typing import Any
+
+#: what the throughput benchmarks run under, beyond rtbench's own modules: module → distribution (both are
+#: dependencies of rtbench; an install with --no-deps can lack them)
+PYTEST_MODULES = {"pytest": "pytest", "pytest_benchmark": "pytest-benchmark"}
 
 
 def _peers() -> str:
@@ -42,8 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the baseline file naming the ref (default harness/bench/baseline.toml)")
     parser.add_argument("--no-base", action="store_true", help="time the head only (no gate)")
     parser.add_argument("--head-tree", metavar="DIR", type=Path,
-                        help="time the reference_tracer in DIR/reference_tracer instead of this checkout's "
-                             "(a patched copy: how the tests plant bugs the gate must catch)")
+                        help="time the reference_tracer in DIR/reference_tracer instead of the one beside this "
+                             "harness (a patched copy: how the tests plant bugs the gate must catch)")
     parser.add_argument("--peers", action=argparse.BooleanOptionalAction, default=None,
                         help=f"also time the benchmark peers on the same work — {_peers()} — as information "
                              "(default: on for the full configuration, off with --quick)")
@@ -55,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also write the run's JSON (pytest-benchmark's, plus the rtbench block) to FILE")
     parser.add_argument("--output", metavar="DIR", type=Path, default=Path("reports/latest"),
                         help="results directory: bench.json is written there and registered in results.json "
-                             "'sections' if that exists (default reports/latest)")
+                             "'sections' if that exists (default reports/latest of the working directory)")
     parser.add_argument("--cold-start", action="store_true",
                         help="instead of the throughput benchmarks: the reference kernels' compile time on an "
                              "empty numba cache, the first render, the warm start, against issue 17's targets "
@@ -71,6 +79,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _usage(message: str) -> int:
     print(f"rtbench bench: {message}", file=sys.stderr)
     return 2
+
+
+def missing_pytest() -> list[str]:
+    """The distributions of :data:`PYTEST_MODULES` this Python cannot import."""
+    import importlib.util
+
+    return [dist for module, dist in PYTEST_MODULES.items() if importlib.util.find_spec(module) is None]
+
+
+def _absolute(path: Path | None) -> Path | None:
+    return None if path is None else Path(path).expanduser().absolute()
 
 
 def _cold_start(console: Any, json_path: Path | None) -> int:
@@ -133,6 +152,13 @@ def run(args: argparse.Namespace) -> int:
         return _cold_start(console, args.json)
     if getattr(args, "first_hit", False):
         return _first_hit(console, args.json)
+    missing = missing_pytest()
+    if missing:
+        return _usage(f"the throughput benchmarks run under pytest-benchmark, and {' and '.join(missing)} "
+                      f"{'is' if len(missing) == 1 else 'are'} not installed for {sys.executable}: "
+                      f"pip install {' '.join(missing)}")
+    # every path is absolute before anything runs: the pytest child and the workers run in gate.ROOT
+    args.output, args.json, args.history = _absolute(args.output), _absolute(args.json), _absolute(args.history)
     started = time.perf_counter()
     head_tree = gate.ROOT
     if args.head_tree is not None:
@@ -163,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
     config = "quick" if args.quick else "full"
     peers = (not args.quick) if args.peers is None else bool(args.peers)
     settings = gate.RunSettings(config=config, head_tree=head_tree, base_tree=base_tree, peers=peers,
-                                 threads=args.threads, select=args.select)
+                                threads=args.threads, select=args.select)
     console.print(f"head: {head_tree}; {config} configuration; threads {args.threads}; peers "
                   f"{'on' if peers else 'off'}; CPU {gate.cpu_model()} ×{_cores()}")
     try:

@@ -245,6 +245,48 @@ def test_bad_baseline_file_names_the_field(tmp_path: Path) -> None:
         bench_ref.read_baseline_ref(f)
 
 
+def test_outside_a_checkout_a_base_needs_git_and_no_base_runs_none(tmp_path: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """An installed rtbench (its root is site-packages: no ``.git``) cannot read a baseline commit — the error
+    says what can (a clone; ``--no-base``) — and its history record asks git nothing."""
+    assert bench_ref.is_checkout(ROOT) and not bench_ref.is_checkout(tmp_path)
+    with pytest.raises(bench_ref.BaselineRefError, match=r"not a git checkout of rtbench.*needs a git clone.*"
+                                                         r"--no-base .*needs no git"):
+        bench_ref.resolve("HEAD", repo=tmp_path)
+
+    def no_git(*args: str, **kwargs: Any) -> None:
+        raise AssertionError(f"git {' '.join(args)} was run outside a checkout")
+
+    monkeypatch.setattr(bench_ref, "_git", no_git)
+    assert bench_ref.head_commit(tmp_path) == (None, False)
+    monkeypatch.setattr(bench_ref, "is_checkout", lambda repo=ROOT: False)
+    assert bench_history.make_record({"rows": []})["commit"] is None
+    assert bench_history.trend([{"schema": bench_history.SCHEMA, "commit": None, "rtbench_version": "0.1.0",
+                                 "config": "quick", "cpu": "X", "cores": 2, "figures": {"plane@1": {"mrays": 1.0}}}],
+                               "quick") == {"plane@1": {"X ×2": [("v0.1.0", 1.0)]}}
+
+
+def test_cli_outside_a_checkout_and_without_pytest_benchmark_are_usage_errors(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """``rtbench bench`` (its default base) and ``--compare-ref`` outside a git checkout of rtbench exit 2 before
+    anything runs, naming --no-base; so does a Python without pytest-benchmark, naming the install command."""
+    from harness import cli
+    from harness.commands import bench as command
+
+    out = tmp_path / "out"
+    common = ["--output", str(out), "--history", str(tmp_path / "h.jsonl")]
+    monkeypatch.setattr(bench_ref, "is_checkout", lambda repo=ROOT: False)
+    for extra in ([], ["--compare-ref", "HEAD"]):
+        assert cli.main(["bench", "--quick", *extra, *common]) == 2
+        err = capsys.readouterr().err
+        assert "not a git checkout of rtbench" in err and "--no-base" in err and "Traceback" not in err, err
+    monkeypatch.setattr(command, "missing_pytest", lambda: ["pytest-benchmark"])
+    assert cli.main(["bench", "--quick", "--no-base", *common]) == 2
+    err = capsys.readouterr().err
+    assert "pytest-benchmark is not installed" in err and "pip install pytest-benchmark" in err, err
+    assert not out.exists() and not (tmp_path / "h.jsonl").exists()
+
+
 def test_history_appends_reads_and_groups_by_cpu(tmp_path: Path) -> None:
     path = tmp_path / "h.jsonl"
     for commit, cpu, mr in (("aaaa", "X", 10.0), ("bbbb", "X", 9.0), ("aaaa", "Y", 20.0)):

@@ -40,3 +40,13 @@ def test_bad_options_are_usage_errors(tmp_path: Path) -> None:
     threads = _collect(tmp_path, gate.RunSettings(threads="2"))
     assert threads.returncode == 4 and "--rtbench-threads" in threads.stderr, threads.stderr
 
+
+def test_the_command_names_only_absolute_paths(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("RTBENCH_CACHE_DIR", "relative-cache")
+    cmd = gate.pytest_command(gate.RunSettings(head_tree=Path("h"), base_tree=Path("b")), Path("out.json"))
+    options = ("--benchmark-json=", "--rtbench-head-tree=", "--rtbench-base-tree=", "--rtbench-numba-cache=")
+    paths = [a.split("=", 1)[1] for a in cmd if a.startswith(options)]
+    assert len(paths) == 4 and all(Path(p).is_absolute() for p in paths), cmd
+    assert f"--rtbench-numba-cache={tmp_path / 'relative-cache' / 'numba'}" in cmd
+    assert gate.PYTEST_INI.is_file() and str(gate.PYTEST_INI) in cmd and str(gate.CASES) in cmd
