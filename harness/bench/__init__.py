@@ -10,7 +10,7 @@ its cases are data (:mod:`~harness.bench.catalogue`, :mod:`~harness.bench.cases`
   from git into the per-machine cache;
 * :mod:`~harness.bench.history` — one JSON line per run (``bench-history.jsonl``) and the trend by CPU model;
 * :mod:`~harness.bench.pytest_plugin` — the pytest plugin ``rtbench bench`` loads: the ``bench`` marker, the
-  run's options and the ``ab`` fixture;
+  run's options (``--rtbench-*``), the ``ab`` fixture and rtbench's own ``commit_info``;
 * :mod:`~harness.bench.cases` — the benchmark cases pytest-benchmark times: one per benchmark and thread
   configuration (pytest collects this file by path; it is not under ``tests/``);
 * :mod:`~harness.bench.catalogue` — the benchmarks: kernel, dtype, inputs regenerated from seeds, input hash;
@@ -23,7 +23,12 @@ its cases are data (:mod:`~harness.bench.catalogue`, :mod:`~harness.bench.cases`
 * :mod:`~harness.bench.first_hit` — ``rtbench bench --first-hit``: time to first hit on meshes, peak RSS;
 * :mod:`~harness.bench.mesh_scaling` — ``python -m harness.bench.mesh_scaling``: the big meshes against the peers;
 * :mod:`~harness.bench.suite_speed` — ``python -m harness.bench.suite_speed``: ``rtbench compare`` cold and warm;
-* ``baseline.toml`` — the baseline commit's ``ref`` (package data).
+* ``baseline.toml`` — the baseline commit's ``ref``; ``pytest.ini`` — the whole pytest configuration of the
+  benchmark run (both package data: they ship in the wheel).
+
+An installed rtbench (a wheel, no repository) runs ``rtbench bench --no-base`` from any directory: the cases,
+the plugin and their configuration are all here. A base commit needs git history, so only a checkout of rtbench
+can be gated against one (:func:`harness.bench.ref.is_checkout`).
 
 This ``__init__`` imports nothing: a base worker imports :mod:`~harness.bench.worker` with the baseline's
 ``reference_tracer`` first on ``sys.path``, and nothing may import the head's kernels before it.
