@@ -1,15 +1,16 @@
 """The runner behind ``rtbench bench``: the throughput benchmarks, head against a baseline commit, and the gate.
 
-Flow: :func:`run_pytest` runs ``pytest tests/bench -m bench`` in a child process (pytest-benchmark records the
-run; ``RTBENCH_BENCH=1`` un-skips the benchmarks) with the head tree, the materialised base tree
-(:mod:`harness.bench_ref`) and the configuration in its environment; every benchmark's ``extra_info`` carries the
-raw measurement of ``tests/bench/abdriver.py`` (per-round head and base seconds, output checks, yardsticks);
-:func:`rows` turns those into figures and :func:`gate` into verdicts; :mod:`harness.bench_history` appends the
-run to the history.
+Flow: :func:`run_pytest` runs pytest-benchmark on this package's benchmark cases (:mod:`harness.bench.cases`,
+by path, with :mod:`harness.bench.pytest_plugin` and this package's ``pytest.ini``: no repository, no
+``tests/``) in a child process, with the head tree, the materialised base tree (:mod:`harness.bench.ref`) and
+the configuration as the plugin's options; every benchmark's ``extra_info`` carries the raw measurement of
+:mod:`harness.bench.driver` (per-round head and base seconds, output checks, yardsticks); :func:`rows` turns
+those into figures and :func:`gate_failed` into the verdict; :mod:`harness.bench.history` appends the run to
+the history.
 
 **What is gated**, per benchmark and thread configuration (one thread on CPU time, all cores on wall clock):
 the head/base time ratio of the same work measured in interleaved rounds in the same run, judged by
-:func:`harness.bench_stats.ab_verdict` (significance *and* a minimum effect). A benchmark also fails when its
+:func:`harness.bench.stats.ab_verdict` (significance *and* a minimum effect). A benchmark also fails when its
 outputs are wrong (the oracle check, or for the frame: its image against the base's, PSNR ≥ 100 dB), when a
 frame's rays by kind differ from the base's on the same scene (the same image with twice the rays is a
 regression of the work, and a deliberate change of the model moves the ref), or when the head and the base did
@@ -32,10 +33,17 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from harness import bench_stats
+from harness.bench import stats
 
-ROOT = Path(__file__).resolve().parent.parent
-BENCH_DIR = ROOT / "tests" / "bench"
+#: the directory holding ``harness/`` and ``reference_tracer/``: this checkout, or site-packages of an install
+ROOT = Path(__file__).resolve().parents[2]
+#: the benchmark cases pytest-benchmark runs, the whole pytest configuration of that run, and the plugins it
+#: loads (autoload off): pytest-benchmark and the one that gives the cases their marker, options and fixtures
+CASES = Path(__file__).resolve().parent / "cases.py"
+PYTEST_INI = Path(__file__).resolve().parent / "pytest.ini"
+PLUGINS = ("pytest_benchmark.plugin", "harness.bench.pytest_plugin")
+#: what a user's environment could add to the pytest run (options, plugins): removed from its environment
+PYTEST_ENV = ("PYTEST_ADDOPTS", "PYTEST_PLUGINS")
 
 #: statuses that fail the gate
 FAILING = frozenset({"regressed", "improved", "wrong-output", "rays-changed", "inputs-differ", "missing",
@@ -83,20 +91,38 @@ class RunSettings:
     select: str | None = None
 
 
-def run_pytest(settings: RunSettings, json_path: Path, timeout_s: float = 3600.0) -> tuple[int, str]:
-    """Run the benchmarks; pytest-benchmark writes its JSON to ``json_path``. Returns (exit code, output)."""
-    from harness.bench_ref import numba_cache_root
+def pytest_command(settings: RunSettings, json_path: Path) -> list[str]:
+    """The pytest child's command line (see the module docstring). Every path in it is absolute: the child runs
+    in :data:`ROOT`, so that it imports this very ``harness``, not one in the caller's working directory."""
+    from harness.bench.ref import numba_cache_root
 
-    cmd = [sys.executable, "-m", "pytest", str(BENCH_DIR), "-m", "bench", "-q", "-p", "no:cacheprovider",
-           f"--benchmark-json={json_path}", "--benchmark-columns=min,rounds", "--benchmark-sort=name"]
+    cmd = [sys.executable, "-m", "pytest", str(CASES), "-c", str(PYTEST_INI), "--rootdir", str(CASES.parent)]
+    for plugin in PLUGINS:
+        cmd += ["-p", plugin]
+    cmd += ["-m", "bench", "-q", f"--benchmark-json={Path(json_path).absolute()}", "--benchmark-columns=min,rounds",
+            "--benchmark-sort=name", f"--rtbench-config={settings.config}",
+            f"--rtbench-head-tree={Path(settings.head_tree).absolute()}",
+            f"--rtbench-numba-cache={numba_cache_root().absolute()}", f"--rtbench-threads={settings.threads}"]
+    if settings.base_tree is not None:
+        cmd.append(f"--rtbench-base-tree={Path(settings.base_tree).absolute()}")
+    if settings.peers:
+        cmd.append("--rtbench-peers")
     if settings.select:
         cmd += ["-k", settings.select]
-    env = {**os.environ, "RTBENCH_BENCH": "1", "RTBENCH_BENCH_CONFIG": settings.config,
-           "RTBENCH_BENCH_HEAD_TREE": str(settings.head_tree),
-           "RTBENCH_BENCH_BASE_TREE": str(settings.base_tree) if settings.base_tree else "",
-           "RTBENCH_BENCH_NUMBA_CACHE": str(numba_cache_root()),
-           "RTBENCH_BENCH_PEERS": "1" if settings.peers else "0", "RTBENCH_BENCH_THREADS": settings.threads}
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env, timeout=timeout_s)
+    return cmd
+
+
+def pytest_env() -> dict[str, str]:
+    """The pytest child's environment: this one without :data:`PYTEST_ENV`, plugin autoload off."""
+    env = {k: v for k, v in os.environ.items() if k not in PYTEST_ENV}
+    env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"
+    return env
+
+
+def run_pytest(settings: RunSettings, json_path: Path, timeout_s: float = 3600.0) -> tuple[int, str]:
+    """Run the benchmarks; pytest-benchmark writes its JSON to ``json_path``. Returns (exit code, output)."""
+    proc = subprocess.run(pytest_command(settings, json_path), cwd=ROOT, capture_output=True, text=True,
+                          env=pytest_env(), timeout=timeout_s)
     return proc.returncode, proc.stdout + proc.stderr
 
 
@@ -176,7 +202,7 @@ def _row(b: dict[str, Any]) -> Row:
     rays = int(e["rays"]) if _num(e.get("rays")) is not None else None
     head_s = [float(x) for x in e.get("head_s") or []]
     base_s = [float(x) for x in e.get("base_s") or []]
-    mrays = bench_stats.spread([rays / s / 1e6 for s in head_s if s > 0]) if rays else bench_stats.spread([])
+    mrays = stats.spread([rays / s / 1e6 for s in head_s if s > 0]) if rays else stats.spread([])
     x_bound = None
     note = ""
     bound = e.get("bound") if isinstance(e.get("bound"), dict) else None
@@ -195,13 +221,13 @@ def _row(b: dict[str, Any]) -> Row:
     compute = _num(e.get("compute_s"))
     x_compute = compute / statistics.median(head_s) if compute and head_s else None
     peer = [float(x) for x in e.get("peer_s") or []]
-    x_peer_spread = (bench_stats.spread([p / h for p, h in zip(peer, head_s, strict=False)])
+    x_peer_spread = (stats.spread([p / h for p, h in zip(peer, head_s, strict=False)])
                      if peer and head_s else None)
     x_peer = x_peer_spread["median"] if x_peer_spread else None
     frame = _num(e.get("frame_peer_render_s"))
     x_frame_peer = frame / min(head_s) if frame and head_s else None
     emb = [float(x) for x in e.get("embreex_s") or []]
-    x_embreex = bench_stats.spread([p / h for p, h in zip(emb, head_s, strict=False)]) if emb and head_s else None
+    x_embreex = stats.spread([p / h for p, h in zip(emb, head_s, strict=False)]) if emb and head_s else None
     check = e.get("check") if isinstance(e.get("check"), dict) else {}
     verdict = None
     x_base = None
@@ -220,12 +246,12 @@ def _row(b: dict[str, Any]) -> Row:
     elif not base_s:
         status, reason = "new", f"not gated: {e.get('base_reason', 'no base')}"
     else:
-        v = bench_stats.ab_verdict(head_s, base_s)
+        v = stats.ab_verdict(head_s, base_s)
         verdict = v.as_dict()
-        x_base = bench_stats.spread(list(1.0 / bench_stats.paired_ratios(head_s, base_s)))
+        x_base = stats.spread(list(1.0 / stats.paired_ratios(head_s, base_s)))
         attempts = [a for a in e.get("attempts") or [] if a.get("head_s") and a.get("base_s")]
-        votes = [bench_stats.ab_verdict(a["head_s"], a["base_s"]).status for a in attempts] or [v.status]
-        status = bench_stats.majority(votes)
+        votes = [stats.ab_verdict(a["head_s"], a["base_s"]).status for a in attempts] or [v.status]
+        status = stats.majority(votes)
         verdict["attempts"] = votes
         confirm = f" — confirmed by {votes.count(status)} of {len(votes)} measurements" if len(votes) > 1 else ""
         load = e.get("load_average")
@@ -233,7 +259,7 @@ def _row(b: dict[str, Any]) -> Row:
         reason = {"ok": "" if len(votes) == 1 else f"an alarm ({votes[0]}) not confirmed: {votes}{load_note}",
                   "regressed": f"slower than the base: time ×{v.ratio:.2f} (p = {v.p:.2g}){confirm}",
                   "improved": f"improved by ×{1 / v.ratio:.2f} (p = {v.p:.2g}){confirm}: move the ref to HEAD "
-                              "(tests/bench/baseline.toml)"}[status]
+                              "(harness/bench/baseline.toml)"}[status]
     return Row(name=name, benchmark=str(e.get("benchmark", b.get("name"))),
                thread_config=str(e.get("thread_config", "")), threads=e.get("threads"),
                clock=str(e.get("clock", "")), kernel=str(e.get("kernel", "")), dtype=str(e.get("dtype", "")),
@@ -274,7 +300,7 @@ def missing_rows(table: list[Row], expected: list[str]) -> list[Row]:
     """Rows for benchmarks that should have run and did not (a crash inside pytest)."""
     have = {r.name for r in table}
     return [Row(name=n, benchmark=n.split("@")[0], thread_config=n.split("@")[1], threads=None, clock="",
-                kernel="", dtype="", objects=None, rays=None, mrays=bench_stats.spread([]), x_bound=None,
+                kernel="", dtype="", objects=None, rays=None, mrays=stats.spread([]), x_bound=None,
                 x_compute=None, x_peer=None, x_peer_spread=None, x_base=None, x_frame_peer=None, verdict=None,
                 status="missing",
                 reason="did not run (see the pytest output)") for n in expected if n not in have]
@@ -332,7 +358,7 @@ def summary(data: dict[str, Any], table: list[Row], base: dict[str, Any] | None)
     """The ``rtbench`` block stored in bench.json beside pytest-benchmark's own keys."""
     block = dict(data.get("rtbench") or {})
     block.update(cpu=cpu_model(), cores=os.cpu_count(), base=base, rows=[asdict(r) for r in table],
-                 failed=gate_failed(table), min_effect=bench_stats.MIN_EFFECT, alpha=bench_stats.ALPHA,
+                 failed=gate_failed(table), min_effect=stats.MIN_EFFECT, alpha=stats.ALPHA,
                  targets=[asdict(t) for t in targets(table, str(block.get("config", "quick")))])
     return block
 
@@ -410,7 +436,7 @@ def print_tables(table: list[Row], block: dict[str, Any], console: Any = None) -
     if base:
         verdict = "[red]FAILED[/]" if n_fail else "[green]passed[/]"
         console.print(f"gate {verdict}: {n_fail} failing of {len(table)} ({gated} gated on × base; "
-                      f"regression = time ratio ≥ {1 + bench_stats.MIN_EFFECT:.2f} with signed-rank p ≤ "
-                      f"{bench_stats.ALPHA}, improvement likewise) against {escape(base.get('ref', ''))} = "
+                      f"regression = time ratio ≥ {1 + stats.MIN_EFFECT:.2f} with signed-rank p ≤ "
+                      f"{stats.ALPHA}, improvement likewise) against {escape(base.get('ref', ''))} = "
                       f"{base.get('commit', '')[:12]} «{escape(base.get('subject', ''))}» on "
                       f"{escape(str(block.get('cpu')))}")

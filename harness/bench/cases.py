@@ -1,10 +1,12 @@
 """Intersection throughput of the reference tracer, head against base, in two thread configurations.
 
-One test per benchmark of :mod:`catalogue` and thread configuration: ``1`` (one thread, process CPU time) and
-``all`` (every core, wall clock — only this one sees a kernel that lost its parallelism). pytest-benchmark
-records the run (machine and commit info, one round = the whole interleaved A/B measurement of
-:meth:`abdriver.ABSession.measure`); the per-round head and base times, the output checks and the yardsticks are
-in each benchmark's ``extra_info``, from which ``harness.bench`` computes the figures and the verdict.
+One test per benchmark of :mod:`~harness.bench.catalogue` and thread configuration: ``1`` (one thread, process
+CPU time) and ``all`` (every core, wall clock — only this one sees a kernel that lost its parallelism).
+pytest-benchmark records the run (machine and commit info, one round = the whole interleaved A/B measurement of
+:meth:`harness.bench.driver.ABSession.measure`); the per-round head and base times, the output checks and the
+yardsticks are in each benchmark's ``extra_info``, from which :mod:`harness.bench.gate` computes the figures and
+the verdict. ``rtbench bench`` runs this file with :mod:`harness.bench.pytest_plugin` (the marker, the ``ab``
+fixture); it is not under ``tests/``: the benchmark's cases ship with rtbench.
 
 A benchmark whose outputs fail the check (oracle or base image) fails here too: a fast wrong kernel is not a
 figure.
@@ -15,30 +17,30 @@ from __future__ import annotations
 import os
 from typing import Any
 
-import benchkit as B
-import catalogue
 import pytest
-from conftest import bench_config
+
+from harness.bench import catalogue
+from harness.bench import kit as B
+from harness.bench.pytest_plugin import Settings, settings
 
 pytestmark = pytest.mark.bench
 
 
-def _thread_configs() -> list[str]:
-    raw = os.environ.get("RTBENCH_BENCH_THREADS", "1,all")
-    configs = [c.strip() for c in raw.split(",") if c.strip()]
-    bad = [c for c in configs if c not in ("1", "all")]
-    if bad or not configs:
-        raise ValueError(f"RTBENCH_BENCH_THREADS: expected '1', 'all' or '1,all', got {raw!r}")
-    return configs
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    """One case per benchmark of the run's configuration × thread configuration (the plugin's options)."""
+    if {"name", "threads"} <= set(metafunc.fixturenames):
+        s = settings(metafunc.config)
+        metafunc.parametrize("name", [b.name for b in catalogue.benchmarks(s.config)])
+        metafunc.parametrize("threads", list(s.threads))
 
 
-def _frame_scene() -> dict[str, Any]:
+def _frame_scene(config: str) -> dict[str, Any]:
     from harness.scene import scene_from_dict
 
-    return scene_from_dict(B.frame_scene(catalogue.frame_size(bench_config())), label="<bench frame>").to_dict()
+    return scene_from_dict(B.frame_scene(catalogue.frame_size(config)), label="<bench frame>").to_dict()
 
 
-def _frame_peer_render_s(threads: int, repeats: int = 3) -> tuple[float | None, str, str]:
+def _frame_peer_render_s(config: str, threads: int, repeats: int = 3) -> tuple[float | None, str, str]:
     """The frame peer's (:func:`harness.engines.bench_frame_peer`) best own render time for the frame scene
     (information), its name and its version — or (None, name, why not)."""
     from harness import engines
@@ -54,7 +56,7 @@ def _frame_peer_render_s(threads: int, repeats: int = 3) -> tuple[float | None, 
         info = adapter.probe()
         if not info.available:
             return None, name, f"{name} not available: {info.reason}"
-        scene = scene_from_dict(B.frame_scene(catalogue.frame_size(bench_config())), label="<bench frame>")
+        scene = scene_from_dict(B.frame_scene(catalogue.frame_size(config)), label="<bench frame>")
         times = [float(adapter.render(scene, RenderSettings(threads=threads)).timing["render_s"])
                  for _ in range(repeats)]
         return min(times), name, f"{name} {info.version}"
@@ -69,15 +71,15 @@ MAX_ATTEMPTS = 3
 
 def measure_confirmed(ab: Any, name: str, threads: int, clock: str,
                       frame_scene: dict[str, Any] | None) -> dict[str, Any]:
-    """:meth:`abdriver.ABSession.measure`, re-measured when its verdict is an alarm.
+    """:meth:`harness.bench.driver.ABSession.measure`, re-measured when its verdict is an alarm.
 
     On a shared machine another user's burst can slow one side for seconds — longer than a round — and the
     all-cores wall clock sees every such burst. A real regression persists; a burst does not come back on the
     same side in a fresh measurement. So an alarm is confirmed by measuring again (up to ``MAX_ATTEMPTS`` in
-    all, stopping once a majority agrees), and ``harness.bench`` takes the majority verdict. The first
+    all, stopping once a majority agrees), and :mod:`harness.bench.gate` takes the majority verdict. The first
     attempt's times are the row's figures; every attempt's times are kept in ``attempts``.
     """
-    from harness.bench_stats import ab_verdict
+    from harness.bench.stats import ab_verdict
 
     info = ab.measure(name, threads, clock, frame_scene)
     info["load_average"] = list(os.getloadavg())
@@ -95,9 +97,7 @@ def measure_confirmed(ab: Any, name: str, threads: int, clock: str,
     return info
 
 
-@pytest.mark.parametrize("threads", _thread_configs())
-@pytest.mark.parametrize("name", [b.name for b in catalogue.benchmarks(bench_config())])
-def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
+def test_throughput(benchmark: Any, ab: Any, bench_settings: Settings, name: str, threads: str) -> None:
     import numba
 
     cores = numba.config.NUMBA_NUM_THREADS
@@ -105,13 +105,14 @@ def test_throughput(benchmark: Any, ab: Any, name: str, threads: str) -> None:
         pytest.skip("one core: the all-cores configuration is the one-thread one")
     n_threads = 1 if threads == "1" else cores
     clock = "cpu" if threads == "1" else "wall"
-    frame_scene = _frame_scene() if catalogue.BY_NAME[name].kernel == "frame" else None
+    frame_scene = _frame_scene(bench_settings.config) if catalogue.BY_NAME[name].kernel == "frame" else None
     holder: dict[str, Any] = {}
     benchmark.pedantic(lambda: holder.update(measure_confirmed(ab, name, n_threads, clock, frame_scene)),
                        rounds=1, iterations=1, warmup_rounds=0)
     info = holder
-    if frame_scene is not None and os.environ.get("RTBENCH_BENCH_PEERS") == "1":
-        info["frame_peer_render_s"], info["frame_peer"], info["frame_peer_info"] = _frame_peer_render_s(n_threads)
+    if frame_scene is not None and bench_settings.peers:
+        info["frame_peer_render_s"], info["frame_peer"], info["frame_peer_info"] = \
+            _frame_peer_render_s(bench_settings.config, n_threads)
     info["thread_config"] = threads
     benchmark.extra_info.update(info)
     assert info["input_hash"] == info["head_input_hash"], "the head worker timed other inputs than the driver's"

@@ -1,8 +1,8 @@
 """The throughput gate's baseline: a commit, and its ``reference_tracer`` tree materialised from git.
 
-``tests/bench/baseline.toml`` names the baseline commit (``ref``). The gate does not compare against numbers
+``harness/bench/baseline.toml`` names the baseline commit (``ref``). The gate does not compare against numbers
 recorded on some machine: it checks out that commit's ``reference_tracer/`` and times it beside the working
-tree on the machine it runs on (see ``harness/bench.py``).
+tree on the machine it runs on (see :mod:`harness.bench.gate`).
 
 Materialisation (:func:`materialise`): ``git archive REF reference_tracer`` extracted into
 ``<cache>/trees/<tree id>/reference_tracer/``, where ``<tree id>`` is the first 16 hex digits of git's object
@@ -12,6 +12,10 @@ mtime, so with ``NUMBA_CACHE_DIR=<cache>/numba/<tree id>`` the base's compiled k
 run on this machine (the first run pays the compile). The directory is written under a temporary name and
 renamed into place, so an interrupted run leaves nothing half-written. ``<cache>`` is ``$RTBENCH_CACHE_DIR``,
 else ``$XDG_CACHE_HOME/rtbench``, else ``~/.cache/rtbench`` — outside the clone.
+
+Only a git checkout of rtbench has the history (:func:`is_checkout`): an installed rtbench (a wheel in
+site-packages) cannot read a baseline commit, and says so (exit 2; ``rtbench bench --no-base`` times the
+installed kernels without one, and runs no git).
 
 When the checkout's own ``reference_tracer/`` is byte-identical to the base's (:func:`same_sources`: the ref was
 moved to the last kernel change, so every later commit has the same kernels), ``rtbench bench`` runs the base
@@ -31,8 +35,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-BASELINE_FILE = ROOT / "tests" / "bench" / "baseline.toml"
+#: the directory holding ``harness/`` and ``reference_tracer/`` (the git checkout whose history holds the ref)
+ROOT = Path(__file__).resolve().parents[2]
+BASELINE_FILE = Path(__file__).resolve().parent / "baseline.toml"
 #: 2001-09-09 01:46:40 UTC: any fixed value works; numba compares the mtime it stored with the file's
 FIXED_MTIME = 1_000_000_000
 PACKAGE = "reference_tracer"
@@ -56,15 +61,32 @@ class BaseTree:
 
 def cache_root() -> Path:
     """Where rtbench keeps per-machine state: ``$RTBENCH_CACHE_DIR``, ``$XDG_CACHE_HOME/rtbench`` or
-    ``~/.cache/rtbench``."""
+    ``~/.cache/rtbench`` — absolute (a relative variable is taken from the working directory), since the bench
+    workers that use it run in another one."""
     if os.environ.get("RTBENCH_CACHE_DIR"):
-        return Path(os.environ["RTBENCH_CACHE_DIR"])
+        return Path(os.environ["RTBENCH_CACHE_DIR"]).expanduser().absolute()
     xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "rtbench"
+    return ((Path(xdg) if xdg else Path.home() / ".cache") / "rtbench").expanduser().absolute()
 
 
 def numba_cache_root() -> Path:
+    """The numba caches of materialised trees: ``<cache>/numba/<tree id>``."""
     return cache_root() / "numba"
+
+
+def is_checkout(repo: Path = ROOT) -> bool:
+    """Whether ``repo`` is the top of a git work tree (it has ``.git``: a directory in a clone, a file in a linked
+    worktree) — decided without running git. False for an installed rtbench, whose ``ROOT`` is site-packages,
+    even when the virtual environment sits inside some other repository."""
+    return (Path(repo) / ".git").exists()
+
+
+def _not_a_checkout(repo: Path, ref: str) -> BaselineRefError:
+    return BaselineRefError(
+        f"{repo} is not a git checkout of rtbench (an installed rtbench has no history), so the baseline commit "
+        f"{ref!r} cannot be read: comparing against a commit (the default base, or --compare-ref) needs a git "
+        "clone of rtbench, with rtbench run from it (pip install -e .); --no-base times the installed kernels "
+        "without a base and needs no git")
 
 
 def read_baseline_ref(path: Path = BASELINE_FILE) -> str:
@@ -90,16 +112,17 @@ def _git(*args: str, repo: Path = ROOT, text: bool = True) -> subprocess.Complet
 
 
 def resolve(ref: str, repo: Path = ROOT) -> tuple[str, str]:
-    """``(full commit hash, subject line)`` of ``ref`` in ``repo``'s history."""
+    """``(full commit hash, subject line)`` of ``ref`` in ``repo``'s history (``repo`` must be a checkout)."""
+    if not is_checkout(repo):
+        raise _not_a_checkout(repo, ref)
     inside = _git("rev-parse", "--is-inside-work-tree", repo=repo)
     if inside.returncode != 0:
-        raise BaselineRefError(f"{repo}: not a git checkout, so the baseline commit {ref} cannot be read; run the "
-                               "gate in a clone of the repository (git clone), or pass --no-base")
+        raise _not_a_checkout(repo, ref)
     proc = _git("rev-parse", "--verify", "--quiet", f"{ref}^{{commit}}", repo=repo)
     if proc.returncode != 0:
         shallow = _git("rev-parse", "--is-shallow-repository", repo=repo).stdout.strip() == "true"
         hint = ("this clone is shallow: `git fetch --unshallow` brings the history" if shallow else
-                "fetch the history that contains it, or move the ref (tests/bench/baseline.toml)")
+                "fetch the history that contains it, or move the ref (harness/bench/baseline.toml)")
         raise BaselineRefError(f"baseline commit {ref!r} is not in this clone's history ({hint})")
     commit = proc.stdout.strip()
     subject = _git("log", "-1", "--format=%s", commit, repo=repo).stdout.strip()
@@ -107,6 +130,7 @@ def resolve(ref: str, repo: Path = ROOT) -> tuple[str, str]:
 
 
 def tree_id(commit: str, repo: Path = ROOT) -> str:
+    """The first 16 hex digits of git's object id of ``commit``'s ``reference_tracer`` tree."""
     proc = _git("rev-parse", "--verify", "--quiet", f"{commit}:{PACKAGE}", repo=repo)
     if proc.returncode != 0:
         raise BaselineRefError(f"baseline commit {commit[:12]} has no {PACKAGE}/ directory")
@@ -175,8 +199,14 @@ def same_sources(base: Path, head: Path) -> bool:
 
 
 def head_commit(repo: Path = ROOT) -> tuple[str | None, bool]:
-    """``(HEAD's full hash or None, whether reference_tracer/ differs from it)`` — for the history record."""
-    proc = _git("rev-parse", "HEAD", repo=repo)
+    """``(HEAD's full hash or None, whether reference_tracer/ differs from it)`` — for the history record. An
+    installed rtbench (not a checkout: no git is run) or a machine without git gives ``(None, False)``."""
+    if not is_checkout(repo):
+        return None, False
+    try:
+        proc = _git("rev-parse", "HEAD", repo=repo)
+    except BaselineRefError:  # git is not installed
+        return None, False
     if proc.returncode != 0:
         return None, True
     dirty = _git("status", "--porcelain", "--", PACKAGE, repo=repo).stdout.strip() != ""
