@@ -42,9 +42,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The argument parser; ``only`` = one verb: import just that verb's module (``rtbench render`` must start
     fast; the other verbs' modules import the sweep, the stability suite and the metric libraries)."""
     parser = _Parser(prog="rtbench", description="Validation and benchmark harness for ray tracers.")
-    from harness import __version__
+    from harness.version import describe
 
-    parser.add_argument("--version", action="version", version=f"rtbench {__version__}")
+    parser.add_argument("--version", action="version", version=f"rtbench {describe()}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
     for verb, help_text in VERBS.items():
         if only is not None and verb != only:

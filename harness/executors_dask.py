@@ -120,9 +120,9 @@ def worker_info() -> dict[str, Any]:
     import platform
     import sys
 
-    import harness
+    from harness.version import version
 
-    return {**worker_identity(), "rtbench_version": getattr(harness, "__version__", ""),
+    return {**worker_identity(), "rtbench_version": version(),
             "python": sys.version.split()[0], "platform": platform.platform(), "pid": os.getpid(),
             "cpus": os.cpu_count()}
 
@@ -379,9 +379,9 @@ def make_dask_executor(spec: str, jobs: int = 1, *, connect_timeout: float = CON
             raise ExecutorSpecError(f"{shown}: a Dask worker cannot run rtbench ({type(exc).__name__}: {exc}); "
                                     "every worker needs the same rtbench installed (run `rtbench doctor` "
                                     "on it)") from None
-        import harness
+        from harness.version import version
 
-        mine = getattr(harness, "__version__", "")
+        mine = version()
         odd = {a: i.get("rtbench_version") for a, i in infos.items() if i.get("rtbench_version") != mine}
         if odd:
             addr, ver = next(iter(odd.items()))

@@ -43,7 +43,6 @@ import math
 import os
 import platform
 import socket
-import subprocess
 import sys
 import tempfile
 from collections.abc import Iterable, Mapping
@@ -111,18 +110,6 @@ def write_json(path: str | Path, doc: Any, pretty: bool = True) -> None:
     atomic_write_text(path, text + "\n")
 
 
-def git_commit(repo: str | Path | None = None) -> str | None:
-    """``git rev-parse HEAD`` of the rtbench checkout, or None (no git, no commit yet, not a checkout)."""
-    repo = Path(repo) if repo else Path(__file__).resolve().parent.parent
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True,
-                             timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    commit = out.stdout.strip()
-    return commit if out.returncode == 0 and commit else None
-
-
 def cpu_model() -> str:
     """The CPU model name (``/proc/cpuinfo``; ``platform.processor()`` elsewhere)."""
     try:
@@ -136,9 +123,9 @@ def cpu_model() -> str:
 
 def provenance(command: Iterable[str], jobs: int, render_threads: int, executor: str) -> dict[str, Any]:
     """The run's provenance block (engines and hosts are filled in by the suite as renders finish)."""
-    from harness import __version__
+    from harness import version
 
-    return {"rtbench_version": __version__, "rtbench_commit": git_commit(),
+    return {"rtbench_version": version.version(), "rtbench_commit": version.commit(),
             "date": datetime.now(UTC).isoformat(timespec="seconds"), "cpu": cpu_model(),
             "threads": os.cpu_count(), "render_threads": render_threads, "jobs": jobs, "executor": executor,
             "command": " ".join(command), "python": sys.version.split()[0], "platform": platform.platform(),

@@ -17,8 +17,8 @@ so an interrupted run loses at most the variants in flight, and a rerun renders 
 
 ``stability.json`` (schema ``rtbench.stability`` v1)::
 
-    {"schema", "schema_version", "provenance": {date, rtbench_version, command, quick, python, platform, cpu,
-       elapsed_s, cache: {rendered, reused}}, "engines": {name: EngineInfo dict},
+    {"schema", "schema_version", "provenance": {date, rtbench_version, rtbench_commit, command, quick, python,
+       platform, cpu, elapsed_s, cache: {rendered, reused}}, "engines": {name: EngineInfo dict},
        "variants": [{engine, variant, precision, quadratic, offset}], "cases": [Case.to_dict()],
        "scenes": {case_id: relative path of its TOML file},
      "results": [{case, family, param, engine, variant, status: pass|fail|error|skipped, error, metrics,
@@ -437,7 +437,7 @@ def _write_png(output: Path, v: Variant, case_id: str, image: np.ndarray) -> str
 
 
 def _provenance(command: Sequence[str] | None, quick: bool, elapsed: float) -> dict[str, Any]:
-    from harness import __version__
+    from harness import version
 
     cpu = platform.processor() or platform.machine()
     try:
@@ -449,7 +449,8 @@ def _provenance(command: Sequence[str] | None, quick: bool, elapsed: float) -> d
         pass
     return {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
-        "rtbench_version": __version__,
+        "rtbench_version": version.version(),
+        "rtbench_commit": version.commit(),
         "command": list(command) if command is not None else sys.argv,
         "quick": quick,
         "python": sys.version.split()[0],

@@ -35,8 +35,11 @@ def test_provenance_fields():
     assert p["cpu"]
 
 
-def test_git_commit_tolerates_no_git(tmp_path):
-    assert R.git_commit(tmp_path) is None
+def test_provenance_commit_is_rtbench_s_own(tmp_path):
+    from harness import version
+
+    assert R.provenance(["rtbench"], 1, 1, "local")["rtbench_commit"] == version.commit()
+    assert version.checkout_commit(tmp_path) is None  # no git: null, no error
 
 
 def test_jsonable_makes_strict_json():
