@@ -25,6 +25,7 @@ VERBS: dict[str, str] = {
     "selftest": "plant known engine-port bugs in copies of the harness; print the mutation score",
     "trace": "the reference's ray tree for one pixel, term by term, beside every engine's value there",
     "schema": "print a published JSON Schema (scene: the JSON input of a command engine)",
+    "scenes": "print where the canonical scenes are and list them (name, file, size, description)",
 }
 
 EXIT_OK = 0

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from harness import engines
+from harness.commands.inputs import SCENES_HELP
 
 _ROOT = Path(__file__).resolve().parents[2]
 
@@ -32,7 +33,7 @@ EXPLAINED_STATUSES = ("fail", "expected-deviation", "error")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenes", nargs="*", metavar="SCENE.toml|DIR",
-                        help="scene files or directories of *.toml (default: the repository's scenes/)")
+                        help=SCENES_HELP)
     parser.add_argument("--renderers", default=",".join(engines.names()),
                         help=f"comma-separated renderers (default: {','.join(engines.names())}); the reference "
                              "tracer always runs: it is the baseline")

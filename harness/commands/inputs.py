@@ -8,16 +8,15 @@ from pathlib import Path
 
 from harness import engines
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 class UsageError(ValueError):
     """Bad command-line input; the message names the option or the file."""
 
 
 def resolve_suite_inputs(args: argparse.Namespace) -> tuple[dict[str, str], list[Path]]:
-    """Check ``--executor`` and ``--adapter RENDERER=MODULE:CLASS`` and expand the scene arguments (default: the
-    repository's scenes/) into scene files. Returns (adapter overrides, scene files); raises :class:`UsageError`."""
+    """Check ``--executor`` and ``--adapter RENDERER=MODULE:CLASS`` and expand the scene arguments (paths, or the
+    names of canonical scenes; default: the canonical scenes' folder) into scene files. Returns (adapter
+    overrides, scene files); raises :class:`UsageError`."""
     from harness.executors_dask import check_executor_spec
     from harness.suite import collect_scene_files
 
@@ -30,14 +29,39 @@ def resolve_suite_inputs(args: argparse.Namespace) -> tuple[dict[str, str], list
         if name not in engines.names() or ":" not in target:
             raise UsageError(f"--adapter: expected RENDERER=MODULE:CLASS, got {spec!r}")
         adapters[name] = target
-    paths = args.scenes or [str(ROOT / "scenes")]
+    paths = [scene_argument(p) for p in args.scenes] or [canonical_folder()]
     missing = [p for p in paths if not Path(p).exists()]
     if missing:
-        raise UsageError(f"{missing[0]}: file not found")
+        raise UsageError(f"{missing[0]}: file not found (nor a canonical scene: `rtbench scenes` lists them)")
     files = collect_scene_files(paths)
     if not files:
         raise UsageError(f"no scene files (*.toml) in {', '.join(paths)}")
     return adapters, files
+
+
+#: ``--help`` of the scene arguments of compare and sweep
+SCENES_HELP = ("scene files, directories of scene files, or names of canonical scenes (`rtbench scenes` lists "
+               "them; default: every canonical scene)")
+
+
+def canonical_folder() -> str:
+    """The canonical scenes' folder (:func:`harness.locations.canonical_scenes_dir`); UsageError if missing."""
+    from harness.locations import canonical_scenes_dir
+
+    try:
+        return str(canonical_scenes_dir())
+    except FileNotFoundError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def scene_argument(arg: str) -> str:
+    """A scene argument as a path: itself when it exists, else the canonical scene of that name, else itself."""
+    if Path(arg).exists():
+        return arg
+    from harness.locations import canonical_scene
+
+    found = canonical_scene(arg)
+    return str(found) if found is not None else arg
 
 
 #: verbs that take ``--engines FILE`` (and find ``rtbench.toml`` beside their scenes, or in the current directory)

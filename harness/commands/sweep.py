@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from harness import engines
+from harness.commands.inputs import SCENES_HELP
 
 _ROOT = Path(__file__).resolve().parents[2]
 
@@ -37,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from harness.sweep import DEFAULT_BUDGET_S, DEFAULT_REPEAT, DEFAULT_SIZE_SCALE
 
     parser.add_argument("scenes", nargs="*", metavar="SCENE.toml|DIR",
-                        help="scene files or directories of *.toml (default: the repository's scenes/)")
+                        help=SCENES_HELP)
     parser.add_argument("--renderers", default=",".join(engines.names()),
                         help=f"comma-separated engines to sweep (default: {','.join(engines.names())}); the truths "
                              "(reference, mitsuba-physical) are rendered whenever those engines are installed")

@@ -64,8 +64,13 @@ class CellOutcome:
 
 
 def scene_file(scene: str, root: Path | None = None) -> Path:
-    """``scenes/<scene>.toml`` of the source checkout; FileNotFoundError naming it when missing."""
-    path = (Path(root) if root is not None else source_root()) / "scenes" / f"{scene}.toml"
+    """The canonical scene ``<scene>.toml`` (:func:`harness.locations.canonical_scenes_dir`: a checkout's
+    scenes/ or the installed package's; ``root``: that tree's scenes/); FileNotFoundError naming it when
+    missing."""
+    from harness.locations import canonical_scenes_dir
+
+    folder = Path(root) / "scenes" if root is not None else canonical_scenes_dir()
+    path = folder / f"{scene}.toml"
     if not path.is_file():
         raise FileNotFoundError(f"scene {scene!r}: expected the canonical scene file {path}")
     return path

@@ -83,8 +83,7 @@ def test_no_git_no_commit(tmp_path: Path) -> None:
 
 
 def test_version_is_the_checkouts_pyproject_version(tmp_path: Path) -> None:
-    """Also ``harness.__version__`` and ``rtbench --version`` (in a child: under pytest, ``tests/harness`` makes
-    ``import harness`` a namespace package that never runs ``harness/__init__.py``)."""
+    """Also ``harness.__version__`` (read lazily by harness/__init__.py) and ``rtbench --version``."""
     import sys
     import tomllib
 
