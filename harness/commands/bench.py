@@ -55,7 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also write the run's JSON (pytest-benchmark's, plus the rtbench block) to FILE")
     parser.add_argument("--output", metavar="DIR", type=Path, default=Path("reports/latest"),
                         help="results directory: bench.json is written there and registered in results.json "
-                             "'sections' if that exists (default reports/latest)")
+                             "'sections' if that exists (default ./reports/latest of the working directory)")
     parser.add_argument("--cold-start", action="store_true",
                         help="instead of the throughput benchmarks: the reference kernels' compile time on an "
                              "empty numba cache, the first render, the warm start, against issue 17's targets "

@@ -1,9 +1,11 @@
 """rtbench compare — render every scene with every engine and compare each image with the reference tracer's.
 
-Writes into --output (default reports/latest): results.json (schema rtbench.results v2), results.csv,
-images/<scene>/<renderer>.exr|.png (linear EXR + sRGB PNG), .flip.png (LDR-FLIP, magma), .diff.png
-(|Δ|·k, k in the record as images.diff_scale), inputs/<scene>/<renderer>/ (each
-engine's generated input), and the HTML report (index.html) when harness.report is installed.
+Scenes: files, folders, or names of the canonical scenes (`rtbench scenes`); default: every canonical scene.
+Writes into --output (default ./reports/latest of the working directory, never rtbench's own folder):
+results.json (schema rtbench.results v2), results.csv, images/<scene>/<renderer>.exr|.png (linear EXR + sRGB
+PNG), .flip.png (LDR-FLIP, magma), .diff.png (|Δ|·k, k in the record as images.diff_scale),
+inputs/<scene>/<renderer>/ (each engine's generated input), and the HTML report (index.html) when
+harness.report is installed.
 Renders and metrics are cached in OUT/.cache (reused unless --force); results.json is rewritten atomically
 after every finished cell, so an interrupted run keeps what finished and the next run resumes from the cache.
 
@@ -22,8 +24,7 @@ from typing import Any
 
 from harness import engines
 from harness.commands.inputs import SCENES_HELP
-
-_ROOT = Path(__file__).resolve().parents[2]
+from harness.locations import DEFAULT_OUTPUT_HELP, default_output_dir
 
 STATUS_STYLE = {"pass": "green", "warn": "yellow", "fail": "bold red", "expected-deviation": "cyan",
                 "measured": "blue", "error": "bold magenta", "skipped": "dim", "reference": "dim"}
@@ -37,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--renderers", default=",".join(engines.names()),
                         help=f"comma-separated renderers (default: {','.join(engines.names())}); the reference "
                              "tracer always runs: it is the baseline")
-    parser.add_argument("--output", "-o", default=None, help="output directory (default: reports/latest)")
+    parser.add_argument("--output", "-o", default=None, help=f"output directory (default: {DEFAULT_OUTPUT_HELP})")
     parser.add_argument("--repeat", type=int, default=3,
                         help="renders per cell; run 1 is cold (compile_s), timings are medians of runs 2..N "
                              "(default 3)")
@@ -152,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
         adapters, files = resolve_suite_inputs(args)
     except UsageError as exc:
         return _fail_usage(str(exc))
-    outdir = Path(args.output) if args.output else _ROOT / "reports" / "latest"
+    outdir = Path(args.output) if args.output else default_output_dir()
 
     opts = SuiteOptions(outdir=outdir, renderers=renderers, repeat=args.repeat, jobs=args.jobs,
                         force=args.force, diagnose_all=args.diagnose, timeout_s=args.timeout,

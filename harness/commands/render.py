@@ -80,7 +80,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--renderer", "-r", required=True, choices=engines.names(), metavar="NAME",
                         help=f"the engine: {', '.join(engines.names())}")
     parser.add_argument("--output", "-o", type=Path, metavar="OUT.exr",
-                        help="the EXR to write (default: reports/render/<scene>-<renderer>.exr); "
+                        help="the EXR to write (default: reports/render/<scene>-<renderer>.exr of the working "
+                             "directory); "
                              "the PNG and the engine inputs go beside it")
     parser.add_argument("--precision", choices=("float64", "float32"), default="float64",
                         help=f"arithmetic precision (default float64; read by {_readers('precision')})")

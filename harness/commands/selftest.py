@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-_ROOT = Path(__file__).resolve().parents[2]
+from harness.locations import DEFAULT_OUTPUT_HELP, default_output_dir
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,8 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run only this mutant (repeatable; see --list)")
     parser.add_argument("--list", action="store_true", help="list the mutants and exit")
     parser.add_argument("--output", "-o", default=None,
-                        help="directory for selftest.json and the runs (default reports/latest); when it holds "
-                             "a results.json the report gets the selftest section")
+                        help=f"directory for selftest.json and the runs (default {DEFAULT_OUTPUT_HELP}); when it "
+                             "holds a results.json the report gets the selftest section")
     parser.add_argument("--jobs", "-j", type=int, default=1,
                         help="compare runs at a time (default 1: each run uses every core for its render)")
     parser.add_argument("--timeout", type=float, default=300.0, metavar="S",
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         mutants = select(args.mutant, quick=args.quick)
     except KeyError as exc:
         return _usage(str(exc.args[0]))
-    outdir = Path(args.output) if args.output else _ROOT / "reports" / "latest"
+    outdir = Path(args.output) if args.output else default_output_dir()
 
     from harness.mutations.runner import run_selftest, write_selftest
 

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from harness import engines
+from harness.locations import DEFAULT_OUTPUT_HELP, default_output_dir
 from harness.stability.runner import TRUTH_DEFAULT_VARIANT, default_renderers
 
 
@@ -28,9 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--output",
         type=Path,
-        default=Path("reports/latest"),
+        default=None,
         metavar="DIR",
-        help="results directory (default: reports/latest)",
+        help=f"results directory (default: {DEFAULT_OUTPUT_HELP})",
     )
     parser.add_argument(
         "--quick",
@@ -69,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     from harness.stability.runner import register_in_results, run_stability
 
-    out: Path = args.output
+    out: Path = args.output if args.output is not None else default_output_dir()
     try:  # the spec, not an executor: the scheduler makes the executor again when a worker dies
         doc = run_stability(
             out,

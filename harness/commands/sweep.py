@@ -6,10 +6,11 @@ axis: reference samples, POV-Ray +A threshold, Mitsuba lecture samples, Mitsuba 
 float64) and the physical truth (Mitsuba path tracing at up to 4096 spp, chosen to fit the budget). Scenes are
 swept at reduced resolution (--size-scale, default 0.25).
 
-Writes into --output (default reports/latest): sweep.json (schema rtbench.sweep v1), sweep.csv (one row per
-cell × truth), sweep/<scene>/truth-*.png; registers the sweep in results.json's "sections" when results.json
-exists and rebuilds the HTML report (its "Speed–accuracy sweep" section). Renders and metrics are cached in
-OUT/.cache, shared with rtbench compare.
+Scenes: files, folders, or names of the canonical scenes (`rtbench scenes`); default: every canonical scene.
+Writes into --output (default ./reports/latest of the working directory): sweep.json (schema rtbench.sweep
+v1), sweep.csv (one row per cell × truth), sweep/<scene>/truth-*.png; registers the sweep in results.json's
+"sections" when results.json exists and rebuilds the HTML report (its "Speed–accuracy sweep" section).
+Renders and metrics are cached in OUT/.cache, shared with rtbench compare.
 
 --budget-s (default 480) is the whole run's wall-time budget: a calibration measures each engine's cost,
 the planner drops the most expensive cells first until the estimate fits, and every cut is listed in the
@@ -30,8 +31,7 @@ from typing import Any
 
 from harness import engines
 from harness.commands.inputs import SCENES_HELP
-
-_ROOT = Path(__file__).resolve().parents[2]
+from harness.locations import DEFAULT_OUTPUT_HELP, default_output_dir
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--budget-s", type=float, default=DEFAULT_BUDGET_S, metavar="N",
                         help=f"wall-time budget of the whole sweep in seconds (default {DEFAULT_BUDGET_S:g}); "
                              "the grid is cut to fit, most expensive cells first; 0 = no budget")
-    parser.add_argument("--output", "-o", default=None, help="results directory (default: reports/latest)")
+    parser.add_argument("--output", "-o", default=None, help=f"results directory (default: {DEFAULT_OUTPUT_HELP})")
     parser.add_argument("--repeat", type=int, default=DEFAULT_REPEAT,
                         help=f"renders per cell; the time is the median (min–max) over them "
                              f"(default {DEFAULT_REPEAT})")
@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.repeat < 3:
         console.print(f"[yellow]note: --repeat {args.repeat}: timings are not medians of ≥ 3 runs[/]")
-    outdir = Path(args.output) if args.output else _ROOT / "reports" / "latest"
+    outdir = Path(args.output) if args.output else default_output_dir()
     opts = SweepOptions(outdir=outdir, renderers=renderers, budget_s=args.budget_s or None, repeat=args.repeat,
                         jobs=args.jobs, executor=args.executor, size_scale=args.size_scale,
                         timeout_s=args.timeout, force=args.force, time_metric=args.time_metric,
