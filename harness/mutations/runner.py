@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.mutations.catalogue import EXPECTED, Mutant
-from harness.mutations.tree import child_env, mutant_tree, prune_trees, source_root
+from harness.mutations.tree import child_env, mutant_tree, prune_trees, pythonpath_parts, source_root
 
 SCHEMA = "rtbench.selftest"
 SCHEMA_VERSION = 1
@@ -134,7 +134,7 @@ def run_compare(tree: Path, scenes: list[str], engine: str, size_scale: float, o
 
 def reproduce_command(tree: Path, m: Mutant, root: Path | None = None) -> str:
     """The shell command that renders ``m``'s cell with its tree, as the selftest did."""
-    pythonpath = os.pathsep.join([str(tree), str(root or source_root())])
+    pythonpath = os.pathsep.join(pythonpath_parts(tree, root))
     return (f"PYTHONPATH={shlex.quote(pythonpath)} {shlex.quote(sys.executable)} -m harness.cli compare "
             f"{shlex.quote(str(scene_file(m.scene, root)))} --renderers {m.engine} --force --repeat 1 "
             f"--size-scale {m.size_scale:g}")

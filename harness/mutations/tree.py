@@ -6,7 +6,9 @@ patched copy of the ``harness`` package; a run puts it first on ``PYTHONPATH`` (
 process of the run inherits: the CLI, its ``spawn`` workers (fresh interpreters with the parent's environment)
 and the Mitsuba worker (``harness.engines.mitsuba.runner`` prepends the *imported* harness's parent, i.e. the
 mutant tree, to the ``PYTHONPATH`` it passes on). The reference tracer is not copied: ``reference_tracer`` is
-found in the source checkout behind the tree, with its numba cache.
+found where the running rtbench has it (:func:`source_root`), with its numba cache: a source checkout, or the
+site-packages of an installed wheel (which a child of this interpreter has on ``sys.path`` already), so a
+selftest needs no repository.
 
 Trees live in ``<rtbench cache>/mutants-harness/<digest>/`` where the digest is the SHA-256 of the patched
 files: a rerun reuses the directory, and a changed source or patch makes a new one (trees unused for a week are
@@ -39,8 +41,20 @@ class PatchError(ValueError):
 
 
 def source_root() -> Path:
-    """The checkout whose ``harness`` package is running (the tree's source and ``reference_tracer``'s home)."""
+    """The directory holding the running ``harness`` package (the trees' source) and ``reference_tracer``: a
+    source checkout, or an installed wheel's site-packages."""
     return Path(__file__).resolve().parents[2]
+
+
+def pythonpath_parts(tree: Path, root: Path | None = None) -> list[str]:
+    """What a child that must import ``tree``'s harness puts first on ``PYTHONPATH``: the tree, then ``root``
+    (``reference_tracer``'s home) unless it is a site-packages directory of this interpreter (an installed
+    wheel: the child has it on ``sys.path`` already, after the standard library and with its ``.pth`` files;
+    on ``PYTHONPATH`` it would come before the standard library)."""
+    from harness.locations import is_site_directory
+
+    home = Path(root) if root is not None else source_root()
+    return [str(tree)] + ([] if is_site_directory(home) else [str(home)])
 
 
 def _harness_files(root: Path) -> dict[str, bytes]:
@@ -134,10 +148,10 @@ def prune_trees(keep: Iterable[Path], max_age_days: float = PRUNE_AGE_DAYS, cach
 
 
 def child_env(tree: Path, root: Path | None = None, base: Mapping[str, str] | None = None) -> dict[str, str]:
-    """The environment of a process that must import ``tree``'s harness: ``PYTHONPATH = tree : root [: old]``
-    (``root`` supplies ``reference_tracer``)."""
+    """The environment of a process that must import ``tree``'s harness: ``PYTHONPATH = tree [: root] [: old]``
+    (:func:`pythonpath_parts`; ``root`` supplies ``reference_tracer``)."""
     env = dict(os.environ if base is None else base)
-    parts = [str(tree), str(Path(root) if root is not None else source_root())]
+    parts = pythonpath_parts(tree, root)
     if env.get("PYTHONPATH"):
         parts.append(env["PYTHONPATH"])
     env["PYTHONPATH"] = os.pathsep.join(parts)

@@ -4,6 +4,7 @@ report section. (tests/mutations/test_mutations.py runs the mutants with the rea
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -135,3 +136,17 @@ def test_run_compare_hands_its_child_an_absolute_output_from_a_relative_one(
     assert out.is_absolute() and out == (tmp_path / "reports/latest/run")
     assert Path(str(seen["cwd"])).is_absolute()
     assert got["hard-shadows"].status == "pass"
+
+
+def test_child_pythonpath_adds_the_source_root_unless_it_is_site_packages(tmp_path: Path) -> None:
+    """From a checkout the children find reference_tracer behind the tree; from an installed wheel its home is
+    site-packages, which a child of this interpreter already has after the standard library (not before it)."""
+    import sysconfig
+
+    from harness.mutations.tree import child_env, pythonpath_parts
+
+    assert pythonpath_parts(tmp_path) == [str(tmp_path), str(source_root())]
+    site = sysconfig.get_paths()["purelib"]
+    assert pythonpath_parts(tmp_path, Path(site)) == [str(tmp_path)]
+    env = child_env(tmp_path, Path(site), base={"PYTHONPATH": "/elsewhere"})
+    assert env["PYTHONPATH"] == os.pathsep.join([str(tmp_path), "/elsewhere"])

@@ -141,8 +141,11 @@ class MitsubaWorker:
 
     def start(self, timeout_s: float) -> None:
         env = self.choice.env()
-        root = str(Path(__file__).resolve().parents[3])  # harness/engines/mitsuba/runner.py → the root
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        root = Path(__file__).resolve().parents[3]  # harness/engines/mitsuba/runner.py → the imported harness's
+        from harness.locations import is_site_directory  # parent: a checkout, a mutant tree or site-packages
+
+        if not is_site_directory(root):  # an installed wheel's site-packages is on the child's sys.path already
+            env["PYTHONPATH"] = str(root) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         env.setdefault("PYTHONUNBUFFERED", "1")
         self._lines = queue.Queue()
         self._stderr.clear()
