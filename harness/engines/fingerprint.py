@@ -8,7 +8,7 @@ at any depth of the module: function-level imports count) of
   loads the integrator, is started with ``python -m`` and so is not imported by the adapter), and
 * the packages it declares wholesale (``EngineSpec.sources``: the reference tracer's kernels),
 
-following only modules of the project (the packages beside ``harness/``, e.g. ``harness`` and
+following only modules of the project (rtbench's own packages beside ``harness/``: ``harness`` and
 ``reference_tracer``) and of the engine's own top-level package (a third-party engine's), never third-party
 libraries (their distribution versions are part of the fingerprint instead). Importing ``a.b.c`` runs
 ``a/__init__.py`` and ``a/b/__init__.py`` too, so those are included. Nothing is imported: the files are parsed
@@ -84,9 +84,16 @@ def _parents(name: str) -> list[str]:
     return [".".join(parts[:i]) for i in range(1, len(parts))]
 
 
+#: rtbench's own top-level packages (setup.py ships them). Only these count as the project: in an installed
+#: wheel ``ROOT`` is site-packages, where every other distribution's packages sit beside ``harness/`` (taking
+#: them all made the closure parse ≈2 300 files of numpy, dask, … for 12 s in every compare process).
+OWN_PACKAGES = ("harness", "reference_tracer")
+
+
 def project_packages() -> set[str]:
-    """The project's top-level packages: the directories beside ``harness/`` with an ``__init__.py``."""
-    return {p.parent.name for p in ROOT.glob("*/__init__.py")}
+    """The project's top-level packages: those of :data:`OWN_PACKAGES` beside ``harness/`` (a checkout and an
+    installed wheel have both; a selftest mutant tree has ``harness`` alone)."""
+    return {name for name in OWN_PACKAGES if (ROOT / name / "__init__.py").is_file()}
 
 
 def closure(modules: Iterable[str], follow: Iterable[str] = ()) -> dict[str, Path]:

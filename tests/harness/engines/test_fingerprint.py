@@ -130,3 +130,16 @@ def test_static_imports_resolve_relative_and_from_imports(tmp_path: Path) -> Non
                  "def f():\n    import late\n")
     got = fingerprint.static_imports(f, "pkg.sub.m")
     assert {"a.b", "pkg.sub", "pkg.sub.c", "pkg.d", "pkg.d.e", "x", "x.y", "x.z", "late"} <= got
+
+
+def test_an_installed_wheel_follows_only_rtbench_s_own_packages(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """In site-packages every distribution's packages sit beside harness/: numpy is not project code (taking
+    every package made a compare parse ≈2 300 files for 12 s), while harness and reference_tracer still are."""
+    for pkg in ("harness", "reference_tracer", "numpy", "dask"):
+        (tmp_path / pkg).mkdir()
+        (tmp_path / pkg / "__init__.py").write_text("")
+    monkeypatch.setattr(fingerprint, "ROOT", tmp_path)
+    assert fingerprint.project_packages() == {"harness", "reference_tracer"}
+    (tmp_path / "reference_tracer" / "__init__.py").unlink()  # a selftest mutant tree: harness/ alone
+    assert fingerprint.project_packages() == {"harness"}
