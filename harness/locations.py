@@ -73,9 +73,11 @@ def canonical_scenes_dir() -> Path:
     for location in (spec.submodule_search_locations or []) if spec is not None else []:
         if Path(location).is_dir():
             return Path(location)
-    where = f"{tree / 'scenes'} nor " if tree is not None else ""
-    raise FileNotFoundError(f"the canonical scenes: neither {where}the package {SCENES_PACKAGE!r} is installed "
-                            f"(rtbench {_PACKAGE_DIR} was installed without its package data)")
+    if tree is not None:
+        raise FileNotFoundError(f"the canonical scenes: neither {tree / 'scenes'} exists nor is the package "
+                                f"{SCENES_PACKAGE!r} installed")
+    raise FileNotFoundError(f"the canonical scenes are not installed: no package {SCENES_PACKAGE!r} (rtbench at "
+                            f"{_PACKAGE_DIR} was installed without its package data)")
 
 
 def canonical_scene(name: str) -> Path | None:
