@@ -136,14 +136,20 @@ def _borrow_packages(site: Path) -> None:
 
 
 def _build_wheel(src: Path, out: Path) -> Path:
+    """``uv build --wheel`` (again ``--offline`` if that fails: no network, setuptools in uv's cache, as
+    tools/bootstrap.sh leaves it), else ``pip wheel --no-deps``; the wheel."""
     uv = _tool("uv")
-    if uv is not None:
-        _run([str(uv), "build", "--wheel", "--out-dir", str(out), str(src)], src, timeout=300)
-    else:
-        _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--wheel-dir", str(out), str(src)], src,
-             timeout=300)
-    (wheel,) = out.glob("rtbench-*.whl")
-    return wheel
+    tries = ([[str(uv), "build", "--wheel", "--out-dir", str(out), str(src)],
+              [str(uv), "build", "--offline", "--wheel", "--out-dir", str(out), str(src)]] if uv is not None else [])
+    tries.append([sys.executable, "-m", "pip", "wheel", "--no-deps", "--wheel-dir", str(out), str(src)])
+    failures = []
+    for cmd in tries:
+        proc = subprocess.run(cmd, cwd=src, capture_output=True, text=True, timeout=300)
+        if proc.returncode == 0:
+            (wheel,) = out.glob("rtbench-*.whl")
+            return wheel
+        failures.append(f"{' '.join(cmd)}: exit {proc.returncode}\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
+    raise AssertionError("cannot build the wheel:\n" + "\n".join(failures))
 
 
 def _install(venv: Path, wheel: Path) -> None:
