@@ -22,8 +22,13 @@ def absolute_search_path(value: str | None) -> str:
 
 
 def with_search_path_first(env: dict[str, str], *first: str | Path) -> dict[str, str]:
-    """``env`` with ``PYTHONPATH = first… : <its old entries>``, every entry absolute."""
+    """``env`` with ``PYTHONPATH = first… : <its old entries>``, every entry absolute (no ``PYTHONPATH`` when
+    both are empty)."""
     parts = [str(Path(p).resolve()) for p in first]
     old = absolute_search_path(env.get("PYTHONPATH"))
-    env["PYTHONPATH"] = os.pathsep.join([*parts, old] if old else parts)
+    value = os.pathsep.join([*parts, old] if old else parts)
+    if value:
+        env["PYTHONPATH"] = value
+    else:
+        env.pop("PYTHONPATH", None)
     return env

@@ -32,6 +32,16 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def _canonical(name: str) -> Path:
+    """The canonical scene file ``name`` (the checkout's scenes/, or the installed package data)."""
+    from harness.locations import canonical_scene
+
+    path = canonical_scene(name)
+    if path is None:
+        raise FileNotFoundError(f"the canonical scene {name!r} is not installed (harness.locations)")
+    return path
 #: Issue 17's targets, in seconds.
 FIRST_RENDER_TARGET_S = 15.0
 ALL_KERNELS_TARGET_S = 45.0
@@ -118,12 +128,13 @@ def measure(timeout_s: float = 1800.0) -> ColdStart:
         result.cold_process_s = wall
 
         tree, env = _fresh_tree(tmp / "first")
-        scene = load_scene(ROOT / "scenes" / f"{FIRST_RENDER_SCENE}.toml").to_dict()
+        scene = load_scene(_canonical(FIRST_RENDER_SCENE)).to_dict()
         (tree / "harness_free_scene.py").write_text(f"scene = {scene!r}\n")
         out, wall = _run([sys.executable, "-c", _FIRST_RENDER], env, tree, timeout_s)
         result.first_render = {"scene": FIRST_RENDER_SCENE, "process_s": wall, **json.loads(out)}
 
-    cmd = [sys.executable, "-m", "harness.cli", "render", f"scenes/{WARM_SCENE}.toml", "-r", "reference",
+    # the scene by absolute path: the render runs with cwd = ROOT, which is site-packages in a wheel
+    cmd = [sys.executable, "-m", "harness.cli", "render", str(_canonical(WARM_SCENE)), "-r", "reference",
            "--output", "OUT"]
     with tempfile.TemporaryDirectory(prefix="rtbench-warm-") as out_dir:
         cmd[-1] = str(Path(out_dir) / "render.exr")

@@ -200,9 +200,12 @@ def same_sources(base: Path, head: Path) -> bool:
 
 def head_commit(repo: Path = ROOT) -> tuple[str | None, bool]:
     """``(HEAD's full hash or None, whether reference_tracer/ differs from it)`` — for the history record. An
-    installed rtbench (not a checkout: no git is run) or a machine without git gives ``(None, False)``."""
+    installed rtbench (not a checkout: no git is run) gives its wheel's build commit (harness.version), a
+    machine without git ``(None, False)``."""
     if not is_checkout(repo):
-        return None, False
+        from harness.version import commit
+
+        return commit(), False  # an installed rtbench: the commit its wheel was built from (or None)
     try:
         proc = _git("rev-parse", "HEAD", repo=repo)
     except BaselineRefError:  # git is not installed

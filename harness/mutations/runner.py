@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.mutations.catalogue import EXPECTED, Mutant
-from harness.mutations.tree import child_env, mutant_tree, prune_trees, source_root
+from harness.mutations.tree import child_env, mutant_tree, prune_trees, pythonpath_parts, source_root
 
 SCHEMA = "rtbench.selftest"
 SCHEMA_VERSION = 1
@@ -64,8 +64,13 @@ class CellOutcome:
 
 
 def scene_file(scene: str, root: Path | None = None) -> Path:
-    """``scenes/<scene>.toml`` of the source checkout; FileNotFoundError naming it when missing."""
-    path = (Path(root) if root is not None else source_root()) / "scenes" / f"{scene}.toml"
+    """The canonical scene ``<scene>.toml`` (:func:`harness.locations.canonical_scenes_dir`: a checkout's
+    scenes/ or the installed package's; ``root``: that tree's scenes/); FileNotFoundError naming it when
+    missing."""
+    from harness.locations import canonical_scenes_dir
+
+    folder = Path(root) / "scenes" if root is not None else canonical_scenes_dir()
+    path = folder / f"{scene}.toml"
     if not path.is_file():
         raise FileNotFoundError(f"scene {scene!r}: expected the canonical scene file {path}")
     return path
@@ -129,7 +134,7 @@ def run_compare(tree: Path, scenes: list[str], engine: str, size_scale: float, o
 
 def reproduce_command(tree: Path, m: Mutant, root: Path | None = None) -> str:
     """The shell command that renders ``m``'s cell with its tree, as the selftest did."""
-    pythonpath = os.pathsep.join([str(tree), str(root or source_root())])
+    pythonpath = os.pathsep.join(pythonpath_parts(tree, root))
     return (f"PYTHONPATH={shlex.quote(pythonpath)} {shlex.quote(sys.executable)} -m harness.cli compare "
             f"{shlex.quote(str(scene_file(m.scene, root)))} --renderers {m.engine} --force --repeat 1 "
             f"--size-scale {m.size_scale:g}")

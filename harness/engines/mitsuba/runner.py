@@ -141,8 +141,11 @@ class MitsubaWorker:
 
     def start(self, timeout_s: float) -> None:
         env = self.choice.env()
-        # harness/engines/mitsuba/runner.py → the root that holds this harness; the worker may run elsewhere
-        with_search_path_first(env, Path(__file__).resolve().parents[3])
+        root = Path(__file__).resolve().parents[3]  # harness/engines/mitsuba/runner.py → the imported harness's
+        from harness.locations import is_site_directory  # parent: a checkout, a mutant tree or site-packages
+
+        # an installed wheel's site-packages is on the child's sys.path already; the worker may run elsewhere
+        with_search_path_first(env, *([] if is_site_directory(root) else [root]))
         env.setdefault("PYTHONUNBUFFERED", "1")
         self._lines = queue.Queue()
         self._stderr.clear()
