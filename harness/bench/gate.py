@@ -44,6 +44,10 @@ PYTEST_INI = Path(__file__).resolve().parent / "pytest.ini"
 PLUGINS = ("pytest_benchmark.plugin", "harness.bench.pytest_plugin")
 #: what a user's environment could add to the pytest run (options, plugins): removed from its environment
 PYTEST_ENV = ("PYTEST_ADDOPTS", "PYTEST_PLUGINS")
+#: variables an enclosing pytest run sets for its own processes (pytest-xdist's worker id, the current test):
+#: inherited, ``PYTEST_XDIST_WORKER`` makes pytest-benchmark disable every benchmark ("xdist plugin is active")
+#: and write no JSON — the bench run is its own pytest session, so every ``PYTEST_*`` of another one is removed
+PYTEST_RUN_PREFIXES = ("PYTEST_XDIST_", "PYTEST_CURRENT_TEST")
 
 #: statuses that fail the gate
 FAILING = frozenset({"regressed", "improved", "wrong-output", "rays-changed", "inputs-differ", "missing",
@@ -113,8 +117,9 @@ def pytest_command(settings: RunSettings, json_path: Path) -> list[str]:
 
 
 def pytest_env() -> dict[str, str]:
-    """The pytest child's environment: this one without :data:`PYTEST_ENV`, plugin autoload off."""
-    env = {k: v for k, v in os.environ.items() if k not in PYTEST_ENV}
+    """The pytest child's environment: this one without :data:`PYTEST_ENV` and an enclosing pytest run's own
+    variables (:data:`PYTEST_RUN_PREFIXES`), plugin autoload off."""
+    env = {k: v for k, v in os.environ.items() if k not in PYTEST_ENV and not k.startswith(PYTEST_RUN_PREFIXES)}
     env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"
     return env
 

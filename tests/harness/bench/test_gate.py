@@ -258,9 +258,12 @@ def test_outside_a_checkout_a_base_needs_git_and_no_base_runs_none(tmp_path: Pat
         raise AssertionError(f"git {' '.join(args)} was run outside a checkout")
 
     monkeypatch.setattr(bench_ref, "_git", no_git)
-    assert bench_ref.head_commit(tmp_path) == (None, False)
+    from harness.version import commit
+
+    # not a checkout (an installed rtbench): the commit its wheel was built from, found without bench_ref's git
+    assert bench_ref.head_commit(tmp_path) == (commit(), False)
     monkeypatch.setattr(bench_ref, "is_checkout", lambda repo=ROOT: False)
-    assert bench_history.make_record({"rows": []})["commit"] is None
+    assert bench_history.make_record({"rows": []})["commit"] == commit()
     assert bench_history.trend([{"schema": bench_history.SCHEMA, "commit": None, "rtbench_version": "0.1.0",
                                  "config": "quick", "cpu": "X", "cores": 2, "figures": {"plane@1": {"mrays": 1.0}}}],
                                "quick") == {"plane@1": {"X ×2": [("v0.1.0", 1.0)]}}

@@ -50,3 +50,15 @@ def test_the_command_names_only_absolute_paths(tmp_path: Path, monkeypatch: pyte
     assert len(paths) == 4 and all(Path(p).is_absolute() for p in paths), cmd
     assert f"--rtbench-numba-cache={tmp_path / 'relative-cache' / 'numba'}" in cmd
     assert gate.PYTEST_INI.is_file() and str(gate.PYTEST_INI) in cmd and str(gate.CASES) in cmd
+
+
+def test_the_bench_run_does_not_inherit_an_enclosing_pytest_runs_variables(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Run from inside a pytest-xdist worker (the wheel and run-suite tests do), an inherited PYTEST_XDIST_WORKER
+    made pytest-benchmark disable every benchmark and write no JSON."""
+    monkeypatch.setenv("PYTEST_XDIST_WORKER", "gw0")
+    monkeypatch.setenv("PYTEST_XDIST_WORKER_COUNT", "2")
+    monkeypatch.setenv("PYTEST_CURRENT_TEST", "x.py::t (call)")
+    monkeypatch.setenv("PYTEST_ADDOPTS", "-x")
+    env = gate.pytest_env()
+    assert not [k for k in env if k.startswith(("PYTEST_XDIST_", "PYTEST_CURRENT_TEST", "PYTEST_ADDOPTS"))]
+    assert env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] == "1"

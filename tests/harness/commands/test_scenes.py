@@ -14,7 +14,7 @@ import pytest
 from harness.commands import scenes as scenes_verb
 from harness.commands.inputs import UsageError, resolve_suite_inputs, scene_argument
 from harness.locations import canonical_scenes_dir
-from harness.suite import collect_scene_files
+from harness.scene import collect_scene_files
 
 ROOT = Path(__file__).resolve().parents[3]
 
