@@ -31,8 +31,9 @@ EXPLAINED_STATUSES = ("fail", "expected-deviation", "error")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenes", nargs="*", metavar="SCENE.toml|DIR",
-                        help="scene files or directories of *.toml (default: the repository's scenes/)")
+    parser.add_argument("scenes", nargs="*", metavar="SCENE|DIR",
+                        help="scene files (.toml, .nff) or directories of them (their *.toml and *.nff; default: "
+                             "the repository's scenes/)")
     parser.add_argument("--renderers", default=",".join(engines.names()),
                         help=f"comma-separated renderers (default: {','.join(engines.names())}); the reference "
                              "tracer always runs: it is the baseline")

@@ -76,7 +76,7 @@ def ignored_settings(renderer: str, args: argparse.Namespace) -> list[str]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``render`` options."""
-    parser.add_argument("scene", type=Path, metavar="SCENE.toml", help="the scene file")
+    parser.add_argument("scene", type=Path, metavar="SCENE", help="the scene file (.toml or .nff)")
     parser.add_argument("--renderer", "-r", required=True, choices=engines.names(), metavar="NAME",
                         help=f"the engine: {', '.join(engines.names())}")
     parser.add_argument("--output", "-o", type=Path, metavar="OUT.exr",

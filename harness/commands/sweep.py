@@ -36,8 +36,9 @@ _ROOT = Path(__file__).resolve().parents[2]
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from harness.sweep import DEFAULT_BUDGET_S, DEFAULT_REPEAT, DEFAULT_SIZE_SCALE
 
-    parser.add_argument("scenes", nargs="*", metavar="SCENE.toml|DIR",
-                        help="scene files or directories of *.toml (default: the repository's scenes/)")
+    parser.add_argument("scenes", nargs="*", metavar="SCENE|DIR",
+                        help="scene files (.toml, .nff) or directories of them (their *.toml and *.nff; default: "
+                             "the repository's scenes/)")
     parser.add_argument("--renderers", default=",".join(engines.names()),
                         help=f"comma-separated engines to sweep (default: {','.join(engines.names())}); the truths "
                              "(reference, mitsuba-physical) are rendered whenever those engines are installed")

@@ -43,7 +43,7 @@ class TraceUsageError(ValueError):
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``trace`` options (the reference render's options that change a pixel, defaults as in render)."""
-    parser.add_argument("scene", type=Path, metavar="SCENE.toml", help="the scene file")
+    parser.add_argument("scene", type=Path, metavar="SCENE", help="the scene file (.toml or .nff)")
     parser.add_argument("--pixel", nargs=2, type=int, required=True, metavar=("X", "Y"),
                         help="the pixel: column X, row Y from the top (0-based)")
     parser.add_argument("--results", type=Path, metavar="DIR",
@@ -92,7 +92,7 @@ def _load_run(results_dir: Path, scene_name: str) -> dict[str, Any]:
     if scene_name not in scenes or not records:
         there = ", ".join(sorted(scenes)) or "none"
         raise TraceUsageError(f"--results {results_dir}: results.json has no scene {scene_name!r} (scenes there: "
-                              f"{there}); run `rtbench compare SCENE.toml --output {results_dir}` with it")
+                              f"{there}); run `rtbench compare SCENE --output {results_dir}` with it")
     order = {name: i for i, name in enumerate(doc.get("renderers") or [])}
     records.sort(key=lambda r: order.get(r.get("renderer"), len(order)))
     return {"dir": results_dir, "scene": scenes[scene_name], "records": records}

@@ -1,13 +1,15 @@
 """rtbench validate — check scene files against the scene schema.
 
-Prints ``ok NAME (FILE)`` for every good file, with a note per mesh that lost zero-area triangles. At the
+Prints ``ok NAME (FILE)`` for every good file, with a note per mesh that lost zero-area triangles and the
+reader's warnings (NFF: objects nearer the eye than ``hither``, a non-square image). At the
 first bad file, prints every error of that file as
-``FILE: FIELD: what was expected`` and exits 2 (later files are not checked). A directory stands for its
-scene files (:data:`harness.scene.SCENE_PATTERNS`, today ``*.toml``; sorted, not recursive; not ``rtbench.toml``).
+``FILE: FIELD: what was expected`` (NFF: ``FILE:LINE: ENTITY: what was expected``) and exits 2 (later files are
+not checked). A directory stands for its scene files (:data:`harness.scene.SCENE_PATTERNS`: ``*.toml`` and
+``*.nff``; sorted, not recursive; not ``rtbench.toml``).
 
 Examples:
   rtbench validate scenes
-  rtbench validate scenes/cornell-box.toml my-scene.toml
+  rtbench validate scenes/cornell-box.toml my-scene.toml tetra.nff
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ EXIT_USAGE = 2
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``validate`` options: one or more scene files or directories."""
     parser.add_argument("paths", nargs="+", metavar="FILE", type=Path,
-                        help="scene TOML files, or directories of them (their *.toml files)")
+                        help="scene files (.toml, .nff), or directories of them (their *.toml and *.nff files)")
     parser.add_argument("-q", "--quiet", action="store_true", help="print only errors")
 
 
@@ -68,6 +70,6 @@ def run(args: argparse.Namespace) -> int:
 
             tris = f", {scene.triangle_count} mesh triangles" if scene.triangle_count else ""
             print(f"ok {scene.name} ({f}{tris})")
-            for note in mesh_notes(scene):
+            for note in (*mesh_notes(scene), *scene.notes):
                 print(f"  {f}: {note}")
     return EXIT_OK

@@ -8,14 +8,17 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class FieldError:
-    """One problem in one field of one scene file."""
+    """One problem in one field of one scene file (``file: field: message``, or ``file:line: field: message``)."""
 
     file: str
     field: str
     message: str
+    #: the 1-based line of a line-oriented format (NFF): then it reads ``file:line: field: message``
+    line: int | None = None
 
     def __str__(self) -> str:
-        where = f"{self.file}: {self.field}" if self.field else self.file
+        file = self.file if self.line is None else f"{self.file}:{self.line}"
+        where = f"{file}: {self.field}" if self.field else file
         return f"{where}: {self.message}"
 
 

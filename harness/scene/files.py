@@ -17,6 +17,7 @@ from pathlib import Path
 
 from harness.scene.errors import FieldError, SceneError
 from harness.scene.model import Scene
+from harness.scene.nff_format import parse_nff
 from harness.scene.toml_format import parse_scene
 
 #: A scene format's reader: ``reader(text, label, default_name=, source=) -> Scene`` (module doc).
@@ -25,6 +26,7 @@ Reader = Callable[..., Scene]
 #: Scene file suffix (lower case) → its reader.
 READERS: dict[str, Reader] = {
     ".toml": parse_scene,
+    ".nff": parse_nff,
 }
 #: The file patterns a scene directory is searched for (not recursive).
 SCENE_PATTERNS: tuple[str, ...] = tuple(f"*{suffix}" for suffix in READERS)

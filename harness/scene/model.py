@@ -144,6 +144,9 @@ class Scene:
     #: by ``w(d) = min(1, 1/(c1 + c2 d + c3 d²))`` (d its segment length to its hit; a miss is at d = ∞:
     #: :func:`ray_attenuation_at_infinity`); primary and shadow rays are not. None (the default): off.
     ray_attenuation: Vec3 | None = None
+    #: The reader's warnings (NFF: objects nearer the eye than ``hither``, a non-square image); not part of the
+    #: scene's content (``to_dict``, ``content_hash``). ``rtbench validate`` prints them.
+    notes: tuple[str, ...] = field(default=(), compare=False)
 
     # -- what the scene requires (converters and tracers model only this) ------------------------------
     def used_materials(self) -> list[Material]:

@@ -35,6 +35,13 @@ MATERIAL_NAME_RE = re.compile(r"[A-Za-z0-9_-]+")
 
 #: Relative tolerance of the planarity test: every vertex lies within PLANAR_TOL·(polygon extent) of the plane.
 PLANAR_TOL = 1e-6
+#: Planarity allowance for coordinates printed with six significant digits (``%g``: NFF, SPD, most hand-written
+#: files): rounding moves each coordinate by ≤ 5e-6 of its own magnitude, so a vertex by ≤ 5e-6·√3·M (M = the
+#: polygon's largest |coordinate|). A vertex's distance to the plane through vertex 0 with Newell's normal then
+#: errs by its own and vertex 0's displacement plus the normal's tilt times the extent (about two displacements
+#: more for a well-shaped polygon): 4 displacements. A vertex may be off the plane by
+#: max(PLANAR_TOL·extent, PRINTED_PLANAR_TOL·M).
+PRINTED_PLANAR_TOL = 4 * 5e-6 * math.sqrt(3)
 #: Two vertices closer than COINCIDENT_TOL·(polygon extent) are coincident.
 COINCIDENT_TOL = 1e-12
 
@@ -300,7 +307,11 @@ class _Validator:
             n = self.number(m, "n", w, 10.0, minimum=0.0, strict_min=True)
             kr = self.number(m, "kr", w, ks, minimum=0.0)
             kt = self.number(m, "kt", w, 0.0, minimum=0.0)
-            ior = self.number(m, "ior", w, 1.0, minimum=0.0, strict_min=True)
+            ior = self.number(m, "ior", w, 1.0, minimum=0.0)  # 0 only where kt = 0 (unused; NFF/SPD write it)
+            if ior == 0.0 and kt is not None and kt != 0.0:
+                self.err(f"{w}.ior", "expected an index of refraction > 0 where kt > 0 (ior = 0 is accepted only "
+                                     "where kt = 0: it is then unused)")
+                ior = None
             if kt is not None and kt > 1.0:
                 self.err(f"{w}.kt", f"expected 0 ≤ kt ≤ 1 (a transmission fraction), got {kt:g}")
                 kt = None
@@ -469,9 +480,10 @@ class _Validator:
             self.err(path, "degenerate polygon (zero area); expected ≥ 3 non-collinear vertices")
             return None
         unit_n = _unit(nrm)
+        allowed = max(PLANAR_TOL * extent, PRINTED_PLANAR_TOL * max(abs(x) for p in verts for x in p))
         for j, p in enumerate(verts):
             dist = abs(_dot(_sub(p, verts[0]), unit_n))
-            if dist > PLANAR_TOL * extent:
+            if dist > allowed:
                 self.err(path, f"non-planar polygon: vertex {j} is {dist:.3g} off the plane of the others; "
                                "expected all vertices in one plane")
                 return None

@@ -477,7 +477,12 @@ def test_negative_colours_and_attenuation(path: str, field: str) -> None:
 
 @pytest.mark.parametrize("key", ["n", "ior"])
 def test_n_and_ior_must_be_positive(key: str) -> None:
-    assert_one_error(errors_of(set_path(base(), f"material.m.{key}", 0.0)), f"material.m.{key}", "> 0")
+    d = set_path(base(), f"material.m.{key}", 0.0)
+    if key == "ior":  # ior 0 is accepted where kt = 0 (unused there; NFF/SPD write it), refused where kt > 0
+        scene_from_dict(d)
+        d = set_path(d, "material.m.kt", 0.5)
+    assert_one_error(errors_of(d), f"material.m.{key}", "> 0")
+    assert_one_error(errors_of(set_path(base(), f"material.m.{key}", -1.0)), f"material.m.{key}", "")
 
 
 def test_kt_at_most_one() -> None:
