@@ -149,10 +149,12 @@ def parse_project(data: Mapping[str, Any], file: str, cwd: Path, reserved: tuple
         errors.append(FieldError(file, where, message))
 
     for key in data:
-        if key != "engines":
-            err(key, "unknown table; expected [engines.NAME] tables")
+        if key not in ("engines", "nff"):  # [nff]: the NFF reader's options (harness.scene.nff_format.read_options)
+            err(key, "unknown table; expected [engines.NAME] tables (and an optional [nff] table)")
     table = data.get("engines")
     if table is None:
+        if "nff" in data and not errors:
+            return []  # a project file of NFF options only
         err("engines", "missing; expected at least one [engines.NAME] table")
         raise ProjectError(errors)
     if not isinstance(table, dict):

@@ -155,3 +155,12 @@ def test_declared_thresholds_override_the_defaults_and_keep_the_warn_margin(tmp_
     a, b = (spec_for(e).thresholds for e in load_project(p))
     assert (a["psnr"], a["psnr_warn"]) == (50.0, 60.0)
     assert (b["psnr"], b["psnr_warn"], b["flip_mean"]) == (30.0, 31.0, 0.05)
+
+
+def test_nff_table_is_allowed_and_may_stand_alone(tmp_path):
+    """The project file's [nff] table holds the NFF reader's options (harness.scene.nff_format.read_options)."""
+    f = tmp_path / "rtbench.toml"
+    f.write_text("[nff]\nambient = 0.2\n")
+    assert load_project(f) == []
+    f.write_text('[nff]\nambient = 0.2\n[engines.t]\ncommand = ["t", "{scene}", "{output}"]\n')
+    assert [e.name for e in load_project(f)] == ["t"]
