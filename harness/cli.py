@@ -12,7 +12,8 @@ import sys
 
 from harness.commands.inputs import ENGINE_VERBS, add_engines_argument
 
-#: verb → one-line help. The verb's module is ``harness.commands.<verb>`` (``-`` becomes ``_``).
+#: verb → one-line help. The verb's module is ``harness.commands.<verb>`` (``-`` becomes ``_``; a Python keyword
+#: gets a trailing ``_``: ``import`` → ``harness.commands.import_``).
 VERBS: dict[str, str] = {
     "validate": "check scene files; print every error of the first bad file",
     "render": "render one scene with one engine to a linear float32 EXR + sRGB PNG",
@@ -25,6 +26,7 @@ VERBS: dict[str, str] = {
     "selftest": "plant known engine-port bugs in copies of the harness; print the mutation score",
     "trace": "the reference's ray tree for one pixel, term by term, beside every engine's value there",
     "schema": "print a published JSON Schema (scene: the JSON input of a command engine)",
+    "import": "convert a scene file of another format (nff) into an rtbench TOML scene",
 }
 
 EXIT_OK = 0
@@ -60,7 +62,10 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def _verb_module(verb: str):
-    return importlib.import_module(f"harness.commands.{verb.replace('-', '_')}")
+    import keyword
+
+    name = verb.replace("-", "_")
+    return importlib.import_module(f"harness.commands.{name}{'_' if keyword.iskeyword(name) else ''}")
 
 
 def _fast_exit(rc: int) -> None:
