@@ -193,7 +193,7 @@ class Suite:
         key = render_key(scene.content_hash(), renderer, settings, repeat)
         return CellJob(key=key, scene_toml=scene.to_toml(), scene_label=str(scene.source or scene.name),
                        renderer=renderer, settings=settings, repeat=repeat,
-                       adapter=self.o.adapters.get(renderer), meshes=cell_meshes(scene))
+                       adapter=self.o.adapters.get(renderer), meshes=cell_meshes(scene), origin=dict(scene.origin))
 
     def request(self, scene: Scene, renderer: str, callback: Callable[[RenderInfo], None],
                 repeat: int | None = None, options: dict[str, Any] | None = None) -> str:

@@ -45,6 +45,9 @@ class CellJob:
     #: the meshes the scene TOML names by digest: {digest: harness.scene.mesh_store.pack bytes} (installed in the
     #: worker's mesh store before the TOML is parsed; empty for a scene without meshes)
     meshes: dict[str, bytes] = field(default_factory=dict)
+    #: the scene file's own text when it is not TOML (``Scene.origin``: ``{"nff": text}``), for engines reading
+    #: that format (a command engine with ``input = "nff"``); set on the parsed scene
+    origin: dict[str, str] = field(default_factory=dict)
 
 
 def cell_meshes(scene: Scene) -> dict[str, bytes]:
@@ -161,6 +164,10 @@ def _render_cell(job: CellJob) -> CellResult:
 
             mesh_store.install(job.meshes)
         scene = parse_scene(job.scene_toml, job.scene_label)
+        if job.origin:
+            from dataclasses import replace
+
+            scene = replace(scene, origin=dict(job.origin))
         settings = RenderSettings(**job.settings)
         adapter = load_adapter(job.renderer, job.adapter)
         runs: list[dict[str, float]] = []

@@ -147,6 +147,10 @@ class Scene:
     #: The reader's warnings (NFF: objects nearer the eye than ``hither``, a non-square image); not part of the
     #: scene's content (``to_dict``, ``content_hash``). ``rtbench validate`` prints them.
     notes: tuple[str, ...] = field(default=(), compare=False)
+    #: The text of the file the scene was read from when that is another format than TOML (``{"nff": text}``),
+    #: for programs that read that format themselves (a command engine with ``input = "nff"`` gets the user's own
+    #: file when it is exactly this scene). Not part of the scene's content; cells carry it (CellJob.origin).
+    origin: Mapping[str, str] = field(default_factory=dict, compare=False)
 
     # -- what the scene requires (converters and tracers model only this) ------------------------------
     def used_materials(self) -> list[Material]:

@@ -175,7 +175,8 @@ def parse_nff(text: str | bytes, label: str = "<scene>", default_name: str | Non
         options = read_options(source)
     data, notes = nff_to_dict(text, label, default_name=default_name, options=options)
     scene = scene_from_dict(data, label, source=source)
-    return replace(scene, notes=tuple(notes)) if notes else scene
+    origin = text if isinstance(text, str) else text.decode("utf-8", "surrogateescape")
+    return replace(scene, notes=tuple(notes), origin={"nff": origin})
 
 
 def scene_name(stem: str | None) -> str:
@@ -570,3 +571,128 @@ def json_quote(s: str) -> str:
     import json
 
     return json.dumps(s, ensure_ascii=False)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Writing: a Scene as NFF, for programs that read NFF (command engines with ``input = "nff"``)
+
+
+class NffInexpressible(ValueError):
+    """The scene says something NFF (read with the default mapping of the module doc) cannot: ``reasons``."""
+
+    def __init__(self, reasons: list[str]):
+        self.reasons = reasons
+        super().__init__("; ".join(reasons))
+
+
+#: Relative tolerance of the ambient condition ``I_a·ka = I_A·kd``: the two sides are products of two rounded
+#: numbers, so an exactly expressible scene meets it to a few ulps (2⁻⁵² ≈ 2.2e-16 each); 1e-12 is far above
+#: that and far below any difference an image could show.
+AMBIENT_RTOL = 1e-12
+
+
+def _num(x: float) -> str:
+    """A float as the shortest decimal that reads back to the same float64 (``repr``)."""
+    return repr(float(x))
+
+
+def _light_colour(intensity: float, rule: float) -> float:
+    """A colour component c ≥ 0 with ``c·rule == intensity`` in float64 (the reader's product), or NaN."""
+    if intensity == 0.0:
+        return 0.0
+    c = intensity / rule
+    for cand in (c, math.nextafter(c, math.inf), math.nextafter(c, 0.0)):
+        if cand * rule == intensity:
+            return cand
+    return math.nan
+
+
+def nff_reasons(scene: Scene) -> list[str]:
+    """Why NFF (read with the default mapping) cannot say ``scene`` (empty: it can)."""
+    from harness.scene.model import Mesh, Plane, Polygon, Sphere
+
+    reasons: list[str] = []
+    planes = [k for k, o in enumerate(scene.objects) if isinstance(o, Plane)]
+    if planes:
+        reasons.append(f"infinite planes (object {', '.join(map(str, planes[:5]))}): NFF has none, and a large "
+                       "polygon is not the same scene")
+    other = [k for k, o in enumerate(scene.objects) if not isinstance(o, Sphere | Plane | Polygon | Mesh)]
+    if other:
+        reasons.append(f"objects of types NFF's writer does not know (object {other[0]})")
+    if scene.ray_attenuation is not None:
+        reasons.append("ray_attenuation: NFF has no distance attenuation of reflected or refracted rays")
+    if any(tuple(li.attenuation) != (1.0, 0.0, 0.0) for li in scene.lights):
+        reasons.append("light attenuation: NFF's lights have none")
+    if (scene.uses_reflection or scene.uses_refraction) and scene.max_depth != DEFAULT_MAX_DEPTH:
+        reasons.append(f"max_depth {scene.max_depth} with reflection or refraction: an NFF reader traces "
+                       f"{DEFAULT_MAX_DEPTH} generations (SPD Readme rule 7)")
+    if scene.camera.samples != 1:
+        reasons.append(f"samples {scene.camera.samples}: NFF has one ray per pixel (declare supersample = true)")
+    if scene.camera.height < 2:
+        reasons.append("an image of one row: NFF's angle spans the centres of the first and last rows")
+    nl = max(len(scene.lights), 1)
+    rule = math.sqrt(nl) / (2.0 * nl)
+    for i, li in enumerate(scene.lights):
+        if any(math.isnan(_light_colour(x, rule)) for x in li.intensity):
+            reasons.append(f"light[{i}].intensity: no colour c gives c × {rule!r} (sqrt(L)/(2L)) exactly")
+    amb = scene.ambient
+    if not amb[0] == amb[1] == amb[2]:
+        reasons.append("a coloured ambient: NFF's ambient (sqrt(L)/(2L)) is grey")
+    for m in scene.used_materials():
+        if m.kr != m.ks:
+            reasons.append(f"material {m.name}: kr {m.kr!r} ≠ ks {m.ks!r} (NFF's Ks is both)")
+        # the ambient term I_a·ka·O_d must be NFF's I_A·Kd·O_d with Kd = kd (the diffuse term fixes Kd·O_d)
+        lhs, rhs = amb[0] * m.ka, rule * m.kd
+        if max(m.color) > 0 and abs(lhs - rhs) > AMBIENT_RTOL * max(abs(lhs), abs(rhs)):
+            reasons.append(f"material {m.name}: ambient {amb[0]!r} × ka {m.ka!r} ≠ sqrt(L)/(2L) {rule!r} × kd "
+                           f"{m.kd!r} (an NFF reader reflects the rule's ambient with ka = Kd)")
+    return reasons
+
+
+def scene_to_nff(scene: Scene) -> str:
+    """The scene as NFF text that the reader (default options) reads back to the same lecture-model scene: every
+    number as ``repr`` (exact), the fov as NFF's angle between row centres, each light's intensity as the colour
+    that the rule's sqrt(L)/(2L) scales back to it exactly, Shine = n/4 (exact: a power of two). Raises
+    :class:`NffInexpressible` with every reason (:func:`nff_reasons`) when NFF cannot say the scene."""
+    from harness.scene.model import Mesh, Polygon, Sphere
+
+    reasons = nff_reasons(scene)
+    if reasons:
+        raise NffInexpressible(reasons)
+    cam = scene.camera
+    h = cam.height
+    angle = 2.0 * math.degrees(math.atan(math.tan(math.radians(cam.fov) / 2.0) * (h - 1) / h))
+    v3 = lambda p: " ".join(_num(x) for x in p)  # noqa: E731
+    out = [f"# {scene.name}: written by rtbench (harness/scene/nff_format.py)", "v", f"from {v3(cam.eye)}",
+           f"at {v3(cam.look_at)}", f"up {v3(cam.up)}", f"angle {_num(angle)}", "hither 0",
+           f"resolution {cam.width} {h}", f"b {v3(scene.background)}"]
+    nl = max(len(scene.lights), 1)
+    rule = math.sqrt(nl) / (2.0 * nl)
+    for li in scene.lights:
+        out.append(f"l {v3(li.position)} {v3([_light_colour(x, rule) for x in li.intensity])}")
+    current: str | None = None
+
+    def fill(name: str) -> None:
+        nonlocal current
+        if name != current:
+            m = scene.materials[name]
+            out.append(f"f {v3(m.color)} {_num(m.kd)} {_num(m.ks)} {_num(m.n / SHINE_TO_N)} {_num(m.kt)} "
+                       f"{_num(m.ior)}")
+            current = name
+
+    for o in scene.objects:
+        if isinstance(o, Sphere):
+            fill(o.material)
+            out.append(f"s {v3(o.center)} {_num(o.radius)}")
+        elif isinstance(o, Polygon):
+            fill(o.material)
+            out.append(f"p {len(o.vertices)}")
+            out.extend(v3(p) for p in o.vertices)
+        elif isinstance(o, Mesh):  # each triangle is a polygon of the lecture model (README "Meshes")
+            v, t = o.geometry.vertices, o.geometry.triangles
+            names = o.triangle_materials or (o.material,) * len(t)
+            for tri, name in zip(t.tolist(), names, strict=True):
+                fill(name)
+                out.append("p 3")
+                out.extend(v3(v[i]) for i in tri)
+    return "\n".join(out) + "\n"

@@ -180,7 +180,8 @@ class Sweep:
             assert scene is not None
             job = CellJob(key=c.key, scene_toml=scene.to_toml(), scene_label=str(scene.source or scene.name),
                           renderer=c.renderer, settings=c.settings, repeat=c.runs,
-                          adapter=self.o.adapters.get(c.renderer), meshes=cell_meshes(scene))
+                          adapter=self.o.adapters.get(c.renderer), meshes=cell_meshes(scene),
+                          origin=dict(scene.origin))
             self.scheduler.submit(job, lambda r, c=c: self._result(c, r),
                                   before_send=lambda c=c: self._admit(c, guard))
         try:

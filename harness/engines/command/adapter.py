@@ -69,6 +69,31 @@ VERSION_TIMEOUT_S = 30.0
 SAMPLES_VALUES = (1, 2, 4, 8)
 
 
+def nff_input(job: Scene) -> str:
+    """The ``scene.nff`` of a job: the user's own NFF file when it is exactly this scene (read with the default
+    mapping, :mod:`harness.scene.nff_format`: then the program reads what the user wrote, and a bug in rtbench's
+    NFF reader, which every other engine shares, shows), else the scene written as NFF
+    (:func:`~harness.scene.nff_format.scene_to_nff`). A scene NFF cannot say is :class:`EngineUnavailable`
+    (``skipped``, with every reason)."""
+    from harness.scene import SceneError
+    from harness.scene.nff_format import NffInexpressible, NffOptions, parse_nff, scene_to_nff
+
+    own = job.origin.get("nff")
+    if own is not None:
+        try:
+            if parse_nff(own, "<origin>", default_name=job.name, options=NffOptions()).content_hash() == \
+                    job.content_hash():
+                return own
+        except SceneError:
+            pass
+    try:
+        return scene_to_nff(job)
+    except NffInexpressible as exc:
+        raise EngineUnavailable("NFF cannot say this scene: " + "; ".join(exc.reasons),
+                                "give this engine scenes NFF can express (README \"NFF scenes\"), or another "
+                                "input format") from None
+
+
 def expand(command: tuple[str, ...] | list[str], values: Mapping[str, Any]) -> list[str]:
     """The command with every ``{name}`` replaced by ``values[name]`` (names were checked at load time)."""
     return [PLACEHOLDER_RE.sub(lambda m: str(values[m.group(1)]), arg) for arg in command]
@@ -178,6 +203,8 @@ class CommandAdapter:
 
             text = file_form_toml(job, mesh_files(job)) if job.meshes() else job.to_toml()
             return {"scene.toml": text}, "scene.toml", []
+        if fmt == "nff":
+            return {"scene.nff": nff_input(job)}, "scene.nff", []
         from harness import engines
 
         converter = INPUT_CONVERTERS[fmt]

@@ -6,8 +6,9 @@ key              value                                       default
 ===============  ==========================================  ==================================================
 ``command``      array of strings: the program and its       (required)
                  arguments, with placeholders (below)
-``input``        ``"json"`` | ``"toml"`` | ``"pov"`` |        ``"json"``
-                 ``"mitsuba-xml"``: what ``{scene}`` is
+``input``        ``"json"`` | ``"toml"`` | ``"nff"`` |        ``"json"``
+                 ``"pov"`` | ``"mitsuba-xml"``: what
+                 ``{scene}`` is
 ``output``       ``"exr"`` | ``"pfm"`` | ``"hdr"`` | ``"png"``  ``"exr"``
 ``supersample``  true: the program renders ``{width}``·n ×    false
                  ``{height}``·n at one ray per pixel centre
@@ -47,7 +48,8 @@ from harness.engines.command.outputs import FORMATS as OUTPUT_FORMATS
 from harness.scene import THRESHOLD_KEYS, FieldError
 
 #: what ``{scene}`` can be → the engine whose converter writes it (None: rtbench's own scene forms)
-INPUT_CONVERTERS: dict[str, str | None] = {"json": None, "toml": None, "pov": "povray", "mitsuba-xml": "mitsuba"}
+INPUT_CONVERTERS: dict[str, str | None] = {"json": None, "toml": None, "nff": None, "pov": "povray",
+                                           "mitsuba-xml": "mitsuba"}
 INPUT_FORMATS = tuple(INPUT_CONVERTERS)
 PLACEHOLDERS = ("scene", "output", "width", "height", "samples", "threads", "seed", "workdir")
 PLACEHOLDER_RE = re.compile(r"\{([A-Za-z_][A-Za-z0-9_]*)\}")

@@ -29,7 +29,7 @@ def write(tmp_path: Path, text: str) -> Path:
     ('[engines.t]\ninput = "json"\n', "engines.t.command", "missing; expected an array of strings"),
     ('[engines.t]\ncommand = "tracer {scene}"\n', "engines.t.command", "expected a non-empty array of strings"),
     ('[engines.t]\ncommand = ["t", "{scene}", "{output}"]\ninput = "obj"\n', "engines.t.input",
-     "expected one of 'json', 'toml', 'pov', 'mitsuba-xml'"),
+     "expected one of 'json', 'toml', 'nff', 'pov', 'mitsuba-xml'"),
     ('[engines.t]\ncommand = ["t", "{scene}", "{output}"]\noutput = "jpg"\n', "engines.t.output",
      "expected one of 'exr', 'pfm', 'hdr', 'png'"),
     ('[engines.t]\ncommand = ["t", "{scene}", "{output}", "{spp}"]\n', "engines.t.command[3]",

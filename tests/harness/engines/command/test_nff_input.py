@@ -1,0 +1,132 @@
+"""Command engines with ``input = "nff"``: the NFF writer (harness/scene/nff_format.py ``scene_to_nff``), the
+scenes NFF cannot say (``skipped`` with the reason), the NFF-reading fixture tracer (its own reader) passing an
+NFF scene, and a reader mutant — NFF's angle read as edge-to-edge, planted in rtbench's reader, which every other
+engine shares — that only that tracer's own reader catches."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from harness import engines
+from harness.mutations.mutant import Patch
+from harness.mutations.tree import child_env, mutant_tree
+from harness.scene import Light, load_scene
+from harness.scene.nff_format import NffInexpressible, nff_reasons, parse_nff, scene_to_nff
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[3]
+TRACER = HERE / "fixtures" / "nff_lecture_tracer.py"
+
+#: An NFF scene of everything the fixture reads: two lights (one coloured), a mirror (Ks = kr), a glass sphere
+#: (T 0.8, ior 1.5), a concave polygon, a quad floor, a non-square image (the vertical angle wins).
+NFF = """# rtbench: NFF input test scene
+v
+from 0 1.2 5
+at 0 0.6 0
+up 0 1 0
+angle 38
+hither 1
+resolution 32 24
+b 0.05 0.1 0.2
+l 3 5 4
+l -3 4 3 1 0.7 0.4
+f 0.8 0.8 0.75 0.9 0 1 0 1
+p 4
+-3 0 -3
+-3 0 3
+3 0 3
+3 0 -3
+f 0.9 0.3 0.2 0.7 0.3 25 0 1
+s -1 0.7 -0.5 0.7
+f 1 1 1 0.1 0.2 500 0.8 1.5
+s 0.9 0.6 0.6 0.55
+f 0.2 0.8 0.3 0.8 0 1 0 0
+p 6
+0.8 0.2 -1.5
+2.2 0.2 -1.5
+2.2 1.6 -1.5
+1.5 0.9 -1.5
+1.5 1.6 -1.5
+0.8 1.6 -1.5
+"""
+
+
+def test_writer_round_trips_an_nff_scene():
+    scene = parse_nff(NFF, "t.nff", default_name="t")
+    again = parse_nff(scene_to_nff(scene), "w.nff", default_name="t")
+    a, b = scene.to_dict(), again.to_dict()
+    # NFF's angle ↔ fov goes through tan and atan: the same fov to rounding, not bit for bit
+    assert b["camera"].pop("fov") == pytest.approx(a["camera"].pop("fov"), rel=1e-14)
+    assert a == b  # every other number exact (repr), intensities by the colour that the rule scales back
+
+
+def test_writer_says_why_nff_cannot_say_a_scene():
+    scene = parse_nff(NFF, "t.nff", default_name="t")
+    assert nff_reasons(scene) == []
+    bad = replace(scene, ambient=(0.3, 0.3, 0.3), ray_attenuation=(1.0, 0.1, 0.0), max_depth=4,
+                  lights=(Light(position=(0.0, 5.0, 0.0), intensity=(1.0, 1.0, 1.0), attenuation=(1.0, 0.1, 0.0)),))
+    with pytest.raises(NffInexpressible) as info:
+        scene_to_nff(bad)
+    text = "; ".join(info.value.reasons)
+    for part in ("ray_attenuation", "light attenuation", "max_depth 4", "ambient 0.3 × ka"):
+        assert part in text, text
+    assert any("infinite planes" in r for r in nff_reasons(load_scene(ROOT / "scenes" / "hard-shadows.toml")))
+
+
+def _project(tmp: Path) -> Path:
+    project = tmp / "engines.toml"
+    command = json.dumps([sys.executable, str(TRACER), "{scene}", "{output}"])
+    project.write_text(f'[engines.nff-tracer]\ncommand = {command}\ninput = "nff"\noutput = "pfm"\n')
+    return project
+
+
+def _compare(tree: Path, scenes: list[Path], project: Path, out: Path) -> dict[str, dict]:
+    env = child_env(tree, ROOT)
+    env.pop(engines.PROJECT_ENV, None)
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "compare", *map(str, scenes), "--engines", str(project),
+                        "--renderers", "reference,nff-tracer", "--repeat", "1", "--force", "--output", str(out),
+                        "--no-report"], capture_output=True, text=True, env=env, cwd=out.parent, timeout=900)
+    assert r.returncode in (0, 1), r.stdout + r.stderr
+    doc = json.loads((out / "results.json").read_text())
+    return {x["scene"]: x for x in doc["records"] if x["renderer"] == "nff-tracer"}
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory) -> tuple[Path, Path, Path]:
+    """(NFF scene file, project file, mutant trees directory)."""
+    tmp = tmp_path_factory.mktemp("nff-input")
+    scene = tmp / "nff-input.nff"
+    scene.write_text(NFF)
+    return scene, _project(tmp), tmp_path_factory.getbasetemp() / "trees"
+
+
+@pytest.mark.slow
+def test_nff_tracer_passes_nff_scenes_and_skips_what_nff_cannot_say(setup, tmp_path: Path):
+    """The clean tree: the NFF scene passes (the tracer got the user's own file: same size, same scene), a
+    canonical scene NFF cannot say is skipped with the reason."""
+    scene, project, trees = setup
+    canonical = ROOT / "scenes" / "ambient-diffuse.toml"  # ambient·ka ≠ sqrt(L)/(2L)·kd: NFF cannot say it
+    cells = _compare(mutant_tree([], ROOT, trees), [scene, canonical], project, tmp_path / "out")
+    assert cells["nff-input"]["status"] == "pass", cells["nff-input"]["reason"]
+    assert cells["ambient-diffuse"]["status"] == "skipped"
+    assert "NFF cannot say this scene" in cells["ambient-diffuse"]["reason"]
+
+
+#: NFF's angle read as rtbench's edge-to-edge fov (the reader forgetting the H/(H − 1) of the pixel centres)
+ANGLE_MUTANT = Patch("harness/scene/nff_format.py",
+                     "fov = 2.0 * math.degrees(math.atan(half * height / (height - 1)))", "fov = angle")
+
+
+@pytest.mark.slow
+def test_reader_mutant_angle_edge_to_edge_is_caught_by_the_nff_tracer(setup, tmp_path: Path):
+    """Every engine but the NFF tracer renders the scene as rtbench's (mutated) reader read it; the tracer reads the
+    file itself, so its cell fails (the clean tree's pass is the test above)."""
+    scene, project, trees = setup
+    bugged = _compare(mutant_tree([ANGLE_MUTANT], ROOT, trees), [scene], project, tmp_path / "out")["nff-input"]
+    assert bugged["status"] == "fail", (bugged["status"], bugged["reason"])
