@@ -19,6 +19,12 @@ canonical, fully defaulted dict back (the reference tracer's input). Modules (on
   files of named directories, :data:`SCENE_PATTERNS`, never the project file ``rtbench.toml``);
 * :mod:`~harness.scene.toml_format` — the TOML format: its fields, :func:`parse_scene` (the ``*.toml``
   reader) and :func:`dict_to_toml` (writing);
+* :mod:`~harness.scene.nff_format` — the NFF format (Haines's Neutral File Format): :func:`parse_nff` (the
+  ``*.nff`` reader, vectorised), the mapping to the lecture model, the ``[nff]`` options, and
+  ``scene_to_nff`` (writing, for command engines with ``input = "nff"``);
+* :mod:`~harness.scene.polygons` — polygons as arrays: :class:`PolygonSet` (a run of consecutive polygons),
+  :class:`ObjectList` (``Scene.objects``: its runs held as sets, Polygon objects on access) and the vectorised
+  polygon checks;
 * :mod:`~harness.scene.mesh` — triangle meshes: reading PLY/OBJ, the object transform, validation, the digest;
 * :mod:`~harness.scene.mesh_store` — meshes by digest in this process, and their transport to workers;
 * :mod:`~harness.scene.mesh_export` — world-space PLY files of a scene's meshes, for programs that read files;

@@ -18,13 +18,14 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from harness.scene import mesh_store
 from harness.scene.mesh import MeshGeometry, build_geometry
+from harness.scene.polygons import ObjectList, PolygonSet
 from harness.scene.vectors import Vec3, _newell_normal, _unit
 
 
@@ -132,7 +133,10 @@ class Scene:
     name: str
     camera: Camera
     materials: Mapping[str, Material]
-    objects: tuple[SceneObject, ...]
+    #: the objects in order: an :class:`~harness.scene.polygons.ObjectList` (any sequence given is made one), whose
+    #: runs of consecutive polygons are held as arrays (``objects.parts``: spheres, planes, meshes and
+    #: :class:`~harness.scene.polygons.PolygonSet` s); indexing and iteration give Polygon objects as before
+    objects: Sequence[SceneObject]
     lights: tuple[Light, ...] = ()
     description: str = ""
     max_depth: int = 4
@@ -152,17 +156,23 @@ class Scene:
     #: file when it is exactly this scene). Not part of the scene's content; cells carry it (CellJob.origin).
     origin: Mapping[str, str] = field(default_factory=dict, compare=False)
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.objects, ObjectList):
+            object.__setattr__(self, "objects", ObjectList(self.objects))
+
     # -- what the scene requires (converters and tracers model only this) ------------------------------
     def used_materials(self) -> list[Material]:
         seen: dict[str, Material] = {}
-        for obj in self.objects:
-            for name in (obj.materials if isinstance(obj, Mesh) else (obj.material,)):
+        for obj in self.objects.parts:  # type: ignore[attr-defined]
+            names = (obj.materials if isinstance(obj, Mesh) else obj.used_materials if isinstance(obj, PolygonSet)
+                     else (obj.material,))
+            for name in names:
                 seen.setdefault(name, self.materials[name])
         return list(seen.values())
 
     def meshes(self) -> list[tuple[int, Mesh]]:
         """(object index, mesh) of every mesh object."""
-        return [(k, o) for k, o in enumerate(self.objects) if isinstance(o, Mesh)]
+        return [(k, o) for k, o in self.objects.indexed_parts() if isinstance(o, Mesh)]  # type: ignore[attr-defined]
 
     def referenced_files(self) -> list[Path]:
         """The files besides the scene file that it reads (its meshes' files), resolved, each once."""
@@ -197,9 +207,19 @@ class Scene:
     # -- serialisation -----------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """The canonical, fully defaulted form: the same schema as the TOML file (the tracer's input)."""
+        return self._dict(expand=True)
+
+    def _dict(self, expand: bool) -> dict[str, Any]:
+        """``to_dict``; ``expand=False`` keeps each polygon set as one ``{"type": "polygon-set", "count",
+        "digest"}`` entry (the content hash's form: no Python object per polygon)."""
         objects: list[dict[str, Any]] = []
-        for obj in self.objects:
-            if isinstance(obj, Sphere):
+        for obj in self.objects.parts:  # type: ignore[attr-defined]
+            if isinstance(obj, PolygonSet):
+                if expand:
+                    objects.extend(obj.polygon_dicts())
+                else:
+                    objects.append({"type": "polygon-set", "count": len(obj), "digest": obj.digest})
+            elif isinstance(obj, Sphere):
                 objects.append({"type": "sphere", "center": list(obj.center), "radius": obj.radius,
                                 "material": obj.material})
             elif isinstance(obj, Plane):
@@ -236,8 +256,10 @@ class Scene:
         return dict_to_toml(self.to_dict())
 
     def content_hash(self) -> str:
-        """SHA-256 of the canonical form (independent of formatting, comments and key order in the file)."""
-        d = self.to_dict()
+        """SHA-256 of the canonical form (independent of formatting, comments and key order in the file); a run of
+        consecutive polygons counts by its set's digest (:mod:`harness.scene.polygons`: canonical runs, so the same
+        polygons hash the same from any format)."""
+        d = self._dict(expand=False)
         d.pop("thresholds", None)
         d["object"] = [_mesh_by_digest(o, provenance=False) if o["type"] == "mesh" else o for o in d["object"]]
         blob = json.dumps(d, sort_keys=True, separators=(",", ":"), allow_nan=False)

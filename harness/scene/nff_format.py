@@ -85,6 +85,7 @@ import math
 import re
 import tomllib
 from dataclasses import dataclass, replace
+from itertools import compress
 from pathlib import Path
 from typing import Any
 
@@ -92,6 +93,7 @@ import numpy as np
 
 from harness.scene.errors import FieldError, SceneError
 from harness.scene.model import Scene
+from harness.scene.polygons import PolygonBlock
 from harness.scene.validate import scene_from_dict
 
 #: The fill used by objects before any ``f``: R G B Kd Ks Shine T ior.
@@ -173,7 +175,7 @@ def parse_nff(text: str | bytes, label: str = "<scene>", default_name: str | Non
     ``source``. The scene's ``notes`` carry the reader's warnings (hither, a non-square image)."""
     if options is None:
         options = read_options(source)
-    data, notes = nff_to_dict(text, label, default_name=default_name, options=options)
+    data, notes = nff_to_dict(text, label, default_name=default_name, options=options, blocks=True)
     scene = scene_from_dict(data, label, source=source)
     origin = text if isinstance(text, str) else text.decode("utf-8", "surrogateescape")
     return replace(scene, notes=tuple(notes), origin={"nff": origin})
@@ -186,10 +188,15 @@ def scene_name(stem: str | None) -> str:
 
 
 def nff_to_dict(text: str | bytes, label: str = "<scene>", default_name: str | None = None,
-                options: NffOptions | None = None) -> tuple[dict[str, Any], list[str]]:
+                options: NffOptions | None = None, blocks: bool = False) -> tuple[dict[str, Any], list[str]]:
     """The NFF text as the scene schema's dict (the TOML layout, for :func:`scene_from_dict`) and the reader's
-    warnings. Raises :class:`SceneError` (file, line, what was expected) for bad NFF."""
-    return _Reader(text, label, options or NffOptions()).read(scene_name(default_name))
+    warnings. Raises :class:`SceneError` (file, line, what was expected) for bad NFF. ``blocks``: each run of
+    polygons stays one :class:`~harness.scene.polygons.PolygonBlock` of arrays (what :func:`parse_nff` hands the
+    validator: no Python object per polygon), else polygon tables."""
+    d, notes = _Reader(text, label, options or NffOptions()).read(scene_name(default_name))
+    if not blocks:
+        d["object"] = [x for o in d["object"] for x in (o.polygon_dicts() if isinstance(o, PolygonBlock) else [o])]
+    return d, notes
 
 
 def _fmt(x: float) -> str:
@@ -206,10 +213,13 @@ class _Reader:
         self.data = _COMMENT_RE.sub(b"", raw)  # newlines stay: token positions keep their lines
         self.tokens = self.data.split()
         buf = np.frombuffer(self.data, dtype=np.uint8)
+        self.buf = buf
         if buf.size:
             ws = _WS[buf]
             starts = np.flatnonzero(ws[:-1] & ~ws[1:]) + 1
             self.starts = np.concatenate([[0], starts]) if not ws[0] else starts
+            ends = np.flatnonzero(~ws[:-1] & ws[1:]) + 1
+            self.ends = np.concatenate([ends, [buf.size]]) if not ws[-1] else ends
             first = buf[self.starts] | 0x20  # ASCII lower case
             self.is_kw = (first >= 0x61) & (first <= 0x7A)
             # "nan", "inf", "infinity" are numbers to float() (and scanf): read them as numbers, refused as
@@ -218,7 +228,7 @@ class _Reader:
                 if self.tokens[i].lower() in (b"nan", b"inf", b"infinity"):
                     self.is_kw[i] = False
         else:
-            self.starts = np.zeros(0, np.int64)
+            self.starts = self.ends = np.zeros(0, np.int64)
             self.is_kw = np.zeros(0, bool)
         assert self.starts.size == len(self.tokens)
         self._newlines: np.ndarray | None = None
@@ -255,9 +265,9 @@ class _Reader:
         # numbers after keyword j: tokens kw[j]+1 … kw[j+1]-1; the first of them is number kw[j] − j
         counts = np.diff(np.append(kw, len(tokens))) - 1
         first_num = kw - np.arange(kw.size)
-        try:
-            nums = np.fromiter(map(float, (t for t, k in zip(tokens, self.is_kw.tolist(), strict=True) if not k)),
-                               dtype=np.float64, count=len(tokens) - kw.size)
+        try:  # float() on each number token: correctly rounded (Python's dtoa), as C's strtod
+            nums = np.fromiter(map(float, compress(tokens, (~self.is_kw).tolist())), dtype=np.float64,
+                               count=len(tokens) - kw.size)
         except ValueError:
             raise self._bad_number() from None
         bad = ~np.isfinite(nums)
@@ -266,9 +276,18 @@ class _Reader:
             raise self.error(k, self.word(k), "expected a finite number")
         self.nums = nums
         self.kw, self.counts, self.first_num = kw, counts, first_num
-        words = [tokens[i] for i in kw.tolist()]
+        # polygons (p, pp: nearly every entity of a big file) are found with numpy; the other entities one by one
+        st = self.starts[kw]
+        length = self.ends[kw] - st
+        c0 = self.buf[st]
+        c1 = self.buf[np.minimum(st + 1, self.buf.size - 1)]
+        is_p = (c0 == 0x70) & ((length == 1) | ((length == 2) & (c1 == 0x70)))
         self.name = name
-        return self._entities(words)
+        return self._entities(is_p)
+
+    def word_of(self, j: int) -> bytes:
+        """Keyword j's token."""
+        return self.tokens[int(self.kw[j])]
 
     def _bad_number(self) -> SceneError:
         for i, (t, k) in enumerate(zip(self.tokens, self.is_kw.tolist(), strict=True)):
@@ -295,22 +314,19 @@ class _Reader:
         return self.error(int(self.kw[j]), what, f"expected {expected}, found {found} number"
                                                  f"{'s' if found != 1 else ''} before {self.word(after)}")
 
-    def _entities(self, words: list[bytes]) -> tuple[dict[str, Any], list[str]]:
+    def _entities(self, is_p: np.ndarray) -> tuple[dict[str, Any], list[str]]:
         view: dict[bytes, np.ndarray] | None = None
         view_j = -1
         background = [0.0, 0.0, 0.0]
         lights: list[tuple[np.ndarray, np.ndarray]] = []
         fills: list[tuple[int, tuple[float, ...]]] = []  # (entity index, values)
         objects: list[tuple[int, str, Any]] = []  # (entity index, kind, data)
-        polys: list[int] = []
-        j = 0
-        n = len(words)
-        while j < n:
-            w = words[j]
-            if w == b"p" or w == b"pp":
-                polys.append(j)
-                j += 1
-                continue
+        others = np.flatnonzero(~is_p).tolist()
+        n = len(others)
+        at = 0
+        while at < n:
+            j = others[at]
+            w = self.word_of(j)
             what = json_quote(w.decode("utf-8", "replace")[:40])
             nums = self.numbers(j)
             if w == b"v":
@@ -320,9 +336,10 @@ class _Reader:
                 if nums.size:
                     raise self.count_error(j, what, "its sub-keywords from, at, up, angle, hither, resolution")
                 view, view_j = {}, j
-                j += 1
-                while j < n and words[j] in _VIEW_KEYS:
-                    key = words[j]
+                at += 1
+                while at < n and others[at] == j + 1 and self.word_of(others[at]) in _VIEW_KEYS:
+                    j = others[at]
+                    key = self.word_of(j)
                     sub = json_quote(key.decode())
                     if key in view:
                         raise self.error(int(self.kw[j]), sub, "given twice in one view entity; expected once")
@@ -330,7 +347,7 @@ class _Reader:
                     if int(self.counts[j]) != want:
                         raise self.count_error(j, sub, f"{want} number{'s' if want > 1 else ''}")
                     view[key] = self.numbers(j)
-                    j += 1
+                    at += 1
                 continue
             if w in _VIEW_KEYS:
                 raise self.error(int(self.kw[j]), what, "outside a view entity; expected it after \"v\"")
@@ -362,11 +379,11 @@ class _Reader:
                 objects.append((j, "c", nums))
             else:
                 raise self.error(int(self.kw[j]), what, f"unknown entity; expected {_EXPECTED}")
-            j += 1
+            at += 1
         if view is None:
             raise SceneError([FieldError(self.label, "", "no view entity \"v\"; expected one (the camera: v, "
                                                          "from, at, up, angle)")])
-        poly_objects = self.polygons(np.array(polys, dtype=np.int64), words)
+        poly_objects = self.polygons(np.flatnonzero(is_p))
         return self.build(view, view_j, background, lights, fills, objects, poly_objects)
 
     def colour(self, j: int, rgb: np.ndarray, what: str) -> list[float]:
@@ -395,7 +412,7 @@ class _Reader:
             raise self.error(int(self.kw[j]), what, f"Shine {_fmt(shine)}: expected a Phong power > 0 where Ks > 0")
         return (r, g, b, kd, ks, shine, t, ior)
 
-    def polygons(self, js: np.ndarray, words: list[bytes]) -> list[tuple[int, str, Any]]:
+    def polygons(self, js: np.ndarray) -> list[_Polygons]:
         """Every ``p``/``pp`` entity (indices ``js``), checked together: the vertex count is a whole number ≥ 3
         and the numbers after it are exactly that many vertices."""
         if js.size == 0:
@@ -404,15 +421,15 @@ class _Reader:
         empty = counts == 0
         if empty.any():
             j = int(js[np.flatnonzero(empty)[0]])
-            raise self.count_error(j, json_quote(words[j].decode()), "the vertex count")
+            raise self.count_error(j, json_quote(self.word_of(j).decode()), "the vertex count")
         nv_f = self.nums[self.first_num[js]]
-        patch = np.array([words[j] == b"pp" for j in js.tolist()], dtype=bool)
+        patch = (self.ends[self.kw[js]] - self.starts[self.kw[js]]) == 2
         per = np.where(patch, 6, 3)
         bad_n = (nv_f != np.floor(nv_f)) | (nv_f < 3) | (nv_f > 2**31 - 1)
         if bad_n.any():
             k = int(np.flatnonzero(bad_n)[0])
             j = int(js[k])
-            raise self.error(int(self.kw[j]) + 1, f"\"{words[j].decode()} {_fmt(nv_f[k])}\"",
+            raise self.error(int(self.kw[j]) + 1, f"\"{self.word_of(j).decode()} {_fmt(nv_f[k])}\"",
                              f"expected a whole vertex count in [3, {2**31 - 1}]")
         nv = nv_f.astype(np.int64)
         wrong = counts - 1 != nv * per
@@ -424,19 +441,24 @@ class _Reader:
             after = int(self.kw[j]) + 1 + int(counts[k])
             whole, part = divmod(found, int(per[k]))
             got = f"{whole}" if part == 0 else f"{found} numbers ({whole} {size} and {part} more)"
-            raise self.error(int(self.kw[j]), f"\"{words[j].decode()} {nv[k]}\"",
+            raise self.error(int(self.kw[j]), f"\"{self.word_of(j).decode()} {nv[k]}\"",
                              f"expected {nv[k]} {size}, found {got} before {self.word(after)}")
-        out: list[tuple[int, str, Any]] = []
-        for k, j in enumerate(js.tolist()):
-            s = int(self.first_num[j]) + 1
-            block = self.nums[s:s + int(nv[k] * per[k])].reshape(int(nv[k]), int(per[k]))
-            out.append((j, "pp" if patch[k] else "p", block))
-        return out
+        # every vertex's first number, all at once: polygon k's vertex i starts at first_num + 1 + per·i
+        start = self.first_num[js] + 1
+        vstart = np.concatenate([[0], np.cumsum(nv)])
+        owner = np.repeat(np.arange(js.size), nv)
+        first = start[owner] + per[owner] * (np.arange(int(vstart[-1])) - vstart[owner])
+        xyz = self.nums[first[:, None] + np.arange(3)]
+        normals = None
+        if patch.any():
+            normals = np.zeros_like(xyz)
+            pv = patch[owner]
+            normals[pv] = self.nums[first[pv][:, None] + np.arange(3, 6)]
+        return [_Polygons(js, patch, xyz, normals, vstart)]
 
     def build(self, view: dict[bytes, np.ndarray], view_j: int, background: list[float],
               lights: list[tuple[np.ndarray, np.ndarray]], fills: list[tuple[int, tuple[float, ...]]],
-              objects: list[tuple[int, str, Any]], polys: list[tuple[int, str, Any]]) -> tuple[dict[str, Any],
-                                                                                             list[str]]:
+              objects: list[tuple[int, str, Any]], polys: list[_Polygons]) -> tuple[dict[str, Any], list[str]]:
         opts = self.options
         notes: list[str] = []
         vline = self.line(int(self.kw[view_j]))
@@ -479,38 +501,57 @@ class _Reader:
                 materials[names[values]] = self.material(values)
             fill_name.append(names[values])
 
-        def material_of(j: int) -> str:
-            k = int(np.searchsorted(fill_j, j, side="left")) - 1
-            if k >= 0:
-                return fill_name[k]
-            if "default" not in materials:
-                materials["default"] = self.material(DEFAULT_FILL)
-            return "default"
+        def material_at(j: np.ndarray) -> np.ndarray:
+            """The index into ``names_list`` of the material of the objects at entity indices ``j``."""
+            k = np.searchsorted(fill_j, j, side="left") - 1
+            return np.where(k >= 0, fill_index[np.maximum(k, 0)] if fill_index.size else 0, -1)
 
-        everything = sorted(objects + polys, key=lambda o: o[0])
-        if not everything:
+        names_list = list(materials)
+        fill_index = np.array([names_list.index(n) for n in fill_name], dtype=np.int64)
+        used_default = False
+        pset = polys[0] if polys else None
+        if not objects and pset is None:
             raise SceneError([FieldError(self.label, "", "no objects; expected at least one s, p, pp or c")])
-        objs: list[dict[str, Any]] = []
-        for j, kind, nums in everything:
-            mat = material_of(j)
+        obj_j = np.array([j for j, _, _ in objects], dtype=np.int64)
+        obj_mat = material_at(obj_j)
+        entries: list[tuple[int, Any]] = []  # (entity index, object dict or PolygonBlock)
+        for (j, kind, nums), m in zip(objects, obj_mat.tolist(), strict=True):
+            used_default |= m < 0
+            mat = names_list[m] if m >= 0 else "default"
             if kind == "s":
-                objs.append({"type": "sphere", "center": nums[:3].tolist(), "radius": float(nums[3]),
-                             "material": mat})
-            elif kind == "p":
-                objs.append({"type": "polygon", "vertices": nums.tolist(), "material": mat})
-            elif kind == "pp":
-                objs.append({"type": "polygon", "vertices": nums[:, :3].tolist(), "normals": nums[:, 3:].tolist(),
-                             "material": mat})
+                entries.append((j, {"type": "sphere", "center": nums[:3].tolist(), "radius": float(nums[3]),
+                                    "material": mat}))
             else:
                 base, r0, apex, r1 = nums[:3].tolist(), float(nums[3]), nums[4:7].tolist(), float(nums[7])
                 if r0 == r1:
-                    objs.append({"type": "cylinder", "base": base, "apex": apex, "radius": r0, "material": mat})
+                    entries.append((j, {"type": "cylinder", "base": base, "apex": apex, "radius": r0,
+                                        "material": mat}))
                 else:
-                    objs.append({"type": "cone", "base": base, "base_radius": r0, "apex": apex,
-                                 "apex_radius": r1, "material": mat})
+                    entries.append((j, {"type": "cone", "base": base, "base_radius": r0, "apex": apex,
+                                        "apex_radius": r1, "material": mat}))
+        if pset is not None:
+            pmat = material_at(pset.js)
+            if (pmat < 0).any():
+                used_default = True
+            all_names = names_list + ["default"]
+            pmat = np.where(pmat < 0, len(names_list), pmat)
+            # runs of consecutive polygons: no other object between them, patches and polygons apart
+            run = np.searchsorted(obj_j, pset.js)
+            cut = np.flatnonzero((np.diff(run) != 0) | (np.diff(pset.patch) != 0)) + 1
+            for a, b in zip(np.concatenate([[0], cut]).tolist(), np.concatenate([cut, [pset.js.size]]).tolist(),
+                            strict=True):
+                v0, v1 = int(pset.vstart[a]), int(pset.vstart[b])
+                nrm = pset.normals[v0:v1] if pset.normals is not None and pset.patch[a] else None
+                entries.append((int(pset.js[a]), PolygonBlock(
+                    vertices=pset.xyz[v0:v1], offsets=pset.vstart[a:b + 1] - v0, materials=tuple(all_names),
+                    material_index=pmat[a:b].astype(np.int32), normals=nrm)))
+        if used_default:
+            materials["default"] = self.material(DEFAULT_FILL)
+        entries.sort(key=lambda e: e[0])
+        objs = [e for _, e in entries]
         eye, look_at = view[b"from"], view[b"at"]
         if b"hither" in view:
-            notes.extend(self.hither_notes(float(view[b"hither"][0]), eye, look_at, everything, vline))
+            notes.extend(self.hither_notes(float(view[b"hither"][0]), eye, look_at, objects, pset, vline))
         d: dict[str, Any] = {
             "scene": {"name": self.name, "description": "", "max_depth": opts.max_depth, "ambient": [i_amb] * 3,
                       "background": background},
@@ -529,16 +570,16 @@ class _Reader:
         return {"color": [r, g, b], "ka": kd, "kd": kd, "ks": ks, "n": n, "kr": ks, "kt": t, "ior": ior}
 
     def hither_notes(self, hither: float, eye: np.ndarray, look_at: np.ndarray,
-                     objects: list[tuple[int, str, Any]], vline: int) -> list[str]:
+                     objects: list[tuple[int, str, Any]], polys: _Polygons | None, vline: int) -> list[str]:
         """A note naming the objects that a hither plane at ``hither`` would clip (depth interval along the view
         direction meets (0, hither)); rtbench's engines trace from the eye, without a near plane."""
         if hither <= 0:
             return []
         with np.errstate(all="ignore"):  # coordinates are bounded by the validator, which runs after the reader
-            return self._hither_notes(hither, eye, look_at, objects, vline)
+            return self._hither_notes(hither, eye, look_at, objects, polys, vline)
 
     def _hither_notes(self, hither: float, eye: np.ndarray, look_at: np.ndarray,
-                      objects: list[tuple[int, str, Any]], vline: int) -> list[str]:
+                      objects: list[tuple[int, str, Any]], polys: _Polygons | None, vline: int) -> list[str]:
         view = look_at - eye
         length = float(np.linalg.norm(view))
         if length == 0.0:
@@ -549,21 +590,36 @@ class _Reader:
             if kind == "s":
                 dc = float((nums[:3] - eye) @ w)
                 lo, hi = dc - nums[3], dc + nums[3]
-            elif kind == "c":
+            else:
                 d0, d1 = float((nums[:3] - eye) @ w), float((nums[4:7] - eye) @ w)
                 r = max(float(nums[3]), float(nums[7]))
                 lo, hi = min(d0, d1) - r, max(d0, d1) + r
-            else:
-                depth = (nums[:, :3] - eye) @ w
-                lo, hi = float(depth.min()), float(depth.max())
             if lo < hither and hi > 0:
                 near.append(j)
+        if polys is not None:  # every polygon's depth interval from its vertices, all at once
+            depth = (polys.xyz - eye) @ w
+            lo_p = np.minimum.reduceat(depth, polys.vstart[:-1])
+            hi_p = np.maximum.reduceat(depth, polys.vstart[:-1])
+            near.extend(polys.js[(lo_p < hither) & (hi_p > 0)].tolist())
         if not near:
             return []
+        near.sort()
         first = self.line(int(self.kw[near[0]]))
         return [f"line {vline}: hither {_fmt(hither)}: {len(near)} object{'s are' if len(near) > 1 else ' is'} "
                 f"nearer the eye than the hither plane (first on line {first}); a renderer that clips at hither "
                 "would cut them, rtbench's engines do not (rays start at the eye)"]
+
+
+@dataclass(frozen=True)
+class _Polygons:
+    """Every p/pp entity of a file as arrays: entity indices, patch flags, vertices (V, 3), normals (V, 3) (rows
+    of p polygons unused) or None, and each polygon's first vertex (P + 1,)."""
+
+    js: np.ndarray
+    patch: np.ndarray
+    xyz: np.ndarray
+    normals: np.ndarray | None
+    vstart: np.ndarray
 
 
 def json_quote(s: str) -> str:

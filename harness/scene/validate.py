@@ -10,9 +10,11 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable, Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from harness.scene import mesh_store
 from harness.scene.bounds import (
@@ -26,8 +28,9 @@ from harness.scene.bounds import (
 )
 from harness.scene.errors import FieldError, SceneError
 from harness.scene.mesh import MeshError, build_geometry, load_mesh, transform_matrix
-from harness.scene.model import Camera, Light, Material, Mesh, Plane, Polygon, Scene, SceneObject, Sphere
-from harness.scene.vectors import Vec3, _cross, _crossing_edges, _dot, _newell_normal, _norm, _sub, _unit
+from harness.scene.model import Camera, Light, Material, Mesh, Plane, Scene, SceneObject, Sphere
+from harness.scene.polygons import PolygonBlock, PolygonSet, validate_polygons
+from harness.scene.vectors import Vec3, _cross, _norm, _sub, _unit
 
 # Used with fullmatch: re.match with "$" would accept a trailing newline ("abc\n").
 SCENE_NAME_RE = re.compile(r"[a-z0-9-]+")
@@ -328,9 +331,16 @@ class _Validator:
         if not isinstance(value, list):
             self.err("object", f"expected an array of tables ([[object]]), got {_describe(value)}")
             return []
-        out: list[SceneObject] = []
-        for i, o in enumerate(value):
-            w = f"object[{i}]"
+        out: list[Any] = []
+        k = 0  # the object's index in the scene (a PolygonBlock is len(block) objects)
+        for o in value:
+            i, w = k, f"object[{k}]"
+            k += len(o) if isinstance(o, PolygonBlock) else 1
+            if isinstance(o, PolygonBlock):
+                block = self.polygon_block(o, i, materials)
+                if block is not None:
+                    out.append(block)
+                continue
             if not isinstance(o, dict):
                 self.err(w, f"expected a table, got {_describe(o)}")
                 continue
@@ -362,7 +372,7 @@ class _Validator:
                 self.unknown_keys(o, ["type", "material", "vertices"], w)
                 verts = self.polygon_vertices(o, w)
                 if verts is not None and mat is not None:
-                    out.append(Polygon(vertices=verts, material=mat))
+                    out.append(_Pending(i, verts, mat))
             elif kind == "mesh":
                 mesh = self.mesh(o, w, mat, materials)
                 if mesh is not None:
@@ -371,7 +381,71 @@ class _Validator:
                 self.err(f"{w}.type", f"expected \"sphere\", \"plane\", \"polygon\" or \"mesh\", got {kind!r}")
         if not out and not self.errors:
             self.err("object", "expected at least one [[object]]")
-        return out
+        return self.polygon_runs(out)
+
+    def polygon_block(self, b: PolygonBlock, first: int, materials: Mapping[str, Material]
+                      ) -> tuple[int, PolygonSet] | None:
+        """A reader's block of polygons: coordinate bounds and materials (the geometry: :meth:`polygon_runs`)."""
+        if b.normals is not None:
+            self.err(f"object[{first}].normals", "unknown key; expected one of: material, type, vertices")
+            return None
+        used = np.unique(b.material_index).tolist()
+        unknown = [b.materials[i] for i in used if b.materials[i] not in materials]
+        if unknown:
+            bad = [i for i in used if b.materials[i] in unknown]
+            k = first + int(np.flatnonzero(np.isin(b.material_index, bad))[0])
+            known = ", ".join(sorted(materials)) or "none defined"
+            self.err(f"object[{k}].material", f"unknown material {unknown[0]!r}; expected one of: {known}")
+            return None
+        far = np.abs(b.vertices) > MAX_COORDINATE
+        if far.any():
+            row, col = (int(x) for x in np.argwhere(far)[0])
+            k = int(np.searchsorted(b.offsets, row, side="right")) - 1
+            self.err(f"object[{first + k}].vertices[{row - int(b.offsets[k])}][{col}]",
+                     f"expected a coordinate with |x| ≤ {MAX_COORDINATE:g} (keeps every engine's image finite), got "
+                     f"{b.vertices[row, col]!r}")
+            return None
+        return first, PolygonSet.build(b.vertices, b.offsets, b.materials, b.material_index)
+
+    def polygon_runs(self, out: list[Any]) -> list[SceneObject]:
+        """Every maximal run of consecutive polygons as one validated :class:`PolygonSet` (module
+        :mod:`harness.scene.polygons`); each invalid polygon's error names its object."""
+        result: list[Any] = []
+        run: list[Any] = []
+
+        def flush() -> None:
+            if not run:
+                return
+            sets: list[tuple[int, PolygonSet]] = []
+            group: list[_Pending] = []
+            for item in run:
+                if isinstance(item, _Pending) and (not group or item.index == group[-1].index + 1):
+                    group.append(item)
+                    continue
+                if group:
+                    sets.append((group[0].index, PolygonSet.of(group)))
+                    group = []
+                if isinstance(item, _Pending):
+                    group.append(item)
+                else:
+                    sets.append(item)
+            if group:
+                sets.append((group[0].index, PolygonSet.of(group)))
+            for first, s in sets:
+                bad = validate_polygons(s.vertices, s.offsets, PLANAR_TOL, PRINTED_PLANAR_TOL, COINCIDENT_TOL)
+                if bad is not None:
+                    self.err(f"object[{first + bad[0]}].vertices", bad[1])
+            result.append(PolygonSet.concatenate([s for _, s in sets]))
+            run.clear()
+
+        for o in out:
+            if isinstance(o, _Pending | tuple):
+                run.append(o)
+            else:
+                flush()
+                result.append(o)
+        flush()
+        return result
 
     def mesh(self, o: Mapping[str, Any], w: str, mat: str | None,
              materials: Mapping[str, Material]) -> Mesh | None:
@@ -454,6 +528,8 @@ class _Validator:
         return names
 
     def polygon_vertices(self, o: Mapping[str, Any], w: str) -> tuple[Vec3, ...] | None:
+        """A polygon table's vertices, each an [x, y, z] of bounded numbers (the geometric checks run on the whole
+        run of polygons, vectorised: :meth:`polygon_runs`)."""
         path = f"{w}.vertices"
         raw = o.get("vertices")
         if raw is None:
@@ -468,31 +544,6 @@ class _Validator:
             if p is None:
                 return None
             verts.append(p)
-        extent = max(_norm(_sub(a, b)) for a in verts for b in verts)
-        for j in range(len(verts)):  # every pair: a repeated vertex anywhere makes the polygon non-simple
-            for k in range(j + 1, len(verts)):
-                if _norm(_sub(verts[j], verts[k])) <= COINCIDENT_TOL * extent:
-                    self.err(path, f"vertices {j} and {k} coincide; expected distinct vertices")
-                    return None
-        nrm = _newell_normal(verts)
-        area2 = _norm(nrm)
-        if extent == 0.0 or area2 <= 1e-12 * extent * extent:
-            self.err(path, "degenerate polygon (zero area); expected ≥ 3 non-collinear vertices")
-            return None
-        unit_n = _unit(nrm)
-        allowed = max(PLANAR_TOL * extent, PRINTED_PLANAR_TOL * max(abs(x) for p in verts for x in p))
-        for j, p in enumerate(verts):
-            dist = abs(_dot(_sub(p, verts[0]), unit_n))
-            if dist > allowed:
-                self.err(path, f"non-planar polygon: vertex {j} is {dist:.3g} off the plane of the others; "
-                               "expected all vertices in one plane")
-                return None
-        crossing = _crossing_edges(verts, unit_n, extent)
-        if crossing is not None:
-            (a0, a1), (b0, b1) = crossing
-            self.err(path, f"self-intersecting polygon: edges {a0}–{a1} and {b0}–{b1} cross or touch; "
-                           "expected a simple polygon (edges meet only at their shared vertices)")
-            return None
         return tuple(verts)
 
     def thresholds(self, value: Any) -> dict[str, dict[str, float]]:
@@ -514,6 +565,15 @@ class _Validator:
                         vals[key] = x
             out[renderer] = vals
         return out
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A polygon table read (vertices typed and bounded), waiting for its run's vectorised checks."""
+
+    index: int
+    vertices: tuple[Vec3, ...]
+    material: str
 
 
 def _describe(value: Any) -> str:
