@@ -123,8 +123,13 @@ class PolygonSet:
         rows = self.vertices.tolist()
         off = self.offsets.tolist()
         names = [self.materials[i] for i in self.material_index.tolist()]
-        return [{"type": "polygon", "vertices": rows[off[k]:off[k + 1]], "material": names[k]}
-                for k in range(len(names))]
+        out = [{"type": "polygon", "vertices": rows[off[k]:off[k + 1]], "material": names[k]}
+               for k in range(len(names))]
+        if self.normals is not None:  # raw, as given (the smooth-shading schema: one per vertex)
+            nrows = self.normals.tolist()
+            for k, d in enumerate(out):
+                d["normals"] = nrows[off[k]:off[k + 1]]
+        return out
 
     @staticmethod
     def concatenate(sets: Sequence[PolygonSet]) -> PolygonSet:
@@ -243,13 +248,7 @@ class PolygonBlock:
 
     def polygon_dicts(self) -> list[dict[str, Any]]:
         """The block as polygon tables (the TOML schema's form; ``normals`` when given)."""
-        out = PolygonSet.polygon_dicts(self)  # type: ignore[arg-type]
-        if self.normals is not None:
-            rows = self.normals.tolist()
-            off = self.offsets.tolist()
-            for k, d in enumerate(out):
-                d["normals"] = rows[off[k]:off[k + 1]]
-        return out
+        return PolygonSet.polygon_dicts(self)  # type: ignore[arg-type]
 
 
 def _merge(groups: list[PolygonSet]) -> PolygonSet:
