@@ -59,9 +59,14 @@ resolution W H      ``width`` W, ``height`` H (H ≥ 2: the angle needs two rows
                     ``samples`` = 1, scene name = the file stem in lower case, other characters as ``-``
 ``s``               ``sphere``; ``p`` → ``polygon``; ``pp`` → ``polygon`` with ``normals`` (raw, as written);
                     ``c`` → ``cylinder`` {base, apex, radius} when the radii are equal, else ``cone`` {base,
-                    base_radius, apex, apex_radius} (docs: /work/design-26.md). Negative radii (NFF: "only the
+                    base_radius, apex, apex_radius} (issue 26's shared schema). Negative radii (NFF: "only the
                     inside visible") are refused: rtbench has no inside-only surfaces
 ==================  =============================================================================================
+
+Polygons are handed to the validator as arrays (:class:`~harness.scene.polygons.PolygonBlock`: one per run of
+consecutive ``p`` or ``pp`` entities, found, counted and gathered with numpy), so a million-triangle file is no
+million Python objects; the validator's errors about ``object[k]`` are given the line and entity of that object
+(``x.nff:12: "p 3" (object[4].vertices): degenerate polygon …``).
 
 Materials: each distinct ``f`` line's values are one material, named ``f1``, ``f2``, … in order of first
 appearance (``default`` for :data:`DEFAULT_FILL`).
@@ -175,8 +180,12 @@ def parse_nff(text: str | bytes, label: str = "<scene>", default_name: str | Non
     ``source``. The scene's ``notes`` carry the reader's warnings (hither, a non-square image)."""
     if options is None:
         options = read_options(source)
-    data, notes = nff_to_dict(text, label, default_name=default_name, options=options, blocks=True)
-    scene = scene_from_dict(data, label, source=source)
+    reader = _Reader(text, label, options)
+    data, notes = reader.read(scene_name(default_name))
+    try:
+        scene = scene_from_dict(data, label, source=source)
+    except SceneError as exc:
+        raise SceneError([reader.locate(e) for e in exc.errors]) from None
     origin = text if isinstance(text, str) else text.decode("utf-8", "surrogateescape")
     return replace(scene, notes=tuple(notes), origin={"nff": origin})
 
@@ -234,6 +243,16 @@ class _Reader:
         self._newlines: np.ndarray | None = None
 
     # -- errors ------------------------------------------------------------------------------------------
+    def locate(self, e: FieldError) -> FieldError:
+        """A validator error about ``object[k]…`` with the NFF line and entity of that object."""
+        m = re.match(r"object\[(\d+)\]", e.field)
+        if e.line is not None or m is None or int(m.group(1)) >= self.object_entity.size:
+            return e
+        j = int(self.object_entity[int(m.group(1))])
+        word = self.word_of(j).decode("utf-8", "replace")
+        what = f"{word} {int(self.nums[self.first_num[j]])}" if word in ("p", "pp") else word
+        return FieldError(e.file, f"{json_quote(what)} ({e.field})", e.message, line=self.line(int(self.kw[j])))
+
     def line(self, token: int) -> int:
         """The 1-based line of token ``token`` (``len(tokens)``: the end of the file)."""
         if self._newlines is None:
@@ -515,6 +534,7 @@ class _Reader:
         obj_j = np.array([j for j, _, _ in objects], dtype=np.int64)
         obj_mat = material_at(obj_j)
         entries: list[tuple[int, Any]] = []  # (entity index, object dict or PolygonBlock)
+        block_js: list[tuple[int, np.ndarray]] = []  # (first entity index, every entity index) of each block
         for (j, kind, nums), m in zip(objects, obj_mat.tolist(), strict=True):
             used_default |= m < 0
             mat = names_list[m] if m >= 0 else "default"
@@ -542,6 +562,7 @@ class _Reader:
                             strict=True):
                 v0, v1 = int(pset.vstart[a]), int(pset.vstart[b])
                 nrm = pset.normals[v0:v1] if pset.normals is not None and pset.patch[a] else None
+                block_js.append((int(pset.js[a]), pset.js[a:b]))
                 entries.append((int(pset.js[a]), PolygonBlock(
                     vertices=pset.xyz[v0:v1], offsets=pset.vstart[a:b + 1] - v0, materials=tuple(all_names),
                     material_index=pmat[a:b].astype(np.int32), normals=nrm)))
@@ -549,6 +570,10 @@ class _Reader:
             materials["default"] = self.material(DEFAULT_FILL)
         entries.sort(key=lambda e: e[0])
         objs = [e for _, e in entries]
+        # the entity of each object of the scene, in order (errors of the validator name object[k]: its line)
+        of_block = dict(block_js)
+        self.object_entity = np.concatenate([of_block[j] if isinstance(e, PolygonBlock) else np.array([j])
+                                             for j, e in entries]).astype(np.int64)
         eye, look_at = view[b"from"], view[b"at"]
         if b"hither" in view:
             notes.extend(self.hither_notes(float(view[b"hither"][0]), eye, look_at, objects, pset, vline))

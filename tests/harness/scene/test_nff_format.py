@@ -145,9 +145,9 @@ def test_errors_name_file_line_and_what_was_expected(text: str, expected: str):
     assert errors[0].startswith(expected), errors
 
 
-def test_polygon_errors_come_from_the_validator_with_the_object():
-    errors = _errors(VIEW + "p 3\n0 0 0\n1 0 0\n2 0 0\n")
-    assert "object[0].vertices: degenerate polygon" in errors[0]
+def test_validator_errors_name_the_nff_line_and_entity():
+    errors = _errors(VIEW + "s 0 0 0 1\np 3\n0 0 0\n1 0 0\n2 0 0\n")
+    assert errors[0].startswith('x.nff:9: "p 3" (object[1].vertices): degenerate polygon'), errors
 
 
 def test_validate_cli_exit_2_without_traceback(tmp_path: Path, capsys):
