@@ -86,8 +86,15 @@ def test_comments_anywhere_no_hither_objects_before_f_and_c_on_one_line():
 
 
 @pytest.mark.xfail(strict=True, reason="needs the cylinder/cone slice")
-def test_full_load_of_cylinder_cone_and_patch_needs_the_other_slices():
-    parse_nff(VIEW + "c 0 0 0 1 0 1 0 1\nc 0 0 0 1 0 1 0 0\npp 3\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n", "x.nff")
+def test_full_load_of_cylinders_and_cones():
+    scene = parse_nff(VIEW + "c 0 0 0 1 0 1 0 1\nc 0 0 0 1 0 1 0 0\n", "x.nff")
+    assert [o.type for o in scene.objects] == ["cylinder", "cone"]
+
+
+@pytest.mark.xfail(strict=True, reason="needs the smooth-shading slice (polygon normals)")
+def test_full_load_of_polygonal_patches():
+    scene = parse_nff(VIEW + "pp 3\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 2\n", "x.nff")
+    assert scene.to_dict()["object"][0]["normals"] == [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0]]
 
 
 def test_concave_polygon_of_144_vertices_printed_with_g():
