@@ -36,13 +36,16 @@ def test_tetra_generator_is_the_recursive_tetrahedron():
 def test_million_triangle_nff_loads_validates_and_hashes_under_10_s(tmp_path: Path, capsys):
     path = tmp_path / "tetra-10.nff"
     assert _bench().write_tetra(path, 10) == 4**10
-    t0 = time.perf_counter()
+    # CPU time of this process: the load is single-threaded, and the test shares 2 cores with pytest-xdist's other
+    # worker (and other users): wall time there measures their load, not ours
+    w0, c0 = time.perf_counter(), time.process_time()
     scene = load_scene(path)
-    t1 = time.perf_counter()
+    w1, c1 = time.perf_counter(), time.process_time()
     h = scene.content_hash()
-    t2 = time.perf_counter()
+    w2, c2 = time.perf_counter(), time.process_time()
     with capsys.disabled():
-        print(f"\n1 M-triangle NFF: load + validate {t1 - t0:.2f} s, hash {t2 - t1:.2f} s")
+        print(f"\n1 M-triangle NFF: load + validate {c1 - c0:.2f} s CPU ({w1 - w0:.2f} s wall), hash {c2 - c1:.2f} s "
+              f"CPU ({w2 - w1:.2f} s wall)")
     assert len(scene.objects) == 4**10 and len(h) == 64
-    # the bound; measured 5.5 s on the 2-core build machine (tools/nff_size_bench.py)
-    assert t2 - t0 < 10.0
+    # the bound; measured 5.2–5.5 s wall alone on the 2-core build machine (tools/nff_size_bench.py)
+    assert c2 - c0 < 10.0
