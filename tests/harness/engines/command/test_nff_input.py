@@ -108,12 +108,23 @@ def setup(tmp_path_factory) -> tuple[Path, Path, Path]:
 
 @pytest.mark.slow
 def test_nff_tracer_passes_nff_scenes_and_skips_what_nff_cannot_say(setup, tmp_path: Path):
-    """The clean tree: the NFF scene passes (the tracer got the user's own file: same size, same scene), a
+    """The clean tree: the NFF scene passes (the tracer got the user's own file: same size, same scene); the same
+    file beside an rtbench.toml with [nff] light_intensity passes too, through the writer (the tracer reads NFF
+    with the default mapping, so it is given the scene written as NFF: colours scaled to the intensities); a
     canonical scene NFF cannot say is skipped with the reason."""
     scene, project, trees = setup
+    bright = tmp_path / "bright" / "nff-bright.nff"
+    bright.parent.mkdir()
+    bright.write_text(NFF)
+    (bright.parent / "rtbench.toml").write_text("[nff]\nlight_intensity = 0.7\n")
     canonical = ROOT / "scenes" / "ambient-diffuse.toml"  # ambient·ka ≠ sqrt(L)/(2L)·kd: NFF cannot say it
-    cells = _compare(mutant_tree([], ROOT, trees), [scene, canonical], project, tmp_path / "out")
-    assert cells["nff-input"]["status"] == "pass", cells["nff-input"]["reason"]
+    out = tmp_path / "out"
+    cells = _compare(mutant_tree([], ROOT, trees), [scene, bright, canonical], project, out)
+    for name, written in (("nff-input", False), ("nff-bright", True)):
+        cell = cells[name]
+        assert cell["status"] == "pass", (name, cell["reason"])
+        text = (out / cell["engine_inputs"]["scene.nff"]).read_text()
+        assert ("written by rtbench" in text) is written and ("# rtbench: NFF input test scene" in text) is not written
     assert cells["ambient-diffuse"]["status"] == "skipped"
     assert "NFF cannot say this scene" in cells["ambient-diffuse"]["reason"]
 
