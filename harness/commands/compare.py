@@ -33,8 +33,7 @@ EXPLAINED_STATUSES = ("fail", "expected-deviation", "error")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenes", nargs="*", metavar="SCENE.toml|DIR",
-                        help=SCENES_HELP)
+    parser.add_argument("scenes", nargs="*", metavar="SCENE|DIR", help=SCENES_HELP)
     parser.add_argument("--renderers", default=",".join(engines.names()),
                         help=f"comma-separated renderers (default: {','.join(engines.names())}); the reference "
                              "tracer always runs: it is the baseline")

@@ -40,8 +40,8 @@ def resolve_suite_inputs(args: argparse.Namespace) -> tuple[dict[str, str], list
 
 
 #: ``--help`` of the scene arguments of compare and sweep
-SCENES_HELP = ("scene files, directories of scene files, or names of canonical scenes (`rtbench scenes` lists "
-               "them; default: every canonical scene)")
+SCENES_HELP = ("scene files (.toml, .nff), directories of them (their *.toml and *.nff), or names of canonical "
+               "scenes (`rtbench scenes` lists them; default: every canonical scene)")
 
 
 def canonical_folder() -> str:

@@ -37,8 +37,7 @@ from harness.locations import DEFAULT_OUTPUT_HELP, default_output_dir
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from harness.sweep import DEFAULT_BUDGET_S, DEFAULT_REPEAT, DEFAULT_SIZE_SCALE
 
-    parser.add_argument("scenes", nargs="*", metavar="SCENE.toml|DIR",
-                        help=SCENES_HELP)
+    parser.add_argument("scenes", nargs="*", metavar="SCENE|DIR", help=SCENES_HELP)
     parser.add_argument("--renderers", default=",".join(engines.names()),
                         help=f"comma-separated engines to sweep (default: {','.join(engines.names())}); the truths "
                              "(reference, mitsuba-physical) are rendered whenever those engines are installed")

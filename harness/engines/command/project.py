@@ -6,8 +6,9 @@ key              value                                       default
 ===============  ==========================================  ==================================================
 ``command``      array of strings: the program and its       (required)
                  arguments, with placeholders (below)
-``input``        ``"json"`` | ``"toml"`` | ``"pov"`` |        ``"json"``
-                 ``"mitsuba-xml"``: what ``{scene}`` is
+``input``        ``"json"`` | ``"toml"`` | ``"nff"`` |        ``"json"``
+                 ``"pov"`` | ``"mitsuba-xml"``: what
+                 ``{scene}`` is
 ``output``       ``"exr"`` | ``"pfm"`` | ``"hdr"`` | ``"png"``  ``"exr"``
 ``supersample``  true: the program renders ``{width}``·n ×    false
                  ``{height}``·n at one ray per pixel centre
@@ -47,7 +48,8 @@ from harness.engines.command.outputs import FORMATS as OUTPUT_FORMATS
 from harness.scene import THRESHOLD_KEYS, FieldError
 
 #: what ``{scene}`` can be → the engine whose converter writes it (None: rtbench's own scene forms)
-INPUT_CONVERTERS: dict[str, str | None] = {"json": None, "toml": None, "pov": "povray", "mitsuba-xml": "mitsuba"}
+INPUT_CONVERTERS: dict[str, str | None] = {"json": None, "toml": None, "nff": None, "pov": "povray",
+                                           "mitsuba-xml": "mitsuba"}
 INPUT_FORMATS = tuple(INPUT_CONVERTERS)
 PLACEHOLDERS = ("scene", "output", "width", "height", "samples", "threads", "seed", "workdir")
 PLACEHOLDER_RE = re.compile(r"\{([A-Za-z_][A-Za-z0-9_]*)\}")
@@ -149,10 +151,12 @@ def parse_project(data: Mapping[str, Any], file: str, cwd: Path, reserved: tuple
         errors.append(FieldError(file, where, message))
 
     for key in data:
-        if key != "engines":
-            err(key, "unknown table; expected [engines.NAME] tables")
+        if key not in ("engines", "nff"):  # [nff]: the NFF reader's options (harness.scene.nff_format.read_options)
+            err(key, "unknown table; expected [engines.NAME] tables (and an optional [nff] table)")
     table = data.get("engines")
     if table is None:
+        if "nff" in data and not errors:
+            return []  # a project file of NFF options only
         err("engines", "missing; expected at least one [engines.NAME] table")
         raise ProjectError(errors)
     if not isinstance(table, dict):

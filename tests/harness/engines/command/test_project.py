@@ -29,7 +29,7 @@ def write(tmp_path: Path, text: str) -> Path:
     ('[engines.t]\ninput = "json"\n', "engines.t.command", "missing; expected an array of strings"),
     ('[engines.t]\ncommand = "tracer {scene}"\n', "engines.t.command", "expected a non-empty array of strings"),
     ('[engines.t]\ncommand = ["t", "{scene}", "{output}"]\ninput = "obj"\n', "engines.t.input",
-     "expected one of 'json', 'toml', 'pov', 'mitsuba-xml'"),
+     "expected one of 'json', 'toml', 'nff', 'pov', 'mitsuba-xml'"),
     ('[engines.t]\ncommand = ["t", "{scene}", "{output}"]\noutput = "jpg"\n', "engines.t.output",
      "expected one of 'exr', 'pfm', 'hdr', 'png'"),
     ('[engines.t]\ncommand = ["t", "{scene}", "{output}", "{spp}"]\n', "engines.t.command[3]",
@@ -155,3 +155,12 @@ def test_declared_thresholds_override_the_defaults_and_keep_the_warn_margin(tmp_
     a, b = (spec_for(e).thresholds for e in load_project(p))
     assert (a["psnr"], a["psnr_warn"]) == (50.0, 60.0)
     assert (b["psnr"], b["psnr_warn"], b["flip_mean"]) == (30.0, 31.0, 0.05)
+
+
+def test_nff_table_is_allowed_and_may_stand_alone(tmp_path):
+    """The project file's [nff] table holds the NFF reader's options (harness.scene.nff_format.read_options)."""
+    f = tmp_path / "rtbench.toml"
+    f.write_text("[nff]\nambient = 0.2\n")
+    assert load_project(f) == []
+    f.write_text('[nff]\nambient = 0.2\n[engines.t]\ncommand = ["t", "{scene}", "{output}"]\n')
+    assert [e.name for e in load_project(f)] == ["t"]
