@@ -34,8 +34,12 @@ import numpy as np
 
 from reference_tracer.bvh import LANES, WIDTH, build_bvh, collapse_bvh, triangle_boxes_normals
 from reference_tracer.precision import dtype_of
+from reference_tracer.triangulate import ear_clip
 
 SPHERE, PLANE, POLYGON, MESH = 0, 1, 2, 3
+#: A polygon with vertex ``normals``: packed as the smooth triangles of its canonical triangulation
+#: (:mod:`.triangulate`), like a mesh; the code only names the object's kind (no query reads it).
+SMOOTH_POLYGON = 4
 #: Material row layout.
 M_COLOR, M_KA, M_KD, M_KS, M_N, M_KR, M_KT, M_IOR = 0, 3, 4, 5, 6, 7, 8, 9
 MATERIAL_SIZE = 10
@@ -95,6 +99,9 @@ class PackedScene(NamedTuple):
     tri_mat: np.ndarray  # (T,) int32: the triangle's material row
     tri_local: np.ndarray  # (T,) int32: the triangle's index in its mesh's "triangles"
     tri_lanes: np.ndarray  # (9, T + LANES − 1) float: triangle_lanes, leaf order; (9, 0) without lane_leaves
+    tri_vnormal: np.ndarray  # (T, 9) float: unit vertex normals n_a, n_b, n_c (zeros: flat); (0, 9) when not smooth
+    tri_smooth: np.ndarray  # (T,) bool: the triangle is smooth shaded; (0,) when not smooth
+    smooth: bool  # some triangle is smooth shaded (scene constant: flat scenes never read the two arrays above)
     use_bvh: bool
     lane_leaves: bool  # the BVH holds triangles only: slot k of bvh_prims is triangle k (scene_query.mesh_closest_hit)
     transparent: bool  # some object's material has kt > 0: shadow rays walk transmittance
@@ -165,7 +172,7 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
     obj_type, obj_index, obj_mat, obj_scale = [], [], [], []
     spheres, planes, poly_start, poly_verts, poly_normal = [], [], [0], [], []
     bounded, unbounded, boxes = [], [], []
-    meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+    meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = []
     for i, o in enumerate(scene["object"]):
         kind = o["type"]
         obj_mat.append(mat_id[o["material"]])
@@ -187,6 +194,17 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
             planes.append([*q, *n])
             obj_scale.append(float(np.max(np.abs(q))))
             unbounded.append(i)
+        elif kind == "polygon" and o.get("normals") is not None:
+            obj_type.append(SMOOTH_POLYGON)
+            obj_index.append(len(meshes))
+            v = np.asarray(o["vertices"], np.float64).reshape(-1, 3)
+            vn = np.asarray(o["normals"], np.float64).reshape(-1, 3)
+            if vn.shape != v.shape:
+                raise ValueError(f"object[{i}].normals: {vn.shape[0]} normals for {v.shape[0]} vertices")
+            t_ = np.asarray(ear_clip(v.tolist()), np.int64).reshape(-1, 3)
+            vd = v.astype(dt).astype(np.float64)
+            meshes.append((i, vd, t_, np.full(t_.shape[0], mat_id[o["material"]], np.int32), vn))
+            obj_scale.append(float(np.max(np.abs(vd))))
         elif kind == "polygon":
             v = np.asarray(o["vertices"], np.float64)
             obj_type.append(POLYGON)
@@ -202,7 +220,10 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
             obj_type.append(MESH)
             obj_index.append(len(meshes))
             vd, tri, tmat = _mesh_arrays(o, i, dt, mat_id)
-            meshes.append((i, vd, tri, tmat))
+            vn = None if o.get("normals") is None else np.asarray(o["normals"], np.float64).reshape(-1, 3)
+            if vn is not None and vn.shape != vd.shape:
+                raise ValueError(f"object[{i}].normals: {vn.shape[0]} normals for {vd.shape[0]} vertices")
+            meshes.append((i, vd, tri, tmat, vn))
             obj_scale.append(float(np.max(np.abs(vd))) if vd.size else 0.0)
         else:
             raise ValueError(f"object[{i}].type: unknown object type {kind!r}")
@@ -224,8 +245,9 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
         # triangles in leaf order: renumber them by their position in bvh_prims
         is_tri = bvh_prims >= n_obj
         order = bvh_prims[is_tri] - n_obj
-        for k in ("index", "normal", "obj", "mat", "local"):
-            tri[k] = np.ascontiguousarray(tri[k][order])
+        for k in ("index", "normal", "obj", "mat", "local", "vnormal", "smooth"):
+            if tri[k].shape[0] == n_tri and n_tri > 0:
+                tri[k] = np.ascontiguousarray(tri[k][order])
         bvh_prims[is_tri] = n_obj + np.arange(n_tri, dtype=np.int32)
     else:
         node_bounds = np.zeros((0, 6, WIDTH), dt)
@@ -255,7 +277,8 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
         node_count=np.ascontiguousarray(node_count, np.int32),
         bvh_prims=np.ascontiguousarray(bvh_prims, np.int32), tri_base=n_obj, tri_verts=tri["verts"],
         tri_index=tri["index"], tri_normal=tri["normal"], tri_obj=tri["obj"], tri_mat=tri["mat"],
-        tri_local=tri["local"], tri_lanes=lanes, use_bvh=bool(use_bvh),
+        tri_local=tri["local"], tri_lanes=lanes, tri_vnormal=tri["vnormal"], tri_smooth=tri["smooth"],
+        smooth=bool(tri["smooth"].shape[0] > 0), use_bvh=bool(use_bvh),
         lane_leaves=bool(lane_leaves), transparent=transparent,
         ray_att=np.asarray(ray_attenuation_row(ray_att), np.float64).astype(dt),
         ray_attenuated=ray_att is not None,
@@ -281,13 +304,14 @@ def _mesh_arrays(o: Mapping[str, Any], i: int, dt: type[np.floating],
     return v.astype(dt).astype(np.float64), t, tmat
 
 
-def _triangles(meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]],
+def _triangles(meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]],
                dt: type[np.floating]) -> dict[str, np.ndarray]:
     """All meshes' triangle arrays (see :class:`PackedScene`) plus their float64 boxes (T, 6), in scene order."""
+    flat = {"vnormal": np.zeros((0, 9), dt), "smooth": np.zeros(0, np.bool_)}
     if not meshes:
         return {"verts": np.zeros((0, 3), dt), "index": np.zeros((0, 3), np.int32), "normal": np.zeros((0, 3), dt),
                 "obj": np.zeros(0, np.int32), "mat": np.zeros(0, np.int32), "local": np.zeros(0, np.int32),
-                "boxes": np.zeros((0, 6), np.float64)}
+                "boxes": np.zeros((0, 6), np.float64), **flat}
     offsets = np.cumsum([0] + [m[1].shape[0] for m in meshes])
     verts = np.concatenate([m[1] for m in meshes])
     index = np.concatenate([(m[2] + offsets[k]).astype(np.int32) for k, m in enumerate(meshes)])
@@ -295,8 +319,27 @@ def _triangles(meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]],
     local = np.concatenate([np.arange(m[2].shape[0], dtype=np.int32) for m in meshes])
     mat = np.concatenate([m[3] for m in meshes])
     boxes, n = triangle_boxes_normals(verts, index)
+    if any(m[4] is not None for m in meshes):
+        flat = _vertex_normals(meshes, dt)
     return {"verts": verts.astype(dt), "index": index, "normal": n.astype(dt), "obj": obj,
-            "mat": mat, "local": local, "boxes": boxes}
+            "mat": mat, "local": local, "boxes": boxes, **flat}
+
+
+def _vertex_normals(meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]],
+                    dt: type[np.floating]) -> dict[str, np.ndarray]:
+    """Per triangle its three unit vertex normals (T, 9) — each normalised in float64 from the raw normal as
+    given, then cast (README "Smooth patches") — and whether it is smooth (T,); flat meshes' rows are zero."""
+    rows, smooth = [], []
+    for m in meshes:
+        tri, vn = m[2], m[4]
+        if vn is None:
+            rows.append(np.zeros((tri.shape[0], 9), np.float64))
+            smooth.append(np.zeros(tri.shape[0], np.bool_))
+            continue
+        unit = vn / np.linalg.norm(vn, axis=1, keepdims=True)
+        rows.append(unit[tri].reshape(-1, 9))
+        smooth.append(np.ones(tri.shape[0], np.bool_))
+    return {"vnormal": np.ascontiguousarray(np.concatenate(rows).astype(dt)), "smooth": np.concatenate(smooth)}
 
 
 def triangle_lanes(verts: np.ndarray, index: np.ndarray) -> np.ndarray:

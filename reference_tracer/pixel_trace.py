@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 from numba.core.registry import CPUDispatcher
 
-from reference_tracer import camera, offset, shading, vecmath
+from reference_tracer import camera, offset, shading, smooth, vecmath
 from reference_tracer.camera import camera_array
 from reference_tracer.offset import OFFSET_MODES
 from reference_tracer.pack import (
@@ -53,6 +53,7 @@ from reference_tracer.pack import (
     M_N,
     MESH,
     PLANE,
+    SMOOTH_POLYGON,
     SPHERE,
     PackedScene,
     pack_scene,
@@ -84,7 +85,7 @@ def transmittance_entry(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: floa
 
 
 QUADRATICS = ("robust", "textbook")
-OBJECT_KINDS = {SPHERE: "sphere", PLANE: "plane", MESH: "mesh"}
+OBJECT_KINDS = {SPHERE: "sphere", PLANE: "plane", MESH: "mesh", SMOOTH_POLYGON: "polygon"}
 #: More crossings than this on one shadow segment are not listed (S_i is still the kernel's).
 MAX_LISTED_BLOCKERS = 64
 
@@ -129,6 +130,7 @@ facing_normal = plain(shading.facing_normal)
 specular_term = plain(shading.specular_term)
 reflect = plain(shading.reflect)
 refract = plain(shading.refract)
+smooth_normal = plain(smooth.smooth_normal)
 reproject_sphere = plain(offset.reproject_sphere)
 reproject_plane = plain(offset.reproject_plane)
 point_error = plain(offset.point_error)
@@ -452,7 +454,10 @@ def _trace(cx: _Context, o: Vec, d: Vec, w: Any, k: Any, tmin: Any, depth: int, 
         return node
     p, n_geo, err = surface_point(ps, obj, o, d, t, not cx.fixed)
     m = _material(ps, obj)
-    n = facing_normal(n_geo, d)
+    n_s = n_geo
+    if ps.smooth and obj >= ps.tri_base and ps.tri_smooth[obj - ps.tri_base]:
+        n_s = smooth_normal(ps.tri_verts, ps.tri_index, ps.tri_vnormal, obj - ps.tri_base, p, n_geo)
+    n = facing_normal(n_s, d)
     v = neg(d)
     ka = mat[m, M_KA]
     ob = prim_object(ps, int(obj))
@@ -479,7 +484,7 @@ def _trace(cx: _Context, o: Vec, d: Vec, w: Any, k: Any, tmin: Any, depth: int, 
     # ray's subtree is summed before the refracted ray's. Directions are computed in the kernel's order.
     refracted = None
     if kt > zero:
-        td, tir = refract(d, n_geo, mat[m, M_IOR])
+        td, tir = refract(d, n_geo, n_s, mat[m, M_IOR])
         to = p if cx.fixed else offset_ray_origin(p, err, n_geo, td)
         if tir:
             # Total internal reflection: ONE mirror ray of weight 1 replaces kr·I_r and kt·I_t here.

@@ -2,14 +2,15 @@
 
     I = I_a ka O_d + Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks (N·H_i)^n] + kr I_r + kt I_t
 
-* ``N`` is the shading normal, flipped to face the incoming ray (``N·V > 0`` with ``V = −d``);
+* ``N`` is the shading normal (the geometric normal, or a smooth triangle's interpolated one, :mod:`.smooth`),
+  flipped to face the incoming ray by its own sign (``N·V > 0`` with ``V = −d``);
 * ``H_i = normalize(L_i + V)``; a light with ``N·L_i ≤ 0`` adds nothing; ``N·H`` is clamped at 0;
 * ``f_att = min(1, 1/(c1 + c2 d + c3 d²))`` with ``d`` the distance to the light (the ``lecture`` law; the
   other laws of :data:`~.pack.ATTENUATION_LAWS` exist only to emulate an engine's declared approximation);
 * the reflected direction is the mirror ``R = d − 2(d·N)N``, untinted;
-* the refracted direction follows Snell's law with ``ior``: entering when the ray travels against the geometric
-  normal (``η = 1/ior``), leaving otherwise (``η = ior``); under total internal reflection :func:`refract`
-  returns the mirror direction, and the integrator (:mod:`.whitted`) replaces both ``kr·I_r`` and ``kt·I_t`` at
+* the refracted direction follows Snell's law with ``ior`` about the shading normal: entering when the ray
+  travels against the geometric normal (``η = 1/ior``), leaving otherwise (``η = ior``); under total internal
+  reflection :func:`refract` returns the mirror direction, and the integrator (:mod:`.whitted`) replaces both ``kr·I_r`` and ``kt·I_t`` at
   that hit by ONE mirror ray of weight 1 (``I = local + 1·I_r``; POV-Ray 3.7's convention, docs/TEAM.md).
 """
 
@@ -63,23 +64,27 @@ def reflect(d: Vec, n: Vec) -> Vec:
 
 
 @njit(**DEVICE_OPTIONS)
-def refract(d: Vec, n_geo: Vec, ior: float) -> tuple[Vec, bool]:
-    """Snell refraction of unit ``d`` at a surface with geometric normal ``n_geo`` and index ``ior``.
+def refract(d: Vec, n_geo: Vec, n_s: Vec, ior: float) -> tuple[Vec, bool]:
+    """Snell refraction of unit ``d`` at a surface with geometric normal ``n_geo``, shading normal ``n_s``
+    (``n_geo`` itself on a flat surface; README "Smooth patches") and index ``ior``.
 
-    Entering (``d·n_geo < 0``): ``η = 1/ior``, ``N = n_geo``; leaving: ``η = ior``, ``N = −n_geo``.
-    With ``cos θ_i = −d·N`` and ``k = 1 − η²(1 − cos² θ_i)``: ``T = η d + (η cos θ_i − √k) N``.
-    ``k < 0`` is total internal reflection: returns ``(reflect(d, N), True)``.
+    The geometric normal decides entering (``d·n_geo < 0``: ``η = 1/ior``) or leaving (``η = ior``); the
+    direction and the TIR test use ``N = n_s`` turned against ``d`` (``N = −n_s`` when ``d·n_s ≥ 0``), as
+    POV-Ray 3.7's ComputeRefraction uses its (interpolated) normal. With ``cos θ_i = −d·N`` and
+    ``k = 1 − η²(1 − cos² θ_i)``: ``T = η d + (η cos θ_i − √k) N``. ``k < 0`` is total internal reflection:
+    returns ``(reflect(d, N), True)``. On a flat surface (``n_s = n_geo``) this is the former
+    ``refract(d, n_geo, ior)`` operation for operation.
     """
     one = lit(1.0, ior)
     c = dot(d, n_geo)
-    if c < lit(0.0, c):
-        eta = one / ior
-        n = n_geo
-        cosi = -c
+    eta = one / ior if c < lit(0.0, c) else ior
+    cs = dot(d, n_s)
+    if cs < lit(0.0, cs):
+        n = n_s
+        cosi = -cs
     else:
-        eta = ior
-        n = neg(n_geo)
-        cosi = c
+        n = neg(n_s)
+        cosi = cs
     k = one - eta * eta * (one - cosi * cosi)
     if k < lit(0.0, k):
         return reflect(d, n), True

@@ -53,6 +53,7 @@ from reference_tracer.pack import (
 from reference_tracer.precision import DEVICE_OPTIONS, INLINE_OPTIONS, KERNEL_OPTIONS, lit
 from reference_tracer.scene_query import any_hit, closest_hit, prim_material, transmittance
 from reference_tracer.shading import f_att, facing_normal, reflect, refract, specular_term
+from reference_tracer.smooth import smooth_normal
 from reference_tracer.vecmath import Vec, dot, length, madd, neg, normalize, scale, sub
 
 RAY_PRIMARY, RAY_SHADOW, RAY_REFLECTED, RAY_REFRACTED = 0, 1, 2, 3
@@ -248,7 +249,11 @@ def render_rows(ps: PackedScene, cam: np.ndarray, width: int, height: int, sampl
                             continue
                         p, n_geo, err = surface_point(ps, obj, ro, rd, t, not fixed)
                         m = prim_material(ps.obj_mat, ps.tri_mat, ps.tri_base, obj)
-                        n = facing_normal(n_geo, rd)
+                        n_s = n_geo
+                        if ps.smooth and obj >= ps.tri_base and ps.tri_smooth[obj - ps.tri_base]:
+                            n_s = smooth_normal(ps.tri_verts, ps.tri_index, ps.tri_vnormal, obj - ps.tri_base,
+                                                p, n_geo)
+                        n = facing_normal(n_s, rd)
                         v = neg(rd)
                         ka = mat[m, M_KA]
                         lr, lg, lb = direct_light(ps, obj, m, p, err, n_geo, n, v, fixed, eps, textbook, crow)
@@ -262,7 +267,7 @@ def render_rows(ps: PackedScene, cam: np.ndarray, width: int, height: int, sampl
                         kt = mat[m, M_KT]
                         kr = mat[m, M_KR]
                         if kt > zero:
-                            td, tir = refract(rd, n_geo, mat[m, M_IOR])
+                            td, tir = refract(rd, n_geo, n_s, mat[m, M_IOR])
                             to = p if fixed else offset_ray_origin(p, err, n_geo, td)
                             if tir:
                                 # POV-Ray 3.7 / TEAM.md: the surface reflects everything; ONE mirror ray of weight 1

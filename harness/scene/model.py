@@ -90,10 +90,16 @@ class Plane:
 
 @dataclass(frozen=True)
 class Polygon:
-    """A planar simple polygon (convex or concave); its normal follows the vertex order (right-hand rule)."""
+    """A planar simple polygon (convex or concave); its normal follows the vertex order (right-hand rule).
+
+    ``normals`` (one non-zero vector per vertex, stored as given, or None: flat) makes it a smooth patch: the
+    triangles of its canonical triangulation (:mod:`harness.scene.triangulate`), each shaded with the
+    normalised barycentric blend of its unit vertex normals (README "Smooth patches"); every engine normalises
+    them itself."""
 
     vertices: tuple[Vec3, ...]
     material: str
+    normals: tuple[Vec3, ...] | None = None
     type: str = field(default="polygon", init=False)
 
     @property
@@ -201,8 +207,11 @@ class Scene:
             elif isinstance(obj, Mesh):
                 objects.append(_mesh_dict(obj))
             else:
-                objects.append({"type": "polygon", "vertices": [list(v) for v in obj.vertices],
-                                "material": obj.material})
+                pd: dict[str, Any] = {"type": "polygon", "vertices": [list(v) for v in obj.vertices],
+                                      "material": obj.material}
+                if obj.normals is not None:  # absent when flat: existing polygons keep their dict and hash
+                    pd["normals"] = [list(v) for v in obj.normals]
+                objects.append(pd)
         d: dict[str, Any] = {
             "scene": {"name": self.name, "description": self.description, "max_depth": self.max_depth,
                       "ambient": list(self.ambient), "background": list(self.background)},

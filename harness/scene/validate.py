@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -348,10 +349,11 @@ class _Validator:
                 if point is not None and normal is not None and mat is not None:
                     out.append(Plane(point=point, normal=_unit(normal), material=mat))
             elif kind == "polygon":
-                self.unknown_keys(o, ["type", "material", "vertices"], w)
+                self.unknown_keys(o, ["type", "material", "vertices", "normals"], w)
                 verts = self.polygon_vertices(o, w)
-                if verts is not None and mat is not None:
-                    out.append(Polygon(vertices=verts, material=mat))
+                normals = self.polygon_normals(o, w, len(verts)) if verts is not None else None
+                if verts is not None and normals is not False and mat is not None:
+                    out.append(Polygon(vertices=verts, material=mat, normals=normals or None))
             elif kind == "mesh":
                 mesh = self.mesh(o, w, mat, materials)
                 if mesh is not None:
@@ -482,6 +484,28 @@ class _Validator:
                            "expected a simple polygon (edges meet only at their shared vertices)")
             return None
         return tuple(verts)
+
+    def polygon_normals(self, o: Mapping[str, Any], w: str, count: int) -> tuple[Vec3, ...] | None | bool:
+        """``normals``: one finite, non-zero [x, y, z] per vertex (|x| ≤ MAX_COORDINATE), kept as given (every
+        engine normalises them); None when absent, False after an error."""
+        if "normals" not in o:
+            return None
+        path = f"{w}.normals"
+        raw = o["normals"]
+        if not isinstance(raw, list) or len(raw) != count:
+            self.err(path, f"expected an array of {count} [x, y, z] normals (one per vertex), got {_describe(raw)}")
+            return False
+        out = []
+        for j, v in enumerate(raw):
+            n = self.vec3_value(v, f"{path}[{j}]")
+            if n is None:
+                return False
+            if _dot(n, n) < sys.float_info.min:  # |n|² must be a normal float64: normalisable in every engine
+                self.err(f"{path}[{j}]", f"expected a non-zero vector (|n| ≥ 1.5e-154, so that it can be "
+                                         f"normalised in float64), got {list(n)!r}")
+                return False
+            out.append(n)
+        return tuple(out)
 
     def thresholds(self, value: Any) -> dict[str, dict[str, float]]:
         if not isinstance(value, dict):

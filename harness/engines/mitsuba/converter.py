@@ -22,7 +22,11 @@ plane              ``rectangle`` scaled to ``PLANE_SCALE`` × the scene's extent
                    ``RECTANGLE_HALF_MAX`` (float32 normals; finite: a Deviation, emulated by the same
                    rectangle as a 4-vertex polygon in the reference tracer)
 polygon            ear-clipped triangles in a ``ply`` mesh, ``face_normals=true``, winding kept so the
-                   normal follows the vertex order (right-hand rule)
+                   normal follows the vertex order (right-hand rule); the canonical triangulation
+                   (:mod:`harness.scene.triangulate`)
+smooth polygon     (``normals``) its canonical triangles in ``smooth_<material>.ply`` with per-vertex
+                   ``nx ny nz`` normalised in float64 (Mitsuba interpolates them as given), ``face_normals=
+                   false``: ``si.sh_frame.n`` is the lecture N_s, ``si.n`` the geometric normal
 mesh               one ``ply`` shape per (mesh, material) (``mesh<k>_<material>.ply``, ASCII, world-space
                    vertices as float64 text, triangles in the scene's vertex order), ``face_normals=true``:
                    Mitsuba's ``si.n`` of triangle (a, b, c) is ``normalize((b − a) × (c − a))``, the scene's
@@ -44,6 +48,7 @@ import numpy as np
 
 from harness.engines.base import Deviation, RenderSettings
 from harness.scene import Material, Mesh, Plane, Polygon, Scene, Sphere
+from harness.scene.triangulate import triangulate  # the canonical ear clipping (re-exported)
 
 #: A plane becomes a square rectangle of half-size PLANE_SCALE × (scene extent), centred on the camera's foot,
 #: but never larger than RECTANGLE_HALF_MAX.
@@ -262,6 +267,34 @@ def _polygons_ply(polys: list[Polygon]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def unit_vertex_normals(normals: Any) -> np.ndarray:
+    """(V, 3) vertex normals normalised in float64. Mitsuba interpolates the normals a PLY holds as they are
+    (``normalize(b0 n_a + b1 n_b + b2 n_c)``, no per-vertex normalisation), and the lecture rule normalises
+    each first (README "Smooth patches"), so the converter must."""
+    n = np.asarray(normals, np.float64).reshape(-1, 3)
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def _smooth_polygons_ply(polys: list[Polygon]) -> str:
+    """One ASCII PLY of the canonical triangles of ``polys`` (polygons with normals) with per-vertex unit
+    normals ``nx ny nz`` (Mitsuba then shades with their interpolation: ``si.sh_frame.n``)."""
+    verts: list[Any] = []
+    normals: list[Any] = []
+    faces: list[tuple[int, int, int]] = []
+    for poly in polys:
+        base = len(verts)
+        faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]
+        verts += list(poly.vertices)
+        normals += unit_vertex_normals(poly.normals).tolist()
+    lines = ["ply", "format ascii 1.0", f"element vertex {len(verts)}",
+             "property float x", "property float y", "property float z",
+             "property float nx", "property float ny", "property float nz",
+             f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"]
+    lines += [" ".join(repr(float(c)) for c in (*v, *nv)) for v, nv in zip(verts, normals, strict=True)]
+    lines += [f"3 {a} {b_} {c}" for a, b_, c in faces]
+    return "\n".join(lines) + "\n"
+
+
 def mesh_ply(vertices: np.ndarray, triangles: np.ndarray) -> str:
     """An ASCII PLY of ``triangles`` (only the vertices they use, renumbered in index order),
     coordinates as float64 ``repr`` text (Mitsuba rounds them to float32 as the scene's float32 engines do)."""
@@ -297,6 +330,7 @@ def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict
     files: dict[str, str] = {}
     devs: list[Deviation] = []
     groups: dict[str, list[tuple[int, Polygon]]] = {}
+    smooth: dict[str, list[tuple[int, Polygon]]] = {}
     for k, o in enumerate(scene.objects):
         bsdf = bsdf_ref[o.material]
         if isinstance(o, Mesh):
@@ -307,8 +341,17 @@ def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict
             shapes.append(obj("shape", "sphere", point("center", o.center), f("radius", o.radius), bsdf))
         elif isinstance(o, Plane):
             shapes.append(_plane_rectangle(o, centre, extent, bsdf))
+        elif o.normals is not None:
+            smooth.setdefault(o.material, []).append((k, o))
         else:
             groups.setdefault(o.material, []).append((k, o))
+    for mat, items in smooth.items():
+        name = f"smooth_{_material_id(mat)[4:]}.ply"
+        files[name] = _smooth_polygons_ply([o for _, o in items])
+        which = ", ".join(str(k) for k, _ in items)
+        shapes.append(obj("shape", "ply", s("filename", name), b("face_normals", False), bsdf_ref[mat],
+                          comment=f"object[{which}]: smooth polygons of material {mat}, ear-clipped, "
+                                  "unit vertex normals"))
     for mat, items in groups.items():  # one mesh per material (Mitsuba merges them anyway)
         name = f"polygons_{_material_id(mat)[4:]}.ply"
         files[name] = _polygons_ply([o for _, o in items])
@@ -584,48 +627,6 @@ def _physical_bsdf(m: Material, mid: str) -> tuple[Node, Deviation]:
         dev = Deviation(f"material-{m.name}-diffuse", E, "Lambert kd·O_d is a diffuse BRDF kd·O_d/π",
                         "diffuse scaled by 1/π (and the light's 1/d²)", ("diffuse",))
     return node, dev
-
-
-# ---------------------------------------------------------------------------------------------------------
-# Polygon triangulation (ear clipping, winding preserved)
-
-
-def triangulate(poly: Polygon) -> list[tuple[int, int, int]]:
-    """Ear-clip a planar simple polygon; every triangle keeps the polygon's winding (its normal)."""
-    verts = poly.vertices
-    n = _unit(poly.normal)
-    t = _unit(_sub(verts[1], verts[0]))
-    bt = _cross(n, t)
-    pts = [(_dot(_sub(v, verts[0]), t), _dot(_sub(v, verts[0]), bt)) for v in verts]  # CCW around n
-    idx = list(range(len(verts)))
-    tris: list[tuple[int, int, int]] = []
-
-    def area2(a: int, b_: int, c: int) -> float:
-        (ax, ay), (bx, by), (cx, cy) = pts[a], pts[b_], pts[c]
-        return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-
-    def inside(p: int, a: int, b_: int, c: int) -> bool:
-        return area2(a, b_, p) >= 0 and area2(b_, c, p) >= 0 and area2(c, a, p) >= 0
-
-    guard = 0
-    while len(idx) > 3 and guard < 10 * len(verts) ** 2:
-        guard += 1
-        m = len(idx)
-        for k in range(m):
-            a, b_, c = idx[(k - 1) % m], idx[k], idx[(k + 1) % m]
-            if area2(a, b_, c) <= 0:
-                continue  # reflex or degenerate corner
-            if any(inside(p, a, b_, c) for p in idx if p not in (a, b_, c) and pts[p] not in
-                   (pts[a], pts[b_], pts[c])):
-                continue
-            tris.append((a, b_, c))
-            idx.pop(k)
-            break
-        else:  # numerically stuck: fall back to a fan of what is left
-            break
-    for k in range(1, len(idx) - 1):
-        tris.append((idx[0], idx[k], idx[k + 1]))
-    return tris
 
 
 def _sub(a: Any, b_: Any) -> Vec:

@@ -17,16 +17,20 @@ plugin                      role
 ==========================  ===================================================================================
 
 The model (docs/TEAM.md), per hit with geometric normal ``n_g`` (``si.n``: Mitsuba's geometric normal, outward
-for spheres, right-hand rule for meshes; shading normals are never used):
+for spheres, right-hand rule for meshes) and shading normal ``n_s`` (``si.sh_frame.n``: the normalised
+interpolation of a mesh's vertex normals — the converter writes them unit, as the lecture rule normalises each
+first — and ``si.n`` on every other shape):
 
     I = I_a ka O_d + Σ_i S_i f_att,i I_p,i [kd O_d (N·L_i) + ks max(N·H_i, 0)^n] + kr I_r + kt I_t
 
-* ``N = n_g`` flipped to face ``V = -d``; a light with ``N·L ≤ 0`` adds nothing; ``H = normalize(L + V)``;
+* ``N = n_s`` flipped to face ``V = -d`` by its own sign; ``n_g`` decides entering/leaving and the side new
+  rays start on, nothing else (README "Smooth patches": POV-Ray 3.7's rules, no terminator or wrong-side fix);
+  a light with ``N·L ≤ 0`` adds nothing; ``H = normalize(L + V)``;
 * ``f_att = min(1, 1/(c1 + c2 d + c3 d²))``;
 * ``S_i`` = product of ``kt`` of every surface crossing on the straight segment to the light (a loop of
   ``ray_intersect`` calls that steps past each crossing);
-* reflection ``r = d - 2(d·N)N``, untinted, weight ``kr``; refraction by Snell with ``eta = 1/ior`` entering
-  (``d·n_g < 0``) and ``eta = ior`` leaving, weight ``kt``; on total internal reflection (POV-Ray 3.7's rule,
+* reflection ``r = d - 2(d·N)N``, untinted, weight ``kr``; refraction by Snell about ``N`` with ``eta = 1/ior``
+  entering (``d·n_g < 0``) and ``eta = ior`` leaving, weight ``kt``; on total internal reflection (POV-Ray 3.7's rule,
   the team convention) the surface reflects everything: ``kr I_r + kt I_t`` becomes one mirror ray of weight 1;
   secondary rays only while generation < ``max_depth``;
 * a ray that misses returns ``background``;
@@ -286,7 +290,10 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             ior = dr.select(hit, self._attr1(si, "ior", hit), 1.0)
             ng = mi.Normal3f(si.n)
             entering = dr.dot(d, ng) < 0.0
-            nrm = dr.select(entering, ng, -ng)
+            # the shading normal N_s (the interpolated vertex normal on a mesh with vertex normals, si.n on
+            # every other shape) flipped to face the ray by its own sign (README "Smooth patches")
+            ns = mi.Normal3f(si.sh_frame.n)
+            nrm = dr.select(dr.dot(d, ns) < 0.0, ns, -ns)
             delta = self._delta(p, o, si.t)
             local, shadow_rays = self._local(scene, p, d, nrm, ng, delta, color, ka_kd_ks, n_kr_kt, hit)
             n_shadow = n_shadow + shadow_rays

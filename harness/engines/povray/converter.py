@@ -26,6 +26,7 @@ import numpy as np
 
 from harness.engines.base import Deviation
 from harness.scene import Light, Material, Mesh, Plane, Polygon, Scene, Sphere
+from harness.scene.triangulate import triangulate
 
 ENGINE = "povray"
 
@@ -563,6 +564,40 @@ def mesh2(obj: Mesh, ws: float, ids: dict[str, int], mods: str, closed: bool = F
     return "\n".join(out)
 
 
+def unit_normals(poly: Polygon) -> list[tuple[float, float, float]]:
+    """The polygon's vertex normals normalised in float64 (README "Smooth patches": every engine normalises
+    them itself; POV-Ray's parser would too, so this is not what keeps POV-Ray right, only explicit)."""
+    assert poly.normals is not None
+    return [_unit(n) for n in poly.normals]
+
+
+def straddles(normals: Sequence[Sequence[float]], face: Sequence[float]) -> bool:
+    """Whether a ``smooth_triangle`` with these unit vertex normals and face normal would be dropped by
+    POV-Ray 3.7: triangle.cpp Compute_Smooth_Triangle flags it DEGENERATE unless the three dots with the face
+    normal are all > 0 or all < 0 ("Degenerate if smooth normals are more than 90 from actual normal")."""
+    dots = [_dot(n, face) for n in normals]
+    return not (all(x > 0.0 for x in dots) or all(x < 0.0 for x in dots))
+
+
+def smooth_patch(poly: Polygon, ws: float) -> str:
+    """A polygon with normals as the ``smooth_triangle`` s of its canonical triangulation (README "Smooth
+    patches"): points scaled by ``ws`` and mirrored in z, unit normals mirrored in z (a normal of a mirrored
+    surface is mirrored the same way: the mirror is its own inverse transpose). A triangle POV-Ray would drop
+    (:func:`straddles`) goes into a ``mesh { }`` instead, which has no such test (float32 there)."""
+    pts = [_scale(pov_point(v), ws) for v in poly.vertices]
+    nrm = [pov_point(n) for n in unit_normals(poly)]
+    kept, meshed = [], []
+    for a, b, c in triangulate(poly):
+        face = _cross(_sub(pts[b], pts[a]), _sub(pts[c], pts[a]))
+        tri = (f"smooth_triangle {{ {vec(pts[a])}, {vec(nrm[a])}, {vec(pts[b])}, {vec(nrm[b])}, "
+               f"{vec(pts[c])}, {vec(nrm[c])} }}")
+        (meshed if straddles((nrm[a], nrm[b], nrm[c]), face) else kept).append("  " + tri)
+    if meshed:
+        kept.append("  mesh {  // vertex normals straddle the face: smooth_triangle would drop these\n  "
+                    + "\n  ".join(meshed) + "\n  }")
+    return "\n".join(kept)
+
+
 def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> SdlConversion:
     """Scene → POV-Ray SDL text and the deviations. ``max_depth`` overrides the scene's (max_trace_level);
     ``extra_sdl`` is appended verbatim (tests only: it is code, never scene data)."""
@@ -602,6 +637,7 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
     # Transmissive polygons of one material go into one union with one interior: POV-Ray's interior stack then
     # sees a closed polygon solid as one object (enter at the first face, leave at the second).
     grouped: dict[int, list[str]] = {}
+    smooth: dict[int, list[str]] = {}
     for obj in scene.objects:
         m = scene.materials[obj.material]
         k = ids[m.name]
@@ -615,6 +651,9 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
             lines.append(f"plane {{ {vec(n)}, {num(d * ws)} {mods} }}")
         elif isinstance(obj, Mesh):
             lines.append(mesh2(obj, ws, ids, mods, closed=glass and closed_mesh(obj, scene.camera.eye)))
+        elif obj.normals is not None:
+            patch = smooth_patch(obj, ws)
+            (grouped if glass else smooth).setdefault(k, []).append(patch)
         else:
             # closed: the first point repeated
             pts = [vec(_scale(pov_point(v), ws)) for v in (*obj.vertices, obj.vertices[0])]
@@ -622,6 +661,8 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
                 grouped.setdefault(k, []).append(f"  polygon {{ {len(pts)}, " + ", ".join(pts) + " }")
             else:
                 lines.append(f"polygon {{ {len(pts)}, " + ", ".join(pts) + f" {mods} }}")
+    for k, patches in smooth.items():  # the opaque smooth patches of one material: one union, one texture
+        lines.append("union {\n" + "\n".join(patches) + f"\n  texture {{ rtb_tex{k} }}\n}}")
     for k, polys in grouped.items():
         lines.append("union {\n" + "\n".join(polys)
                      + f"\n  texture {{ rtb_tex{k} }} interior {{ rtb_int{k} }}\n}}")
