@@ -10,8 +10,9 @@
 * the reflected direction is the mirror ``R = d − 2(d·N)N``, untinted;
 * the refracted direction follows Snell's law with ``ior`` about the shading normal: entering when the ray
   travels against the geometric normal (``η = 1/ior``), leaving otherwise (``η = ior``); under total internal
-  reflection :func:`refract` returns the mirror direction, and the integrator (:mod:`.whitted`) replaces both ``kr·I_r`` and ``kt·I_t`` at
-  that hit by ONE mirror ray of weight 1 (``I = local + 1·I_r``; POV-Ray 3.7's convention, docs/TEAM.md).
+  reflection :func:`refract` returns the mirror direction, and the integrator (:mod:`.whitted`) replaces both
+  ``kr·I_r`` and ``kt·I_t`` at that hit by ONE mirror ray of weight 1 (``I = local + 1·I_r``; POV-Ray 3.7's
+  convention, docs/TEAM.md).
 """
 
 from __future__ import annotations
