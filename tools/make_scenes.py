@@ -461,6 +461,67 @@ def polygons() -> dict[str, Any]:
     )
 
 
+def smooth_sphere_patches(center: Vec, radius: float, rings: int, segments: int,
+                          material: str) -> list[dict[str, Any]]:
+    """A UV sphere of smooth patches (polygons with ``normals``): a ``segments``-gon cap at each pole and
+    ``rings − 2`` bands of quads between the ``rings − 1`` latitude rings at polar angles ``k·π/rings``, every
+    polygon wound outward (right-hand rule). Vertex normals are the true sphere's radial directions scaled by
+    unequal raw lengths (0.5 … 2.9, varying per polygon and vertex): every engine must normalise each one
+    before it interpolates, so a converter that writes them raw changes the image. Vertices are not rounded
+    (a rounded quad would leave the plane by more than the validator's 1e-6 · extent)."""
+    cx, cy, cz = center
+
+    def ring_point(k: int, j: int) -> tuple[list[float], list[float]]:
+        th, ph = math.pi * k / rings, 2.0 * math.pi * j / segments
+        d = [math.sin(th) * math.cos(ph), math.cos(th), -math.sin(th) * math.sin(ph)]
+        return [cx + radius * d[0], cy + radius * d[1], cz + radius * d[2]], d
+
+    def patch(corners: list[tuple[int, int]], index: int) -> dict[str, Any]:
+        pts = [ring_point(k, j % segments) for k, j in corners]
+        verts = [p_ for p_, _ in pts]
+        lengths = [0.5 + 0.6 * ((7 * index + 3 * m) % 5) for m in range(len(pts))]
+        normals = [[r(c * s) for c in d] for (_, d), s in zip(pts, lengths, strict=True)]
+        out = {"type": "polygon", "vertices": verts, "normals": normals, "material": material}
+        mid = [sum(p_[a] for p_ in verts) / len(verts) - center[a] for a in range(3)]
+        e1 = [verts[1][a] - verts[0][a] for a in range(3)]
+        e2 = [verts[2][a] - verts[0][a] for a in range(3)]
+        n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
+        if sum(n[a] * mid[a] for a in range(3)) < 0.0:  # wound inward: reverse (normals follow their vertex)
+            out["vertices"], out["normals"] = verts[::-1], normals[::-1]
+        return out
+
+    out = [patch([(1, j) for j in range(segments)], 0),
+           patch([(rings - 1, j) for j in range(segments)], 1)]
+    for k in range(1, rings - 1):
+        for j in range(segments):
+            out.append(patch([(k, j), (k + 1, j), (k + 1, j + 1), (k, j + 1)], len(out)))
+    return out
+
+
+def smooth_patches() -> dict[str, Any]:
+    return scene(
+        "smooth-patches",
+        "Smooth patches: a coarse sphere of 50 polygons with vertex normals (12-gon caps, quads; raw normals "
+        "of unequal lengths) beside a true sphere, both mirrors (kr = 0.35) over a checker floor: the "
+        "interpolated normals show in the shading, the highlight and the reflections, the facets in the "
+        "silhouette and the terminator.",
+        max_depth=4, ambient=[0.15, 0.15, 0.15], background=[0.1, 0.12, 0.18],
+        eye=[0.0, 2.2, 5.5], look_at=[0.0, 0.9, 0.0], fov=40.0,
+        lights=[light([-3.0, 6.0, 4.0], [0.9, 0.9, 0.9])],
+        materials={
+            "patch": mat([0.85, 0.35, 0.25], ka=0.1, kd=0.5, ks=0.5, n=50.0, kr=0.35),
+            "ball": mat([0.25, 0.45, 0.85], ka=0.1, kd=0.5, ks=0.5, n=50.0, kr=0.35),
+            "light-tile": mat([0.8, 0.8, 0.8], ka=0.2, kd=0.7),
+            "dark-tile": mat([0.15, 0.15, 0.2], ka=0.2, kd=0.7),
+        },
+        objects=[
+            *smooth_sphere_patches([-1.1, 1.0, 0.0], 0.9, 6, 12, "patch"),
+            sphere([1.1, 1.0, 0.0], 0.9, "ball"),
+            *checkerboard(8, 1.0, 0.0, ("light-tile", "dark-tile")),
+        ],
+    )
+
+
 def cornell_box() -> dict[str, Any]:
     s = 2.0  # the box spans x, z ∈ [−2, 2], y ∈ [0, 4]; open towards +z (the camera)
     objects = [
@@ -516,7 +577,7 @@ def whitted_1980() -> dict[str, Any]:
 
 SCENES = [ambient_diffuse, blinn_phong_exponents, hard_shadows, coloured_lights, attenuation, facing_mirrors,
           facing_mirrors_attenuated, glass_sphere, transparent_shadow, total_internal_reflection, tir_reflective_prism,
-          polygons, cornell_box, whitted_1980, glass_mesh, mirror_mesh]
+          polygons, cornell_box, whitted_1980, glass_mesh, mirror_mesh, smooth_patches]
 
 
 def render_text(d: dict[str, Any]) -> str:

@@ -267,6 +267,11 @@ def _polygons_ply(polys: list[Polygon]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def has_smooth(scene: Scene) -> bool:
+    """Whether some object is smooth shaded (a polygon with ``normals``)."""
+    return any(isinstance(o, Polygon) and o.normals is not None for o in scene.objects)
+
+
 def unit_vertex_normals(normals: Any) -> np.ndarray:
     """(V, 3) vertex normals normalised in float64. Mitsuba interpolates the normals a PLY holds as they are
     (``normalize(b0 n_a + b1 n_b + b2 n_c)``, no per-vertex normalisation), and the lecture rule normalises
@@ -398,6 +403,8 @@ def lecture_scene(scene: Scene, settings: RenderSettings) -> MitsubaScene:
             integ.add(vector(f"light_{k}_attenuation", li.attenuation))
     if scene.ray_attenuation is not None:  # only then: a scene without it traces the unchanged kernel
         integ.add(vector("ray_attenuation", scene.ray_attenuation))
+    if has_smooth(scene):  # only then: a flat scene shades with si.n, exactly as it always did
+        integ.add(b("shading_normals", True))
     root.add(integ)
 
     sampler = obj("sampler", "stratified", i("sample_count", 1), b("jitter", False))

@@ -68,4 +68,11 @@ MUTANTS: tuple[Mutant, ...] = (
            "and leaving swap)", "mitsuba", "glass-mesh",
            (Patch(_MI_DICT, 'lines += [f"3 {a} {b_} {c}" for a, b_, c in tri.tolist()]',
                   'lines += [f"3 {a} {c} {b_}" for a, b_, c in tri.tolist()]'),)),
+    Mutant("mitsuba-vertex-normals-unnormalised", "vertex normals written raw (Mitsuba interpolates them as given: "
+           "the longer normal weighs more)", "mitsuba", "smooth-patches",
+           (Patch(_MI_DICT, "normals += unit_vertex_normals(poly.normals).tolist()",
+                  "normals += [list(n) for n in poly.normals]"),)),
+    Mutant("mitsuba-shading-normal-ignored", "smooth patches shaded with the geometric normal si.n (flat)",
+           "mitsuba", "smooth-patches",
+           (Patch(_MI_INT, "ns = mi.Normal3f(si.sh_frame.n) if self.shading_normals else ng", "ns = ng"),)),
 )

@@ -10,7 +10,8 @@ plugin                      role
 ==========================  ===================================================================================
 ``rtbench_whitted``         integrator: properties ``max_depth``, ``ambient`` (I_a), ``background``,
                             ``light_count`` and per light ``light_<i>_position`` / ``_intensity`` /
-                            ``_attenuation`` (c1, c2, c3); optional ``ray_attenuation`` (c1, c2, c3)
+                            ``_attenuation`` (c1, c2, c3); optional ``ray_attenuation`` (c1, c2, c3),
+                            ``shading_normals`` (bool: shade with ``si.sh_frame.n``)
 ``rtbench_lecture_material``  BSDF that only *carries* a lecture material (``color`` O_d, ``ka``, ``kd``,
                             ``ks``, ``n``, ``kr``, ``kt``, ``ior``); the integrator reads them per hit with
                             ``si.bsdf().eval_attribute_3/1`` (a virtual call, so they follow the hit shape)
@@ -158,6 +159,8 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             self.lights.append((pos, inten, att))
         self.ray_att = (_prop_vec(props, "ray_attenuation", (1.0, 0.0, 0.0))
                         if props.has_property("ray_attenuation") else None)
+        #: shade with si.sh_frame.n (the scene has smooth shapes); else with si.n, as before issue 26
+        self.shading_normals = bool(props.get("shading_normals", False))
         self.jit = dr.is_jit_v(mi.Float)
 
     # -- helpers ---------------------------------------------------------------------------------------
@@ -291,8 +294,9 @@ class WhittedIntegrator(mi.SamplingIntegrator):
             ng = mi.Normal3f(si.n)
             entering = dr.dot(d, ng) < 0.0
             # the shading normal N_s (the interpolated vertex normal on a mesh with vertex normals, si.n on
-            # every other shape) flipped to face the ray by its own sign (README "Smooth patches")
-            ns = mi.Normal3f(si.sh_frame.n)
+            # every other shape) flipped to face the ray by its own sign (README "Smooth patches"); a scene
+            # without smooth shapes reads si.n only (a rectangle's sh_frame.n differs from it in the last bits)
+            ns = mi.Normal3f(si.sh_frame.n) if self.shading_normals else ng
             nrm = dr.select(dr.dot(d, ns) < 0.0, ns, -ns)
             delta = self._delta(p, o, si.t)
             local, shadow_rays = self._local(scene, p, d, nrm, ng, delta, color, ka_kd_ks, n_kr_kt, hit)

@@ -50,4 +50,9 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("povray-mesh-indices-off-by-one", "face indices off by one (OBJ's 1-based indices kept)", "povray",
            "glass-mesh",
            (Patch(_POV, "faces = g.triangles.tolist()", "faces = ((g.triangles + 1) % g.vertex_count).tolist()"),)),
+    # -- smooth patches (smooth_triangle): POV-Ray normalises vertex normals itself, so raw normals reach no
+    # image (an equivalent mutant, not planted); the mirror into its left-handed world does
+    Mutant("povray-vertex-normals-z-not-mirrored", "smooth patches' vertex normals not mirrored into POV-Ray's "
+           "left-handed world (points are)", "povray", "smooth-patches",
+           (Patch(_POV, "nrm = [pov_point(n) for n in unit_normals(poly)]", "nrm = list(unit_normals(poly))"),)),
 )
