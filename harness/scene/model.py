@@ -189,6 +189,11 @@ class Scene:
         return any(tuple(light.attenuation) != (1.0, 0.0, 0.0) for light in self.lights)
 
     @property
+    def uses_smooth_shading(self) -> bool:
+        """Some object is a smooth patch (a polygon with ``normals``): shading normals differ from geometric."""
+        return any(isinstance(o, Polygon) and o.normals is not None for o in self.objects)
+
+    @property
     def uses_ray_attenuation(self) -> bool:
         """Secondary rays are distance-attenuated (``ray_attenuation`` set and some reflection/refraction)."""
         return self.ray_attenuation is not None and (self.uses_reflection or self.uses_refraction)

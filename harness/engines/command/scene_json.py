@@ -2,14 +2,14 @@
 
 A tracer in any language reads one document (``input = "json"``)::
 
-    {"schema": "rtbench.scene", "version": 1,
+    {"schema": "rtbench.scene", "version": 2,
      "scene":  {"name", "description", "max_depth", "ambient", "background", "ray_attenuation"?},
      "camera": {"eye", "look_at", "up", "fov", "width", "height", "samples"},
      "light":  [{"position", "intensity", "attenuation"}],
      "material": {NAME: {"color", "ka", "kd", "ks", "n", "kr", "kt", "ior"}},
      "object": [{"type": "sphere", "center", "radius", "material"}
               | {"type": "plane", "point", "normal", "material"}
-              | {"type": "polygon", "vertices", "material"}
+              | {"type": "polygon", "vertices", "normals"?, "material"}
               | {"type": "mesh", "file", "material", "triangle_materials"?}]}
 
 It is :meth:`harness.scene.Scene.to_dict` (the reference tracer's own input: every default filled in, ``kr``
@@ -24,6 +24,13 @@ counter-clockwise, normal (b − a) × (c − a)). It is written from the geomet
 a Dask worker that never saw the original file. ``triangle_materials`` (one material name per triangle) is
 present only when the scene gives one.
 
+A polygon's ``normals`` (version 2; one per vertex, as the scene gave them: **not** normalised) make it a smooth
+patch: the triangles of rtbench's canonical ear clipping (``reference_tracer/triangulate.py`` states the
+algorithm step by step), each shaded with ``N_s = normalize(b0 n̂_a + b1 n̂_b + b2 n̂_c)`` of the hit's
+barycentric weights and the unit vertex normals (normalise each first), a zero sum giving the geometric normal;
+the geometric normal still decides entering/leaving (README "Smooth patches" has every rule). Version 1 had no
+``normals``: a version-1 reader would silently render such a polygon flat, hence the new version.
+
 Conventions are the scene files' (README "Conventions"): right-handed, y up, ``fov`` vertical in degrees, linear
 RGB, a polygon's normal by the right-hand rule of its vertex order, the lecture model of docs/TEAM.md.
 """
@@ -36,7 +43,7 @@ from harness.scene import MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SAMPLES, Scene
 
 SCHEMA_ID = "rtbench.scene"
 #: The version field of the JSON input (see the module doc for when it changes).
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2 (issue 26): polygon normals
 SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
 
 
@@ -77,7 +84,10 @@ def schema() -> dict[str, Any]:
                        "vertices": {"type": "array", "items": _vec3("vertex"), "minItems": 3,
                                     "description": "a planar simple polygon (convex or concave); its normal "
                                                    "follows the vertex order by the right-hand rule"},
-                       "material": material_ref})
+                       "normals": {"type": "array", "items": _vec3("vertex normal, non-zero, as given (not "
+                                                                   "normalised)"), "minItems": 3,
+                                   "description": "optional, one per vertex: a smooth patch (module doc)"},
+                       "material": material_ref}, required=["type", "vertices", "material"])
     mesh = _object({"type": {"const": "mesh"},
                     "file": {"type": "string", "description": "binary little-endian PLY in world space "
                                                               "(double x y z, int vertex_indices), relative to "
@@ -96,7 +106,7 @@ def schema() -> dict[str, Any]:
                                             0)}
     return {
         "$schema": SCHEMA_URI,
-        "$id": "urn:rtbench:schema:scene:1",
+        "$id": f"urn:rtbench:schema:scene:{SCHEMA_VERSION}",
         "title": "rtbench scene (JSON input of a command engine)",
         "description": "The validated scene, every default filled in (harness/engines/command/scene_json.py).",
         "type": "object",

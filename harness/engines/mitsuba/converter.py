@@ -273,9 +273,9 @@ def has_smooth(scene: Scene) -> bool:
 
 
 def unit_vertex_normals(normals: Any) -> np.ndarray:
-    """(V, 3) vertex normals normalised in float64. Mitsuba interpolates the normals a PLY holds as they are
-    (``normalize(b0 n_a + b1 n_b + b2 n_c)``, no per-vertex normalisation), and the lecture rule normalises
-    each first (README "Smooth patches"), so the converter must."""
+    """(V, 3) vertex normals normalised in float64 (README "Smooth patches": each engine normalises them).
+    Mitsuba's PLY loader normalises each vertex normal again on load (in float32), then interpolates
+    ``normalize(b0 n_a + b1 n_b + b2 n_c)``; normalising here keeps the file unit whatever loader reads it."""
     n = np.asarray(normals, np.float64).reshape(-1, 3)
     return n / np.linalg.norm(n, axis=1, keepdims=True)
 

@@ -68,10 +68,10 @@ MUTANTS: tuple[Mutant, ...] = (
            "and leaving swap)", "mitsuba", "glass-mesh",
            (Patch(_MI_DICT, 'lines += [f"3 {a} {b_} {c}" for a, b_, c in tri.tolist()]',
                   'lines += [f"3 {a} {c} {b_}" for a, b_, c in tri.tolist()]'),)),
-    Mutant("mitsuba-vertex-normals-unnormalised", "vertex normals written raw (Mitsuba interpolates them as given: "
-           "the longer normal weighs more)", "mitsuba", "smooth-patches",
-           (Patch(_MI_DICT, "normals += unit_vertex_normals(poly.normals).tolist()",
-                  "normals += [list(n) for n in poly.normals]"),)),
+    # Vertex normals written raw would be an *equivalent* mutant here: Mitsuba's PLY loader normalises each vertex
+    # normal itself (a loaded (0, 0, 3) reads back as (0, 0, 1)), as POV-Ray's parser does; the raw-normal bug is
+    # planted where the normals reach a program raw, the command engine's JSON (tests/harness/engines/command/
+    # test_proofs.py, the numpy fixture interpolating them unnormalised).
     Mutant("mitsuba-shading-normal-ignored", "smooth patches shaded with the geometric normal si.n (flat)",
            "mitsuba", "smooth-patches",
            (Patch(_MI_INT, "ns = mi.Normal3f(si.sh_frame.n) if self.shading_normals else ng", "ns = ng"),)),

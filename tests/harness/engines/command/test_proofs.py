@@ -6,8 +6,9 @@ the whole canonical suite (at 1/4 size, one render per cell):
   (the converter through the registry), the same n·W × n·H render and the same box filter;
 * the standalone numpy tracer ``fixtures/lecture_tracer.py`` (JSON in, PFM out) passes every canonical scene;
 * a copy of it with one planted bug fails on exactly the scenes that exercise that term and passes the others,
-  for three bugs: f_att ignored (the scenes with attenuated lights, ``Scene.uses_attenuation``), kr ignored
-  (``uses_reflection``), Snell's ratio inverted (``uses_refraction``).
+  for four bugs: f_att ignored (the scenes with attenuated lights, ``Scene.uses_attenuation``), kr ignored
+  (``uses_reflection``), Snell's ratio inverted (``uses_refraction``), vertex normals interpolated without
+  normalising each (``uses_smooth_shading``).
 """
 
 from __future__ import annotations
@@ -104,6 +105,10 @@ BUGS = [
     ("no-kr", "mirror = (kr > 0) | tir", "mirror = tir", "uses_reflection", "reflection"),
     ("snell-inverted", "eta = np.where(entering, 1.0 / ior, ior)", "eta = np.where(entering, ior, 1.0 / ior)",
      "uses_refraction", "refraction"),
+    # vertex normals interpolated as given: the JSON carries them raw (README "Smooth patches"), so a reader that
+    # forgets to normalise each is wrong exactly on the smooth patches (the canonical one has unequal lengths)
+    ("raw-normals", "vn = vn / np.linalg.norm(vn, axis=1, keepdims=True)", "vn = vn * 1.0", "uses_smooth_shading",
+     "diffuse"),
 ]
 
 
