@@ -24,6 +24,9 @@ Kernels, their inputs (numpy arrays; rays ``(N, 3)`` C-contiguous, float32 or fl
                     [tmax (N,)]                                                 (triangle in the mesh, −1 = miss)
     mesh-any-hit    vertices, triangles, origins, dirs, tmax (N,)               occluded (N,) bool
     mesh-build      vertices, triangles, precision                              nodes, bytes (packed + BVH)
+    mesh-smooth-    vertices, triangles, normals (V, 3) raw vertex normals,     t, obj, tri as mesh-closest,
+    closest         origins, dirs                                               n (N, 3) the shading normal N_s
+                                                                                (unflipped; 0 on a miss)
     ==============  ==========================================================  ===============================
 
 Every kernel finds hits with ``0 < t < ∞`` (any-hit: ``0 < t < tmax``). ``sphere`` and ``triangle`` are
@@ -31,7 +34,9 @@ Every kernel finds hits with ``0 < t < ∞`` (any-hit: ``0 < t < tmax``). ``sphe
 ``plane`` and ``polygon`` run the per-ray kernels :func:`~reference_tracer.geometry.ray_plane_t` and
 :func:`~reference_tracer.geometry.ray_polygon_t` over the rays (``prange``), as the render kernel calls them;
 ``closest-hit``/``any-hit`` pack the scene once (``prepare`` is not timed) and run the batch queries; ``frame``
-is :func:`~reference_tracer.api.render` of the whole scene. The ``mesh-*`` kernels pack one mesh object
+is :func:`~reference_tracer.api.render` of the whole scene; ``mesh-smooth-closest`` is ``mesh-closest`` on
+a smooth mesh plus :func:`~reference_tracer.smooth.smooth_normal` at every hit (what the render kernel adds
+per smooth hit). The ``mesh-*`` kernels pack one mesh object
 (``{"type": "mesh", ...}``, the BVH built by the scene's rule) in ``prepare`` — except ``mesh-build``, which
 times exactly that packing (the build of the acceleration structure included) and returns its size.
 
@@ -49,10 +54,30 @@ from numba import njit, prange
 from reference_tracer.batch import any_hit_batch, closest_hit_batch, intersect_sphere_batch, intersect_triangle_batch
 from reference_tracer.geometry import ray_plane_t, ray_polygon_t
 from reference_tracer.pack import pack_scene, packed_bytes
+from reference_tracer.smooth import smooth_normal
 
 ENTRY_VERSION = 1
 KERNELS = ("sphere", "plane", "polygon", "triangle", "closest-hit", "any-hit", "frame", "mesh-closest",
-           "mesh-any-hit", "mesh-build")
+           "mesh-any-hit", "mesh-build", "mesh-smooth-closest")
+
+
+@njit(parallel=True, cache=True)
+def _smooth_normals(o: np.ndarray, d: np.ndarray, t: np.ndarray, tri: np.ndarray, packed_of: np.ndarray,
+                    tri_verts: np.ndarray, tri_index: np.ndarray, tri_vnormal: np.ndarray, out: np.ndarray) -> None:
+    """N_s at each hit ``o + t·d`` of mesh triangle ``tri`` (packed row ``packed_of[tri]``); 0 on a miss."""
+    for i in prange(o.shape[0]):
+        zero = o[i, 0] - o[i, 0]
+        if tri[i] < 0:
+            out[i, 0] = zero
+            out[i, 1] = zero
+            out[i, 2] = zero
+            continue
+        k = np.int64(packed_of[tri[i]])
+        p = (o[i, 0] + t[i] * d[i, 0], o[i, 1] + t[i] * d[i, 1], o[i, 2] + t[i] * d[i, 2])
+        n = smooth_normal(tri_verts, tri_index, tri_vnormal, k, p, (zero, zero, zero))
+        out[i, 0] = n[0]
+        out[i, 1] = n[1]
+        out[i, 2] = n[2]
 
 
 @njit(parallel=True, cache=True)
@@ -156,6 +181,20 @@ def prepare(kernel: str, inputs: dict[str, Any]) -> Callable[[], dict[str, Any]]
             return {"t": t, "obj": obj, "tri": tri}
 
         return mesh_closest
+    if kernel == "mesh-smooth-closest":
+        scene = _mesh_scene(inputs)
+        scene["object"][0]["normals"] = inputs["normals"]
+        packed = pack_scene(scene, np.dtype(dt).name)
+        n_out = np.empty((n, 3), dt)
+        packed_of = np.empty(packed.tri_local.shape[0], np.int64)
+        packed_of[packed.tri_local] = np.arange(packed.tri_local.shape[0])
+
+        def mesh_smooth_closest() -> dict[str, Any]:
+            t, obj, tri = closest_hit_batch(packed, o, d, triangles=True)
+            _smooth_normals(o, d, t, tri, packed_of, packed.tri_verts, packed.tri_index, packed.tri_vnormal, n_out)
+            return {"t": t, "obj": obj, "tri": tri, "n": n_out}
+
+        return mesh_smooth_closest
     raise ValueError(f"unknown kernel {kernel!r}; this tree has {KERNELS}")
 
 

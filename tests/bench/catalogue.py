@@ -73,6 +73,11 @@ BENCHMARKS: tuple[Benchmark, ...] = (
                 f"shadow rays from the mesh to a light (~half blocked), {kind}, {MESH_TRIANGLES[m]} triangles",
                 configs=("quick", "full") if m in QUICK_MESHES else ("full",), mesh=m, rays="shadow")
       for m in ("20k", "330k") for kind in ("any-hit", "closest")),
+    # issue 26: closest hit on a smooth mesh plus the shading normal N_s at each hit (no Mitsuba counterpart
+    # timed: its ray_intersect computes sh_frame in the same call, a different workload)
+    Benchmark("mesh-smooth[20k-coherent]", "mesh-smooth-closest", "float32", MESH_TRIANGLES["20k"], None,
+              "closest hit + interpolated shading normal, coherent rays, displaced icosphere of 20 480 smooth "
+              "triangles (radial vertex normals of unequal raw lengths)", mesh="20k", rays="coherent"),
 )
 BY_NAME = {b.name: b for b in BENCHMARKS}
 
@@ -104,6 +109,14 @@ def bench_meshes() -> Any:
         sys.modules[name] = module
         spec.loader.exec_module(module)  # type: ignore[union-attr]
     return sys.modules[name]
+
+
+def smooth_normals(v: np.ndarray) -> np.ndarray:
+    """Raw vertex normals of a benchmark mesh: the radial direction from its box centre, scaled by
+    0.5 … 2.9 by vertex index (unequal lengths: the kernel must normalise each)."""
+    c = 0.5 * (v.min(axis=0) + v.max(axis=0))
+    r = v - c
+    return r / np.linalg.norm(r, axis=1, keepdims=True) * (0.5 + 0.6 * (np.arange(len(v)) % 5))[:, None]
 
 
 def frame_size(config: str) -> int:
@@ -142,6 +155,11 @@ def make_inputs(name: str, config: str, *, frame_scene: dict[str, Any] | None = 
         centers, radii = B.random_spheres(b.objects)
         return {"origins": o, "dirs": d, "scene": B.spheres_scene(centers, radii), "centers": centers,
                 "radii": radii}
+    if b.kernel == "mesh-smooth-closest":
+        BM = bench_meshes()
+        v, f = mesh(b.mesh)
+        o, d = BM.primary_rays(v, sizes["mesh"], dt)
+        return {"origins": o, "dirs": d, "vertices": v, "triangles": f, "normals": smooth_normals(v)}
     if b.kernel in ("mesh-closest", "mesh-any-hit"):
         BM = bench_meshes()
         v, f = mesh(b.mesh)
@@ -201,4 +219,5 @@ def bytes_per_ray(name: str) -> int | None:
     if b.kernel == "frame":
         return None
     size = np.dtype(b.dtype).itemsize
-    return 7 * size + {"any-hit": 1, "closest-hit": 4, "mesh-any-hit": 1, "mesh-closest": 8}.get(b.kernel, 0)
+    return 7 * size + {"any-hit": 1, "closest-hit": 4, "mesh-any-hit": 1, "mesh-closest": 8,
+                       "mesh-smooth-closest": 8 + 3 * size}.get(b.kernel, 0)

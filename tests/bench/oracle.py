@@ -48,7 +48,14 @@ from numba import njit, prange
 
 GRAZING_REL = 1e-4
 ULP_BOUND = {"sphere": 16, "sphere-textbook": 1024, "plane": 16, "polygon": 16, "triangle": 16, "closest-hit": 16,
-             "any-hit": 16, "mesh-closest": 16, "mesh-any-hit": 16}
+             "any-hit": 16, "mesh-closest": 16, "mesh-any-hit": 16, "mesh-smooth-closest": 16}
+#: |N_s(kernel) − N_s(oracle)| allowed per dtype on a firm hit (same triangle). N_s's error is the hit point's
+#: error (16 ulp of the mesh scale, ULP_BOUND) divided by the triangle's size (barycentrics) times the spread of
+#: its vertex normals, plus the normalisation's few ulps: for the 20 k icosphere (edges ≈ 0.03 of the scale,
+#: normals ≈ 0.03 rad apart) ≈ 16·6e-8 ≈ 1e-6 in float32; measured worst on the clean tree 8.4e-7 (float32,
+#: quick ray set, 2 441 rays checked); bound ×6 above that. A raw (unnormalised) interpolation is off by ~1e-2,
+#: a wrong triangle by ~3e-2. float64: the same chain at 1.1e-16 per ulp, ×1000 margin.
+NORMAL_BOUND = {"float32": 5e-6, "float64": 1e-13}
 #: ray × triangle tests the mesh oracle may spend per check (~5 s of the brute force on this loaded 2-core machine)
 MESH_TESTS = 5 * 10**7
 GRAZING_T_REL = 1e-3
@@ -150,6 +157,29 @@ def mesh_hits(o: np.ndarray, d: np.ndarray, verts: np.ndarray, tris: np.ndarray,
     return out
 
 
+def smooth_normal_oracle(o: np.ndarray, d: np.ndarray, t: np.ndarray, tri: np.ndarray, verts: np.ndarray,
+                         tris: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """README "Smooth patches" in extended precision at the oracle's hit: the barycentric weights of
+    ``p = o + t·d`` in triangle ``tri`` (the vector areas of the sub-triangles against the triangle's), the
+    unit vertex normals blended by them, normalised; 0 where there is no hit."""
+    out = np.zeros((len(o), 3), WIDE)
+    hit = tri >= 0
+    if not hit.any():
+        return out
+    f = tris[tri[hit]]
+    a, b, c = (verts[f[:, k]].astype(WIDE) for k in range(3))
+    p = o[hit] + t[hit, None] * d[hit]
+    nrm = np.cross(b - a, c - a)
+    nn = (nrm * nrm).sum(axis=1)
+    b1 = (np.cross(p - a, c - a) * nrm).sum(axis=1) / nn
+    b2 = (np.cross(b - a, p - a) * nrm).sum(axis=1) / nn
+    unit = normals.astype(WIDE)
+    unit = unit / np.sqrt((unit * unit).sum(axis=1, keepdims=True))
+    s = (1 - b1 - b2)[:, None] * unit[f[:, 0]] + b1[:, None] * unit[f[:, 1]] + b2[:, None] * unit[f[:, 2]]
+    out[hit] = s / np.sqrt((s * s).sum(axis=1, keepdims=True))
+    return out
+
+
 def _f64(a: Any) -> np.ndarray:
     return np.asarray(a, WIDE)
 
@@ -218,6 +248,12 @@ def polygon_t(o: np.ndarray, d: np.ndarray, verts: np.ndarray) -> tuple[np.ndarr
 def expected(kernel: str, inputs: dict[str, Any], index: np.ndarray) -> dict[str, Any]:
     """The oracle's answer for the rays at ``index``: ``t`` (and ``obj`` / ``occluded``) plus ``grazing``."""
     o, d = inputs["origins"][index], inputs["dirs"][index]
+    if kernel == "mesh-smooth-closest":
+        want = expected("mesh-closest", inputs, index)  # t, obj, grazing as a flat mesh, and the triangle hit
+        verts = np.asarray(inputs["vertices"]).astype(inputs["origins"].dtype).astype(np.float64)
+        want["n"] = smooth_normal_oracle(_f64(o), _f64(d), want["t"], want["tri"], verts,
+                                         np.asarray(inputs["triangles"], np.int64), np.asarray(inputs["normals"]))
+        return want
     if kernel in ("mesh-closest", "mesh-any-hit"):
         # the vertices as the kernel stores them (rounded to the rays' precision), then float64
         verts = np.asarray(inputs["vertices"]).astype(inputs["origins"].dtype).astype(np.float64)
@@ -231,7 +267,7 @@ def expected(kernel: str, inputs: dict[str, Any], index: np.ndarray) -> dict[str
         if kernel == "mesh-any-hit":
             return {"occluded": np.isfinite(m["t"]), **base}
         return {"t": m["t"].astype(WIDE), "obj": np.where(np.isfinite(m["t"]), 0, -1),
-                "second": np.full(len(o), np.inf, WIDE), **base}
+                "second": np.full(len(o), np.inf, WIDE), "tri": m["tri"], **base}
     if kernel == "sphere":
         near, _, graze = sphere_hits(o, d, np.asarray([inputs["center"]]), np.asarray([inputs["radius"]]))
         return {"t": near[:, 0], "grazing": graze[:, 0]}
@@ -302,6 +338,15 @@ def _check(kernel: str, inputs: dict[str, Any], index: np.ndarray, got: dict[str
             obj_bad = firm & hit_o & hit_k & ~ambiguous & (obj != want["obj"])
             report["obj_mismatch"] = int(obj_bad.sum())
             bad |= obj_bad
+    if "n" in want:  # smooth meshes: the shading normal where both found the same triangle, off the band
+        n = _f64(got["n"])
+        same = firm & np.isfinite(want["t"]) & np.isfinite(_f64(got["t"]))
+        same &= np.asarray(got["tri"]) == want["tri"]
+        err = np.sqrt(((n - want["n"]) ** 2).sum(axis=1))
+        n_bad = same & (err > NORMAL_BOUND[dtype])
+        report.update(normal_bound=NORMAL_BOUND[dtype], normal_over_bound=int(n_bad.sum()),
+                      worst_normal=float(err[same].max()) if same.any() else 0.0)
+        bad |= n_bad
     if "edge" in want:  # meshes: rays through (or next to) a shared edge or vertex, and how many were lost
         got_hit = np.asarray(got["occluded"], bool) if "occluded" in want else np.isfinite(_f64(got["t"]))
         report["edge_rays"] = int(want["edge"].sum())
@@ -318,6 +363,8 @@ def _check(kernel: str, inputs: dict[str, Any], index: np.ndarray, got: dict[str
 
 
 def _py(x: Any) -> Any:
+    if isinstance(x, np.ndarray) and x.ndim:
+        return [_py(v) for v in x]  # a row (a normal)
     if isinstance(x, np.floating):
         return float(x)  # longdouble's .item() stays a longdouble, which JSON cannot hold
     return x.item() if hasattr(x, "item") else x
