@@ -99,30 +99,42 @@ def thin_slab(n: int = 16, thickness: float = 1e-3, seed: int = 0) -> tuple[np.n
     return v, t.astype(np.int32)
 
 
-def write_ply(path: Path, vertices: np.ndarray, triangles: np.ndarray, binary: bool = True) -> None:
-    """A PLY file with float32 x, y, z and uchar-count int32 vertex_indices (little-endian when binary)."""
+def write_ply(path: Path, vertices: np.ndarray, triangles: np.ndarray, binary: bool = True,
+              normals: np.ndarray | None = None) -> None:
+    """A PLY file with float32 x, y, z (and nx, ny, nz when ``normals`` are given) and uchar-count int32
+    vertex_indices (little-endian when binary)."""
     v = np.asarray(vertices, np.float32)
+    if normals is not None:
+        v = np.concatenate([v, np.asarray(normals, np.float32)], axis=1)
     t = np.asarray(triangles, np.int32)
+    props = ["x", "y", "z"] + (["nx", "ny", "nz"] if normals is not None else [])
     head = ["ply", "format binary_little_endian 1.0" if binary else "format ascii 1.0",
-            f"element vertex {len(v)}", "property float x", "property float y", "property float z",
+            f"element vertex {len(v)}", *(f"property float {p}" for p in props),
             f"element face {len(t)}", "property list uchar int vertex_indices", "end_header"]
     with open(path, "wb") as fh:
         fh.write(("\n".join(head) + "\n").encode())
         if binary:
-            fh.write(v.astype("<f4").tobytes())
+            fh.write(np.ascontiguousarray(v).astype("<f4").tobytes())
             rec = np.zeros(len(t), dtype=[("n", "u1"), ("i", "<i4", 3)])
             rec["n"], rec["i"] = 3, t
             fh.write(rec.tobytes())
         else:
-            fh.write("".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in v.tolist()).encode())  # float32 → exact
+            fh.write("".join(" ".join(repr(x) for x in row) + "\n" for row in v.tolist()).encode())  # exact
             fh.write("".join(f"3 {a} {b} {c}\n" for a, b, c in t.tolist()).encode())
 
 
-def write_obj(path: Path, vertices: np.ndarray, triangles: np.ndarray) -> None:
-    """An OBJ file (1-based indices); vertices written as their float32 values."""
+def write_obj(path: Path, vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray | None = None) -> None:
+    """An OBJ file (1-based indices); vertices (and ``vn`` normals, one per vertex, ``f a//a …``) written as
+    their float32 values."""
     v = np.asarray(vertices, np.float32).astype(np.float64)
     lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in v.tolist()]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in np.asarray(triangles).tolist()]
+    if normals is None:
+        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in np.asarray(triangles).tolist()]
+    else:
+        n = np.asarray(normals, np.float32).astype(np.float64)
+        lines += [f"vn {x!r} {y!r} {z!r}" for x, y, z in n.tolist()]
+        lines += [f"f {a + 1}//{a + 1} {b + 1}//{b + 1} {c + 1}//{c + 1}"
+                  for a, b, c in np.asarray(triangles).tolist()]
     Path(path).write_text("\n".join(lines) + "\n")
 
 

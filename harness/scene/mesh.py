@@ -4,9 +4,13 @@ Conventions (README "Conventions"; the reference tracer's input, docs/TEAM.md):
 
 * a mesh is **arrays end to end**: ``vertices`` (V, 3) float64 in **world space** (the transform applied),
   ``triangles`` (T, 3) int32 indices into them; never one Python object per triangle;
-* each triangle is a polygon of the lecture model, **flat shaded**: the geometric normal of triangle (a, b, c)
-  is ``(b − a) × (c − a)`` (right-handed: counter-clockwise seen from the front); vertex normals in the file
-  are ignored, and a scene asking for them (``smooth = true``) is rejected (no engine path has them yet);
+* each triangle is a polygon of the lecture model: the geometric normal of triangle (a, b, c) is
+  ``(b − a) × (c − a)`` (right-handed: counter-clockwise seen from the front); **flat shaded** unless the scene
+  says ``smooth = true``: then the file's own vertex normals (PLY ``nx ny nz``, OBJ ``vn``; an error when it has
+  none — never normals computed by trimesh) are read as float32, transformed by the inverse transpose of the
+  transform (float64), and kept raw (:attr:`MeshGeometry.vertex_normals`; an OBJ's by its faces' ``v//vn``
+  references, one normal per vertex); every engine normalises them and
+  shades by README "Smooth patches";
 * files are read with trimesh (``process=False``: the file's vertex order and indices are kept; polygons with
   more than three vertices are fanned into triangles by trimesh); vertex coordinates are rounded to
   **float32** as read, so an ASCII and a binary PLY of the same mesh give bit-identical geometry (and digest);
@@ -19,8 +23,10 @@ Conventions (README "Conventions"; the reference tracer's input, docs/TEAM.md):
 * a triangle whose area is zero by :data:`DEGENERATE_TOL` (world space) is dropped and counted
   (:attr:`MeshGeometry.dropped`); a mesh left with no triangle is an error;
 * :attr:`MeshGeometry.digest` = SHA-256 of the world float64 vertices and int32 triangles (little-endian,
-  with their counts): the content address of the mesh store (:mod:`harness.scene.mesh_store`) and the part of
-  :meth:`harness.scene.Scene.content_hash` that covers the geometry.
+  with their counts), and of the world float64 vertex normals after them when the mesh has them (another tag:
+  a flat mesh's digest is what it always was): the content address of the mesh store
+  (:mod:`harness.scene.mesh_store`) and the part of :meth:`harness.scene.Scene.content_hash` that covers the
+  geometry.
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ SINGULAR_TOL = 1e-12
 #: Largest vertex or triangle count (the indices are int32).
 MAX_ELEMENTS = 2**31 - 1
 _DIGEST_TAG = b"rtbench-mesh/1"
+_DIGEST_TAG_NORMALS = b"rtbench-mesh/1+normals"
 
 
 class MeshError(ValueError):
@@ -64,6 +71,7 @@ class MeshGeometry:
     triangles: np.ndarray  # (T, 3) int32
     digest: str  # "sha256:<hex>" (module doc)
     dropped: int = 0  # zero-area triangles dropped when it was built
+    vertex_normals: np.ndarray | None = None  # (V, 3) float64 world, raw (not unit); None: flat shaded
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, MeshGeometry) and other.digest == self.digest
@@ -73,7 +81,12 @@ class MeshGeometry:
 
     def __repr__(self) -> str:
         return (f"MeshGeometry({self.vertex_count} vertices, {self.triangle_count} triangles, "
-                f"{self.digest[:19]}…, dropped={self.dropped})")
+                f"{self.digest[:19]}…, dropped={self.dropped}{', smooth' if self.smooth else ''})")
+
+    @property
+    def smooth(self) -> bool:
+        """Smooth shaded: it has vertex normals."""
+        return self.vertex_normals is not None
 
     @property
     def vertex_count(self) -> int:
@@ -95,22 +108,37 @@ class MeshGeometry:
         return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def digest_of(vertices: np.ndarray, triangles: np.ndarray) -> str:
-    """The content digest of world vertices (float64) and triangles (int32) (module doc)."""
-    h = hashlib.sha256(_DIGEST_TAG)
+def digest_of(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray | None = None) -> str:
+    """The content digest of world vertices (float64), triangles (int32) and vertex normals (float64, when
+    given) (module doc)."""
+    h = hashlib.sha256(_DIGEST_TAG if normals is None else _DIGEST_TAG_NORMALS)
     h.update(struct.pack("<qq", vertices.shape[0], triangles.shape[0]))
     h.update(np.ascontiguousarray(vertices, dtype="<f8").tobytes())
     h.update(np.ascontiguousarray(triangles, dtype="<i4").tobytes())
+    if normals is not None:
+        h.update(np.ascontiguousarray(normals, dtype="<f8").tobytes())
     return "sha256:" + h.hexdigest()
+
+
+def file_has_vertex_normals(path: Path) -> bool:
+    """Whether the file itself stores vertex normals: a PLY header with ``property … nx``, an OBJ ``vn`` line
+    (trimesh computes normals for a file without them; those are not the file's)."""
+    with path.open("rb") as fh:
+        data = fh.read() if path.suffix.lower() == ".obj" else fh.read(1 << 16)
+    if path.suffix.lower() == ".ply":
+        header = data.split(b"end_header", 1)[0]
+        return any(line.split()[-1:] == [b"nx"] for line in header.splitlines() if line.startswith(b"property"))
+    return any(line.startswith(b"vn ") or line.startswith(b"vn\t") for line in data.splitlines())
 
 
 # ---------------------------------------------------------------------------------------------------------
 # Reading
 
 
-def read_mesh_file(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """The raw (vertices float32 → float64, triangles int64) of a PLY or OBJ file; ``MeshError('file', …)``
-    when it is missing, of another type, or unreadable."""
+def read_mesh_file(path: Path, smooth: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The raw (vertices float32 → float64, triangles int64, vertex normals float32 → float64 or None) of a
+    PLY or OBJ file; the normals only with ``smooth`` (then an error when the file has none).
+    ``MeshError('file', …)`` when it is missing, of another type, or unreadable."""
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise MeshError("file", f"{path}: expected a {' or '.join(MESH_SUFFIXES)} file")
     if not path.is_file():
@@ -139,7 +167,61 @@ def read_mesh_file(path: Path) -> tuple[np.ndarray, np.ndarray]:
                                 f"{verts.shape} and {faces.shape}")
     with np.errstate(over="ignore", invalid="ignore"):
         verts32 = verts.astype(np.float32)
-    return verts32.astype(np.float64), faces.astype(np.int64)
+    normals = None
+    if smooth:
+        if not file_has_vertex_normals(path):
+            raise MeshError("smooth", f"{path}: smooth = true, but the file has no vertex normals (PLY nx ny nz, "
+                                      "OBJ vn); add them, or remove smooth")
+        normals = _raw_ply_normals(mesh) if path.suffix.lower() == ".ply" else _obj_normals(path, verts.shape[0])
+        if normals is None or normals.shape != verts.shape:
+            raise MeshError("smooth", f"{path}: the vertex normals do not match the {verts.shape[0]} vertices")
+        with np.errstate(over="ignore", invalid="ignore"):
+            normals = normals.astype(np.float32).astype(np.float64)
+    return verts32.astype(np.float64), faces.astype(np.int64), normals
+
+
+def _raw_ply_normals(mesh: Any) -> np.ndarray | None:
+    """A PLY's ``nx ny nz`` as the file holds them (trimesh's ``vertex_normals`` are normalised copies), or
+    None when trimesh kept no raw PLY data (not a PLY)."""
+    try:
+        data = mesh.metadata["_ply_raw"]["vertex"]["data"]
+        return np.concatenate([np.asarray(data[k], np.float64).reshape(-1, 1) for k in ("nx", "ny", "nz")], axis=1)
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def _obj_normals(path: Path, count: int) -> np.ndarray:
+    """Per-vertex normals of an OBJ, raw (trimesh's loader re-derives and normalises them): the ``vn`` lines,
+    assigned to vertices by the faces' ``v//vn`` (or ``v/vt/vn``) references; a vertex given two different
+    normals is an error (split it), one given none too."""
+    vn: list[list[float]] = []
+    of = np.full(count, -1, np.int64)
+    nv = 0
+    for raw in path.read_text(errors="replace").splitlines():
+        parts = raw.split("#", 1)[0].split()
+        if not parts:
+            continue
+        if parts[0] == "v":
+            nv += 1
+        elif parts[0] == "vn":
+            vn.append([float(x) for x in parts[1:4]])
+        elif parts[0] == "f":
+            for tok in parts[1:]:
+                fields = tok.split("/")
+                if len(fields) < 3 or not fields[2]:
+                    raise MeshError("smooth", f"{path}: face corner {tok!r} names no normal (expected v//vn)")
+                vi, ni = int(fields[0]), int(fields[2])
+                vi = vi - 1 if vi > 0 else nv + vi
+                ni = ni - 1 if ni > 0 else len(vn) + ni
+                if not (0 <= vi < count and 0 <= ni < len(vn)):
+                    raise MeshError("smooth", f"{path}: face corner {tok!r} is out of range")
+                if of[vi] >= 0 and vn[of[vi]] != vn[ni]:
+                    raise MeshError("smooth", f"{path}: vertex {vi + 1} has two different normals; split it "
+                                              "into one vertex per normal")
+                of[vi] = ni
+    if (of < 0).any():
+        raise MeshError("smooth", f"{path}: vertex {int(np.flatnonzero(of < 0)[0]) + 1} has no normal")
+    return np.asarray(vn, np.float64)[of].reshape(count, 3)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -209,7 +291,8 @@ def _has_bool(value: Any) -> bool:
 
 
 def build_geometry(vertices: Any, triangles: Any, matrix: np.ndarray | None = None, *,
-                   max_coordinate: float = math.inf, where: str = "") -> tuple[MeshGeometry, np.ndarray]:
+                   max_coordinate: float = math.inf, where: str = "",
+                   normals: Any = None) -> tuple[MeshGeometry, np.ndarray]:
     """Validate raw arrays, apply ``matrix`` and drop zero-area triangles.
 
     Returns the geometry and the boolean mask of the input triangles kept. ``MeshError(field, …)`` for
@@ -245,7 +328,10 @@ def build_geometry(vertices: Any, triangles: Any, matrix: np.ndarray | None = No
         raise MeshError("triangles", f"{src}{int(out_of_range.any(axis=1).sum())} triangles index a vertex out "
                                      f"of range (first: triangle {k} = {t[k].tolist()}); expected indices in "
                                      f"[0, {v.shape[0] - 1}]")
+    vn = None if normals is None else _vertex_normals(normals, v.shape[0], src)
     if matrix is not None:
+        if vn is not None:  # normals transform by the inverse transpose (a mirror included)
+            vn = vn @ np.linalg.inv(matrix[:3, :3])
         v = v @ matrix[:3, :3].T + matrix[:3, 3]
         if np.linalg.det(matrix[:3, :3]) < 0:
             t = t[:, [0, 2, 1]]  # a mirror: keep the geometric normal on the file's side (module doc)
@@ -261,15 +347,40 @@ def build_geometry(vertices: Any, triangles: Any, matrix: np.ndarray | None = No
         raise MeshError("triangles", f"{src}empty mesh: all {t.shape[0]} triangles have zero area; expected at "
                                      "least one non-degenerate triangle")
     t32 = np.ascontiguousarray(t[keep], dtype=np.int32)
+    if vn is not None:
+        tiny = (vn * vn).sum(axis=1) < np.finfo(np.float64).tiny
+        if tiny.any() or not np.isfinite(vn).all():
+            j = int(np.flatnonzero(tiny | ~np.isfinite(vn).all(axis=1))[0])
+            raise MeshError("normals", f"{src}vertex normal {j} is {vn[j].tolist()} in world space; expected a "
+                                       "finite, non-zero vector")
+        vn.setflags(write=False)
     v.setflags(write=False)
     t32.setflags(write=False)
-    geo = MeshGeometry(vertices=v, triangles=t32, digest=digest_of(v, t32), dropped=int((~keep).sum()))
+    geo = MeshGeometry(vertices=v, triangles=t32, digest=digest_of(v, t32, vn), dropped=int((~keep).sum()),
+                       vertex_normals=vn)
     return geo, keep
+
+
+def _vertex_normals(normals: Any, count: int, src: str) -> np.ndarray:
+    """Raw vertex normals as a (V, 3) float64 copy: one finite, non-zero vector per vertex."""
+    try:
+        vn = np.array(normals, dtype=np.float64, copy=True)
+    except (TypeError, ValueError) as exc:
+        raise MeshError("normals", f"{src}expected a numeric array ({exc})") from None
+    if vn.shape != (count, 3):
+        raise MeshError("normals", f"{src}expected ({count}, 3) vertex normals (one per vertex), got shape "
+                                   f"{vn.shape}")
+    bad = ~np.isfinite(vn).all(axis=1) | ((vn * vn).sum(axis=1) < np.finfo(np.float64).tiny)
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        raise MeshError("normals", f"{src}{int(bad.sum())} zero or non-finite vertex normals (first: {j} = "
+                                   f"{vn[j].tolist()}); expected finite, non-zero vectors")
+    return vn
 
 
 def load_mesh(path: Path, obj: Mapping[str, Any], max_coordinate: float = math.inf) -> tuple[MeshGeometry,
                                                                                                np.ndarray]:
     """Read ``path`` and build its world-space geometry with the object's transform keys (module doc)."""
     matrix = transform_matrix(obj)
-    verts, faces = read_mesh_file(path)
-    return build_geometry(verts, faces, matrix, max_coordinate=max_coordinate, where=str(path))
+    verts, faces, normals = read_mesh_file(path, smooth=bool(obj.get("smooth", False)))
+    return build_geometry(verts, faces, matrix, max_coordinate=max_coordinate, where=str(path), normals=normals)

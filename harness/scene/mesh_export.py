@@ -28,9 +28,13 @@ MESH_DIR = "meshes"
 def write_ply(path: Path, geometry: MeshGeometry) -> None:
     """A binary PLY of ``geometry`` (module doc)."""
     v = np.ascontiguousarray(geometry.vertices, "<f8")
+    props = ["x", "y", "z"]
+    if geometry.vertex_normals is not None:  # a smooth mesh: its raw world vertex normals after x y z
+        v = np.ascontiguousarray(np.concatenate([v, geometry.vertex_normals], axis=1), "<f8")
+        props += ["nx", "ny", "nz"]
     t = geometry.triangles
     head = ["ply", "format binary_little_endian 1.0", "comment rtbench world-space mesh " + geometry.digest,
-            f"element vertex {len(v)}", "property double x", "property double y", "property double z",
+            f"element vertex {len(v)}", *(f"property double {p}" for p in props),
             f"element face {len(t)}", "property list uchar int vertex_indices", "end_header"]
     rec = np.zeros(len(t), dtype=[("n", "u1"), ("i", "<i4", 3)])
     rec["n"], rec["i"] = 3, t
@@ -68,6 +72,8 @@ def file_form_dict(scene: Scene, files: dict[int, str]) -> dict[str, Any]:
     for k, o in enumerate(d["object"]):
         if o["type"] == "mesh":
             new: dict[str, Any] = {"type": "mesh", "file": files[k], "material": o["material"]}
+            if "normals" in o:  # the PLY holds nx ny nz (raw)
+                new["smooth"] = True
             if "triangle_materials" in o:
                 new["triangle_materials"] = list(o["triangle_materials"])
             d["object"][k] = new

@@ -9,7 +9,8 @@ Transport (no shared filesystem, as the rest of a cell): the client packs the me
 ``CellJob.meshes`` = {digest: :func:`pack` bytes} (:func:`payloads`); the worker calls :func:`install` before it
 parses the cell's TOML. Installing a digest the worker already holds costs nothing (no decode, no hash), and
 the worker keeps the last :data:`KEEP_BYTES` of geometry, so a worker decodes each mesh once. The bytes are
-little-endian: ``MAGIC``, V and T (int64), the float64 world vertices, the int32 triangles; :func:`unpack`
+little-endian: ``MAGIC``, V and T (int64), the float64 world vertices, the int32 triangles, and for a smooth
+mesh (``MAGIC_SMOOTH``) the float64 world vertex normals; :func:`unpack`
 recomputes the digest and refuses a blob that does not match its name.
 """
 
@@ -26,6 +27,7 @@ import numpy as np
 from harness.scene.mesh import MeshGeometry, digest_of
 
 MAGIC = b"RTMESH1\n"
+MAGIC_SMOOTH = b"RTMESH1N"
 #: Geometry bytes kept alive in this process beyond the scenes that use them (the most recently used first):
 #: enough for the canonical mesh scenes and a 1 M-triangle benchmark mesh (24 MB of vertices + 12 MB of indices).
 KEEP_BYTES = 256 * 2**20
@@ -40,7 +42,7 @@ class MeshStoreError(KeyError):
 
 
 def _nbytes(g: MeshGeometry) -> int:
-    return int(g.vertices.nbytes + g.triangles.nbytes)
+    return int(g.vertices.nbytes + g.triangles.nbytes + (0 if g.vertex_normals is None else g.vertex_normals.nbytes))
 
 
 def put(geometry: MeshGeometry) -> MeshGeometry:
@@ -66,26 +68,35 @@ def get(digest: str) -> MeshGeometry | None:
 
 def pack(geometry: MeshGeometry) -> bytes:
     """The transport bytes of ``geometry`` (module doc)."""
-    return b"".join([MAGIC, struct.pack("<qq", geometry.vertex_count, geometry.triangle_count),
+    vn = geometry.vertex_normals
+    return b"".join([MAGIC if vn is None else MAGIC_SMOOTH,
+                     struct.pack("<qq", geometry.vertex_count, geometry.triangle_count),
                      np.ascontiguousarray(geometry.vertices, "<f8").tobytes(),
-                     np.ascontiguousarray(geometry.triangles, "<i4").tobytes()])
+                     np.ascontiguousarray(geometry.triangles, "<i4").tobytes(),
+                     b"" if vn is None else np.ascontiguousarray(vn, "<f8").tobytes()])
 
 
 def unpack(digest: str, blob: bytes) -> MeshGeometry:
     """The geometry in ``blob``; :class:`MeshStoreError` when it is malformed or not ``digest``'s content."""
     head = len(MAGIC) + 16
-    if blob[:len(MAGIC)] != MAGIC or len(blob) < head:
+    if blob[:len(MAGIC)] not in (MAGIC, MAGIC_SMOOTH) or len(blob) < head:
         raise MeshStoreError(f"{digest}: not a mesh-store blob")
+    smooth = blob[:len(MAGIC)] == MAGIC_SMOOTH
     nv, nt = struct.unpack("<qq", blob[len(MAGIC):head])
-    if len(blob) != head + 24 * nv + 12 * nt:
-        raise MeshStoreError(f"{digest}: blob of {len(blob)} bytes, expected {head + 24 * nv + 12 * nt}")
+    size = head + 24 * nv + 12 * nt + (24 * nv if smooth else 0)
+    if len(blob) != size:
+        raise MeshStoreError(f"{digest}: blob of {len(blob)} bytes, expected {size}")
     v = np.frombuffer(blob, "<f8", 3 * nv, head).reshape(nv, 3).astype(np.float64)
     t = np.frombuffer(blob, "<i4", 3 * nt, head + 24 * nv).reshape(nt, 3).astype(np.int32)
-    if digest_of(v, t) != digest:
+    vn = (np.frombuffer(blob, "<f8", 3 * nv, head + 24 * nv + 12 * nt).reshape(nv, 3).astype(np.float64)
+          if smooth else None)
+    if digest_of(v, t, vn) != digest:
         raise MeshStoreError(f"{digest}: the blob's content has another digest (corrupted in transport?)")
     v.setflags(write=False)
     t.setflags(write=False)
-    return MeshGeometry(vertices=v, triangles=t, digest=digest)
+    if vn is not None:
+        vn.setflags(write=False)
+    return MeshGeometry(vertices=v, triangles=t, digest=digest, vertex_normals=vn)
 
 
 def payloads(geometries: Iterable[MeshGeometry]) -> dict[str, bytes]:

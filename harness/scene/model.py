@@ -109,11 +109,12 @@ class Polygon:
 
 @dataclass(frozen=True)
 class Mesh:
-    """A triangle mesh (:mod:`harness.scene.mesh`): world-space geometry, flat shaded, each triangle a polygon of the
-    lecture model with normal ``(b − a) × (c − a)``. ``triangle_materials`` (one name per triangle, or None:
-    all ``material``) is what the object-ID check's per-triangle pass sets; with it, ``material`` is the first
-    triangle's (so every converter's per-object lookup names a used material). ``file`` is the path as the scene
-    gave it (provenance), ``path`` the file it resolved to (None when the geometry came inline or by digest)."""
+    """A triangle mesh (:mod:`harness.scene.mesh`): world-space geometry, each triangle a polygon of the lecture model
+    with normal ``(b − a) × (c − a)``, flat shaded unless its geometry has vertex normals (``smooth``).
+    ``triangle_materials`` (one name per triangle, or None: all ``material``) is what the object-ID check's
+    per-triangle pass sets; with it, ``material`` is the first triangle's (so every converter's per-object lookup
+    names a used material). ``file`` is the path as the scene gave it (provenance), ``path`` the file it resolved to
+    (None when the geometry came inline or by digest)."""
 
     geometry: MeshGeometry
     material: str
@@ -191,7 +192,8 @@ class Scene:
     @property
     def uses_smooth_shading(self) -> bool:
         """Some object is a smooth patch (a polygon with ``normals``): shading normals differ from geometric."""
-        return any(isinstance(o, Polygon) and o.normals is not None for o in self.objects)
+        return any((isinstance(o, Polygon) and o.normals is not None) or (isinstance(o, Mesh) and o.geometry.smooth)
+                   for o in self.objects)
 
     @property
     def uses_ray_attenuation(self) -> bool:
@@ -258,6 +260,8 @@ def _mesh_dict(obj: Mesh) -> dict[str, Any]:
     """A mesh in the tracer's input form (TEAM.md): world arrays, material, per-triangle materials, provenance."""
     d: dict[str, Any] = {"type": "mesh", "vertices": obj.geometry.vertices, "triangles": obj.geometry.triangles,
                          "material": obj.material, "geometry": obj.geometry.digest}
+    if obj.geometry.vertex_normals is not None:  # smooth: the raw world normals (V, 3), part of the digest
+        d["normals"] = obj.geometry.vertex_normals
     if obj.triangle_materials is not None:
         d["triangle_materials"] = list(obj.triangle_materials)
     if obj.file is not None:
@@ -270,11 +274,12 @@ def _mesh_by_digest(o: Mapping[str, Any], provenance: bool = True) -> dict[str, 
     were edited are validated and registered in the mesh store under their new digest."""
     out: dict[str, Any] = {"type": "mesh"}
     held = mesh_store.get(o["geometry"]) if isinstance(o.get("geometry"), str) else None
-    if held is not None and o.get("vertices") is held.vertices and o.get("triangles") is held.triangles:
+    if held is not None and o.get("vertices") is held.vertices and o.get("triangles") is held.triangles and \
+            o.get("normals") is held.vertex_normals:
         out["geometry"] = held.digest  # to_dict()'s own arrays, unedited: no second hash
         tm = o.get("triangle_materials")
     elif "vertices" in o or "triangles" in o:
-        geo, keep = build_geometry(o.get("vertices", ()), o.get("triangles", ()))
+        geo, keep = build_geometry(o.get("vertices", ()), o.get("triangles", ()), normals=o.get("normals"))
         geo = mesh_store.put(geo)
         out["geometry"] = geo.digest
         tm = o.get("triangle_materials")

@@ -369,15 +369,18 @@ class _Validator:
         """A mesh object from one of three sources (module doc): ``file`` (read, transformed, validated),
         inline ``vertices``/``triangles`` (world space: ``Scene.to_dict()``'s form) or ``geometry`` (a digest
         in the mesh store: ``Scene.to_toml()``'s form)."""
-        self.unknown_keys(o, ["type", "material", "file", "geometry", "vertices", "triangles", "triangle_materials",
-                              "smooth", "scale", "rotate", "translate", "matrix"], w)
+        self.unknown_keys(o, ["type", "material", "file", "geometry", "vertices", "triangles", "normals",
+                              "triangle_materials", "smooth", "scale", "rotate", "translate", "matrix"], w)
         smooth = o.get("smooth", False)
         if not isinstance(smooth, bool):
             self.err(f"{w}.smooth", f"expected true or false, got {_describe(smooth)}")
             return None
-        if smooth:
-            self.err(f"{w}.smooth", "smooth shading (vertex normals) is not supported: every engine renders "
-                                    "meshes flat (geometric normal (b − a) × (c − a)); remove smooth or set false")
+        if "normals" in o and "vertices" not in o:
+            self.err(f"{w}.normals", "vertex normals are given inline only with inline vertices; a mesh file's "
+                                     "own normals are read with smooth = true")
+            return None
+        if smooth and "vertices" in o and "normals" not in o:
+            self.err(f"{w}.smooth", "smooth = true needs vertex normals: inline \"normals\" (one per vertex)")
             return None
         file = self.string(o, "file", w)
         path: Path | None = None
@@ -385,7 +388,7 @@ class _Validator:
         try:
             if "vertices" in o or "triangles" in o:
                 geo, keep = build_geometry(o.get("vertices", ()), o.get("triangles", ()), transform_matrix(o),
-                                           max_coordinate=MAX_COORDINATE)
+                                           max_coordinate=MAX_COORDINATE, normals=o.get("normals"))
             elif "geometry" in o:
                 digest = self.string(o, "geometry", w)
                 if digest is None:

@@ -44,7 +44,7 @@ def _load_validate(path: Path) -> tuple[np.ndarray, np.ndarray, float, float]:
         hm = None
     t0 = time.perf_counter()
     if hm is not None:
-        verts, faces = hm.read_mesh_file(path)
+        verts, faces, _ = hm.read_mesh_file(path)
         t1 = time.perf_counter()
         geo, _ = hm.build_geometry(verts, faces, np.eye(4), where=str(path))
         v, f = np.asarray(geo.vertices), np.asarray(geo.triangles)

@@ -14,6 +14,7 @@ import pytest
 from harness.diagnose import variant_scenes
 from harness.emulation import apply_emulation
 from harness.scene import Mesh, SceneError, load_scene, mesh_store, parse_scene, scene_from_dict
+from harness.scene import mesh as hm
 from harness.scene.mesh import MeshError, build_geometry, digest_of, transform_matrix
 from harness.suite import CellJob, cell_meshes
 from tests import meshgen
@@ -169,7 +170,7 @@ def test_bad_transform_smooth_and_triangle_materials(tmp_path: Path, ico: Path) 
         ('scale = "big"\n', "object[0].scale", "a number or [sx, sy, sz]"),
         ('rotate = [0, true, 0]\n', "object[0].rotate", "[rx, ry, rz]"),
         ('translate = [0, 0, 2e9]\n', "object[0].file", "|x| ≤ 1e+09"),
-        ('smooth = true\n', "object[0].smooth", "not supported"),
+        ('smooth = true\n', "object[0].smooth", "no vertex normals"),
         ('triangle_materials = ["m"]\n', "object[0].triangle_materials", "array of 80"),
         ('triangle_materials = ' + str(["q"] * 80).replace("'", '"') + '\n', "object[0].triangle_materials",
          "unknown materials 'q'"),
@@ -389,3 +390,66 @@ def test_missing_trimesh_is_a_field_error(tmp_path: Path, ico: Path, monkeypatch
     monkeypatch.setitem(sys.modules, "trimesh", None)  # import trimesh → ImportError
     errs = errors(tmp_path, 'file = "ico.ply"\n')
     assert len(errs) == 1 and "object[0].file" in errs[0] and "needs trimesh" in errs[0]
+
+
+# -- smooth meshes (issue 26): the file's own vertex normals ------------------------------------------------
+
+
+def _smooth_files(tmp: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    v, t = meshgen.icosphere(1, displace=0.05, seed=3)
+    n = v / np.linalg.norm(v, axis=1, keepdims=True) * (0.5 + 0.6 * (np.arange(len(v)) % 5))[:, None]
+    meshgen.write_ply(tmp / "sb.ply", v, t, binary=True, normals=n)
+    meshgen.write_ply(tmp / "sa.ply", v, t, binary=False, normals=n)
+    meshgen.write_obj(tmp / "so.obj", v, t, normals=n)
+    meshgen.write_ply(tmp / "ico.ply", v, t, binary=True)
+    return v, t, n
+
+
+def test_smooth_mesh_reads_the_files_own_raw_normals(tmp_path: Path) -> None:
+    v, t, n = _smooth_files(tmp_path)
+    scenes = {f: load_scene(write_scene(tmp_path, f'file = "{f}"\nsmooth = true\n', f.replace(".", "_")))
+              for f in ("sb.ply", "sa.ply", "so.obj")}
+    geos = {f: s.objects[0].geometry for f, s in scenes.items()}  # type: ignore[union-attr]
+    for g in geos.values():
+        assert g.smooth and np.array_equal(g.vertex_normals, n.astype(np.float32).astype(np.float64))  # raw
+    assert len({g.digest for g in geos.values()}) == 1 and len({s.content_hash() for s in scenes.values()}) == 1
+    flat = load_scene(write_scene(tmp_path, 'file = "sb.ply"\n', "flat")).objects[0].geometry  # type: ignore
+    assert not flat.smooth and flat.digest != geos["sb.ply"].digest
+    assert flat.digest == hm.digest_of(flat.vertices, flat.triangles)  # a flat mesh's digest as it always was
+    s = scenes["sb.ply"]
+    d = s.to_dict()["object"][0]
+    assert d["normals"] is geos["sb.ply"].vertex_normals
+    again = parse_scene(s.to_toml(), "<text>")  # by digest: the store holds the normals too
+    assert again.content_hash() == s.content_hash() and again.objects[0].geometry.smooth  # type: ignore
+    back = mesh_store.unpack(geos["sb.ply"].digest, mesh_store.pack(geos["sb.ply"]))
+    assert np.array_equal(back.vertex_normals, geos["sb.ply"].vertex_normals)
+    assert s.uses_smooth_shading
+
+
+def test_smooth_normals_transform_by_the_inverse_transpose(tmp_path: Path) -> None:
+    v, t, n = _smooth_files(tmp_path)
+    s = load_scene(write_scene(tmp_path, 'file = "sb.ply"\nsmooth = true\nscale = [2.0, 0.5, -1.0]\n'
+                                         'rotate = [10, 20, 30]\n'))
+    g = s.objects[0].geometry  # type: ignore[union-attr]
+    m = hm.transform_matrix({"scale": [2.0, 0.5, -1.0], "rotate": [10, 20, 30]})
+    assert m is not None
+    want = n.astype(np.float32).astype(np.float64) @ np.linalg.inv(m[:3, :3])
+    assert np.allclose(g.vertex_normals, want, rtol=1e-15, atol=1e-15)
+    # a normal stays perpendicular to the transformed surface: tangent edges around a vertex of the sphere
+    # map by M, the normal by M^-T, so their dot products stay (in exact arithmetic) what they were
+    e = (v[t[0, 1]] - v[t[0, 0]]).astype(np.float32).astype(np.float64)
+    before = float(e @ n[t[0, 0]].astype(np.float32).astype(np.float64))
+    after = float((m[:3, :3] @ e) @ g.vertex_normals[t[0, 0]])
+    assert abs(after - before) < 1e-12
+
+
+def test_smooth_mesh_errors_name_the_field(tmp_path: Path) -> None:
+    _smooth_files(tmp_path)
+    errs = errors(tmp_path, 'file = "ico.ply"\nsmooth = true\n')
+    assert len(errs) == 1 and "object[0].smooth" in errs[0] and "no vertex normals" in errs[0]
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3\n")
+    errs = errors(tmp_path, 'file = "bad.obj"\nsmooth = true\n')
+    assert len(errs) == 1 and "names no normal" in errs[0], errs
+    with pytest.raises(hm.MeshError, match="zero or non-finite vertex normals"):
+        hm.build_geometry([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], normals=[[0, 0, 1], [0, 0, 0], [0, 0, 1]])

@@ -113,3 +113,23 @@ def test_mitsuba_writes_unit_vertex_normals_and_shades_with_them() -> None:
     assert "shading_normals" in ms.xml()
     flat = mi_conv.lecture_scene(scene_from_dict(scene(normals=None), "t"), RenderSettings())
     assert "shading_normals" not in flat.xml()  # a flat scene keeps the kernel it always had
+
+
+def test_smooth_meshes_reach_both_converters_with_unit_normals(tmp_path: Path) -> None:
+    from tests import meshgen
+
+    v, t = meshgen.icosphere(1)
+    n = v * 3.0  # raw, length 3
+    meshgen.write_ply(tmp_path / "s.ply", v, t, normals=n)
+    d = scene(normals=None)
+    d["object"] = [{"type": "mesh", "file": "s.ply", "material": "m", "smooth": True}]
+    s = scene_from_dict(d, "t", source=tmp_path / "t.toml")
+    assert s.uses_smooth_shading
+    text = pov_conv.convert(s).text
+    block = text[text.index("normal_vectors"):text.index("face_indices")]
+    vecs = np.array([[float(c) for c in row.strip().strip(",<>").split(",")] for row in block.splitlines()[1:-1] if row.strip() != "}"])
+    assert vecs.shape == (len(v), 3) and np.allclose(np.linalg.norm(vecs, axis=1), 1.0, atol=1e-15)
+    ms = mi_conv.lecture_scene(s, RenderSettings())
+    assert "shading_normals" in ms.xml() and 'name="face_normals" value="false"' in ms.xml()
+    ply = next(iter(ms.files.values()))
+    assert "property float nx" in ply

@@ -10,7 +10,7 @@ A tracer in any language reads one document (``input = "json"``)::
      "object": [{"type": "sphere", "center", "radius", "material"}
               | {"type": "plane", "point", "normal", "material"}
               | {"type": "polygon", "vertices", "normals"?, "material"}
-              | {"type": "mesh", "file", "material", "triangle_materials"?}]}
+              | {"type": "mesh", "file", "material", "triangle_materials"?, "smooth"?}]}
 
 It is :meth:`harness.scene.Scene.to_dict` (the reference tracer's own input: every default filled in, ``kr``
 resolved to ``ks`` where the file left it out, plane normals unit length) plus the two header fields, without
@@ -22,7 +22,8 @@ rtbench writes into ``{workdir}`` (:mod:`harness.scene.mesh_export`: ``meshes/<d
 ``transform``), ``double`` x, y, z and ``int`` vertex indices in the scene's triangle order (front face
 counter-clockwise, normal (b − a) × (c − a)). It is written from the geometry the cell carries, so it is there on
 a Dask worker that never saw the original file. ``triangle_materials`` (one material name per triangle) is
-present only when the scene gives one.
+present only when the scene gives one. ``"smooth": true`` (version 2) says the mesh is smooth shaded: its PLY
+then holds ``double nx ny nz`` after x y z, the raw world vertex normals (normalise each, as for polygons).
 
 A polygon's ``normals`` (version 2; one per vertex, as the scene gave them: **not** normalised) make it a smooth
 patch: the triangles of rtbench's canonical ear clipping (``reference_tracer/triangulate.py`` states the
@@ -95,7 +96,9 @@ def schema() -> dict[str, Any]:
                     "material": material_ref,
                     "triangle_materials": {"type": "array", "items": {"type": "string"},
                                            "description": "one material name per triangle (overrides "
-                                                          "material)"}},
+                                                          "material)"},
+                    "smooth": {"const": True, "description": "smooth shaded: the PLY has double nx ny nz "
+                                                             "(raw world vertex normals) after x y z"}},
                    required=["type", "file", "material"])
     scene_props = {"name": {"type": "string", "pattern": "^[a-z0-9-]+$"},
                    "description": {"type": "string"},

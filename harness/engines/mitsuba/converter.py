@@ -269,7 +269,7 @@ def _polygons_ply(polys: list[Polygon]) -> str:
 
 def has_smooth(scene: Scene) -> bool:
     """Whether some object is smooth shaded (a polygon with ``normals``)."""
-    return any(isinstance(o, Polygon) and o.normals is not None for o in scene.objects)
+    return scene.uses_smooth_shading
 
 
 def unit_vertex_normals(normals: Any) -> np.ndarray:
@@ -300,16 +300,20 @@ def _smooth_polygons_ply(polys: list[Polygon]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def mesh_ply(vertices: np.ndarray, triangles: np.ndarray) -> str:
+def mesh_ply(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray | None = None) -> str:
     """An ASCII PLY of ``triangles`` (only the vertices they use, renumbered in index order),
-    coordinates as float64 ``repr`` text (Mitsuba rounds them to float32 as the scene's float32 engines do)."""
+    coordinates as float64 ``repr`` text (Mitsuba rounds them to float32 as the scene's float32 engines do);
+    with ``normals`` (a smooth mesh) also their unit vertex normals ``nx ny nz``."""
     used, tri = np.unique(triangles, return_inverse=True)
     tri = tri.reshape(-1, 3)
     v = vertices[used]
-    lines = ["ply", "format ascii 1.0", f"element vertex {len(v)}",
-             "property float x", "property float y", "property float z",
+    props = ["x", "y", "z"]
+    if normals is not None:
+        v = np.concatenate([v, unit_vertex_normals(normals[used])], axis=1)
+        props += ["nx", "ny", "nz"]
+    lines = ["ply", "format ascii 1.0", f"element vertex {len(v)}", *(f"property float {p}" for p in props),
              f"element face {len(tri)}", "property list uchar int vertex_indices", "end_header"]
-    lines += [f"{x!r} {y!r} {z!r}" for x, y, z in v.tolist()]
+    lines += [" ".join(repr(c) for c in row) for row in v.tolist()]
     lines += [f"3 {a} {b_} {c}" for a, b_, c in tri.tolist()]
     return "\n".join(lines) + "\n"
 
@@ -322,8 +326,8 @@ def _mesh_shapes(k: int, o: Mesh, bsdf_ref: dict[str, Node]) -> tuple[list[Node]
     for mat in o.materials:
         sel = g.triangles[names == mat]
         name = f"mesh{k}_{_material_id(mat)[4:]}.ply"
-        files[name] = mesh_ply(g.vertices, sel)
-        shapes.append(obj("shape", "ply", s("filename", name), b("face_normals", True), bsdf_ref[mat],
+        files[name] = mesh_ply(g.vertices, sel, g.vertex_normals)
+        shapes.append(obj("shape", "ply", s("filename", name), b("face_normals", not g.smooth), bsdf_ref[mat],
                           comment=f"object[{k}]: mesh, {len(sel)} triangles of material {mat}"
                                   + (f" ({o.file})" if o.file else "")))
     return shapes, files

@@ -546,6 +546,11 @@ def mesh2(obj: Mesh, ws: float, ids: dict[str, int], mods: str, closed: bool = F
     out = [f"mesh2 {{  // {g.triangle_count} triangles, {g.digest[:19]}",
            f"  vertex_vectors {{ {g.vertex_count},",
            ",\n".join(f"    <{num(x)}, {num(y)}, {num(z)}>" for x, y, z in v.tolist()), "  }"]
+    if g.vertex_normals is not None:  # smooth: unit normals mirrored in z like the points (mesh2 normalises
+        # them again; its normal_indices default to face_indices when the counts match: parse.cpp Parse_Mesh2)
+        vn = g.vertex_normals / np.linalg.norm(g.vertex_normals, axis=1, keepdims=True) * np.array([1.0, 1.0, -1.0])
+        out += [f"  normal_vectors {{ {g.vertex_count},",
+                ",\n".join(f"    <{num(x)}, {num(y)}, {num(z)}>" for x, y, z in vn.tolist()), "  }"]
     faces = g.triangles.tolist()
     if obj.triangle_materials is not None:
         names = list(dict.fromkeys(obj.triangle_materials))
