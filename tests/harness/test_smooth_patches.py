@@ -127,7 +127,8 @@ def test_smooth_meshes_reach_both_converters_with_unit_normals(tmp_path: Path) -
     assert s.uses_smooth_shading
     text = pov_conv.convert(s).text
     block = text[text.index("normal_vectors"):text.index("face_indices")]
-    vecs = np.array([[float(c) for c in row.strip().strip(",<>").split(",")] for row in block.splitlines()[1:-1] if row.strip() != "}"])
+    rows = [row.strip().strip(",<>") for row in block.splitlines()[1:] if row.strip() not in ("}", "")]
+    vecs = np.array([[float(c) for c in row.split(",")] for row in rows])
     assert vecs.shape == (len(v), 3) and np.allclose(np.linalg.norm(vecs, axis=1), 1.0, atol=1e-15)
     ms = mi_conv.lecture_scene(s, RenderSettings())
     assert "shading_normals" in ms.xml() and 'name="face_normals" value="false"' in ms.xml()
