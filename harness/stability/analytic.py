@@ -527,6 +527,41 @@ def ray_attenuation_expectation(scene: Scene) -> Expectation:
                        extra={"segment": seg, "w": w, "primary_t": 0.5 * s / dz})
 
 
+def smooth_patch_expectation(scene: Scene) -> Expectation:
+    """The smooth-patch scene (:func:`~harness.stability.generators.smooth_patch_scene`), in float64 relative to
+    the eye and divided by the scale (the image is scale-invariant): each pixel centre's ray meets z = 0 at
+    ``p``; in the canonical triangle holding ``p`` (:func:`reference_tracer.triangulate.ear_clip`, the
+    definition of a patch) its barycentric weights blend the unit vertex normals, normalised: ``N_s``; the pixel
+    is ``kd·O_d·N_s·L`` (N_s faces the camera at every pixel here, no flip)."""
+    from reference_tracer.triangulate import ear_clip
+
+    (poly,) = scene.objects
+    s = float(scene.camera.eye[2]) / 2.0
+    v = np.asarray(poly.vertices, dtype=np.float64) / s
+    n = np.asarray(poly.normals, dtype=np.float64)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    light = np.asarray(scene.lights[0].position, dtype=np.float64) / s
+    eye = np.array([0.0, 0.0, 2.0])
+    d = primary_dirs(scene.camera)
+    p = eye + (-eye[2] / d[..., 2])[..., None] * d
+    out = np.full(p.shape, np.nan)
+    for a, b, c in ear_clip(v.tolist()):
+        e1, e2 = v[b] - v[a], v[c] - v[a]
+        nn = np.cross(e1, e2)
+        q = p - v[a]
+        b1 = (np.cross(q, e2) * nn).sum(axis=-1) / (nn @ nn)
+        b2 = (np.cross(e1, q) * nn).sum(axis=-1) / (nn @ nn)
+        b0 = 1.0 - b1 - b2
+        inside = (b0 >= 0) & (b1 >= 0) & (b2 >= 0)
+        ns = _unit(b0[..., None] * n[a] + b1[..., None] * n[b] + b2[..., None] * n[c])
+        lv = _unit(light - p)
+        out[inside] = ((ns * lv).sum(axis=-1)[..., None] * np.ones(3))[inside]
+    color = np.asarray(scene.materials[poly.material].color, dtype=np.float64)
+    kd = scene.materials[poly.material].kd
+    return Expectation(classes=np.ones(p.shape[:2], dtype=np.int64), labels={1: "smooth patch"},
+                       palette={0: tuple(scene.background)}, expected=kd * out * color)
+
+
 def refraction_expectation(scene: Scene) -> Expectation:
     """Glass sphere (object 0) before a square (object 1): class 1 when the ray — refracted in (eta = 1/ior),
     across the sphere (exit at t = −2 (p − c)·d, exact for a point on the sphere) and out (eta = ior) — hits

@@ -49,6 +49,7 @@ TRANSLATIONS = tuple(10.0**k for k in range(2, 7))
 COVERAGE_RATIOS = tuple(10.0**-k for k in range(2, 9))
 SILHOUETTE_SPANS = (1e-3, 1e-6)
 REFRACTION_SCALES = (1e-6, 1e-3, 1.0, 1e3, 1e6)
+SMOOTH_SCALES = (1e-6, 1e-3, 1.0, 1e3, 1e6)
 #: Mirror-ray segment lengths of the ray-attenuation family (w(d) from 1 − 1e-7 to ~1e-11).
 RAY_ATTENUATION_SEGMENTS = (1e-6, 1e-3, 1.0, 1e3, 1e6)
 #: The stability feature of the ray-attenuation family; engines whose spec declares it a deviation
@@ -324,6 +325,29 @@ def measure_ray_attenuation(image: np.ndarray, e: A.Expectation, baseline: np.nd
     return Measurement(passed, max_rel, metrics, summary)
 
 
+#: Smooth patch: |pixel − kd·N_s·L| allowed. The interpolated normal's float32 rounding is ~1e-6; POV-Ray's
+#: half-float EXR rounds a value of ~1 by up to 2⁻¹¹ ≈ 4.9e-4: 1e-3 keeps that and fails a raw (unnormalised)
+#: interpolation, a flat quad or a swapped diagonal (each ≥ 1e-2 somewhere on this patch).
+SMOOTH_ABS_ERR = 1e-3
+
+
+def measure_smooth(image: np.ndarray, e: A.Expectation, baseline: np.ndarray | None) -> Measurement:
+    """Max |pixel − kd·N_s·L| over the patch (every pixel), no NaN; the count of background pixels (a primary
+    ray lost) is reported."""
+    img = np.asarray(image, dtype=np.float64)
+    assert e.expected is not None
+    nan = nan_mask(img)
+    err = np.abs(img - e.expected).max(axis=-1)
+    worst = float("inf") if nan.any() else float(err.max())
+    lost = int((classify(img, e.palette) == 0).sum())
+    metrics = {"max_abs_err": worst, "nan_pixels": int(nan.sum()), "background_pixels": lost,
+               "pixels": int(err.size), "tolerance": SMOOTH_ABS_ERR}
+    passed = worst <= SMOOTH_ABS_ERR
+    summary = (f"max |Δ| {_fmt(worst)} against kd·N_s·L, NaN {int(nan.sum())}"
+               + (f", {lost} px background (primary ray lost)" if lost else ""))
+    return Measurement(passed, worst, metrics, summary)
+
+
 def measure_plane_view(image: np.ndarray, e: A.Expectation, baseline: np.ndarray | None) -> Measurement:
     """Along a plane: classes per row; with the eye in the plane, every pixel a palette colour and rows uniform."""
     if not e.extra.get("in_plane"):
@@ -454,6 +478,22 @@ def all_cases() -> list[Case]:
                 measure=measure_ray_attenuation,
                 quick=seg in (1e-6, 1.0, 1e6),
                 extra={"declared_deviations": declared_deviations(RAY_ATTENUATION_FEATURE)},
+            )
+        )
+    for s in SMOOTH_SCALES:
+        cases.append(
+            Case(
+                id=f"smooth-patch-{s:.0e}",
+                family="smooth-patch",
+                param=s,
+                param_name="scale",
+                description=f"a smooth-shaded quad (vertex normals of unequal lengths) at scale {s:g}",
+                tolerance={"max_abs_err": SMOOTH_ABS_ERR},
+                error_metric="max_abs_err",
+                build=(lambda s=s: G.smooth_patch_scene(s)),
+                expect=A.smooth_patch_expectation,
+                measure=measure_smooth,
+                quick=s in (1e-6, 1.0, 1e6),
             )
         )
     cases.append(

@@ -256,6 +256,32 @@ def ray_attenuation_scene(segment: float = 1.0, width: int = 48, height: int = 3
     return scene_from_dict(d, f"<{name}>")
 
 
+#: The smooth patch's corners (× scale) and its raw vertex normals (unequal lengths: an engine must normalise
+#: each), and the light (× scale): N_s·L stays ≥ 0.5 over the whole patch, so every pixel is lit.
+SMOOTH_CORNERS = ((-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (1.0, 1.0, 0.0), (-1.0, 1.0, 0.0))
+SMOOTH_NORMALS = ((-0.3, -0.3, 1.0), (0.8, -0.4, 2.0), (0.1, 0.2, 0.5), (-0.6, 0.9, 3.0))
+SMOOTH_LIGHT = (0.5, 0.8, 4.0)
+
+
+def smooth_patch_scene(scale: float = 1.0, width: int = 48, height: int = 36) -> Scene:
+    """A smooth quad (``normals``: two canonical triangles) of half-size ``scale`` in z = 0 filling the view
+    from z = 2·scale, lit by one point light at ``SMOOTH_LIGHT``·scale, diffuse only (kd = 1, white): every
+    pixel is ``N_s·L`` of the interpolated normal, the same image at every scale."""
+    s = float(scale)
+    name = _name("stab-smooth", s)
+    d = {
+        "scene": {"name": name, "max_depth": 1, "ambient": [0.0, 0.0, 0.0], "background": list(BACKGROUND),
+                  "description": f"a smooth-shaded quad at scale {s:g}"},
+        "camera": {"eye": [0.0, 0.0, 2.0 * s], "look_at": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
+                   "width": width, "height": height, "samples": 1},
+        "light": [{"position": [c * s for c in SMOOTH_LIGHT], "intensity": [1.0, 1.0, 1.0]}],
+        "material": {"patch": {"color": [1.0, 1.0, 1.0], "ka": 0.0, "kd": 1.0, "ks": 0.0, "kr": 0.0, "kt": 0.0}},
+        "object": [{"type": "polygon", "vertices": [[c * s for c in v] for v in SMOOTH_CORNERS],
+                    "normals": [list(n) for n in SMOOTH_NORMALS], "material": "patch"}],
+    }
+    return scene_from_dict(d, f"<{name}>")
+
+
 def refraction_scene(scale: float = 1.0, width: int = 48, height: int = 48) -> Scene:
     """A clear glass sphere (kt = 1, no local shading) in front of a flat square backdrop.
 
