@@ -517,7 +517,7 @@ def smooth_patches() -> dict[str, Any]:
         objects=[
             *smooth_sphere_patches([-1.1, 1.0, 0.0], 0.9, 6, 12, "patch"),
             sphere([1.1, 1.0, 0.0], 0.9, "ball"),
-            *checkerboard(8, 1.0, 0.0, ("light-tile", "dark-tile")),
+            *checkerboard(5, 1.6, 0.0, ("light-tile", "dark-tile")),  # 76 objects in all (the suite keeps ≤ 80)
         ],
     )
 

@@ -42,6 +42,12 @@ total internal reflection       no SDL needed: POV replaces kr·I_r + kt·I_t at
 S_i (shadow)                    POV's shadow rays are straight and × (filter·O_d + transmit) = kt per crossing
 sphere / plane / polygon        ``sphere { c, r }`` / ``plane { n, n·p }`` / ``polygon { N+1, v0 … v0 }``
                                 (even–odd test in the polygon's plane: concave polygons work)
+smooth polygon (``normals``)    its canonical triangles (harness.scene.triangulate) as ``smooth_triangle`` s
+                                with float64-normalised normals mirrored in z (POV's parser normalises again,
+                                parse.cpp); a triangle whose unit normals straddle its plane — which
+                                smooth_triangle drops (triangle.cpp Compute_Smooth_Triangle) — in a ``mesh``;
+                                POV's normal is N_s everywhere (trace.cpp), the README's "Smooth patches" rules
+smooth mesh                     ``mesh2`` with ``normal_vectors`` (unit, mirrored in z; float32 in POV-Ray)
 transmissive polygons           one ``union`` per material with ONE interior: POV's refraction enters/leaves by
                                 a per-ray stack of interior pointers (trace.cpp ComputeRefraction), not by an
                                 inside test, so a closed, outward-oriented polygon solid (camera outside)

@@ -7,8 +7,10 @@ refuses non-finite values and writes ``repr`` (17 significant digits, POV-Ray pa
 
 A mesh becomes one ``mesh2`` (``vertex_vectors`` mirrored in z like every point, ``face_indices`` in the
 scene's vertex order: POV-Ray's left-handed mirror turns each triangle's winding with the world, and neither
-its shading nor its interior stack reads the winding; no ``normal_vectors``: flat). Per-triangle materials
-(the object-ID check's per-triangle pass) are a ``texture_list`` with one texture index per face. A
+its shading nor its interior stack reads the winding; ``normal_vectors`` only for a smooth mesh). A polygon
+with ``normals`` becomes the ``smooth_triangle`` s of its canonical triangulation (:func:`smooth_patch`).
+Per-triangle materials (the object-ID check's per-triangle pass) are a ``texture_list`` with one texture index
+per face. A
 transmissive mesh gets the material's ``interior`` and, when it is closed, an ``inside_vector``.
 
 It emits only what the scene uses: no ``interior`` without refraction, no ``reflection`` block where kr = 0 or
