@@ -536,30 +536,43 @@ def smooth_patch_expectation(scene: Scene) -> Expectation:
     from reference_tracer.triangulate import ear_clip
 
     (poly,) = scene.objects
-    s = float(scene.camera.eye[2]) / 2.0
+    s = float(np.abs(np.asarray(poly.vertices)).max())  # the half-size: the scene divided by it is scale 1
     v = np.asarray(poly.vertices, dtype=np.float64) / s
     n = np.asarray(poly.normals, dtype=np.float64)
     n = n / np.linalg.norm(n, axis=1, keepdims=True)
     light = np.asarray(scene.lights[0].position, dtype=np.float64) / s
-    eye = np.array([0.0, 0.0, 2.0])
-    d = primary_dirs(scene.camera)
-    p = eye + (-eye[2] / d[..., 2])[..., None] * d
-    out = np.full(p.shape, np.nan)
-    for a, b, c in ear_clip(v.tolist()):
-        e1, e2 = v[b] - v[a], v[c] - v[a]
-        nn = np.cross(e1, e2)
-        q = p - v[a]
-        b1 = (np.cross(q, e2) * nn).sum(axis=-1) / (nn @ nn)
-        b2 = (np.cross(e1, q) * nn).sum(axis=-1) / (nn @ nn)
-        b0 = 1.0 - b1 - b2
-        inside = (b0 >= 0) & (b1 >= 0) & (b2 >= 0)
-        ns = _unit(b0[..., None] * n[a] + b1[..., None] * n[b] + b2[..., None] * n[c])
-        lv = _unit(light - p)
-        out[inside] = ((ns * lv).sum(axis=-1)[..., None] * np.ones(3))[inside]
+    eye = np.asarray(scene.camera.eye, dtype=np.float64) / s
     color = np.asarray(scene.materials[poly.material].color, dtype=np.float64)
     kd = scene.materials[poly.material].kd
-    return Expectation(classes=np.ones(p.shape[:2], dtype=np.int64), labels={1: "smooth patch"},
-                       palette={0: tuple(scene.background)}, expected=kd * out * color)
+    tris = ear_clip(v.tolist())
+
+    def shade(ox: float, oy: float) -> tuple[np.ndarray, np.ndarray]:
+        d = primary_dirs(scene.camera, ox, oy)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = eye + (-eye[2] / d[..., 2])[..., None] * d
+        hit = np.zeros(p.shape[:2], bool)
+        val = np.zeros(p.shape[:2])
+        for a, b, c in tris:
+            e1, e2 = v[b] - v[a], v[c] - v[a]
+            nn = np.cross(e1, e2)
+            q = p - v[a]
+            b1 = (np.cross(q, e2) * nn).sum(axis=-1) / (nn @ nn)
+            b2 = (np.cross(e1, q) * nn).sum(axis=-1) / (nn @ nn)
+            b0 = 1.0 - b1 - b2
+            inside = (b0 >= 0) & (b1 >= 0) & (b2 >= 0) & (-eye[2] / d[..., 2] > 0)
+            ns = _unit(b0[..., None] * n[a] + b1[..., None] * n[b] + b2[..., None] * n[c])
+            ns = np.where(((ns * d).sum(axis=-1) > 0)[..., None], -ns, ns)  # flipped by its own sign
+            lv = _unit(light - p)
+            val = np.where(inside, np.maximum((ns * lv).sum(axis=-1), 0.0), val)  # N·L ≤ 0 adds nothing
+            hit |= inside
+        return hit, val
+
+    hit, val = shade(0.0, 0.0)
+    agree = np.all([shade(ox, oy)[0] == hit for ox, oy in SUBSAMPLE_OFFSETS], axis=0)
+    classes = np.where(agree, hit.astype(np.int64), EXCLUDED)  # the patch's edge pixels are not judged
+    expected = np.where(hit[..., None], kd * val[..., None] * color, np.asarray(scene.background))
+    return Expectation(classes=classes, labels={0: "background", 1: "smooth patch"},
+                       palette={0: tuple(scene.background)}, expected=expected)
 
 
 def refraction_expectation(scene: Scene) -> Expectation:

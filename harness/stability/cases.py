@@ -337,9 +337,10 @@ def measure_smooth(image: np.ndarray, e: A.Expectation, baseline: np.ndarray | N
     img = np.asarray(image, dtype=np.float64)
     assert e.expected is not None
     nan = nan_mask(img)
-    err = np.abs(img - e.expected).max(axis=-1)
+    judged = e.classes != A.EXCLUDED
+    err = np.where(judged, np.abs(img - e.expected).max(axis=-1), 0.0)
     worst = float("inf") if nan.any() else float(err.max())
-    lost = int((classify(img, e.palette) == 0).sum())
+    lost = int(((classify(img, e.palette) == 0) & (e.classes == 1)).sum())
     metrics = {"max_abs_err": worst, "nan_pixels": int(nan.sum()), "background_pixels": lost,
                "pixels": int(err.size), "tolerance": SMOOTH_ABS_ERR}
     passed = worst <= SMOOTH_ABS_ERR
@@ -494,6 +495,23 @@ def all_cases() -> list[Case]:
                 expect=A.smooth_patch_expectation,
                 measure=measure_smooth,
                 quick=s in (1e-6, 1.0, 1e6),
+            )
+        )
+    for s in (1e-3, 1.0, 1e3):
+        cases.append(
+            Case(
+                id=f"smooth-grazing-{s:.0e}",
+                family="smooth-grazing",
+                param=s,
+                param_name="scale",
+                description=f"a smooth quad seen grazing, its shading normal turning away from the viewer, "
+                            f"scale {s:g}",
+                tolerance={"max_abs_err": SMOOTH_ABS_ERR},
+                error_metric="max_abs_err",
+                build=(lambda s=s: G.smooth_patch_scene(s, grazing=True)),
+                expect=A.smooth_patch_expectation,
+                measure=measure_smooth,
+                quick=s == 1.0,
             )
         )
     cases.append(

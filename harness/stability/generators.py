@@ -261,23 +261,34 @@ def ray_attenuation_scene(segment: float = 1.0, width: int = 48, height: int = 3
 SMOOTH_CORNERS = ((-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (1.0, 1.0, 0.0), (-1.0, 1.0, 0.0))
 SMOOTH_NORMALS = ((-0.3, -0.3, 1.0), (0.8, -0.4, 2.0), (0.1, 0.2, 0.5), (-0.6, 0.9, 3.0))
 SMOOTH_LIGHT = (0.5, 0.8, 4.0)
+#: The grazing view: the camera low over the patch on −y; the vertex normals lean towards +y (away from it), so
+#: on the far part of the patch N_s·V < 0 while N_g·V > 0 (a shading normal facing away at a silhouette).
+GRAZING_EYE = (0.0, -2.4, 0.55)
+GRAZING_NORMALS = ((0.0, 0.2, 1.0), (0.1, 0.3, 2.0), (0.0, 4.0, 0.6), (-0.1, 3.0, 0.2))
+GRAZING_LIGHT = (0.4, -3.0, 0.35)
 
 
-def smooth_patch_scene(scale: float = 1.0, width: int = 48, height: int = 36) -> Scene:
+def smooth_patch_scene(scale: float = 1.0, width: int = 48, height: int = 36, grazing: bool = False) -> Scene:
     """A smooth quad (``normals``: two canonical triangles) of half-size ``scale`` in z = 0 filling the view
     from z = 2·scale, lit by one point light at ``SMOOTH_LIGHT``·scale, diffuse only (kd = 1, white): every
-    pixel is ``N_s·L`` of the interpolated normal, the same image at every scale."""
+    pixel is ``N_s·L`` of the interpolated normal, the same image at every scale. ``grazing``: seen from
+    ``GRAZING_EYE``·scale with ``GRAZING_NORMALS`` and ``GRAZING_LIGHT``: N_s turns away from the viewer on
+    the far part (flipped by its own sign, README "Smooth patches"), the background above the patch."""
     s = float(scale)
-    name = _name("stab-smooth", s)
+    name = _name("stab-smooth-grazing" if grazing else "stab-smooth", s)
+    eye = [c * s for c in GRAZING_EYE] if grazing else [0.0, 0.0, 2.0 * s]
     d = {
         "scene": {"name": name, "max_depth": 1, "ambient": [0.0, 0.0, 0.0], "background": list(BACKGROUND),
                   "description": f"a smooth-shaded quad at scale {s:g}"},
-        "camera": {"eye": [0.0, 0.0, 2.0 * s], "look_at": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
+        "camera": {"eye": eye, "look_at": [0.0, 0.3 * s if grazing else 0.0, 0.0],
+                   "up": [0.0, 0.0, 1.0] if grazing else [0.0, 1.0, 0.0], "fov": 40.0,
                    "width": width, "height": height, "samples": 1},
-        "light": [{"position": [c * s for c in SMOOTH_LIGHT], "intensity": [1.0, 1.0, 1.0]}],
+        "light": [{"position": [c * s for c in (GRAZING_LIGHT if grazing else SMOOTH_LIGHT)],
+                   "intensity": [1.0, 1.0, 1.0]}],
         "material": {"patch": {"color": [1.0, 1.0, 1.0], "ka": 0.0, "kd": 1.0, "ks": 0.0, "kr": 0.0, "kt": 0.0}},
         "object": [{"type": "polygon", "vertices": [[c * s for c in v] for v in SMOOTH_CORNERS],
-                    "normals": [list(n) for n in SMOOTH_NORMALS], "material": "patch"}],
+                    "normals": [list(n) for n in (GRAZING_NORMALS if grazing else SMOOTH_NORMALS)],
+                    "material": "patch"}],
     }
     return scene_from_dict(d, f"<{name}>")
 
