@@ -19,6 +19,13 @@ itself (sphere, plane, polygon), ``prim ≥ tri_base`` (``tri_base`` = the objec
 ``prim − tri_base`` of the triangle arrays, whose object is ``tri_obj[prim − tri_base]`` (:func:`prim_object`).
 With a BVH the triangle arrays are stored in the BVH's leaf order (the triangles of a leaf are consecutive).
 
+**Smooth triangles** (issue 26; README "Smooth patches"): a polygon with ``normals`` packs as the triangles of
+its canonical triangulation (:func:`~.triangulate.ear_clip`; object type :data:`SMOOTH_POLYGON`, otherwise a
+mesh), a mesh dict with ``"normals"`` (V, 3) as its own triangles; each such triangle carries its three unit
+vertex normals in ``tri_vnormal`` (T, 9) — every raw normal normalised in float64, then cast — and
+``tri_smooth``; ``smooth`` is False and both arrays are empty in a scene without them, which the integrator
+checks first (:mod:`.smooth`), so flat scenes pack and trace exactly as before.
+
 Planes are unbounded and always tested by brute force; the bounded primitives (spheres, polygons, triangles) go
 into a BVH when there are more than ``bvh_threshold`` of them (built binary with SAH, then collapsed to
 :data:`~reference_tracer.bvh.WIDTH`-wide nodes, see :mod:`.bvh`); :func:`accel_path` says which path a scene
