@@ -116,7 +116,8 @@ class PolygonSet:
 
         a, b = int(self.offsets[k]), int(self.offsets[k + 1])
         verts = tuple((x, y, z) for x, y, z in self.vertices[a:b].tolist())
-        return Polygon(vertices=verts, material=self.materials[int(self.material_index[k])])
+        normals = None if self.normals is None else tuple((x, y, z) for x, y, z in self.normals[a:b].tolist())
+        return Polygon(vertices=verts, material=self.materials[int(self.material_index[k])], normals=normals)
 
     def polygon_dicts(self) -> list[dict[str, Any]]:
         """Every polygon in the scene schema's dict form (``Scene.to_dict()``)."""
@@ -163,8 +164,12 @@ class ObjectList(Sequence):
                 groups: list[PolygonSet] = []
                 loose: list[Any] = []
                 for x, s in zip(run, sets, strict=True):
-                    if s is None:
+                    if s is None and (not loose or (x.normals is None) == (loose[-1].normals is None)):
                         loose.append(x)
+                        continue
+                    if s is None:  # a polygon with normals after one without, or the reverse: a new set
+                        groups.append(PolygonSet.of(loose))
+                        loose = [x]
                         continue
                     if loose:
                         groups.append(PolygonSet.of(loose))
@@ -172,7 +177,7 @@ class ObjectList(Sequence):
                     groups.append(s)
                 if loose:
                     groups.append(PolygonSet.of(loose))
-                parts.append(_merge(groups))
+                parts.extend(merge_runs(groups))
                 run.clear()
 
         for o in (items.parts if isinstance(items, ObjectList) else items):
@@ -251,9 +256,20 @@ class PolygonBlock:
         return PolygonSet.polygon_dicts(self)  # type: ignore[arg-type]
 
 
-def _merge(groups: list[PolygonSet]) -> PolygonSet:
-    """Adjacent sets as one; a set with normals does not merge with one without (all or none)."""
-    return PolygonSet.concatenate(groups) if len({g.normals is None for g in groups}) == 1 else groups[0]
+def merge_runs(groups: Sequence[PolygonSet]) -> list[PolygonSet]:
+    """Adjacent sets as few as possible: each maximal run of sets that all have normals, or all have none, as one
+    (a set's polygons all have raw normals or none do). The same polygons in the same order give the same sets,
+    whichever reader built them, so their digests — and the scene's content hash — agree."""
+    out: list[PolygonSet] = []
+    run: list[PolygonSet] = []
+    for g in groups:
+        if run and (g.normals is None) != (run[-1].normals is None):
+            out.append(PolygonSet.concatenate(run))
+            run = []
+        run.append(g)
+    if run:
+        out.append(PolygonSet.concatenate(run))
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -29,8 +30,8 @@ from harness.scene.bounds import (
 from harness.scene.errors import FieldError, SceneError
 from harness.scene.mesh import MeshError, build_geometry, load_mesh, transform_matrix
 from harness.scene.model import Camera, Light, Material, Mesh, Plane, Scene, SceneObject, Sphere
-from harness.scene.polygons import PolygonBlock, PolygonSet, validate_polygons
-from harness.scene.vectors import Vec3, _cross, _norm, _sub, _unit
+from harness.scene.polygons import PolygonBlock, PolygonSet, merge_runs, validate_polygons
+from harness.scene.vectors import Vec3, _cross, _dot, _norm, _sub, _unit
 
 # Used with fullmatch: re.match with "$" would accept a trailing newline ("abc\n").
 SCENE_NAME_RE = re.compile(r"[a-z0-9-]+")
@@ -369,10 +370,11 @@ class _Validator:
                 if point is not None and normal is not None and mat is not None:
                     out.append(Plane(point=point, normal=_unit(normal), material=mat))
             elif kind == "polygon":
-                self.unknown_keys(o, ["type", "material", "vertices"], w)
+                self.unknown_keys(o, ["type", "material", "vertices", "normals"], w)
                 verts = self.polygon_vertices(o, w)
-                if verts is not None and mat is not None:
-                    out.append(_Pending(i, verts, mat))
+                normals = self.polygon_normals(o, w, len(verts)) if verts is not None else None
+                if verts is not None and normals is not False and mat is not None:
+                    out.append(_Pending(i, verts, mat, normals or None))
             elif kind == "mesh":
                 mesh = self.mesh(o, w, mat, materials)
                 if mesh is not None:
@@ -386,9 +388,16 @@ class _Validator:
     def polygon_block(self, b: PolygonBlock, first: int, materials: Mapping[str, Material]
                       ) -> tuple[int, PolygonSet] | None:
         """A reader's block of polygons: coordinate bounds and materials (the geometry: :meth:`polygon_runs`)."""
-        if b.normals is not None:
-            self.err(f"object[{first}].normals", "unknown key; expected one of: material, type, vertices")
-            return None
+        if b.normals is not None:  # raw, one per vertex (NFF pp): finite, |n|² a normal float64 (polygon_normals)
+            n2 = np.einsum("ij,ij->i", b.normals, b.normals) if b.normals.shape == b.vertices.shape else None
+            bad = np.flatnonzero(~np.isfinite(n2) | (n2 < sys.float_info.min)) if n2 is not None else [0]
+            if len(bad):
+                row = int(bad[0])
+                k = int(np.searchsorted(b.offsets, row, side="right")) - 1
+                self.err(f"object[{first + k}].normals[{row - int(b.offsets[k])}]",
+                         "expected a finite, non-zero vector (|n| ≥ 1.5e-154, so that it can be normalised in "
+                         "float64), one per vertex")
+                return None
         used = np.unique(b.material_index).tolist()
         unknown = [b.materials[i] for i in used if b.materials[i] not in materials]
         if unknown:
@@ -405,7 +414,7 @@ class _Validator:
                      f"expected a coordinate with |x| ≤ {MAX_COORDINATE:g} (keeps every engine's image finite), got "
                      f"{b.vertices[row, col]!r}")
             return None
-        return first, PolygonSet.build(b.vertices, b.offsets, b.materials, b.material_index)
+        return first, PolygonSet.build(b.vertices, b.offsets, b.materials, b.material_index, b.normals)
 
     def polygon_runs(self, out: list[Any]) -> list[SceneObject]:
         """Every maximal run of consecutive polygons as one validated :class:`PolygonSet` (module
@@ -419,7 +428,8 @@ class _Validator:
             sets: list[tuple[int, PolygonSet]] = []
             group: list[_Pending] = []
             for item in run:
-                if isinstance(item, _Pending) and (not group or item.index == group[-1].index + 1):
+                if isinstance(item, _Pending) and (not group or (item.index == group[-1].index + 1 and
+                                                        (item.normals is None) == (group[-1].normals is None))):
                     group.append(item)
                     continue
                 if group:
@@ -435,7 +445,7 @@ class _Validator:
                 bad = validate_polygons(s.vertices, s.offsets, PLANAR_TOL, PRINTED_PLANAR_TOL, COINCIDENT_TOL)
                 if bad is not None:
                     self.err(f"object[{first + bad[0]}].vertices", bad[1])
-            result.append(PolygonSet.concatenate([s for _, s in sets]))
+            result.extend(merge_runs([s for _, s in sets]))
             run.clear()
 
         for o in out:
@@ -452,15 +462,18 @@ class _Validator:
         """A mesh object from one of three sources (module doc): ``file`` (read, transformed, validated),
         inline ``vertices``/``triangles`` (world space: ``Scene.to_dict()``'s form) or ``geometry`` (a digest
         in the mesh store: ``Scene.to_toml()``'s form)."""
-        self.unknown_keys(o, ["type", "material", "file", "geometry", "vertices", "triangles", "triangle_materials",
-                              "smooth", "scale", "rotate", "translate", "matrix"], w)
+        self.unknown_keys(o, ["type", "material", "file", "geometry", "vertices", "triangles", "normals",
+                              "triangle_materials", "smooth", "scale", "rotate", "translate", "matrix"], w)
         smooth = o.get("smooth", False)
         if not isinstance(smooth, bool):
             self.err(f"{w}.smooth", f"expected true or false, got {_describe(smooth)}")
             return None
-        if smooth:
-            self.err(f"{w}.smooth", "smooth shading (vertex normals) is not supported: every engine renders "
-                                    "meshes flat (geometric normal (b − a) × (c − a)); remove smooth or set false")
+        if "normals" in o and "vertices" not in o:
+            self.err(f"{w}.normals", "vertex normals are given inline only with inline vertices; a mesh file's "
+                                     "own normals are read with smooth = true")
+            return None
+        if smooth and "vertices" in o and "normals" not in o:
+            self.err(f"{w}.smooth", "smooth = true needs vertex normals: inline \"normals\" (one per vertex)")
             return None
         file = self.string(o, "file", w)
         path: Path | None = None
@@ -468,7 +481,7 @@ class _Validator:
         try:
             if "vertices" in o or "triangles" in o:
                 geo, keep = build_geometry(o.get("vertices", ()), o.get("triangles", ()), transform_matrix(o),
-                                           max_coordinate=MAX_COORDINATE)
+                                           max_coordinate=MAX_COORDINATE, normals=o.get("normals"))
             elif "geometry" in o:
                 digest = self.string(o, "geometry", w)
                 if digest is None:
@@ -546,6 +559,28 @@ class _Validator:
             verts.append(p)
         return tuple(verts)
 
+    def polygon_normals(self, o: Mapping[str, Any], w: str, count: int) -> tuple[Vec3, ...] | None | bool:
+        """``normals``: one finite, non-zero [x, y, z] per vertex (|x| ≤ MAX_COORDINATE), kept as given (every
+        engine normalises them); None when absent, False after an error."""
+        if "normals" not in o:
+            return None
+        path = f"{w}.normals"
+        raw = o["normals"]
+        if not isinstance(raw, list) or len(raw) != count:
+            self.err(path, f"expected an array of {count} [x, y, z] normals (one per vertex), got {_describe(raw)}")
+            return False
+        out = []
+        for j, v in enumerate(raw):
+            n = self.vec3_value(v, f"{path}[{j}]")
+            if n is None:
+                return False
+            if _dot(n, n) < sys.float_info.min:  # |n|² must be a normal float64: normalisable in every engine
+                self.err(f"{path}[{j}]", f"expected a non-zero vector (|n| ≥ 1.5e-154, so that it can be "
+                                         f"normalised in float64), got {list(n)!r}")
+                return False
+            out.append(n)
+        return tuple(out)
+
     def thresholds(self, value: Any) -> dict[str, dict[str, float]]:
         if not isinstance(value, dict):
             self.err("thresholds", f"expected a table of [thresholds.RENDERER], got {_describe(value)}")
@@ -574,6 +609,7 @@ class _Pending:
     index: int
     vertices: tuple[Vec3, ...]
     material: str
+    normals: tuple[Vec3, ...] | None = None
 
 
 def _describe(value: Any) -> str:

@@ -7,8 +7,10 @@ refuses non-finite values and writes ``repr`` (17 significant digits, POV-Ray pa
 
 A mesh becomes one ``mesh2`` (``vertex_vectors`` mirrored in z like every point, ``face_indices`` in the
 scene's vertex order: POV-Ray's left-handed mirror turns each triangle's winding with the world, and neither
-its shading nor its interior stack reads the winding; no ``normal_vectors``: flat). Per-triangle materials
-(the object-ID check's per-triangle pass) are a ``texture_list`` with one texture index per face. A
+its shading nor its interior stack reads the winding; ``normal_vectors`` only for a smooth mesh). A polygon
+with ``normals`` becomes the ``smooth_triangle`` s of its canonical triangulation (:func:`smooth_patch`).
+Per-triangle materials (the object-ID check's per-triangle pass) are a ``texture_list`` with one texture index
+per face. A
 transmissive mesh gets the material's ``interior`` and, when it is closed, an ``inside_vector``.
 
 It emits only what the scene uses: no ``interior`` without refraction, no ``reflection`` block where kr = 0 or
@@ -26,6 +28,7 @@ import numpy as np
 
 from harness.engines.base import Deviation
 from harness.scene import Light, Material, Mesh, Plane, Polygon, Scene, Sphere
+from harness.scene.triangulate import triangulate
 
 ENGINE = "povray"
 
@@ -545,6 +548,11 @@ def mesh2(obj: Mesh, ws: float, ids: dict[str, int], mods: str, closed: bool = F
     out = [f"mesh2 {{  // {g.triangle_count} triangles, {g.digest[:19]}",
            f"  vertex_vectors {{ {g.vertex_count},",
            ",\n".join(f"    <{num(x)}, {num(y)}, {num(z)}>" for x, y, z in v.tolist()), "  }"]
+    if g.vertex_normals is not None:  # smooth: unit normals mirrored in z like the points (mesh2 normalises
+        # them again; its normal_indices default to face_indices when the counts match: parse.cpp Parse_Mesh2)
+        vn = g.vertex_normals / np.linalg.norm(g.vertex_normals, axis=1, keepdims=True) * np.array([1.0, 1.0, -1.0])
+        out += [f"  normal_vectors {{ {g.vertex_count},",
+                ",\n".join(f"    <{num(x)}, {num(y)}, {num(z)}>" for x, y, z in vn.tolist()), "  }"]
     faces = g.triangles.tolist()
     if obj.triangle_materials is not None:
         names = list(dict.fromkeys(obj.triangle_materials))
@@ -561,6 +569,40 @@ def mesh2(obj: Mesh, ws: float, ids: dict[str, int], mods: str, closed: bool = F
         out.append("  inside_vector <0.5772156649, 0.7071067812, 0.4142135624>")
     out.append(f"  {mods}\n}}")
     return "\n".join(out)
+
+
+def unit_normals(poly: Polygon) -> list[tuple[float, float, float]]:
+    """The polygon's vertex normals normalised in float64 (README "Smooth patches": every engine normalises
+    them itself; POV-Ray's parser would too, so this is not what keeps POV-Ray right, only explicit)."""
+    assert poly.normals is not None
+    return [_unit(n) for n in poly.normals]
+
+
+def straddles(normals: Sequence[Sequence[float]], face: Sequence[float]) -> bool:
+    """Whether a ``smooth_triangle`` with these unit vertex normals and face normal would be dropped by
+    POV-Ray 3.7: triangle.cpp Compute_Smooth_Triangle flags it DEGENERATE unless the three dots with the face
+    normal are all > 0 or all < 0 ("Degenerate if smooth normals are more than 90 from actual normal")."""
+    dots = [_dot(n, face) for n in normals]
+    return not (all(x > 0.0 for x in dots) or all(x < 0.0 for x in dots))
+
+
+def smooth_patch(poly: Polygon, ws: float) -> str:
+    """A polygon with normals as the ``smooth_triangle`` s of its canonical triangulation (README "Smooth
+    patches"): points scaled by ``ws`` and mirrored in z, unit normals mirrored in z (a normal of a mirrored
+    surface is mirrored the same way: the mirror is its own inverse transpose). A triangle POV-Ray would drop
+    (:func:`straddles`) goes into a ``mesh { }`` instead, which has no such test (float32 there)."""
+    pts = [_scale(pov_point(v), ws) for v in poly.vertices]
+    nrm = [pov_point(n) for n in unit_normals(poly)]
+    kept, meshed = [], []
+    for a, b, c in triangulate(poly):
+        face = _cross(_sub(pts[b], pts[a]), _sub(pts[c], pts[a]))
+        tri = (f"smooth_triangle {{ {vec(pts[a])}, {vec(nrm[a])}, {vec(pts[b])}, {vec(nrm[b])}, "
+               f"{vec(pts[c])}, {vec(nrm[c])} }}")
+        (meshed if straddles((nrm[a], nrm[b], nrm[c]), face) else kept).append("  " + tri)
+    if meshed:
+        kept.append("  mesh {  // vertex normals straddle the face: smooth_triangle would drop these\n  "
+                    + "\n  ".join(meshed) + "\n  }")
+    return "\n".join(kept)
 
 
 def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> SdlConversion:
@@ -602,6 +644,7 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
     # Transmissive polygons of one material go into one union with one interior: POV-Ray's interior stack then
     # sees a closed polygon solid as one object (enter at the first face, leave at the second).
     grouped: dict[int, list[str]] = {}
+    smooth: dict[int, list[str]] = {}
     for obj in scene.objects:
         m = scene.materials[obj.material]
         k = ids[m.name]
@@ -615,6 +658,9 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
             lines.append(f"plane {{ {vec(n)}, {num(d * ws)} {mods} }}")
         elif isinstance(obj, Mesh):
             lines.append(mesh2(obj, ws, ids, mods, closed=glass and closed_mesh(obj, scene.camera.eye)))
+        elif obj.normals is not None:
+            patch = smooth_patch(obj, ws)
+            (grouped if glass else smooth).setdefault(k, []).append(patch)
         else:
             # closed: the first point repeated
             pts = [vec(_scale(pov_point(v), ws)) for v in (*obj.vertices, obj.vertices[0])]
@@ -622,6 +668,8 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
                 grouped.setdefault(k, []).append(f"  polygon {{ {len(pts)}, " + ", ".join(pts) + " }")
             else:
                 lines.append(f"polygon {{ {len(pts)}, " + ", ".join(pts) + f" {mods} }}")
+    for k, patches in smooth.items():  # the opaque smooth patches of one material: one union, one texture
+        lines.append("union {\n" + "\n".join(patches) + f"\n  texture {{ rtb_tex{k} }}\n}}")
     for k, polys in grouped.items():
         lines.append("union {\n" + "\n".join(polys)
                      + f"\n  texture {{ rtb_tex{k} }} interior {{ rtb_int{k} }}\n}}")

@@ -91,10 +91,25 @@ def test_full_load_of_cylinders_and_cones():
     assert [o.type for o in scene.objects] == ["cylinder", "cone"]
 
 
-@pytest.mark.xfail(strict=True, reason="needs the smooth-shading slice (polygon normals)")
 def test_full_load_of_polygonal_patches():
     scene = parse_nff(VIEW + "pp 3\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 2\n", "x.nff")
     assert scene.to_dict()["object"][0]["normals"] == [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0]]
+
+
+def test_a_run_mixing_patches_and_flat_polygons_keeps_every_polygon_in_order():
+    """Consecutive ``pp`` and ``p`` entities are one run of polygons: stored as sets split where normals start or
+    stop (a set has normals for all its polygons or none), never dropping one; the TOML form hashes the same."""
+    pp = "pp 3\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 2\n"
+    flat = "p 3\n0 0 1\n1 0 1\n0 1 1\n"
+    scene = parse_nff(VIEW + pp + flat + flat + pp, "x.nff")
+    objs = scene.to_dict()["object"]
+    assert [("normals" in o) for o in objs] == [True, False, False, True]
+    assert [o["vertices"][0][2] for o in objs] == [0.0, 1.0, 1.0, 0.0]
+    from harness.scene import parse_scene
+
+    again = parse_scene(scene.to_toml(), "x.toml")
+    assert again.content_hash() == scene.content_hash()
+    assert [("normals" in o) for o in again.to_dict()["object"]] == [True, False, False, True]
 
 
 def test_concave_polygon_of_144_vertices_printed_with_g():
