@@ -5,7 +5,8 @@ validator checks that dict field by field and builds the :class:`Scene`, and ``S
 canonical, fully defaulted dict back (the reference tracer's input). Modules (one concept each):
 
 * :mod:`~harness.scene.model` — the frozen dataclasses (:class:`Camera`, :class:`Light`, :class:`Material`,
-  :class:`Sphere`, :class:`Plane`, :class:`Polygon`, :class:`Mesh`, :class:`Scene`), what a scene uses
+  :class:`Sphere`, :class:`Plane`, :class:`Polygon`, :class:`Mesh`, the open :class:`Cylinder` and
+  :class:`Cone` (``OpenCone``), :class:`Scene`), what a scene uses
   (``uses_reflection`` …), ``to_dict`` / ``to_toml`` / ``content_hash``, and the lecture model's
   :func:`ray_attenuation_weight`; the world, camera and normal conventions;
 * :mod:`~harness.scene.errors` — :class:`FieldError` (file, field, what was expected) and :class:`SceneError`
@@ -42,9 +43,12 @@ from harness.scene.errors import FieldError, SceneError
 from harness.scene.files import READERS, SCENE_PATTERNS, collect_scene_files, load_scene, scene_files_in
 from harness.scene.model import (
     Camera,
+    Cone,
+    Cylinder,
     Light,
     Material,
     Mesh,
+    OpenCone,
     Plane,
     Polygon,
     Scene,
@@ -67,7 +71,8 @@ from harness.scene.vectors import Vec3
 __all__ = [
     "COINCIDENT_TOL", "MATERIAL_NAME_RE", "MAX_COORDINATE", "MAX_DEPTH", "MAX_IMAGE_SIDE", "MAX_RADIANCE",
     "MAX_SAMPLES", "MAX_SCALAR", "PLANAR_TOL", "READERS", "SCENE_NAME_RE", "SCENE_PATTERNS", "THRESHOLD_KEYS",
-    "Camera", "FieldError", "Light", "Material", "Mesh", "Plane", "Polygon", "Scene", "SceneError", "SceneObject",
-    "Sphere", "Vec3", "collect_scene_files", "dict_to_toml", "load_scene", "parse_scene", "radiance_bound",
+    "Camera", "Cone", "Cylinder", "FieldError", "Light", "Material", "Mesh", "OpenCone", "Plane", "Polygon",
+    "Scene", "SceneError", "SceneObject", "Sphere", "Vec3", "collect_scene_files", "dict_to_toml", "load_scene",
+    "parse_scene", "radiance_bound",
     "ray_attenuation_at_infinity", "ray_attenuation_weight", "scene_files_in", "scene_from_dict",
 ]

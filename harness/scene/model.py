@@ -10,7 +10,8 @@ Conventions (decided once, see README "Conventions"):
   ``x = (2(px+½)/W − 1)·tan(fov/2)·W/H``, ``y = (1 − 2(py+½)/H)·tan(fov/2)``; the primary ray direction is
   ``normalize(w + x·u + y·v)`` with ``w = normalize(look_at − eye)``, ``u = normalize(w × up)``, ``v = u × w``;
 * geometric normals: a sphere's points outward, a plane's is ``normal``, a polygon's follows its vertex order
-  by the right-hand rule; a ray travelling against the geometric normal enters the material.
+  by the right-hand rule, an open cylinder's or cone's points away from its axis; a ray travelling against the
+  geometric normal enters the material.
 """
 
 from __future__ import annotations
@@ -122,7 +123,46 @@ class Mesh:
         return tuple(dict.fromkeys(self.triangle_materials)) if self.triangle_materials else (self.material,)
 
 
-SceneObject = Sphere | Plane | Polygon | Mesh
+@dataclass(frozen=True)
+class Cylinder:
+    """An open cylinder (NFF's ``c`` with equal radii; no end caps): the points at distance ``radius`` from the
+    segment ``base``–``apex`` whose projection onto its line falls within it. Its geometric normal points away
+    from the axis, so a ray seeing its inside is leaving. ``base_radius``/``apex_radius`` make it usable
+    wherever a :class:`Cone` is (both are "open cones" to the engines)."""
+
+    base: Vec3
+    apex: Vec3
+    radius: float
+    material: str
+    type: str = field(default="cylinder", init=False)
+
+    @property
+    def base_radius(self) -> float:
+        return self.radius
+
+    @property
+    def apex_radius(self) -> float:
+        return self.radius
+
+
+@dataclass(frozen=True)
+class Cone:
+    """An open truncated cone (NFF's ``c``; no end caps): radius ``base_radius`` at ``base``, ``apex_radius`` at
+    ``apex``, linear in between (``apex_radius = 0``: a true cone; equal radii: a cylinder's surface, still a
+    cone). Radii ≥ 0, not both 0 (validated). Geometric normal away from the axis (tilted towards the narrower
+    end)."""
+
+    base: Vec3
+    base_radius: float
+    apex: Vec3
+    apex_radius: float
+    material: str
+    type: str = field(default="cone", init=False)
+
+
+SceneObject = Sphere | Plane | Polygon | Mesh | Cylinder | Cone
+#: The open quadrics (every engine handles a cylinder as the cone with equal radii).
+OpenCone = Cylinder | Cone
 
 
 @dataclass(frozen=True)
@@ -200,6 +240,12 @@ class Scene:
                                 "material": obj.material})
             elif isinstance(obj, Mesh):
                 objects.append(_mesh_dict(obj))
+            elif isinstance(obj, Cylinder):
+                objects.append({"type": "cylinder", "base": list(obj.base), "apex": list(obj.apex),
+                                "radius": obj.radius, "material": obj.material})
+            elif isinstance(obj, Cone):
+                objects.append({"type": "cone", "base": list(obj.base), "base_radius": obj.base_radius,
+                                "apex": list(obj.apex), "apex_radius": obj.apex_radius, "material": obj.material})
             else:
                 objects.append({"type": "polygon", "vertices": [list(v) for v in obj.vertices],
                                 "material": obj.material})

@@ -9,6 +9,9 @@ The file format (fields fixed by the scene-format contract; unknown keys are err
     [[light]] position, intensity, attenuation = [c1, c2, c3]   # f_att = min(1, 1/(c1 + c2 d + c3 d²))
     [material.NAME] color, ka, kd, ks, n, kr (= ks), kt, ior
     [[object]] type = "sphere" (center, radius) | "plane" (point, normal) | "polygon" (vertices)
+               | "cylinder" (base, apex, radius: open, no caps)
+               | "cone" (base, base_radius, apex, apex_radius: open; radii ≥ 0, not both 0; apex_radius 0 is a
+                 true cone; negative radii, NFF's "inside only", are refused)
                | "mesh" (file = "x.ply" | "x.obj" relative to the scene file; optional scale, rotate, translate or
                  matrix; optional triangle_materials), material
     [thresholds.RENDERER] psnr, flip_mean, ... (read by the comparison suite)

@@ -26,7 +26,19 @@ from harness.scene.bounds import (
 )
 from harness.scene.errors import FieldError, SceneError
 from harness.scene.mesh import MeshError, build_geometry, load_mesh, transform_matrix
-from harness.scene.model import Camera, Light, Material, Mesh, Plane, Polygon, Scene, SceneObject, Sphere
+from harness.scene.model import (
+    Camera,
+    Cone,
+    Cylinder,
+    Light,
+    Material,
+    Mesh,
+    Plane,
+    Polygon,
+    Scene,
+    SceneObject,
+    Sphere,
+)
 from harness.scene.vectors import Vec3, _cross, _crossing_edges, _dot, _newell_normal, _norm, _sub, _unit
 
 # Used with fullmatch: re.match with "$" would accept a trailing newline ("abc\n").
@@ -35,8 +47,12 @@ MATERIAL_NAME_RE = re.compile(r"[A-Za-z0-9_-]+")
 
 #: Relative tolerance of the planarity test: every vertex lies within PLANAR_TOL·(polygon extent) of the plane.
 PLANAR_TOL = 1e-6
-#: Two vertices closer than COINCIDENT_TOL·(polygon extent) are coincident.
+#: Two vertices closer than COINCIDENT_TOL·(polygon extent) are coincident. The same tolerance makes a cylinder's
+#: or cone's base and apex coincide: ``|apex − base| ≤ COINCIDENT_TOL·max(‖base‖∞, ‖apex‖∞, radii)`` (its axis
+#: would then be shorter than the rounding of its own coordinates in float64, ≈1.1e-16 of them, by 4 orders).
 COINCIDENT_TOL = 1e-12
+#: The error for a negative radius (NFF 3.9: a negative radius means "only the inside visible").
+NEGATIVE_RADIUS = "expected ≥ 0; NFF's negative radii (inside-only surfaces) are not supported"
 
 THRESHOLD_KEYS = {
     "psnr": "minimum PSNR in dB",
@@ -334,10 +350,16 @@ class _Validator:
             if kind == "sphere":
                 self.unknown_keys(o, ["type", "material", "center", "radius"], w)
                 center = self.vec3(o, "center", w, required=True)
-                radius = self.number(o, "radius", w, required=True, minimum=0.0, strict_min=True,
-                                     maximum=MAX_COORDINATE)
+                radius = self.radius(o, "radius", w)
+                if radius is not None and radius == 0.0:
+                    self.err(f"{w}.radius", f"expected a number > 0, got {o['radius']!r}")
+                    radius = None
                 if center is not None and radius is not None and mat is not None:
                     out.append(Sphere(center=center, radius=radius, material=mat))
+            elif kind in ("cylinder", "cone"):
+                quadric = self.open_cone(o, w, kind, mat)
+                if quadric is not None:
+                    out.append(quadric)
             elif kind == "plane":
                 self.unknown_keys(o, ["type", "material", "point", "normal"], w)
                 point = self.vec3(o, "point", w, required=True)
@@ -357,10 +379,51 @@ class _Validator:
                 if mesh is not None:
                     out.append(mesh)
             elif kind is not None:
-                self.err(f"{w}.type", f"expected \"sphere\", \"plane\", \"polygon\" or \"mesh\", got {kind!r}")
+                self.err(f"{w}.type", "expected \"sphere\", \"plane\", \"polygon\", \"mesh\", \"cylinder\" or "
+                                      f"\"cone\", got {kind!r}")
         if not out and not self.errors:
             self.err("object", "expected at least one [[object]]")
         return out
+
+    def radius(self, o: Mapping[str, Any], key: str, w: str) -> float | None:
+        """A radius: a number in [0, MAX_COORDINATE]; a negative one gets the NFF message (:data:`NEGATIVE_RADIUS`)."""
+        value = o.get(key)
+        if isinstance(value, int | float) and not isinstance(value, bool) and value < 0:
+            self.err(f"{w}.{key}", f"{NEGATIVE_RADIUS}, got {value!r}")
+            return None
+        return self.number(o, key, w, required=True, minimum=0.0, maximum=MAX_COORDINATE)
+
+    def open_cone(self, o: Mapping[str, Any], w: str, kind: str, mat: str | None) -> Cylinder | Cone | None:
+        """``type = "cylinder"`` (base, apex, radius > 0) or ``"cone"`` (base, base_radius, apex, apex_radius:
+        each ≥ 0, not both 0), open (no caps); base and apex must not coincide (:data:`COINCIDENT_TOL`)."""
+        keys = ["radius"] if kind == "cylinder" else ["base_radius", "apex_radius"]
+        self.unknown_keys(o, ["type", "material", "base", "apex", *keys], w)
+        base = self.vec3(o, "base", w, required=True)
+        apex = self.vec3(o, "apex", w, required=True)
+        radii = [self.radius(o, k, w) for k in keys]
+        if any(r is None for r in radii):
+            return None
+        if max(radii) == 0.0:  # type: ignore[type-var]
+            if kind == "cylinder":
+                self.err(f"{w}.radius", f"expected a number > 0 (radius 0 is a line: no surface), got {o['radius']!r}")
+            else:
+                self.err(f"{w}.base_radius", "expected base_radius and apex_radius not both 0 (radii 0 are a line: "
+                                             "no surface)")
+            return None
+        if base is None or apex is None:
+            return None
+        scale = max(max(map(abs, base)), max(map(abs, apex)), *radii)  # type: ignore[type-var]
+        length = _norm(_sub(apex, base))
+        if length <= COINCIDENT_TOL * scale:
+            self.err(f"{w}.apex", f"coincides with {w}.base (axis length {length:.3g}); expected distinct "
+                                  "centres (the axis defines the surface)")
+            return None
+        if mat is None:
+            return None
+        if kind == "cylinder":
+            return Cylinder(base=base, apex=apex, radius=radii[0], material=mat)  # type: ignore[arg-type]
+        return Cone(base=base, base_radius=radii[0], apex=apex, apex_radius=radii[1],  # type: ignore[arg-type]
+                    material=mat)
 
     def mesh(self, o: Mapping[str, Any], w: str, mat: str | None,
              materials: Mapping[str, Material]) -> Mesh | None:

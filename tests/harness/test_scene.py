@@ -371,9 +371,81 @@ def test_non_finite_threshold() -> None:
 # Geometry
 
 
-@pytest.mark.parametrize("radius", [0.0, -1.0, 0])
+@pytest.mark.parametrize("radius", [0.0, 0])
 def test_radius_must_be_positive(radius: float) -> None:
     assert_one_error(errors_of(set_path(base(), "object[0].radius", radius)), "object[0].radius", "> 0")
+
+
+NFF_NEGATIVE = "NFF's negative radii (inside-only surfaces) are not supported"
+
+
+def with_object(obj: dict[str, Any]) -> dict[str, Any]:
+    d = base()
+    d["object"] = [obj]
+    return d
+
+
+CYLINDER = {"type": "cylinder", "base": [0.0, 0.0, 0.0], "apex": [0.0, 2.0, 0.0], "radius": 0.5, "material": "m"}
+CONE = {"type": "cone", "base": [0.0, 0.0, 0.0], "base_radius": 1.0, "apex": [0.0, 2.0, 0.0], "apex_radius": 0.0,
+        "material": "m"}
+
+
+def test_cylinder_and_cone_are_valid_and_round_trip() -> None:
+    from harness.scene import Cone, Cylinder
+
+    d = base()
+    d["object"] += [CYLINDER, CONE, {**CONE, "apex_radius": 1.0}]
+    s = scene_from_dict(d, LABEL)
+    cyl, cone, equal = s.objects[-3:]
+    assert isinstance(cyl, Cylinder) and (cyl.base_radius, cyl.apex_radius) == (0.5, 0.5)
+    assert isinstance(cone, Cone) and cone.apex_radius == 0.0
+    assert isinstance(equal, Cone)  # equal radii stay a cone (design-26)
+    objs = s.to_dict()["object"][-3:]
+    assert objs[0] == CYLINDER and objs[1] == CONE and objs[2]["type"] == "cone"
+    again = parse_scene(s.to_toml(), LABEL)
+    assert again.content_hash() == s.content_hash() and again.objects == s.objects
+    moved = scene_from_dict(set_path(d, "object[3].radius", 0.5000001), LABEL)
+    assert moved.content_hash() != s.content_hash()
+
+
+@pytest.mark.parametrize(("obj", "path"), [(CYLINDER, "object[0].radius"), (CONE, "object[0].base_radius"),
+                                           (CONE, "object[0].apex_radius")])
+def test_negative_radii_are_refused_with_the_nff_message(obj: dict[str, Any], path: str) -> None:
+    d = set_path(with_object(obj), path, -0.5)
+    assert_one_error(errors_of(d), path, NFF_NEGATIVE, "≥ 0")
+
+
+def test_negative_sphere_radius_gets_the_nff_message() -> None:
+    assert_one_error(errors_of(set_path(base(), "object[0].radius", -1.0)), "object[0].radius", NFF_NEGATIVE)
+
+
+def test_cone_radii_not_both_zero_and_cylinder_radius_positive() -> None:
+    assert_one_error(errors_of(with_object({**CONE, "base_radius": 0.0})), "object[0].base_radius", "not both 0")
+    assert_one_error(errors_of(with_object({**CYLINDER, "radius": 0.0})), "object[0].radius", "> 0")
+
+
+@pytest.mark.parametrize("obj", [CYLINDER, CONE])
+def test_coincident_base_and_apex(obj: dict[str, Any]) -> None:
+    assert_one_error(errors_of(with_object({**obj, "apex": [0.0, 0.0, 0.0]})), "object[0].apex", "coincides")
+    # 1e-13 of the coordinates' scale is below the coincidence tolerance (1e-12), 1e-11 is not
+    far = {**obj, "base": [1e6, 0.0, 0.0]}
+    assert_one_error(errors_of(with_object({**far, "apex": [1e6 + 1e-7, 0.0, 0.0]})), "object[0].apex")
+    scene_from_dict(with_object({**far, "apex": [1e6 + 1e-5, 0.0, 0.0]}), LABEL)
+
+
+@pytest.mark.parametrize(("obj", "path", "value"), [
+    (CYLINDER, "object[0].radius", 2e9), (CONE, "object[0].apex_radius", 2e9), (CYLINDER, "object[0].base[1]", 2e9),
+    (CONE, "object[0].apex", [0.0, 1.0]), (CONE, "object[0].base_radius", "1"), (CYLINDER, "object[0].bogus", 1.0),
+    (CONE, "object[0].radius", 1.0), (CYLINDER, "object[0].apex_radius", 1.0)])
+def test_cylinder_and_cone_field_errors(obj: dict[str, Any], path: str, value: Any) -> None:
+    assert_one_error(errors_of(set_path(with_object(obj), path, value)), path)
+
+
+@pytest.mark.parametrize(("obj", "key"), [(CYLINDER, "radius"), (CYLINDER, "apex"), (CONE, "base_radius"),
+                                          (CONE, "base")])
+def test_cylinder_and_cone_required_fields(obj: dict[str, Any], key: str) -> None:
+    d = with_object({k: v for k, v in obj.items() if k != key})
+    assert_one_error(errors_of(d), f"object[0].{key}", "missing")
 
 
 def test_zero_normal() -> None:

@@ -2,7 +2,7 @@
 
 A tracer in any language reads one document (``input = "json"``)::
 
-    {"schema": "rtbench.scene", "version": 1,
+    {"schema": "rtbench.scene", "version": 2,
      "scene":  {"name", "description", "max_depth", "ambient", "background", "ray_attenuation"?},
      "camera": {"eye", "look_at", "up", "fov", "width", "height", "samples"},
      "light":  [{"position", "intensity", "attenuation"}],
@@ -10,7 +10,9 @@ A tracer in any language reads one document (``input = "json"``)::
      "object": [{"type": "sphere", "center", "radius", "material"}
               | {"type": "plane", "point", "normal", "material"}
               | {"type": "polygon", "vertices", "material"}
-              | {"type": "mesh", "file", "material", "triangle_materials"?}]}
+              | {"type": "mesh", "file", "material", "triangle_materials"?}
+              | {"type": "cylinder", "base", "apex", "radius", "material"}
+              | {"type": "cone", "base", "base_radius", "apex", "apex_radius", "material"}]}
 
 It is :meth:`harness.scene.Scene.to_dict` (the reference tracer's own input: every default filled in, ``kr``
 resolved to ``ks`` where the file left it out, plane normals unit length) plus the two header fields, without
@@ -22,7 +24,10 @@ rtbench writes into ``{workdir}`` (:mod:`harness.scene.mesh_export`: ``meshes/<d
 ``transform``), ``double`` x, y, z and ``int`` vertex indices in the scene's triangle order (front face
 counter-clockwise, normal (b − a) × (c − a)). It is written from the geometry the cell carries, so it is there on
 a Dask worker that never saw the original file. ``triangle_materials`` (one material name per triangle) is
-present only when the scene gives one.
+present only when the scene gives one. ``cylinder`` and ``cone`` (version 2) are **open** (no end caps): the
+points at distance ``r(s) = base_radius + (apex_radius − base_radius)·s/h`` from the axis at axial distance
+``s ∈ [0, h]`` from ``base`` (``h = |apex − base|``; a cylinder has ``r = radius``), geometric normal away from
+the axis; a ray that sees the inside is leaving.
 
 Conventions are the scene files' (README "Conventions"): right-handed, y up, ``fov`` vertical in degrees, linear
 RGB, a polygon's normal by the right-hand rule of its vertex order, the lecture model of docs/TEAM.md.
@@ -35,8 +40,9 @@ from typing import Any
 from harness.scene import MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SAMPLES, Scene
 
 SCHEMA_ID = "rtbench.scene"
-#: The version field of the JSON input (see the module doc for when it changes).
-SCHEMA_VERSION = 1
+#: The version field of the JSON input (see the module doc for when it changes). 2: the object types
+#: ``cylinder`` and ``cone`` (issue 26).
+SCHEMA_VERSION = 2
 SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
 
 
@@ -87,6 +93,15 @@ def schema() -> dict[str, Any]:
                                            "description": "one material name per triangle (overrides "
                                                           "material)"}},
                    required=["type", "file", "material"])
+    cylinder = _object({"type": {"const": "cylinder"}, "base": _vec3("centre of one end"),
+                        "apex": _vec3("centre of the other end (≠ base)"),
+                        "radius": _number("radius (open: no end caps)", exclusiveMinimum=0),
+                        "material": material_ref})
+    cone = _object({"type": {"const": "cone"}, "base": _vec3("centre of the base end"),
+                    "base_radius": _number("radius at base (≥ 0; not both radii 0)", minimum=0),
+                    "apex": _vec3("centre of the apex end (≠ base)"),
+                    "apex_radius": _number("radius at apex (0: a true cone); open: no end caps", minimum=0),
+                    "material": material_ref})
     scene_props = {"name": {"type": "string", "pattern": "^[a-z0-9-]+$"},
                    "description": {"type": "string"},
                    "max_depth": {"type": "integer", "minimum": 1, "maximum": MAX_DEPTH,
@@ -96,7 +111,7 @@ def schema() -> dict[str, Any]:
                                             0)}
     return {
         "$schema": SCHEMA_URI,
-        "$id": "urn:rtbench:schema:scene:1",
+        "$id": f"urn:rtbench:schema:scene:{SCHEMA_VERSION}",
         "title": "rtbench scene (JSON input of a command engine)",
         "description": "The validated scene, every default filled in (harness/engines/command/scene_json.py).",
         "type": "object",
@@ -127,6 +142,6 @@ def schema() -> dict[str, Any]:
                              "kt": _number("kt", minimum=0, maximum=1),
                              "ior": _number("index of refraction", exclusiveMinimum=0)})},
             "object": {"type": "array", "minItems": 1,
-                       "items": {"oneOf": [sphere, plane, polygon, mesh]}},
+                       "items": {"oneOf": [sphere, plane, polygon, mesh, cylinder, cone]}},
         },
     }

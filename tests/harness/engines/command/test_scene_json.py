@@ -83,3 +83,24 @@ def test_cli_prints_the_schema():
     assert r.returncode == 0, r.stderr
     printed = json.loads(r.stdout)
     assert printed == schema() and printed["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+
+
+def test_cylinders_and_cones_have_their_place():
+    """Version 2: open cylinders and cones validate; a negative radius, a missing field or a stray one does not."""
+    doc = scene_document(load_scene(ROOT / "scenes" / "hard-shadows.toml"))
+    mat = next(iter(doc["material"]))
+    cyl = {"type": "cylinder", "base": [0, 0, 0], "apex": [0, 1, 0], "radius": 0.5, "material": mat}
+    cone = {"type": "cone", "base": [0, 0, 0], "base_radius": 0.5, "apex": [0, 1, 0], "apex_radius": 0.0,
+            "material": mat}
+    v = validator()
+    ok = copy.deepcopy(doc)
+    ok["object"] += [cyl, cone]
+    v.validate(ok)
+    assert SCHEMA_VERSION == 2
+    for bad_obj in ({**cyl, "radius": 0.0}, {**cone, "apex_radius": -1.0}, {**cone, "radius": 1.0},
+                    {k: x for k, x in cyl.items() if k != "apex"}):
+        bad = copy.deepcopy(doc)
+        bad["object"].append(bad_obj)
+        assert not v.is_valid(bad)
+    body = {k: x for k, x in ok.items() if k not in ("schema", "version")}
+    assert scene_from_dict(body).to_dict()["object"][-2:] == [cyl, cone]
