@@ -68,7 +68,9 @@ def _warmup_scene() -> dict[str, Any]:
         "object": [{"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 1.0, "material": "glass"},
                    {"type": "plane", "point": [0.0, -1.0, 0.0], "normal": [0.0, 1.0, 0.0], "material": "glass"},
                    {"type": "polygon", "vertices": [[-1.0, 1.0, -2.0], [1.0, 1.0, -2.0], [0.0, 2.0, -2.0]],
-                    "material": "glass"}],
+                    "material": "glass"},
+                   {"type": "cone", "base": [1.0, -1.0, -1.0], "base_radius": 0.5, "apex": [1.0, 1.0, -1.0],
+                    "apex_radius": 0.0, "material": "glass"}],
     }
 
 
@@ -236,7 +238,7 @@ def _compile_bvh(notify: CompileNotice | None = None) -> float:
 
 def _needs_bvh(scene: Mapping[str, Any], accel: str, bvh_threshold: int) -> bool:
     """Whether :func:`~.pack.pack_scene` will build a BVH for ``scene`` (same rule)."""
-    n = sum(1 if o.get("type") in ("sphere", "polygon") else
+    n = sum(1 if o.get("type") in ("sphere", "polygon", "cylinder", "cone") else
             (len(o.get("triangles", ())) if o.get("type") == "mesh" else 0) for o in scene.get("object", []))
     return n > 0 and (accel == "bvh" or (accel == "auto" and n > bvh_threshold))
 

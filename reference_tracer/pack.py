@@ -5,7 +5,7 @@ the scene-format defaults (``ka 0.1, kd 0.7, ks 0, n 10, kr = ks, kt 0, ior 1``;
 attenuation ``(1, 0, 0)``), so hand-written dicts work too.
 
 Objects are numbered in file order; ``obj_type`` selects the per-type table (``SPHERE``, ``PLANE``,
-``POLYGON``, ``MESH``) and ``obj_index`` the row in it. Polygons are stored as one vertex array with start
+``POLYGON``, ``MESH``, ``CONE``) and ``obj_index`` the row in it. Polygons are stored as one vertex array with start
 offsets (``poly_start[i]:poly_start[i+1]``) and their unit Newell normal.
 
 **Meshes** (``{"type": "mesh", "vertices": (V, 3), "triangles": (T, 3), "material", optional
@@ -18,6 +18,13 @@ report, and exclude when a ray leaves it, the **primitive id** — ``prim < tri_
 itself (sphere, plane, polygon), ``prim ≥ tri_base`` (``tri_base`` = the object count) is the triangle
 ``prim − tri_base`` of the triangle arrays, whose object is ``tri_obj[prim − tri_base]`` (:func:`prim_object`).
 With a BVH the triangle arrays are stored in the BVH's leaf order (the triangles of a leaf are consecutive).
+
+**Open cylinders and cones** (``{"type": "cylinder", "base", "apex", "radius"}``, ``{"type": "cone", "base",
+"base_radius", "apex", "apex_radius"}``: NFF's ``c``, no end caps) are one type ``CONE`` (a cylinder is the cone
+with equal radii): one row of :data:`~.cone.CONE_ROW` numbers each in ``cones``, the precomputed frame of
+:func:`~.cone.cone_row` (computed in float64 from the centres and radii as given, then cast: one rounding per
+number), its scale :func:`~.cone.cone_scale` in ``obj_scale`` and its tight box :func:`~.cone.cone_bounds` in the
+BVH.
 
 Planes are unbounded and always tested by brute force; the bounded primitives (spheres, polygons, triangles) go
 into a BVH when there are more than ``bvh_threshold`` of them (built binary with SAH, then collapsed to
@@ -33,9 +40,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from reference_tracer.bvh import LANES, WIDTH, build_bvh, collapse_bvh, triangle_boxes_normals
+from reference_tracer.cone import CONE_ROW, cone_bounds, cone_row, cone_scale, frame_of_row
 from reference_tracer.precision import dtype_of
 
-SPHERE, PLANE, POLYGON, MESH = 0, 1, 2, 3
+SPHERE, PLANE, POLYGON, MESH, CONE = 0, 1, 2, 3, 4
 #: Material row layout.
 M_COLOR, M_KA, M_KD, M_KS, M_N, M_KR, M_KT, M_IOR = 0, 3, 4, 5, 6, 7, 8, 9
 MATERIAL_SIZE = 10
@@ -68,7 +76,7 @@ ACCEL_MODES = ("auto", "bvh", "none")
 class PackedScene(NamedTuple):
     """The scene as arrays (working precision ``float``; ``int32`` indices)."""
 
-    obj_type: np.ndarray  # (N,) int32: SPHERE | PLANE | POLYGON
+    obj_type: np.ndarray  # (N,) int32: SPHERE | PLANE | POLYGON | MESH | CONE
     obj_index: np.ndarray  # (N,) int32: row in the per-type table
     obj_mat: np.ndarray  # (N,) int32: row in `materials`
     obj_scale: np.ndarray  # (N,) float: magnitude of the object's own coordinates (error bounds)
@@ -77,12 +85,13 @@ class PackedScene(NamedTuple):
     poly_start: np.ndarray  # (Npoly + 1,) int32: vertex offsets
     poly_verts: np.ndarray  # (Nv, 3) float
     poly_normal: np.ndarray  # (Npoly, 3) float: unit normal (right-hand rule)
+    cones: np.ndarray  # (Nc, CONE_ROW) float: cone.cone_row (b, e1, e2, e, hh, rm, k)
     materials: np.ndarray  # (M, 10) float: colour, ka, kd, ks, n, kr, kt, ior
     lights: np.ndarray  # (L, 10) float: position, intensity, attenuation c1 c2 c3, law code
     ambient: np.ndarray  # (3,) float: I_a
     background: np.ndarray  # (3,) float
     unbounded: np.ndarray  # (·,) int32: object ids tested by brute force always (planes)
-    bounded: np.ndarray  # (·,) int32: primitive ids of spheres, polygons and triangles
+    bounded: np.ndarray  # (·,) int32: primitive ids of spheres, polygons, cones and triangles
     node_bounds: np.ndarray  # (K, 6, WIDTH) float: wide-BVH child boxes (lo xyz, hi xyz), rounded outward
     node_child: np.ndarray  # (K, WIDTH) int32: child wide node, or first slot in bvh_prims of a leaf
     node_count: np.ndarray  # (K, WIDTH) int32: 0 interior child, > 0 leaf primitives, −1 empty slot
@@ -163,7 +172,7 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
     lights_a = np.array(lights, np.float64).reshape(-1, LIGHT_SIZE)
 
     obj_type, obj_index, obj_mat, obj_scale = [], [], [], []
-    spheres, planes, poly_start, poly_verts, poly_normal = [], [], [0], [], []
+    spheres, planes, poly_start, poly_verts, poly_normal, cones = [], [], [0], [], [], []
     bounded, unbounded, boxes = [], [], []
     meshes: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
     for i, o in enumerate(scene["object"]):
@@ -198,6 +207,18 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
             obj_scale.append(float(np.max(np.abs(vd))))
             bounded.append(i)
             boxes.append(np.concatenate([vd.min(axis=0), vd.max(axis=0)]))
+        elif kind in ("cylinder", "cone"):
+            b = tuple(float(x) for x in o["base"])
+            a = tuple(float(x) for x in o["apex"])
+            rb = float(o["radius"] if kind == "cylinder" else o["base_radius"])
+            ra = float(o["radius"] if kind == "cylinder" else o["apex_radius"])
+            row = cone_row(b, rb, a, ra).astype(dt).astype(np.float64)
+            obj_type.append(CONE)
+            obj_index.append(len(cones))
+            cones.append(row)
+            obj_scale.append(float(cone_scale(frame_of_row(row))))
+            bounded.append(i)
+            boxes.append(_cone_box(row, b, rb, a, ra))
         elif kind == "mesh":
             obj_type.append(MESH)
             obj_index.append(len(meshes))
@@ -247,6 +268,7 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
         poly_start=np.asarray(poly_start, np.int32),
         poly_verts=np.array(poly_verts, np.float64).reshape(-1, 3).astype(dt),
         poly_normal=np.array(poly_normal, np.float64).reshape(-1, 3).astype(dt),
+        cones=np.array(cones, np.float64).reshape(-1, CONE_ROW).astype(dt),
         materials=materials.astype(dt), lights=lights_a.astype(dt),
         ambient=np.asarray(sc.get("ambient", (0.0, 0.0, 0.0)), np.float64).astype(dt),
         background=np.asarray(sc.get("background", (0.0, 0.0, 0.0)), np.float64).astype(dt),
@@ -260,6 +282,27 @@ def pack_scene(scene: Mapping[str, Any], precision: str = "float64", accel: str 
         ray_att=np.asarray(ray_attenuation_row(ray_att), np.float64).astype(dt),
         ray_attenuated=ray_att is not None,
     )
+
+
+#: Pad of a cone's box for the rims of its *cast* row (float32): the rims recomputed in float64 from the cast
+#: frame (``b + 2hh·e``, ``rm ± k·hh``: 4 operations on numbers ≤ the cone's scale) are within γ₆₄(8)·scale of
+#: the exact rims of that row.
+_CONE_BOX_PAD = 8 * 2.0**-53 / (1 - 8 * 2.0**-53)
+
+
+def _cone_box(row: np.ndarray, b: tuple[float, ...], rb: float, a: tuple[float, ...], ra: float) -> np.ndarray:
+    """The float64 box ``(lo xyz, hi xyz)`` of a packed cone: :func:`~.cone.cone_bounds` of the cone as given,
+    joined with that of the cone its cast row (``row``, in float64) describes — the float32 frame moves the
+    surface by up to a few float32 ulps — padded by :data:`_CONE_BOX_PAD` of its scale."""
+    lo0, hi0 = cone_bounds(b, rb, a, ra)
+    bb = row[0:3]
+    e = row[9:12]
+    hh, rm, k = row[12], row[13], row[14]
+    aa = bb + 2.0 * hh * e
+    lo1, hi1 = cone_bounds(tuple(map(float, bb)), float(max(rm - k * hh, 0.0)), tuple(map(float, aa)),
+                           float(max(rm + k * hh, 0.0)))
+    pad = _CONE_BOX_PAD * float(cone_scale(frame_of_row(row)))
+    return np.array([*np.minimum(lo0, lo1) - pad, *np.maximum(hi0, hi1) + pad], np.float64)
 
 
 def _mesh_arrays(o: Mapping[str, Any], i: int, dt: type[np.floating],

@@ -40,10 +40,11 @@ import numpy as np
 from numba import njit
 from numba.core.registry import CPUDispatcher
 
-from reference_tracer import camera, offset, shading, vecmath
+from reference_tracer import camera, cone, offset, shading, vecmath
 from reference_tracer.camera import camera_array
 from reference_tracer.offset import OFFSET_MODES
 from reference_tracer.pack import (
+    CONE,
     M_IOR,
     M_KA,
     M_KD,
@@ -51,7 +52,6 @@ from reference_tracer.pack import (
     M_KS,
     M_KT,
     M_N,
-    MESH,
     PLANE,
     SPHERE,
     PackedScene,
@@ -84,7 +84,6 @@ def transmittance_entry(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: floa
 
 
 QUADRATICS = ("robust", "textbook")
-OBJECT_KINDS = {SPHERE: "sphere", PLANE: "plane", MESH: "mesh"}
 #: More crossings than this on one shadow segment are not listed (S_i is still the kernel's).
 MAX_LISTED_BLOCKERS = 64
 
@@ -131,6 +130,9 @@ reflect = plain(shading.reflect)
 refract = plain(shading.refract)
 reproject_sphere = plain(offset.reproject_sphere)
 reproject_plane = plain(offset.reproject_plane)
+reproject_cone = plain(cone.reproject_cone)
+cone_normal = plain(cone.cone_normal)
+frame_of_row = plain(cone.frame_of_row)
 point_error = plain(offset.point_error)
 offset_ray_origin = plain(offset.offset_ray_origin)
 shadow_tmax = plain(offset.shadow_tmax)
@@ -284,6 +286,7 @@ class _Context:
     textbook: bool
     material_names: list[str]
     rays: dict[str, int]
+    object_types: list[str]  # the scene dict's "type" of each object (a cylinder packs as a cone)
 
 
 def _vec(v: Any) -> Vec:
@@ -319,6 +322,11 @@ def surface_point(ps: PackedScene, obj: int, o: Vec, d: Vec, t: Any, reproject: 
         n = (ps.planes[idx, 3], ps.planes[idx, 4], ps.planes[idx, 5])
         if reproject:
             p = reproject_plane(p, q, n)
+    elif kind == CONE:
+        fr = frame_of_row(ps.cones[idx])
+        if reproject:
+            p = reproject_cone(p, fr)
+        n = cone_normal(p, fr)
     else:
         s = ps.poly_start[idx]
         q = _vec(ps.poly_verts[s])
@@ -456,7 +464,7 @@ def _trace(cx: _Context, o: Vec, d: Vec, w: Any, k: Any, tmin: Any, depth: int, 
     v = neg(d)
     ka = mat[m, M_KA]
     ob = prim_object(ps, int(obj))
-    node.hit = Hit(object=ob, kind=OBJECT_KINDS.get(int(ps.obj_type[ob]), "polygon"),
+    node.hit = Hit(object=ob, kind=cx.object_types[ob],
                    material=cx.material_names[m], t=t, point=p, n_geo=n_geo, n_shading=n,
                    entering=bool(dot(d, n_geo) < zero), point_error=err,
                    triangle=int(ps.tri_local[obj - ps.tri_base]) if obj >= ps.tri_base else None)
@@ -544,7 +552,8 @@ def trace_pixel(scene: Mapping[str, Any], x: int, y: int, *, precision: str = "f
     eps = dt(fixed_epsilon)
     cx = _Context(ps=ps, max_depth=depth, fixed=offset == "fixed", eps=eps, textbook=quadratic == "textbook",
                   material_names=list(scene["material"]),
-                  rays={"primary": 0, "shadow": 0, "reflected": 0, "refracted": 0})
+                  rays={"primary": 0, "shadow": 0, "reflected": 0, "refracted": 0},
+                  object_types=[str(o.get("type")) for o in scene["object"]])
     half = lit(0.5, eps)
     inv_ns = lit(1.0, eps) / lit(n, eps)
     inv_n2 = inv_ns * inv_ns

@@ -5,8 +5,12 @@ All take the :class:`~reference_tracer.pack.PackedScene`, the ray ``o + t·d``, 
 leaves a sphere towards its inside, see :mod:`.offset`) and the sphere quadratic (``textbook``). Primitive ids
 (:mod:`.pack`): below ``ps.tri_base`` an object (sphere, plane, polygon), from it on a mesh triangle
 (:func:`tri_hit`, Woop et al.'s watertight test); :func:`closest_hit` reports the primitive id, so a ray leaving
-a mesh triangle excludes that triangle only. Planes are always tested by brute force; spheres, polygons and
-triangles through the wide BVH when the scene has one (``ps.use_bvh``), else by brute force.
+a mesh triangle excludes that triangle only. Planes are always tested by brute force; spheres, polygons, open cones
+(:mod:`.cone`) and triangles through the wide BVH when the scene has one (``ps.use_bvh``), else by brute force.
+The object the ray leaves is excluded exactly (:mod:`.offset`): a flat primitive is skipped; a sphere or a cone
+left outward is skipped, one left inward offers only its leaving crossing (:func:`sphere_hit`,
+:func:`~.cone.cone_hit`). In the leaf loops a cone is tested after the sphere branch, before the flat one: a
+scene without cones pays one predicted compare per non-sphere primitive.
 
 BVH traversal (all three queries): a fixed-size traversal stack and the slab buffer live on the machine stack
 (:mod:`.stackmem`; private memory, so LLVM vectorises the 8-wide slab test of a node); a node's slab test
@@ -27,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from reference_tracer.bvh import LANES, WIDTH
+from reference_tracer.cone import C_B, C_E, C_E1, C_E2, C_HH, C_K, C_RM, ConeFrame, cone_crossings, cone_hit
 from reference_tracer.geometry import (
     RaySpace,
     nearest_root,
@@ -37,7 +42,7 @@ from reference_tracer.geometry import (
     sphere_roots_textbook,
     woop_t,
 )
-from reference_tracer.pack import M_KT, PLANE, SPHERE, PackedScene
+from reference_tracer.pack import CONE, M_KT, PLANE, SPHERE, PackedScene
 from reference_tracer.precision import DEVICE_OPTIONS, INLINE_OPTIONS, gamma, largest, lit
 from reference_tracer.stackmem import dist_stack, lane_buffer, lowest_bit, node_stack, slab_buffer
 from reference_tracer.vecmath import Vec
@@ -78,6 +83,18 @@ def sphere_crossings(sph: np.ndarray, idx: int, o: Vec, d: Vec, tmin: float, tma
     if is_self:
         return 1 if (self_inward and tmin < t1 < tmax) else 0
     return (1 if tmin < t0 < tmax else 0) + (1 if tmin < t1 < tmax else 0)
+
+
+@njit(**INLINE_OPTIONS)
+def cone_at(cones: np.ndarray, idx: int) -> ConeFrame:
+    """The :data:`~.cone.ConeFrame` of packed cone row ``idx`` (:func:`~.cone.frame_of_row` without taking a row
+    view)."""
+    i = U(idx)
+    return ((cones[i, U(C_B)], cones[i, U(C_B + 1)], cones[i, U(C_B + 2)]),
+            (cones[i, U(C_E1)], cones[i, U(C_E1 + 1)], cones[i, U(C_E1 + 2)]),
+            (cones[i, U(C_E2)], cones[i, U(C_E2 + 1)], cones[i, U(C_E2 + 2)]),
+            (cones[i, U(C_E)], cones[i, U(C_E + 1)], cones[i, U(C_E + 2)]),
+            cones[i, U(C_HH)], cones[i, U(C_RM)], cones[i, U(C_K)])
 
 
 @njit(**DEVICE_OPTIONS)
@@ -182,7 +199,8 @@ def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: fl
     """``t ∈ (tmin, tmax)`` of the nearest hit of object ``obj`` or +inf.
 
     The object the ray leaves is excluded exactly: a plane or polygon is skipped (a ray cannot re-hit the flat
-    surface it leaves), a sphere left outward is skipped, a sphere left inward only offers its far root.
+    surface it leaves), a sphere left outward is skipped, a sphere left inward only offers its far root, a cone
+    likewise only its leaving crossing (:func:`~.cone.cone_hit`).
     (The traversal loops inline the same logic with only the arrays each primitive needs: passing the whole
     packed scene per primitive costs more than the intersection.)"""
     if obj == self_obj and obj >= ps.tri_base:
@@ -193,6 +211,8 @@ def hit_object(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: fl
     idx = ps.obj_index[obj]
     if kind == SPHERE:
         return sphere_hit(ps.spheres, U(idx), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+    if kind == CONE:
+        return cone_hit(o, d, cone_at(ps.cones, idx), tmin, tmax, obj == self_obj, self_inward)
     if obj == self_obj:
         return lit(np.inf, tmax)
     return flat_hit(kind, idx, ps.planes, ps.poly_start, ps.poly_verts, ps.poly_normal, o, d, rs, tmin, tmax)
@@ -212,6 +232,8 @@ def crossings(ps: PackedScene, obj: int, o: Vec, d: Vec, rs: RaySpace, tmin: flo
     idx = ps.obj_index[obj]
     if kind == SPHERE:
         return sphere_crossings(ps.spheres, idx, o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+    if kind == CONE:
+        return cone_crossings(o, d, cone_at(ps.cones, idx), tmin, tmax, obj == self_obj, self_inward)
     if obj == self_obj:
         return 0
     t = flat_hit(kind, idx, ps.planes, ps.poly_start, ps.poly_verts, ps.poly_normal, o, d, rs, tmin, tmax)
@@ -389,6 +411,7 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
     otype = ps.obj_type
     oidx = ps.obj_index
     sph = ps.spheres
+    cones = ps.cones
     planes = ps.planes
     pstart = ps.poly_start
     pverts = ps.poly_verts
@@ -414,6 +437,8 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
                 t = tri_hit(tverts, tindex, obj - tbase, op, rs, tmin, best) if obj != self_obj else inf
             elif otype[obj] == SPHERE:
                 t = sphere_hit(sph, U(oidx[obj]), o, d, tmin, best, textbook, obj == self_obj, self_inward)
+            elif otype[obj] == CONE:
+                t = cone_hit(o, d, cone_at(cones, oidx[obj]), tmin, best, obj == self_obj, self_inward)
             elif obj != self_obj:
                 t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
             else:
@@ -464,6 +489,9 @@ def closest_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_
                     t = tri_hit(tverts, tindex, obj - tbase, op, rs, tmin, best) if obj != self_obj else inf
                 elif otype[uo] == SPHERE:
                     t = sphere_hit(sph, U(oidx[uo]), o, d, tmin, best, textbook, obj == self_obj, self_inward)
+                elif otype[uo] == CONE:
+                    t = cone_hit(o, d, cone_at(cones, oidx[uo]), tmin, best, obj == self_obj,
+                                 self_inward)
                 elif obj != self_obj:
                     t = flat_hit(otype[uo], oidx[uo], planes, pstart, pverts, pnorm, o, d, rs, tmin, best)
                 else:
@@ -488,6 +516,7 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
     otype = ps.obj_type
     oidx = ps.obj_index
     sph = ps.spheres
+    cones = ps.cones
     planes = ps.planes
     pstart = ps.poly_start
     pverts = ps.poly_verts
@@ -509,6 +538,8 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
                 t = tri_hit(tverts, tindex, obj - tbase, op, rs, tmin, tmax) if obj != self_obj else inf
             elif otype[obj] == SPHERE:
                 t = sphere_hit(sph, U(oidx[obj]), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+            elif otype[obj] == CONE:
+                t = cone_hit(o, d, cone_at(cones, oidx[obj]), tmin, tmax, obj == self_obj, self_inward)
             elif obj != self_obj:
                 t = flat_hit(otype[obj], oidx[obj], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
             else:
@@ -552,6 +583,9 @@ def any_hit(ps: PackedScene, o: Vec, d: Vec, tmin: float, tmax: float, self_obj:
                     t = tri_hit(tverts, tindex, obj - tbase, op, rs, tmin, tmax) if obj != self_obj else inf
                 elif otype[uo] == SPHERE:
                     t = sphere_hit(sph, U(oidx[uo]), o, d, tmin, tmax, textbook, obj == self_obj, self_inward)
+                elif otype[uo] == CONE:
+                    t = cone_hit(o, d, cone_at(cones, oidx[uo]), tmin, tmax, obj == self_obj,
+                                 self_inward)
                 elif obj != self_obj:
                     t = flat_hit(otype[uo], oidx[uo], planes, pstart, pverts, pnorm, o, d, rs, tmin, tmax)
                 else:

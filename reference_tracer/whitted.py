@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from reference_tracer.camera import primary_direction
+from reference_tracer.cone import cone_normal, reproject_cone
 from reference_tracer.offset import (
     offset_ray_origin,
     point_error,
@@ -39,6 +40,7 @@ from reference_tracer.offset import (
     shadow_tmax,
 )
 from reference_tracer.pack import (
+    CONE,
     M_IOR,
     M_KA,
     M_KD,
@@ -51,7 +53,7 @@ from reference_tracer.pack import (
     PackedScene,
 )
 from reference_tracer.precision import DEVICE_OPTIONS, INLINE_OPTIONS, KERNEL_OPTIONS, lit
-from reference_tracer.scene_query import any_hit, closest_hit, prim_material, transmittance
+from reference_tracer.scene_query import any_hit, closest_hit, cone_at, prim_material, transmittance
 from reference_tracer.shading import f_att, facing_normal, reflect, refract, specular_term
 from reference_tracer.vecmath import Vec, dot, length, madd, neg, normalize, scale, sub
 
@@ -88,6 +90,11 @@ def surface_point(ps: PackedScene, obj: int, o: Vec, d: Vec, t: float, reproject
         n = (ps.planes[idx, 3], ps.planes[idx, 4], ps.planes[idx, 5])
         if reproject:
             p = reproject_plane(p, q, n)
+    elif kind == CONE:  # open cone (cone.py): re-projected radially at its axial coordinate, normal off the axis
+        fr = cone_at(ps.cones, idx)
+        if reproject:
+            p = reproject_cone(p, fr)
+        n = cone_normal(p, fr)
     else:
         s = ps.poly_start[idx]
         q = (ps.poly_verts[s, 0], ps.poly_verts[s, 1], ps.poly_verts[s, 2])
