@@ -23,6 +23,11 @@ plane              ``rectangle`` scaled to ``PLANE_SCALE`` × the scene's extent
                    rectangle as a 4-vertex polygon in the reference tracer)
 polygon            ear-clipped triangles in a ``ply`` mesh, ``face_normals=true``, winding kept so the
                    normal follows the vertex order (right-hand rule)
+cylinder           ``cylinder`` (p0 = base, p1 = apex, radius): open, no end caps, ``si.n`` outward (its
+                   cylinder.cpp); also a cone with equal radii
+cone               :func:`~harness.engines.mitsuba.cone_mesh.cone_mesh`: CONE_SEGMENTS planar facets in an ASCII
+                   ``ply`` (``cone<k>.ply``, ``face_normals=true``, outward winding); a Deviation
+                   (``cone-tessellation``), emulated by the same triangles as a mesh in the reference tracer
 mesh               one ``ply`` shape per (mesh, material) (``mesh<k>_<material>.ply``, ASCII, world-space
                    vertices as float64 text, triangles in the scene's vertex order), ``face_normals=true``:
                    Mitsuba's ``si.n`` of triangle (a, b, c) is ``normalize((b − a) × (c − a))``, the scene's
@@ -43,7 +48,8 @@ from typing import Any
 import numpy as np
 
 from harness.engines.base import Deviation, RenderSettings
-from harness.scene import Material, Mesh, Plane, Polygon, Scene, Sphere
+from harness.engines.mitsuba.cone_mesh import CONE_SEGMENTS, cone_mesh, emulation_edit
+from harness.scene import Material, Mesh, OpenCone, Plane, Polygon, Scene, Sphere
 
 #: A plane becomes a square rectangle of half-size PLANE_SCALE × (scene extent), centred on the camera's foot,
 #: but never larger than RECTANGLE_HALF_MAX.
@@ -189,6 +195,9 @@ def scene_extent(scene: Scene) -> tuple[Vec, float]:
         elif isinstance(o, Mesh):
             lo_, hi_ = o.geometry.bounds()
             pts += [tuple(lo_.tolist()), tuple(hi_.tolist())]
+        elif isinstance(o, OpenCone):
+            r = max(o.base_radius, o.apex_radius)
+            pts += [tuple(c + s_ * r for c in p) for p in (o.base, o.apex) for s_ in (-1.0, 1.0)]  # type: ignore[misc]
         else:
             pts += list(o.vertices)
     lo = [min(p[k] for p in pts) for k in range(3)]
@@ -307,6 +316,15 @@ def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict
             shapes.append(obj("shape", "sphere", point("center", o.center), f("radius", o.radius), bsdf))
         elif isinstance(o, Plane):
             shapes.append(_plane_rectangle(o, centre, extent, bsdf))
+        elif isinstance(o, OpenCone) and o.base_radius == o.apex_radius:
+            shapes.append(obj("shape", "cylinder", point("p0", o.base), point("p1", o.apex),
+                              f("radius", o.base_radius), bsdf, comment=f"object[{k}]: open {o.type}"))
+        elif isinstance(o, OpenCone):
+            name = f"cone{k}.ply"
+            verts, tris = cone_mesh(o)
+            files[name] = mesh_ply(verts, tris)
+            shapes.append(obj("shape", "ply", s("filename", name), b("face_normals", True), bsdf,
+                              comment=f"object[{k}]: open cone, {CONE_SEGMENTS} facets ({len(tris)} triangles)"))
         else:
             groups.setdefault(o.material, []).append((k, o))
     for mat, items in groups.items():  # one mesh per material (Mitsuba merges them anyway)
@@ -328,6 +346,17 @@ def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict
             emulation=[{"object": k, "replace": {"type": "polygon", "material": o.material,
                                                   "vertices": plane_rectangle_corners(o, centre, extent)}}
                        for k, o in planes]))
+    cones = [(k, o) for k, o in enumerate(scene.objects) if isinstance(o, OpenCone) and o.base_radius != o.apex_radius]
+    if cones:
+        devs.append(Deviation(
+            feature="cone-tessellation", engine="",
+            why=f"Mitsuba 3 has no cone shape; each open cone is {CONE_SEGMENTS} planar facets "
+                "(harness/engines/mitsuba/cone_mesh.py; cylinders are Mitsuba's exact cylinder)",
+            expected_effect=f"faceted shading (normals off by up to π/{CONE_SEGMENTS} = "
+                            f"{math.pi / CONE_SEGMENTS:.3g} rad) and silhouettes up to "
+                            f"{1.0 - math.cos(math.pi / CONE_SEGMENTS):.2g}·r inside the true cone",
+            terms=("geometry",), scope={"objects": [k for k, _ in cones]},
+            emulation=[emulation_edit(k, o) for k, o in cones]))
     return shapes, files, devs
 
 

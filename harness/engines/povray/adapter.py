@@ -42,6 +42,10 @@ total internal reflection       no SDL needed: POV replaces kr·I_r + kt·I_t at
 S_i (shadow)                    POV's shadow rays are straight and × (filter·O_d + transmit) = kt per crossing
 sphere / plane / polygon        ``sphere { c, r }`` / ``plane { n, n·p }`` / ``polygon { N+1, v0 … v0 }``
                                 (even–odd test in the polygon's plane: concave polygons work)
+cylinder / cone (open)          ``cylinder { b, a, r open }`` / ``cone { b, rb, a, ra open }`` (no caps); a
+                                transmissive one that bends light (ior ≠ 1) is a ``refraction-interface``
+                                deviation (an open quadric bounds no solid; not emulable); at ior 1 POV's
+                                interior stack cannot change a direction, so none is declared
 transmissive polygons           one ``union`` per material with ONE interior: POV's refraction enters/leaves by
                                 a per-ray stack of interior pointers (trace.cpp ComputeRefraction), not by an
                                 inside test, so a closed, outward-oriented polygon solid (camera outside)

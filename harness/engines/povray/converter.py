@@ -5,6 +5,10 @@ string from the scene file (name, description, material names) ever reaches the 
 cannot inject SDL (``#include``, ``#system``, ``#fopen``...). Every number goes through :func:`num`, which
 refuses non-finite values and writes ``repr`` (17 significant digits, POV-Ray parses doubles).
 
+An open cylinder or cone (the scene's ``cylinder``/``cone``: no end caps) becomes POV-Ray's ``cylinder { base, apex,
+r open }`` / ``cone { base, base_radius, apex, apex_radius open }`` (centres mirrored in z like every point;
+POV-Ray flips the normal to face the ray as the lecture does, and with ``open`` draws no caps).
+
 A mesh becomes one ``mesh2`` (``vertex_vectors`` mirrored in z like every point, ``face_indices`` in the
 scene's vertex order: POV-Ray's left-handed mirror turns each triangle's winding with the world, and neither
 its shading nor its interior stack reads the winding; no ``normal_vectors``: flat). Per-triangle materials
@@ -25,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.engines.base import Deviation
-from harness.scene import Light, Material, Mesh, Plane, Polygon, Scene, Sphere
+from harness.scene import Light, Material, Mesh, OpenCone, Plane, Polygon, Scene, Sphere
 
 ENGINE = "povray"
 
@@ -91,6 +95,9 @@ def world_scale(scene: Scene) -> float:
             pts.append(obj.point)
         elif isinstance(obj, Mesh):
             extent = max(extent, float(np.abs(obj.geometry.vertices).max()))
+        elif isinstance(obj, OpenCone):
+            r = max(obj.base_radius, obj.apex_radius)
+            extent = max(extent, max(abs(c) for c in (*obj.base, *obj.apex)) + r)
         else:
             pts.extend(obj.vertices)
     extent = max([extent, *(abs(float(c)) for p in pts for c in p)])
@@ -171,10 +178,25 @@ def mesh_distance(p: Sequence[float], mesh: Mesh) -> float:
     return float(best.min())
 
 
-def min_distance(p: Sequence[float], obj: Sphere | Plane | Polygon | Mesh) -> float:
+def cone_distance(p: Sequence[float], obj: OpenCone) -> float:
+    """The distance from ``p`` to the open cone's lateral surface: in the plane of ``p`` and the axis the surface
+    is the generator segment from ``(0, rb)`` to ``(h, ra)`` (axial, radial coordinates), so the distance is
+    that of the point ``(s, ρ)`` to the segment."""
+    h_vec = _sub(obj.apex, obj.base)
+    h = _norm(h_vec)
+    e = _scale(h_vec, 1.0 / h)
+    q = _sub(p, obj.base)
+    s = _dot(q, e)
+    rho = _norm(_sub(q, _scale(e, s)))
+    return _point_segment_distance((s, rho, 0.0), (0.0, obj.base_radius, 0.0), (h, obj.apex_radius, 0.0))
+
+
+def min_distance(p: Sequence[float], obj: Sphere | Plane | Polygon | Mesh | OpenCone) -> float:
     """The distance from point ``p`` to the surface of ``obj`` (the nearest a lit point can be to a light)."""
     if isinstance(obj, Mesh):
         return mesh_distance(p, obj)
+    if isinstance(obj, OpenCone):
+        return cone_distance(p, obj)
     if isinstance(obj, Sphere):
         return abs(_norm(_sub(p, obj.center)) - obj.radius)
     if isinstance(obj, Plane):
@@ -199,6 +221,8 @@ def max_distance(p: Sequence[float], scene: Scene) -> float:
             far = max(far, max(_norm(_sub(p, v)) for v in obj.vertices))
         elif isinstance(obj, Mesh):
             far = max(far, float(np.linalg.norm(obj.geometry.vertices - np.asarray(p), axis=1).max()))
+        elif isinstance(obj, OpenCone):
+            far = max(far, _norm(_sub(p, obj.base)) + obj.base_radius, _norm(_sub(p, obj.apex)) + obj.apex_radius)
     if any(isinstance(o, Plane) for o in scene.objects):
         far = max(far, 4.0 * (_norm(_sub(p, scene.camera.eye)) + _norm(_sub(scene.camera.look_at,
                                                                              scene.camera.eye))))
@@ -389,9 +413,10 @@ def refraction_deviations(scene: Scene, depth: int) -> list[Deviation]:
         out.append(Deviation(
             feature="refraction-interface", engine=ENGINE,
             why="POV-Ray decides entering/leaving from its per-ray stack of interiors, not from the "
-                f"geometric normal; the transmissive planes/polygons of material(s) {', '.join(open_sets)} "
-                "do not bound one closed, outward-oriented solid with the camera outside, so the rules "
-                "differ",
+                f"geometric normal; the transmissive planes/polygons/open cylinders or cones of material(s) "
+                f"{', '.join(open_sets)} do not bound one closed, outward-oriented solid with the camera "
+                "outside (an open cylinder or cone bounds none: a ray through its open end enters no wall), "
+                "so the rules differ",
             expected_effect="refracted rays through those surfaces bend differently",
             terms=("refraction",), scope={"materials": open_sets}))
     nested = nested_transmissive(scene)
@@ -428,6 +453,11 @@ def _solids(scene: Scene) -> list[_Solid]:
         elif isinstance(o, Mesh):
             lo_, hi_ = o.geometry.bounds()
             out.append(("box", tuple(lo_.tolist()), tuple(hi_.tolist()), [k], m.ior))
+        elif isinstance(o, OpenCone):  # POV-Ray's interior of an open cone is its (capless) volume: box it
+            r = max(o.base_radius, o.apex_radius)
+            lo = tuple(min(o.base[a], o.apex[a]) - r for a in range(3))
+            hi = tuple(max(o.base[a], o.apex[a]) + r for a in range(3))
+            out.append(("box", lo, hi, [k], m.ior))
         else:
             groups.setdefault(o.material, []).append(k)
     for name, ks in groups.items():
@@ -563,6 +593,16 @@ def mesh2(obj: Mesh, ws: float, ids: dict[str, int], mods: str, closed: bool = F
     return "\n".join(out)
 
 
+def open_cone(obj: OpenCone, ws: float, mods: str) -> str:
+    """POV-Ray's ``cylinder { base, apex, r open }`` (equal radii) or ``cone { base, rb, apex, ra open }``:
+    centres scaled by ``ws`` and mirrored in z, radii scaled by ``ws``; ``open``: no end caps, as the scene's."""
+    b = vec(_scale(pov_point(obj.base), ws))
+    a = vec(_scale(pov_point(obj.apex), ws))
+    if obj.base_radius == obj.apex_radius:
+        return f"cylinder {{ {b}, {a}, {num(obj.base_radius * ws)} open {mods} }}"
+    return f"cone {{ {b}, {num(obj.base_radius * ws)}, {a}, {num(obj.apex_radius * ws)} open {mods} }}"
+
+
 def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> SdlConversion:
     """Scene → POV-Ray SDL text and the deviations. ``max_depth`` overrides the scene's (max_trace_level);
     ``extra_sdl`` is appended verbatim (tests only: it is code, never scene data)."""
@@ -615,6 +655,8 @@ def convert(scene: Scene, max_depth: int | None = None, extra_sdl: str = "") -> 
             lines.append(f"plane {{ {vec(n)}, {num(d * ws)} {mods} }}")
         elif isinstance(obj, Mesh):
             lines.append(mesh2(obj, ws, ids, mods, closed=glass and closed_mesh(obj, scene.camera.eye)))
+        elif isinstance(obj, OpenCone):
+            lines.append(open_cone(obj, ws, mods))
         else:
             # closed: the first point repeated
             pts = [vec(_scale(pov_point(v), ws)) for v in (*obj.vertices, obj.vertices[0])]

@@ -6,7 +6,7 @@ import numpy as np
 
 from harness.engines.base import RenderSettings
 from harness.engines.mitsuba.converter import physical_scene, triangulate
-from harness.scene import Polygon
+from harness.scene import Polygon, Scene
 
 
 def _normal(v: list[tuple[float, float, float]], tri: tuple[int, int, int]) -> np.ndarray:
@@ -101,3 +101,63 @@ def test_plane_rectangle_half_size_keeps_float32_normals() -> None:
     dev = next(d for d in ms.deviations if d.feature == "finite-plane")
     corners = np.array([e["replace"]["vertices"] for e in dev.emulation])
     assert np.abs(corners[..., :2]).max() == RECTANGLE_HALF_MAX
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Open cylinders and cones (issue 26)
+
+
+def _quadric_scene(*objects: dict) -> Scene:
+    from harness.scene import scene_from_dict
+
+    return scene_from_dict({
+        "camera": {"eye": [0.0, 1.0, 6.0], "look_at": [0.0, 0.5, 0.0], "fov": 40.0, "width": 16, "height": 12},
+        "light": [{"position": [2.0, 5.0, 4.0]}], "material": {"m": {"color": [0.8, 0.5, 0.2]}},
+        "object": list(objects)}, "t", default_name="t")
+
+
+def test_cylinder_is_mitsubas_exact_cylinder_and_a_cone_a_declared_emulated_mesh() -> None:
+    from harness.engines.mitsuba.cone_mesh import CONE_SEGMENTS
+    from harness.engines.mitsuba.converter import lecture_scene
+
+    cyl = {"type": "cylinder", "base": [0.0, 0.0, 0.0], "apex": [0.0, 1.0, 0.0], "radius": 0.5, "material": "m"}
+    cone = {"type": "cone", "base": [1.0, 0.0, 0.0], "base_radius": 0.5, "apex": [1.0, 1.0, 0.0],
+            "apex_radius": 0.0, "material": "m"}
+    ms = lecture_scene(_quadric_scene(cyl, cone), RenderSettings())
+    xml = ms.xml()
+    assert '<shape type="cylinder">' in xml and '<point name="p1" value="0, 1, 0"/>' in xml
+    assert "cone1.ply" in ms.files and xml.count('type="ply"') == 1
+    devs = [d for d in ms.deviations if d.feature == "cone-tessellation"]
+    assert len(devs) == 1 and devs[0].scope == {"objects": [1]}
+    (edit,) = devs[0].emulation
+    rep = edit["replace"]
+    assert edit["object"] == 1 and rep["type"] == "mesh" and len(rep["triangles"]) == CONE_SEGMENTS
+    # the emulation's triangles are the PLY's, vertex for vertex
+    ply = ms.files["cone1.ply"].splitlines()
+    nv = int(next(x for x in ply if x.startswith("element vertex")).split()[-1])
+    body = ply[ply.index("end_header") + 1:]
+    np.testing.assert_array_equal(np.array([list(map(float, x.split())) for x in body[:nv]]), rep["vertices"])
+    only_cyl = lecture_scene(_quadric_scene(cyl), RenderSettings())
+    assert not [d for d in only_cyl.deviations if d.feature == "cone-tessellation"]
+
+
+def test_cone_mesh_is_inscribed_outward_and_without_degenerate_triangles() -> None:
+    from harness.engines.mitsuba.cone_mesh import cone_mesh
+    from harness.scene import Cone
+
+    for rb, ra in ((0.7, 0.0), (0.0, 0.5), (0.6, 0.2)):
+        c = Cone(base=(0.3, -1.0, 2.0), base_radius=rb, apex=(1.0, 0.5, 1.2), apex_radius=ra, material="m")
+        v, t = cone_mesh(c, 32)
+        b, a = np.array(c.base), np.array(c.apex)
+        e = (a - b) / np.linalg.norm(a - b)
+        s = (v - b) @ e
+        rho = np.linalg.norm((v - b) - s[:, None] * e, axis=1)
+        h = np.linalg.norm(a - b)
+        np.testing.assert_allclose(rho, rb + (ra - rb) * s / h, atol=1e-6)  # on the surface (float32 vertices)
+        p, q, r = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+        n = np.cross(q - p, r - p)
+        assert (np.linalg.norm(n, axis=1) > 1e-6).all()
+        centre = (p + q + r) / 3
+        radial = (centre - b) - ((centre - b) @ e)[:, None] * e
+        assert ((n * radial).sum(axis=1) > 0).all()  # right-hand rule: away from the axis
+        assert len(t) == (32 if 0.0 in (rb, ra) else 64)

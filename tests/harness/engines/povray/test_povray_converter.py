@@ -194,3 +194,40 @@ def test_hostile_scene_renders_safely(tmp_path):
     s = scene(scene={"description": EVIL[0]}, camera={"width": 16, "height": 10})
     out = PovRayAdapter().render(s, RenderSettings(threads=1))
     assert out.image.shape == (10, 16, 3)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Open cylinders and cones (issue 26)
+
+CYL = {"type": "cylinder", "base": [0.5, 0.0, -1.0], "apex": [0.5, 1.5, -2.0], "radius": 0.4, "material": "red"}
+CONE = {"type": "cone", "base": [-1.0, 0.0, 1.0], "base_radius": 0.6, "apex": [-1.0, 1.0, 1.5], "apex_radius": 0.0,
+        "material": "red"}
+
+
+def test_cylinder_and_cone_are_open_and_mirrored_in_z():
+    sc = scene(object=[CYL, CONE, BASE["object"][1]])
+    text = convert(sc).text
+    ws = world_scale(sc)
+    assert ws == 1.0  # a plane: no world scale
+    assert "cylinder { <0.5, 0, 1.0>, <0.5, 1.5, 2.0>, 0.4 open texture { rtb_tex0 } }" in text
+    assert "cone { <-1.0, 0, -1.0>, 0.6, <-1.0, 1.0, -1.5>, 0 open texture { rtb_tex0 } }" in text
+    equal = scene(object=[{**CONE, "apex_radius": 0.6}])  # a cone with equal radii: POV-Ray's cylinder
+    assert "cylinder {" in convert(equal).text and "cone {" not in convert(equal).text
+
+
+def test_transmissive_open_cylinder_bending_light_is_an_interface_deviation_ior_one_is_not():
+    mats = {"glass": {"color": [1.0, 1.0, 1.0], "ka": 0.0, "kd": 0.1, "ks": 0.0, "kt": 0.7, "ior": 1.5}}
+    obj = {**CYL, "material": "glass"}
+    bending = convert(scene(material=mats, object=[obj], scene={"max_depth": 4})).deviations
+    assert [d.feature for d in bending] == ["refraction-interface"] and "open cylinders" in bending[0].why
+    assert not bending[0].emulation  # cannot be emulated: excuses nothing
+    mats["glass"]["ior"] = 1.0
+    assert convert(scene(material=mats, object=[obj], scene={"max_depth": 4})).deviations == []
+
+
+def test_light_distance_to_an_open_cone():
+    sc = scene(object=[CYL])
+    cyl = sc.objects[0]
+    # a point on the axis at mid-height is one radius from the wall; beyond the rim, the distance to the rim
+    assert povray_sdl.cone_distance((0.5, 0.75, -1.5), cyl) == pytest.approx(0.4)
+    assert povray_sdl.cone_distance((0.5 + 0.4, 0.0, -1.0), cyl) == pytest.approx(0.0, abs=1e-12)
