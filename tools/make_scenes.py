@@ -60,6 +60,15 @@ def plane(point: Vec, normal: Vec, material: str) -> dict[str, Any]:
     return {"type": "plane", "point": point, "normal": normal, "material": material}
 
 
+def cylinder(base: Vec, apex: Vec, radius: float, material: str) -> dict[str, Any]:
+    return {"type": "cylinder", "base": base, "apex": apex, "radius": radius, "material": material}
+
+
+def cone(base: Vec, base_radius: float, apex: Vec, apex_radius: float, material: str) -> dict[str, Any]:
+    return {"type": "cone", "base": base, "base_radius": base_radius, "apex": apex, "apex_radius": apex_radius,
+            "material": material}
+
+
 def floor_quad(x0: float, x1: float, z0: float, z1: float, y: float, material: str) -> dict[str, Any]:
     """A horizontal rectangle with its normal up (+y)."""
     return quad(v(x0, y, z1), v(x1, y, z1), v(x1, y, z0), v(x0, y, z0), material)
@@ -514,9 +523,56 @@ def whitted_1980() -> dict[str, Any]:
     )
 
 
+def open_cylinders() -> dict[str, Any]:
+    return scene(
+        "open-cylinders",
+        "Open cylinders (no caps) on a checkerboard: one lying with its open end to the camera (its inside "
+        "seen), one upright and transmissive with ior 1 (kt = 0.6: the far wall's inside through the near "
+        "wall, kt² shadows).",
+        max_depth=5, ambient=[0.2, 0.2, 0.2], background=[0.3, 0.45, 0.7],
+        eye=[0.0, 2.6, 6.0], look_at=[0.0, 0.5, 0.0], fov=40.0,
+        lights=[light([1.5, 5.0, 7.0], [0.9, 0.9, 0.9])],
+        materials={
+            "white": mat([0.85, 0.85, 0.8], ka=0.3, kd=0.7),
+            "grey": mat([0.3, 0.3, 0.35], ka=0.3, kd=0.7),
+            "orange": mat([0.9, 0.45, 0.1], ka=0.3, kd=0.6, ks=0.3, n=40.0),
+            "clear": mat([0.4, 0.8, 0.9], ka=0.1, kd=0.25, ks=0.3, n=60.0, kt=0.6, ior=1.0),
+        },
+        objects=[
+            cylinder([-1.9, 0.5, -1.2], [-0.8, 0.5, 0.6], 0.5, "orange"),
+            cylinder([1.0, 0.0, -0.4], [1.0, 1.5, -0.4], 0.6, "clear"),
+            *checkerboard(6, 1.0, 0.0, ("white", "grey"), x0=-3.0, z0=-3.5),
+        ],
+    )
+
+
+def open_cones() -> dict[str, Any]:
+    return scene(
+        "open-cones",
+        "Open cones on a checkerboard: a true cone (apex radius 0), a tilted truncated cone with its wide open "
+        "end to the camera (its inside seen) and an inverted cone standing on its tip.",
+        max_depth=3, ambient=[0.2, 0.2, 0.2], background=[0.3, 0.45, 0.7],
+        eye=[0.0, 2.6, 6.0], look_at=[0.0, 0.6, 0.0], fov=40.0,
+        lights=[light([1.5, 5.0, 7.0], [0.9, 0.9, 0.9])],
+        materials={
+            "white": mat([0.85, 0.85, 0.8], ka=0.3, kd=0.7),
+            "grey": mat([0.3, 0.3, 0.35], ka=0.3, kd=0.7),
+            "red": mat([0.85, 0.15, 0.1], ka=0.3, kd=0.6, ks=0.4, n=50.0),
+            "green": mat([0.2, 0.7, 0.3], ka=0.3, kd=0.7, ks=0.2, n=20.0),
+            "blue": mat([0.2, 0.35, 0.85], ka=0.3, kd=0.6, ks=0.5, n=80.0, kr=0.3),
+        },
+        objects=[
+            cone([-1.4, 0.0, -0.6], 0.7, [-1.4, 1.7, -0.6], 0.0, "red"),
+            cone([0.7, 0.7, 1.0], 0.6, [0.4, 1.0, -1.1], 0.2, "green"),
+            cone([2.1, 0.0, -1.6], 0.0, [2.1, 1.3, -1.6], 0.55, "blue"),
+            *checkerboard(6, 1.0, 0.0, ("white", "grey"), x0=-3.0, z0=-3.5),
+        ],
+    )
+
+
 SCENES = [ambient_diffuse, blinn_phong_exponents, hard_shadows, coloured_lights, attenuation, facing_mirrors,
           facing_mirrors_attenuated, glass_sphere, transparent_shadow, total_internal_reflection, tir_reflective_prism,
-          polygons, cornell_box, whitted_1980, glass_mesh, mirror_mesh]
+          polygons, cornell_box, whitted_1980, glass_mesh, mirror_mesh, open_cylinders, open_cones]
 
 
 def render_text(d: dict[str, Any]) -> str:

@@ -68,4 +68,11 @@ MUTANTS: tuple[Mutant, ...] = (
            "and leaving swap)", "mitsuba", "glass-mesh",
            (Patch(_MI_DICT, 'lines += [f"3 {a} {b_} {c}" for a, b_, c in tri.tolist()]',
                   'lines += [f"3 {a} {c} {b_}" for a, b_, c in tri.tolist()]'),)),
+    # -- open cones (issue 26): the PLY Mitsuba renders is built apart from the emulation's mesh (from the scene's
+    # own cone), so a converter that tessellates the wrong cone fails against its own proof
+    Mutant("mitsuba-cone-radii-swapped", "a cone's base and apex radii swapped in the tessellated PLY", "mitsuba",
+           "open-cones",
+           (Patch(_MI_DICT, "verts, tris = cone_mesh(o)\n",
+                  "verts, tris = cone_mesh(replace(o, base_radius=o.apex_radius, apex_radius=o.base_radius))\n"),),
+           clean_statuses=("expected-deviation",)),
 )

@@ -50,4 +50,12 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("povray-mesh-indices-off-by-one", "face indices off by one (OBJ's 1-based indices kept)", "povray",
            "glass-mesh",
            (Patch(_POV, "faces = g.triangles.tolist()", "faces = ((g.triangles + 1) % g.vertex_count).tolist()"),)),
+    # -- open cylinders and cones (issue 26)
+    Mutant("povray-cone-radii-swapped", "a cone's base and apex radii swapped", "povray", "open-cones",
+           (Patch(_POV, "return f\"cone {{ {b}, {num(obj.base_radius * ws)}, {a}, {num(obj.apex_radius * ws)} open",
+                  "return f\"cone {{ {b}, {num(obj.apex_radius * ws)}, {a}, {num(obj.base_radius * ws)} open"),)),
+    Mutant("povray-cylinder-end-caps", "end caps added to an open cylinder (POV-Ray's cylinder without open)",
+           "povray", "open-cylinders",
+           (Patch(_POV, "return f\"cylinder {{ {b}, {a}, {num(obj.base_radius * ws)} open {mods} }}\"",
+                  "return f\"cylinder {{ {b}, {a}, {num(obj.base_radius * ws)} {mods} }}\""),)),
 )

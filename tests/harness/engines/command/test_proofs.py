@@ -96,14 +96,19 @@ def test_standalone_tracer_passes_the_canonical_suite(tmp_path, out):
         assert r["timing"]["render_s"]["median"] < r["timing"]["wall_s"]["median"]  # its own figure
 
 
-#: planted bugs: (name, exact text of the tracer, its replacement, the Scene property naming the scenes that
-#: exercise the term, the per-term diagnosis's term that must carry the difference)
+def uses_bending_refraction(scene) -> bool:
+    """Refraction through an ior ≠ 1 (at ior 1 Snell's ratio is 1 both ways: open-cylinders' ior-1 glass)."""
+    return scene.uses_refraction and any(m.kt > 0 and m.ior != 1.0 for m in scene.used_materials())
+
+
+#: planted bugs: (name, exact text of the tracer, its replacement, the Scene property (or predicate) naming the
+#: scenes that exercise the term, the per-term diagnosis's term that must carry the difference)
 BUGS = [
     ("no-fatt", "f_att = np.minimum(1.0, 1.0 / denom)", "f_att = np.ones_like(denom)", "uses_attenuation",
      "attenuation"),
     ("no-kr", "mirror = (kr > 0) | tir", "mirror = tir", "uses_reflection", "reflection"),
     ("snell-inverted", "eta = np.where(entering, 1.0 / ior, ior)", "eta = np.where(entering, ior, 1.0 / ior)",
-     "uses_refraction", "refraction"),
+     uses_bending_refraction, "refraction"),
 ]
 
 
@@ -116,7 +121,8 @@ def test_planted_bug_fails_exactly_the_scenes_that_exercise_its_term(tmp_path, o
     bugged.write_text(source.replace(old, new))
     doc = compare(tracer_project(tmp_path, name, bugged), f"reference,{name}", out)
     recs = by_scene(doc, name)
-    exercised = {load_scene(p).name for p in SCENES if getattr(load_scene(p), exercises)}
+    exercised = {load_scene(p).name for p in SCENES
+                 if (exercises(load_scene(p)) if callable(exercises) else getattr(load_scene(p), exercises))}
     assert exercised and len(exercised) < len(SCENES)  # the property splits the suite
     failed = {n for n, r in recs.items() if r["status"] == "fail"}
     assert failed == exercised, {n: (r["status"], r["reason"]) for n, r in recs.items()}
