@@ -32,7 +32,7 @@ from typing import Any
 import mpmath
 import numpy as np
 
-from harness.scene import Camera, Plane, Scene, Sphere
+from harness.scene import Camera, Cylinder, Plane, Scene, Sphere
 
 MP_DPS = 50
 #: Sub-pixel offsets (in pixels) whose classes must agree for a pixel to be classified.
@@ -487,6 +487,49 @@ def closed_surface_expectation(scene: Scene) -> Expectation:
     classes = _agree(per)
     color = scene.materials[scene.objects[0].material].color
     return Expectation(classes=classes, labels={0: "background", 1: "surface"}, palette={0: scene.background, 1: color})
+
+
+def cylinder_axis_expectation(scene: Scene) -> Expectation:
+    """The open cylinder seen along its axis (generators.cylinder_axis_scene): eye-relative, a ray of direction d
+    meets the wall (from inside: the eye is on the axis) at axial distance ``s = r·|d·e|/|d_⊥|`` from the eye, so
+    it is class 1 iff the near rim's distance ≤ s ≤ the far rim's (a ratio of the ray's own components: no
+    dependence on scale or translation); pixels whose 9 sub-pixel rays disagree are excluded."""
+    (cyl,) = _only(scene, Cylinder)
+    b, a = _rel(scene, cyl.base), _rel(scene, cyl.apex)
+    e = _unit(a - b)
+    near, far = float(np.dot(b, e)), float(np.dot(a, e))
+    per = []
+    for ox, oy in SUBSAMPLE_OFFSETS:
+        d = primary_dirs(scene.camera, ox, oy)
+        de = d @ e
+        dp = np.linalg.norm(d - de[..., None] * e, axis=-1)
+        with np.errstate(divide="ignore"):
+            s = cyl.radius * de / dp
+        per.append(((de > 0) & (s >= near) & (s <= far)).astype(np.int64))
+    color = scene.materials[cyl.material].color
+    return Expectation(classes=_agree(per), labels={0: "background", 1: "inside wall"},
+                       palette={0: scene.background, 1: color})
+
+
+def cylinder_grazing_expectation(scene: Scene, band_rel: float) -> Expectation:
+    """Hit iff the exact distance between the pixel-centre ray's line and the cylinder's axis is below r (mpmath;
+    the rims are far outside the view): pixels with |p − r| < band_rel·r excluded."""
+    (cyl,) = _only(scene, Cylinder)
+    dirs = primary_dirs_mp(scene.camera)
+    H, W = scene.camera.height, scene.camera.width
+    classes = np.zeros((H, W), dtype=np.int64)
+    with mpmath.workdps(MP_DPS):
+        f = [mpmath.mpf(scene.camera.eye[i]) - mpmath.mpf(cyl.base[i]) for i in range(3)]
+        e = _mp_unit([mpmath.mpf(cyl.apex[i]) - mpmath.mpf(cyl.base[i]) for i in range(3)])
+        r = mpmath.mpf(cyl.radius)
+        for py in range(H):
+            for px in range(W):
+                n = _mp_cross(dirs[py][px], e)
+                p = abs(_mp_dot(f, n)) / mpmath.sqrt(_mp_dot(n, n))
+                rel = (p - r) / r
+                classes[py, px] = EXCLUDED if abs(rel) < band_rel else int(rel < 0)
+    return Expectation(classes=classes, labels={0: "background", 1: "cylinder"},
+                       palette={0: scene.background, 1: scene.materials[cyl.material].color})
 
 
 def _refract(d: np.ndarray, n: np.ndarray, eta: float) -> tuple[np.ndarray, np.ndarray]:

@@ -24,6 +24,9 @@ family              passes when (on classified pixels)
 ``coplanar``        squares δ ∈ {1e-3, 1e-6, 1e-9} apart: back-square pixels in the overlap = 0; δ = 0: holes
                     (pixels in the overlap that are neither square) = 0, the mix is reported.
 ``crack``           closed octahedron (triangles), cube (quads), octahedron moved 1e3: crack pixels = 0.
+``cylinder-axis``   open cylinder seen along its axis from outside (its inside wall an annulus, the far open end
+                    background), r = s ∈ {1e-6, 1e-3, 1, 1e3, 1e6} and moved 1e6: misclassified = 0.
+``cylinder-grazing``  rays within r(1 ± 1e-3), r(1 ± 1e-6) of an open cylinder's silhouette: misclassified = 0.
 ``degenerate``      zero-area polygons, r = 0, NaN/inf: ``SceneError`` naming the field (no render).
 ==================  ==============================================================================================
 """
@@ -66,6 +69,9 @@ def declared_deviations(feature: str) -> dict[str, str]:
 
 
 COPLANAR_DELTAS = (1e-3, 1e-6, 1e-9, 0.0)
+#: Radii of the cylinder-axis family, and the translation of its moved case (at r = 1).
+CYLINDER_SCALES = (1e-6, 1e-3, 1.0, 1e3, 1e6)
+CYLINDER_TRANSLATION = 1e6
 
 QUICK_SCALES = (1e-6, 1e-4, 1.0, 1e4, 1e6)
 QUICK_TRANSLATIONS = (1e4, 1e6)
@@ -518,6 +524,39 @@ def all_cases() -> list[Case]:
                 expect=A.closed_surface_expectation,
                 measure=measure_classes,
                 quick=(kind, move) == ("octahedron", 0.0),
+            )
+        )
+    for scale, move in [(sc, 0.0) for sc in CYLINDER_SCALES] + [(1.0, CYLINDER_TRANSLATION)]:
+        cases.append(
+            Case(
+                id=f"cylinder-axis-{scale:.0e}" + (f"-moved-{move:.0e}" if move else ""),
+                family="cylinder-axis",
+                param=move if move else scale,
+                param_name="distance" if move else "scale",
+                description=f"open cylinder r = {scale:g} seen along its axis" + (f", moved {move:g}" if move else ""),
+                tolerance={"misclassified_pixels": 0},
+                error_metric="misclassified_pixels",
+                build=(lambda sc=scale, m=move: G.cylinder_axis_scene(sc, m)),
+                expect=A.cylinder_axis_expectation,
+                measure=measure_classes,
+                quick=(scale, move) in ((1.0, 0.0), (1e6, 0.0)),
+            )
+        )
+    for span in SILHOUETTE_SPANS:
+        band = SILHOUETTE_BAND_OF_SPAN * span
+        cases.append(
+            Case(
+                id=f"cylinder-grazing-{span:.0e}",
+                family="cylinder-grazing",
+                param=span,
+                param_name="span",
+                description=f"grazing rays at distance r(1 ± {span:g}) from an open cylinder's axis",
+                tolerance={"misclassified_pixels": 0, "band_rel": band},
+                error_metric="misclassified_pixels",
+                build=(lambda s=span: G.cylinder_grazing_scene(s)),
+                expect=partial(A.cylinder_grazing_expectation, band_rel=band),
+                measure=measure_classes,
+                quick=span == 1e-3,
             )
         )
     return cases

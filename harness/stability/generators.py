@@ -500,6 +500,57 @@ def crack_scene(kind: str, translation: float = 0.0, size: int = 49) -> Scene:
 
 
 # ---------------------------------------------------------------------------------------------------------
+# Open cylinders (issue 26): seen along the axis from outside, and at grazing incidence
+
+#: The axis view: the cylinder r = s spans z ∈ [−CYL_NEAR·s, −CYL_FAR·s] on the camera's axis (eye-relative), so
+#: the eye sees its inside wall where 1/CYL_FAR < tan θ < 1/CYL_NEAR (θ from the axis): an annulus, through
+#: whose hole the far open end shows the background.
+CYL_NEAR, CYL_FAR = 2.0, 6.0
+CYL_AXIS_FOV = 70.0  # tan 35° = 0.70 > 1/CYL_NEAR: the whole annulus is in view
+
+
+def cylinder_axis_scene(scale: float = 1.0, translation: float = 0.0, size: int = 48) -> Scene:
+    """A flat-colour open cylinder of radius ``scale`` seen along its axis from outside (module constants), the
+    whole scene moved ``translation`` along TRANSLATION_DIR."""
+    t = [translation * k for k in TRANSLATION_DIR]
+    name = f"stab-cyl-axis{_name('', scale)}" + ("" if translation == 0 else f"-t{_name('', translation)[1:]}")
+    d = {
+        "scene": {"name": name.replace("--", "-"), "max_depth": 1, "ambient": [1.0, 1.0, 1.0],
+                  "background": list(BACKGROUND),
+                  "description": f"open cylinder r = {scale:g} along the view axis, moved {translation:g}"},
+        "camera": {"eye": list(t), "look_at": [t[0], t[1], t[2] - scale], "up": [0.0, 1.0, 0.0],
+                   "fov": CYL_AXIS_FOV, "width": size, "height": size, "samples": 1},
+        "material": {"flat": _flat(FLAT_SPHERE)},
+        "object": [{"type": "cylinder", "base": [t[0], t[1], t[2] - CYL_NEAR * scale],
+                    "apex": [t[0], t[1], t[2] - CYL_FAR * scale], "radius": scale, "material": "flat"}],
+    }
+    return scene_from_dict(d, f"<{name}>")
+
+
+def cylinder_grazing_scene(span_rel: float, width: int = 64, height: int = 8) -> Scene:
+    """Camera aimed along the ray tangent to a unit open cylinder (axis y, height ±10) from distance
+    SILHOUETTE_DISTANCE; the columns span perpendicular distances r·(1 ± span_rel) from the axis (left half
+    hits, right half misses), as :func:`silhouette_scene` does for the sphere."""
+    D, r = SILHOUETTE_DISTANCE, 1.0
+    alpha = math.asin(r / D)
+    phi = span_rel * r / (D * math.cos(alpha))
+    look = [-math.sin(alpha), 0.0, -math.cos(alpha)]
+    tan_half_h = math.tan(phi)
+    fov = math.degrees(2.0 * math.atan(tan_half_h * height / width))
+    name = f"stab-cyl-grazing{_name('', span_rel)}".replace("--", "-")
+    d = {
+        "scene": {"name": name, "max_depth": 1, "ambient": [1.0, 1.0, 1.0], "background": list(BACKGROUND),
+                  "description": f"rays tangent to an open cylinder within r(1 ± {span_rel:g})"},
+        "camera": {"eye": [0.0, 0.0, D], "look_at": [look[0], 0.0, D + look[2]], "up": [0.0, 1.0, 0.0],
+                   "fov": fov, "width": width, "height": height, "samples": 1},
+        "material": {"flat": _flat(FLAT_SPHERE)},
+        "object": [{"type": "cylinder", "base": [0.0, -10.0, 0.0], "apex": [0.0, 10.0, 0.0], "radius": r,
+                    "material": "flat"}],
+    }
+    return scene_from_dict(d, f"<{name}>")
+
+
+# ---------------------------------------------------------------------------------------------------------
 # Degenerate input (TOML text: validation must raise SceneError naming the field)
 
 _DEGENERATE_BASE = """\

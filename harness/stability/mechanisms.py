@@ -245,6 +245,11 @@ def _figure(r: dict[str, Any], name: str, idx: dict[tuple[str, str, str], dict[s
         )
     if fam == "silhouette":
         return f"{_m(r, 'misclassified_pixels')} grazing pixels on the wrong side of r(1 ± {prm:g})"
+    if fam == "cylinder-grazing":
+        return f"{_m(r, 'misclassified_pixels')} grazing pixels on the wrong side of an open cylinder's r(1 ± {prm:g})"
+    if fam == "cylinder-axis":
+        return (f"{_m(r, 'misclassified_pixels')} of {_m(r, 'classified_pixels')} pixels wrong looking along an "
+                f"open cylinder's axis (inside wall vs through its open ends) at {prm:g}")
     if fam == "tir":
         off = _m(r, "boundary_offset_rad")
         return (
@@ -320,6 +325,11 @@ def _signature(r: dict[str, Any], idx: dict[tuple[str, str, str], dict[str, Any]
         return (
             (FLOAT32 if prec == "float32" else "sphere-test precision"),
             "the covered disc deviates from the analytic one by more than 1 %",
+        )
+    if fam.startswith("cylinder"):
+        return (
+            (FLOAT32 if prec == "float32" else "cylinder-test precision"),
+            "hit/miss of an open cylinder differs from the exact (mpmath / eye-relative) answer",
         )
     if fam in ("scale", "translation") and _m(r, "dark_lit_pixels", 0) > 0 and _m(r, "drawn_t_range"):
         (d_lo, d_hi), (ok_lo, ok_hi) = _m(r, "dark_t_range"), _m(r, "drawn_t_range")
