@@ -17,6 +17,8 @@ Kernels, their inputs (numpy arrays; rays ``(N, 3)`` C-contiguous, float32 or fl
     plane           origins, dirs, point (3,), normal (3,)                      t (N,)
     polygon         origins, dirs, vertices (m, 3), normal (3,)                 t (N,)
     triangle        origins, dirs, vertices (3, 3)                              t (N,)
+    cone            origins, dirs, base (3,), base_radius, apex (3,),           t (N,)
+                    apex_radius (an open cylinder: equal radii)
     closest-hit     scene (scene dict), origins, dirs                           t (N,), obj (N,) int32, −1 = miss
     any-hit         scene, origins, dirs, tmax (N,)                             occluded (N,) bool
     frame           scene (normalised scene dict), precision, threads           image (H, W, 3), rays {kind: n}
@@ -28,8 +30,9 @@ Kernels, their inputs (numpy arrays; rays ``(N, 3)`` C-contiguous, float32 or fl
 
 Every kernel finds hits with ``0 < t < ∞`` (any-hit: ``0 < t < tmax``). ``sphere`` and ``triangle`` are
 :func:`~reference_tracer.batch.intersect_sphere_batch` and :func:`~reference_tracer.batch.intersect_triangle_batch`;
-``plane`` and ``polygon`` run the per-ray kernels :func:`~reference_tracer.geometry.ray_plane_t` and
-:func:`~reference_tracer.geometry.ray_polygon_t` over the rays (``prange``), as the render kernel calls them;
+``plane``, ``polygon`` and ``cone`` run the per-ray kernels :func:`~reference_tracer.geometry.ray_plane_t`,
+:func:`~reference_tracer.geometry.ray_polygon_t` and :func:`~reference_tracer.cone.cone_t` (on the packed row
+:func:`~reference_tracer.cone.cone_row`, as the render kernel stores it) over the rays (``prange``);
 ``closest-hit``/``any-hit`` pack the scene once (``prepare`` is not timed) and run the batch queries; ``frame``
 is :func:`~reference_tracer.api.render` of the whole scene. The ``mesh-*`` kernels pack one mesh object
 (``{"type": "mesh", ...}``, the BVH built by the scene's rule) in ``prepare`` — except ``mesh-build``, which
@@ -47,12 +50,13 @@ import numpy as np
 from numba import njit, prange
 
 from reference_tracer.batch import any_hit_batch, closest_hit_batch, intersect_sphere_batch, intersect_triangle_batch
+from reference_tracer.cone import cone_row, cone_t, frame_of_row
 from reference_tracer.geometry import ray_plane_t, ray_polygon_t
 from reference_tracer.pack import pack_scene, packed_bytes
 
 ENTRY_VERSION = 1
 KERNELS = ("sphere", "plane", "polygon", "triangle", "closest-hit", "any-hit", "frame", "mesh-closest",
-           "mesh-any-hit", "mesh-build")
+           "mesh-any-hit", "mesh-build", "cone")
 
 
 @njit(parallel=True, cache=True)
@@ -70,6 +74,12 @@ def _polygon_batch(o: np.ndarray, d: np.ndarray, verts: np.ndarray, n: np.ndarra
     nn = (n[0], n[1], n[2])
     for i in prange(o.shape[0]):
         out[i] = ray_polygon_t((o[i, 0], o[i, 1], o[i, 2]), (d[i, 0], d[i, 1], d[i, 2]), verts, nn, tmin, tmax)
+
+
+@njit(parallel=True, cache=True)
+def _cone_batch(o: np.ndarray, d: np.ndarray, row: np.ndarray, tmin: float, tmax: float, out: np.ndarray) -> None:
+    for i in prange(o.shape[0]):  # the frame read per ray, as the scene queries read it per test
+        out[i] = cone_t((o[i, 0], o[i, 1], o[i, 2]), (d[i, 0], d[i, 1], d[i, 2]), frame_of_row(row), tmin, tmax)
 
 
 def _rays(inputs: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -129,6 +139,16 @@ def prepare(kernel: str, inputs: dict[str, Any]) -> Callable[[], dict[str, Any]]
             return {"t": out}
 
         return polygon
+    if kernel == "cone":
+        out = np.empty(n, dt)
+        row = cone_row(tuple(inputs["base"]), float(inputs["base_radius"]), tuple(inputs["apex"]),
+                       float(inputs["apex_radius"]), dt)
+
+        def cone() -> dict[str, Any]:
+            _cone_batch(o, d, row, dt(0.0), dt(np.inf), out)
+            return {"t": out}
+
+        return cone
     if kernel == "triangle":
         out = np.empty(n, dt)
         v = np.ascontiguousarray(inputs["vertices"], dt)

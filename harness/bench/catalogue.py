@@ -57,6 +57,9 @@ BENCHMARKS: tuple[Benchmark, ...] = (
     Benchmark("polygon[convex]", "polygon", "float32", 1, "polygon", "a convex hexagon in z = 0"),
     Benchmark("polygon[concave]", "polygon", "float32", 1, "polygon", "a concave 8-gon in z = 0"),
     Benchmark("triangle", "triangle", "float32", 1, "triangle", "one triangle, watertight test"),
+    Benchmark("cone[cylinder]", "cone", "float32", 1, None, "an open cylinder (r = 1, axis y ∈ [−1, 1]), "
+              "rays from all sides"),
+    Benchmark("cone[true]", "cone", "float32", 1, None, "an open true cone (base r = 1 at y = −1, apex at y = 1)"),
     Benchmark("any-hit-shadow", "any-hit", "float32", 10, "any-hit",
               "shadow rays from the floor to a light, 10 spheres, early exit"),
     *(Benchmark(f"closest-hit[{n}]", "closest-hit", "float32", n, "closest-hit",
@@ -114,6 +117,11 @@ def make_inputs(name: str, config: str, *, frame_scene: dict[str, Any] | None = 
         verts = B.CONVEX_POLYGON if "convex" in name else B.CONCAVE_POLYGON
         verts = np.asarray(verts, dt).astype(np.float64)
         return {"origins": o, "dirs": d, "vertices": verts, "normal": B.newell_normal(verts)}
+    if b.kernel == "cone":
+        o, d = B.cone_rays(sizes["rays"], dt)
+        base, rb, apex, ra = B.CONES[name[len("cone["):-1]]
+        return {"origins": o, "dirs": d, "base": np.asarray(base), "base_radius": rb, "apex": np.asarray(apex),
+                "apex_radius": ra}
     if b.kernel == "triangle":
         o, d = B.polygon_rays(sizes["rays"], dt)
         return {"origins": o, "dirs": d, "vertices": np.asarray(B.TRIANGLE, np.float64)}

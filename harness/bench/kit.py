@@ -69,6 +69,22 @@ def polygon_rays(n: int, dtype: type = np.float32, seed: int = 3) -> tuple[np.nd
     return _aos(o, dtype), _aos(d, dtype)
 
 
+def cone_rays(n: int, dtype: type = np.float32, seed: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` rays from random points of the sphere of radius 4 about the origin towards random points of the cube
+    ``[−1.3, 1.3]³``: the cone benchmarks' primitives (axis y from −1 to 1, radius ≤ 1) are hit from outside, at
+    grazing angles and through their open ends (more than half hit)."""
+    rng = np.random.default_rng(seed)
+    o = 4.0 * _unit_rows(rng.normal(size=(n, 3)))
+    target = rng.uniform(-1.3, 1.3, size=(n, 3))
+    d = _unit_rows(target - o)
+    return _aos(o, dtype), _aos(d, dtype)
+
+
+#: The cone benchmarks' primitives: (base, base_radius, apex, apex_radius), axis y from −1 to 1.
+CONES = {"cylinder": ((0.0, -1.0, 0.0), 1.0, (0.0, 1.0, 0.0), 1.0),
+         "true": ((0.0, -1.0, 0.0), 1.0, (0.0, 1.0, 0.0), 0.0)}
+
+
 #: A convex hexagon and a concave 8-vertex star-like "L + notch" polygon, both in ``z = 0``, facing ``+z``.
 CONVEX_POLYGON = np.array([[math.cos(a), math.sin(a), 0.0] for a in np.linspace(0, 2 * math.pi, 7)[:-1]])
 CONCAVE_POLYGON = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [0.3, 1.0, 0.0],

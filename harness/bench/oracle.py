@@ -19,6 +19,14 @@ Agreement rules (the ``tolerance`` of :func:`check`):
   were robust quadratic 5.0 ulp (float32) / 6.0 ulp (float64), closest hit 4.9, triangle 2.4, plane and
   polygon 0.5 — bound 16; the textbook quadratic ``(−B − √(B² − 4AC)) / 2A`` loses digits by cancellation
   (137 ulp worst) — bound 1024. A wrong root, a wrong object or an off-by-a-factor ``t`` is off by far more.
+* **open cones** (``cone`` kernel, cylinders included): the quadric written again in the frame of the *base*
+  (not the kernel's midpoint frame), in :data:`WIDE`: with ``e`` the unit axis, ``w = o − b``, ``s`` the axial
+  coordinate and ``k = (ra − rb)/h``, ``|w_⊥ + t d_⊥|² = (rb + k(s0 + t d·e))²``, stable roots, a root kept
+  where ``0 ≤ s ≤ h`` (:func:`cone_hits`). Its ulps are counted at ``(t + S)/max(|cos θ|, 1e-3)`` (``S`` the
+  local size ``|o − b| + h + max(ra, rb)``, θ between the ray and the normal at the hit): the conditioning of
+  the geometric problem, the bound ``cone.py`` documents and its mpmath tests measured (≤ 3 ulp, 12 near a
+  true cone's apex). Grazing: a root within ``GRAZING_REL``·h of a rim (the apex included), or a discriminant
+  within ``GRAZING_REL`` of its terms (``|Δ| ≤ GRAZING_REL·(B² + |AC|)``: near tangency).
 * **object id** (closest hit with several spheres) must agree unless the two nearest oracle hits are within
   ``ULP_BOUND`` of each other.
 
@@ -48,7 +56,7 @@ from numba import njit, prange
 
 GRAZING_REL = 1e-4
 ULP_BOUND = {"sphere": 16, "sphere-textbook": 1024, "plane": 16, "polygon": 16, "triangle": 16, "closest-hit": 16,
-             "any-hit": 16, "mesh-closest": 16, "mesh-any-hit": 16}
+             "any-hit": 16, "mesh-closest": 16, "mesh-any-hit": 16, "cone": 16}
 #: ray × triangle tests the mesh oracle may spend per check (~5 s of the brute force on this loaded 2-core machine)
 MESH_TESTS = 5 * 10**7
 GRAZING_T_REL = 1e-3
@@ -177,6 +185,41 @@ def sphere_hits(o: np.ndarray, d: np.ndarray, c: np.ndarray, r: np.ndarray,
     return near, far, grazing
 
 
+def cone_hits(o: np.ndarray, d: np.ndarray, b: Any, rb: float, a: Any, ra: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ray × open cone in :data:`WIDE` (module doc): ``(t, grazing, scale)``, ``t`` the nearest root in (0, ∞)
+    on the lateral surface (+inf on a miss), ``scale`` the ulp yardstick of the check."""
+    o, d, b, a = _f64(o), _f64(d), _f64(b), _f64(a)
+    rb, ra = WIDE(rb), WIDE(ra)
+    axis = a - b
+    h = np.sqrt(np.sum(axis * axis))
+    e = axis / h
+    k = (ra - rb) / h
+    w = o - b
+    s0, ds = w @ e, d @ e
+    wp, dp = w - s0[:, None] * e, d - ds[:, None] * e
+    rho0 = rb + k * s0
+    A = np.sum(dp * dp, axis=1) - k * k * ds * ds
+    B = np.sum(wp * dp, axis=1) - k * ds * rho0
+    C = np.sum(wp * wp, axis=1) - rho0 * rho0
+    disc = B * B - A * C
+    q = -(B + np.copysign(np.sqrt(np.maximum(disc, 0.0)), B))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        roots = np.stack([C / q, q / A], axis=1)
+    s = s0[:, None] + roots * ds[:, None]
+    on = (disc >= 0)[:, None] & np.isfinite(roots) & (roots > 0) & (s >= 0) & (s <= h)
+    t = np.where(on, roots, np.inf).min(axis=1)
+    rim = (np.isfinite(roots) & ((np.abs(s) <= GRAZING_REL * h) | (np.abs(s - h) <= GRAZING_REL * h))).any(axis=1)
+    grazing = rim | (np.abs(disc) <= GRAZING_REL * (B * B + np.abs(A * C)))
+    p = o + np.where(np.isfinite(t), t, 0.0)[:, None] * d
+    pp = (p - b) - ((p - b) @ e)[:, None] * e
+    n = pp / np.maximum(np.sqrt(np.sum(pp * pp, axis=1)), 1e-300)[:, None] - k * e
+    cos = np.abs(np.sum(n * d, axis=1)) / np.sqrt(1.0 + k * k) / np.sqrt(np.sum(d * d, axis=1))
+    size = np.sqrt(np.sum(w * w, axis=1)) + h + max(ra, rb)
+    scale = (np.where(np.isfinite(t), t, 0.0) + size) / np.maximum(cos, 1e-3)
+    return t, grazing, scale
+
+
 def plane_t(o: np.ndarray, d: np.ndarray, q: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(t, grazing)`` of rays with the plane through ``q`` with normal ``n``."""
     o, d, q, n = _f64(o), _f64(d), _f64(q), _f64(n)
@@ -241,6 +284,9 @@ def expected(kernel: str, inputs: dict[str, Any], index: np.ndarray) -> dict[str
     if kernel in ("polygon", "triangle"):
         t, graze = polygon_t(o, d, inputs["vertices"])
         return {"t": t, "grazing": graze}
+    if kernel == "cone":
+        t, graze, scale = cone_hits(o, d, inputs["base"], inputs["base_radius"], inputs["apex"], inputs["apex_radius"])
+        return {"t": t, "grazing": graze, "scale": scale}
     centers, radii = inputs["centers"], inputs["radii"]
     near, far, graze = sphere_hits(o, d, centers, radii)
     if kernel == "closest-hit":
