@@ -100,3 +100,21 @@ def test_mitsuba_finite_plane_is_emulated_by_its_rectangle():
     # float32 is a note: it has no terms and no emulation, so it can never excuse anything
     assert devs["float32"].terms == () and devs["float32"].emulation is None
     assert "float32" not in unemulated_causes([x.to_dict() for x in ms.deviations])
+
+
+def test_mitsuba_cone_is_emulated_by_its_tessellation_and_cylinders_are_exact():
+    """open-cones: every cone (unequal radii) is declared with its scope and replaced by the very triangles of its
+    PLY as one mesh object; the emulated scene validates and the reference renders it (nothing else changes)."""
+    d = load_scene(SCENES / "open-cones.toml").to_dict()
+    cones = [k for k, o in enumerate(d["object"]) if o["type"] == "cone"]
+    ms = mitsuba_dict.lecture_scene(scene_from_dict(d), RenderSettings())
+    dev = {x.feature: x for x in ms.deviations}["cone-tessellation"]
+    assert dev.scope == {"objects": cones} and [e["object"] for e in dev.emulation] == cones
+    emu = apply_emulation(d, dev.emulation)
+    assert [o["type"] for o in emu["object"]] == ["mesh" if k in cones else o["type"] for k, o in
+                                                  enumerate(d["object"])]
+    again = scene_from_dict(emu)
+    assert sum(o.geometry.triangle_count for _, o in again.meshes()) == sum(len(e["replace"]["triangles"])
+                                                                            for e in dev.emulation)
+    cyl = load_scene(SCENES / "open-cylinders.toml")
+    assert "cone-tessellation" not in {x.feature for x in mitsuba_dict.lecture_scene(cyl, RenderSettings()).deviations}

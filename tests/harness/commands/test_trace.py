@@ -145,3 +145,22 @@ def test_the_report_records_the_failed_cells_worst_pixel_trace(results: Path) ->
     assert worst["trace"].startswith(f"trace hard-shadows pixel ({NAN_PIXEL[0]}, {NAN_PIXEL[1]}) of 32×24: float64")
     assert "miss → background (0, 0, 0)" in worst["trace"]
     assert worst["values"]["povray"][0] == "nan"
+
+
+def test_trace_through_a_transmissive_open_cylinder_equals_the_kernel(capsys: Cap) -> None:
+    """open-cylinders at 80×60: pixel (52, 26) enters the ior-1 cylinder's near wall, leaves through its far wall
+    (the same object: the open surface's self-hit rule) and lands on the floor; pixel (24, 34) sees the orange
+    cylinder's inside (leaving). The traced value is the kernel's pixel to 1e-12."""
+    scene = ROOT / "scenes" / "open-cylinders.toml"
+    ref = rt.render(load_scene(scene).with_camera(width=80, height=60).to_dict()).image
+    for (x, y), kinds in (((52, 26), [("cylinder", True), ("cylinder", False), ("polygon", True)]),
+                          ((24, 34), [("cylinder", False)])):
+        assert main(["trace", str(scene), "--pixel", str(x), str(y), "--width", "80", "--height", "60",
+                     "--json"]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        np.testing.assert_allclose(doc["value"], ref[y, x], rtol=0, atol=1e-12)
+        node, seen = doc["samples"][0]["root"], []
+        while node is not None:
+            seen.append((node["hit"]["kind"], node["hit"]["entering"]))
+            node = node["children"][0] if node["children"] else None
+        assert seen == kinds
