@@ -539,7 +539,7 @@ def open_cylinders() -> dict[str, Any]:
             "clear": mat([0.4, 0.8, 0.9], ka=0.1, kd=0.25, ks=0.3, n=60.0, kt=0.6, ior=1.0),
         },
         objects=[
-            cylinder([-1.9, 0.5, -1.2], [-0.8, 0.5, 0.6], 0.5, "orange"),
+            cylinder([-1.9, 0.55, -1.2], [-0.8, 0.55, 0.6], 0.5, "orange"),  # clear of the floor: no tangency
             cylinder([1.0, 0.0, -0.4], [1.0, 1.5, -0.4], 0.6, "clear"),
             *checkerboard(6, 1.0, 0.0, ("white", "grey"), x0=-3.0, z0=-3.5),
         ],
