@@ -10,7 +10,9 @@ A tracer in any language reads one document (``input = "json"``)::
      "object": [{"type": "sphere", "center", "radius", "material"}
               | {"type": "plane", "point", "normal", "material"}
               | {"type": "polygon", "vertices", "normals"?, "material"}
-              | {"type": "mesh", "file", "material", "triangle_materials"?, "smooth"?}]}
+              | {"type": "mesh", "file", "material", "triangle_materials"?, "smooth"?}
+              | {"type": "cylinder", "base", "apex", "radius", "material"}
+              | {"type": "cone", "base", "base_radius", "apex", "apex_radius", "material"}]}
 
 It is :meth:`harness.scene.Scene.to_dict` (the reference tracer's own input: every default filled in, ``kr``
 resolved to ``ks`` where the file left it out, plane normals unit length) plus the two header fields, without
@@ -32,6 +34,11 @@ barycentric weights and the unit vertex normals (normalise each first), a zero s
 the geometric normal still decides entering/leaving (README "Smooth patches" has every rule). Version 1 had no
 ``normals``: a version-1 reader would silently render such a polygon flat, hence the new version.
 
+``cylinder`` and ``cone`` (version 2) are **open** (no end caps): the
+points at distance ``r(s) = base_radius + (apex_radius − base_radius)·s/h`` from the axis at axial distance
+``s ∈ [0, h]`` from ``base`` (``h = |apex − base|``; a cylinder has ``r = radius``), geometric normal away from
+the axis; a ray that sees the inside is leaving.
+
 Conventions are the scene files' (README "Conventions"): right-handed, y up, ``fov`` vertical in degrees, linear
 RGB, a polygon's normal by the right-hand rule of its vertex order, the lecture model of docs/TEAM.md.
 """
@@ -43,8 +50,9 @@ from typing import Any
 from harness.scene import MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SAMPLES, Scene
 
 SCHEMA_ID = "rtbench.scene"
-#: The version field of the JSON input (see the module doc for when it changes).
-SCHEMA_VERSION = 2  # 2 (issue 26): polygon normals
+#: The version field of the JSON input (see the module doc for when it changes). 2 (issue 26): polygon normals,
+#: smooth meshes, and the object types ``cylinder`` and ``cone``.
+SCHEMA_VERSION = 2
 SCHEMA_URI = "https://json-schema.org/draft/2020-12/schema"
 
 
@@ -100,6 +108,15 @@ def schema() -> dict[str, Any]:
                     "smooth": {"const": True, "description": "smooth shaded: the PLY has double nx ny nz "
                                                              "(raw world vertex normals) after x y z"}},
                    required=["type", "file", "material"])
+    cylinder = _object({"type": {"const": "cylinder"}, "base": _vec3("centre of one end"),
+                        "apex": _vec3("centre of the other end (≠ base)"),
+                        "radius": _number("radius (open: no end caps)", exclusiveMinimum=0),
+                        "material": material_ref})
+    cone = _object({"type": {"const": "cone"}, "base": _vec3("centre of the base end"),
+                    "base_radius": _number("radius at base (≥ 0; not both radii 0)", minimum=0),
+                    "apex": _vec3("centre of the apex end (≠ base)"),
+                    "apex_radius": _number("radius at apex (0: a true cone); open: no end caps", minimum=0),
+                    "material": material_ref})
     scene_props = {"name": {"type": "string", "pattern": "^[a-z0-9-]+$"},
                    "description": {"type": "string"},
                    "max_depth": {"type": "integer", "minimum": 1, "maximum": MAX_DEPTH,
@@ -140,6 +157,6 @@ def schema() -> dict[str, Any]:
                              "kt": _number("kt", minimum=0, maximum=1),
                              "ior": _number("index of refraction", exclusiveMinimum=0)})},
             "object": {"type": "array", "minItems": 1,
-                       "items": {"oneOf": [sphere, plane, polygon, mesh]}},
+                       "items": {"oneOf": [sphere, plane, polygon, mesh, cylinder, cone]}},
         },
     }

@@ -75,4 +75,11 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("mitsuba-shading-normal-ignored", "smooth patches shaded with the geometric normal si.n (flat)",
            "mitsuba", "smooth-patches",
            (Patch(_MI_INT, "ns = mi.Normal3f(si.sh_frame.n) if self.shading_normals else ng", "ns = ng"),)),
+    # -- open cones (issue 26): the PLY Mitsuba renders is built apart from the emulation's mesh (from the scene's
+    # own cone), so a converter that tessellates the wrong cone fails against its own proof
+    Mutant("mitsuba-cone-radii-swapped", "a cone's base and apex radii swapped in the tessellated PLY", "mitsuba",
+           "open-cones",
+           (Patch(_MI_DICT, "verts, tris = cone_mesh(o)\n",
+                  "verts, tris = cone_mesh(replace(o, base_radius=o.apex_radius, apex_radius=o.base_radius))\n"),),
+           clean_statuses=("expected-deviation",)),
 )

@@ -48,6 +48,10 @@ smooth polygon (``normals``)    its canonical triangles (harness.scene.triangula
                                 smooth_triangle drops (triangle.cpp Compute_Smooth_Triangle) — in a ``mesh``;
                                 POV's normal is N_s everywhere (trace.cpp), the README's "Smooth patches" rules
 smooth mesh                     ``mesh2`` with ``normal_vectors`` (unit, mirrored in z; float32 in POV-Ray)
+cylinder / cone (open)          ``cylinder { b, a, r open }`` / ``cone { b, rb, a, ra open }`` (no caps); a
+                                transmissive one that bends light (ior ≠ 1) is a ``refraction-interface``
+                                deviation (an open quadric bounds no solid; not emulable); at ior 1 POV's
+                                interior stack cannot change a direction, so none is declared
 transmissive polygons           one ``union`` per material with ONE interior: POV's refraction enters/leaves by
                                 a per-ray stack of interior pointers (trace.cpp ComputeRefraction), not by an
                                 inside test, so a closed, outward-oriented polygon solid (camera outside)

@@ -55,4 +55,12 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant("povray-vertex-normals-z-not-mirrored", "smooth patches' vertex normals not mirrored into POV-Ray's "
            "left-handed world (points are)", "povray", "smooth-patches",
            (Patch(_POV, "nrm = [pov_point(n) for n in unit_normals(poly)]", "nrm = list(unit_normals(poly))"),)),
+    # -- open cylinders and cones (issue 26)
+    Mutant("povray-cone-radii-swapped", "a cone's base and apex radii swapped", "povray", "open-cones",
+           (Patch(_POV, "return f\"cone {{ {b}, {num(obj.base_radius * ws)}, {a}, {num(obj.apex_radius * ws)} open",
+                  "return f\"cone {{ {b}, {num(obj.apex_radius * ws)}, {a}, {num(obj.base_radius * ws)} open"),)),
+    Mutant("povray-cylinder-end-caps", "end caps added to an open cylinder (POV-Ray's cylinder without open)",
+           "povray", "open-cylinders",
+           (Patch(_POV, "return f\"cylinder {{ {b}, {a}, {num(obj.base_radius * ws)} open {mods} }}\"",
+                  "return f\"cylinder {{ {b}, {a}, {num(obj.base_radius * ws)} {mods} }}\""),)),
 )

@@ -85,7 +85,6 @@ def test_comments_anywhere_no_hither_objects_before_f_and_c_on_one_line():
     assert patch["type"] == "polygon" and patch["normals"] == [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0]]
 
 
-@pytest.mark.xfail(strict=True, reason="needs the cylinder/cone slice")
 def test_full_load_of_cylinders_and_cones():
     scene = parse_nff(VIEW + "c 0 0 0 1 0 1 0 1\nc 0 0 0 1 0 1 0 0\n", "x.nff")
     assert [o.type for o in scene.objects] == ["cylinder", "cone"]
