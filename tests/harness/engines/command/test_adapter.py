@@ -59,7 +59,9 @@ def test_render_reads_pfm_top_row_first_and_times_the_process():
 def test_engine_render_time_is_parsed_from_its_output():
     out = adapter("render_s").render(small_scene(), RenderSettings())
     assert out.timing["render_s"] == 0.125 and out.extra["render_s_source"] == "engine"
-    assert out.timing["startup_s"] == pytest.approx(out.timing["wall_s"] - 0.125)
+    # the toy prints a fixed 0.125 s without taking it: on a fast machine its wall time is shorter, and startup_s
+    # (wall − render) is clamped at 0
+    assert out.timing["startup_s"] == pytest.approx(max(0.0, out.timing["wall_s"] - 0.125))
     assert parse_render_s("x\nrtbench: render_s=1.5\nrtbench: render_s=2e-3\n") == 0.002
     assert parse_render_s("rtbench: render_s=abc") is None
 
