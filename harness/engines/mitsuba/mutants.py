@@ -50,8 +50,15 @@ MUTANTS: tuple[Mutant, ...] = (
            quick=True),
     Mutant("mitsuba-polygon-normal-flipped", "polygon normals flipped (triangle winding reversed)", "mitsuba",
            "total-internal-reflection",
-           (Patch(_MI_DICT, "faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]",
-                  "faces += [(base + a, base + c, base + b_) for a, b_, c in triangulate(poly)]"),)),
+           # the flat polygons' PLY (from its docstring: the smooth patches' PLY has the same triangle line)
+           (Patch(_MI_DICT, "(vertices not shared between polygons).\"\"\"\n    verts: list[Any] = []\n"
+                            "    faces: list[tuple[int, int, int]] = []\n    for poly in polys:\n"
+                            "        base = len(verts)\n"
+                            "        faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]",
+                  "(vertices not shared between polygons).\"\"\"\n    verts: list[Any] = []\n"
+                  "    faces: list[tuple[int, int, int]] = []\n    for poly in polys:\n"
+                  "        base = len(verts)\n"
+                  "        faces += [(base + a, base + c, base + b_) for a, b_, c in triangulate(poly)]"),)),
     Mutant("mitsuba-refraction-eta-inverted", "Snell's ratio inverted (ior entering, 1/ior leaving)", "mitsuba",
            "glass-sphere",
            (Patch(_MI_INT, "eta = dr.select(entering, 1.0 / ior, ior)", "eta = dr.select(entering, ior, 1.0 / ior)"),)),
