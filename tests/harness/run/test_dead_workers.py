@@ -109,14 +109,17 @@ def test_an_interrupted_stability_run_keeps_its_finished_variants(tmp_path: Path
     def complete() -> int:
         return sum((d / "meta.json").is_file() for d in render.iterdir()) if render.is_dir() else 0
 
+    from harness.stability.cases import select
+
+    n = len(select(quick=True))  # the fast variant's quick cases (every one is rendered)
     deadline = time.time() + 90
-    while time.time() < deadline and complete() < 24:  # the fast variant's 24 quick cases
+    while time.time() < deadline and complete() < n:
         time.sleep(0.2)
     os.killpg(p.pid, signal.SIGKILL)
     p.wait(timeout=30)
-    assert complete() == 24
+    assert complete() == n
     assert not (out / "stability.json").exists()
     script.write_text(STABILITY_SCRIPT.format(here=str(HERE.parent), out=str(out), slow="FakeExact"))
     done = subprocess.run([sys.executable, str(script)], check=True, timeout=180, capture_output=True, text=True)
-    assert json.loads(done.stdout.strip().splitlines()[-1]) == {"rendered": 24, "reused": 24}
-    assert len(json.loads((out / "stability.json").read_text())["results"]) == 48
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == {"rendered": n, "reused": n}
+    assert len(json.loads((out / "stability.json").read_text())["results"]) == 2 * n
