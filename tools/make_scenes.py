@@ -4,7 +4,7 @@
 Run ``.venv/bin/python tools/make_scenes.py`` from the project root: it rewrites every ``scenes/<name>.toml``
 from the definitions below (``--check`` only verifies that the files on disk are what this script writes).
 Each scene isolates one part of the lecture model; the one-line ``description`` says which. Geometry that is
-tedious by hand (the checkerboards, boxes, the concave star, the prism) is built by the helpers here.
+tedious by hand (the checkerboards, boxes, the concave star and gear, the prism) is built by the helpers here.
 
 Exposure rule: lecture-model radiance stays (mostly) ≤ 1 in every scene, so that the sRGB PNGs and the
 clipped metrics see all of the image.
@@ -117,6 +117,19 @@ def star(center: Vec, outer: float, inner: float, points: int, material: str) ->
         a = math.pi / 2 + i * math.pi / points
         rad = outer if i % 2 == 0 else inner
         verts.append(v(cx + rad * math.cos(a), cy + rad * math.sin(a), cz))
+    return poly(verts, material)
+
+
+def gear(center: Vec, outer: float, inner: float, teeth: int, material: str) -> dict[str, Any]:
+    """A concave gear polygon of 4·``teeth`` vertices in the plane z = center[2], facing +z (counter-clockwise
+    seen from +z): per tooth a root flank up to the tip circle, the tip, a flank down and the root arc."""
+    cx, cy, cz = center
+    pitch = 2 * math.pi / teeth
+    verts = []
+    for k in range(teeth):
+        for frac, rad in ((0.0, inner), (0.2, outer), (0.5, outer), (0.7, inner)):
+            a = (k + frac) * pitch
+            verts.append(v(cx + rad * math.cos(a), cy + rad * math.sin(a), cz))
     return poly(verts, material)
 
 
@@ -631,10 +644,31 @@ def open_cones() -> dict[str, Any]:
     )
 
 
+def concave_gear() -> dict[str, Any]:
+    return scene(
+        "concave-gear",
+        "A concave polygon of 144 vertices (a 36-tooth gear face, as in SPD's gears) facing the camera, its "
+        "teeth's shadow on a wall and a floor behind it.",
+        max_depth=1, ambient=[0.2, 0.2, 0.2], background=[0.3, 0.45, 0.7],
+        eye=[0.0, 1.7, 7.0], look_at=[0.0, 1.5, 0.0], fov=40.0,
+        lights=[light([-3.0, 4.5, 6.0], [0.9, 0.9, 0.9])],
+        materials={
+            "gear": mat([0.85, 0.6, 0.15], ka=0.3, kd=0.6, ks=0.3, n=40.0),
+            "wall": mat([0.8, 0.8, 0.75], ka=0.3, kd=0.7),
+            "floor": mat([0.35, 0.4, 0.5], ka=0.3, kd=0.7),
+        },
+        objects=[
+            gear([0.0, 1.8, 0.0], 1.45, 1.15, 36, "gear"),
+            quad(v(-5.0, 0.0, -2.0), v(5.0, 0.0, -2.0), v(5.0, 5.0, -2.0), v(-5.0, 5.0, -2.0), "wall"),
+            floor_quad(-5.0, 5.0, -2.0, 4.0, 0.0, "floor"),
+        ],
+    )
+
+
 SCENES = [ambient_diffuse, blinn_phong_exponents, hard_shadows, coloured_lights, attenuation, facing_mirrors,
           facing_mirrors_attenuated, glass_sphere, transparent_shadow, total_internal_reflection, tir_reflective_prism,
           polygons, cornell_box, whitted_1980, glass_mesh, mirror_mesh, smooth_patches, open_cylinders,
-          open_cones]
+          open_cones, concave_gear]
 
 
 def render_text(d: dict[str, Any]) -> str:

@@ -39,7 +39,7 @@ LABEL = "test.toml"
 REQUIRED_SCENES = {"ambient-diffuse", "blinn-phong-exponents", "hard-shadows", "coloured-lights",
                    "attenuation", "facing-mirrors", "glass-sphere", "transparent-shadow",
                    "total-internal-reflection", "tir-reflective-prism", "polygons", "cornell-box",
-                   "whitted-1980", "facing-mirrors-attenuated"}
+                   "whitted-1980", "facing-mirrors-attenuated", "concave-gear"}
 
 
 def base() -> dict[str, Any]:
@@ -842,6 +842,13 @@ def test_canonical_scenes_exercise_their_features() -> None:
     assert len(by["coloured-lights"].lights) == 2
     whitted_quads = [o for o in by["whitted-1980"].objects if isinstance(o, Polygon)]
     assert 0 < len(whitted_quads) <= 64
+    # issue 26: a concave polygon of 100+ vertices (SPD's gears have 144-vertex faces)
+    big = [o for o in by["concave-gear"].objects if isinstance(o, Polygon) and len(o.vertices) >= 100]
+    assert len(big) == 1
+    v = [tuple(map(float, p)) for p in big[0].vertices]
+    turns = [(b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])  # its plane is z = const
+             for a, b, c in zip(v, v[1:] + v[:1], v[2:] + v[:2], strict=True)]
+    assert min(turns) < 0 < max(turns)  # reflex vertices: concave
 
 
 def test_make_scenes_reproduces_the_files() -> None:
