@@ -690,16 +690,21 @@ def _light_colour(intensity: float, rule: float) -> float:
 
 def nff_reasons(scene: Scene) -> list[str]:
     """Why NFF (read with the default mapping) cannot say ``scene`` (empty: it can)."""
-    from harness.scene.model import Mesh, Plane, Polygon, Sphere
+    from harness.scene.model import Cone, Cylinder, Mesh, Plane, Polygon, Sphere
 
     reasons: list[str] = []
     planes = [k for k, o in enumerate(scene.objects) if isinstance(o, Plane)]
     if planes:
         reasons.append(f"infinite planes (object {', '.join(map(str, planes[:5]))}): NFF has none, and a large "
                        "polygon is not the same scene")
-    other = [k for k, o in enumerate(scene.objects) if not isinstance(o, Sphere | Plane | Polygon | Mesh)]
+    other = [k for k, o in enumerate(scene.objects)
+             if not isinstance(o, Sphere | Plane | Polygon | Mesh | Cylinder | Cone)]
     if other:
         reasons.append(f"objects of types NFF's writer does not know (object {other[0]})")
+    even = [k for k, o in enumerate(scene.objects) if isinstance(o, Cone) and o.base_radius == o.apex_radius]
+    if even:
+        reasons.append(f"a cone with equal radii (object {', '.join(map(str, even[:5]))}): NFF's c with equal "
+                       "radii reads back as a cylinder, another object of the scene model")
     if scene.ray_attenuation is not None:
         reasons.append("ray_attenuation: NFF has no distance attenuation of reflected or refracted rays")
     if any(tuple(li.attenuation) != (1.0, 0.0, 0.0) for li in scene.lights):
@@ -734,8 +739,10 @@ def scene_to_nff(scene: Scene) -> str:
     """The scene as NFF text that the reader (default options) reads back to the same lecture-model scene: every
     number as ``repr`` (exact), the fov as NFF's angle between row centres, each light's intensity as the colour
     that the rule's sqrt(L)/(2L) scales back to it exactly, Shine = n/4 (exact: a power of two). Raises
-    :class:`NffInexpressible` with every reason (:func:`nff_reasons`) when NFF cannot say the scene."""
-    from harness.scene.model import Mesh, Polygon, Sphere
+    :class:`NffInexpressible` with every reason (:func:`nff_reasons`) when NFF cannot say the scene. A cylinder
+    or cone is ``c`` in NFF.TXT's layout (the keyword, then base x y z radius and apex x y z radius on a line
+    each; equal radii read back as a cylinder)."""
+    from harness.scene.model import Cone, Cylinder, Mesh, Polygon, Sphere
 
     reasons = nff_reasons(scene)
     if reasons:
@@ -765,6 +772,9 @@ def scene_to_nff(scene: Scene) -> str:
         if isinstance(o, Sphere):
             fill(o.material)
             out.append(f"s {v3(o.center)} {_num(o.radius)}")
+        elif isinstance(o, Cylinder | Cone):
+            fill(o.material)
+            out += ["c", f"{v3(o.base)} {_num(o.base_radius)}", f"{v3(o.apex)} {_num(o.apex_radius)}"]
         elif isinstance(o, Polygon):
             fill(o.material)
             out.append(f"p {len(o.vertices)}")

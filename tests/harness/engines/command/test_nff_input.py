@@ -24,7 +24,8 @@ ROOT = HERE.parents[3]
 TRACER = HERE / "fixtures" / "nff_lecture_tracer.py"
 
 #: An NFF scene of everything the fixture reads: two lights (one coloured), a mirror (Ks = kr), a glass sphere
-#: (T 0.8, ior 1.5), a concave polygon, a quad floor, a non-square image (the vertical angle wins).
+#: (T 0.8, ior 1.5), a concave polygon, a quad floor, an open cylinder and cone, a non-square image (the
+#: vertical angle wins).
 NFF = """# rtbench: NFF input test scene
 v
 from 0 1.2 5
@@ -54,6 +55,11 @@ p 6
 1.5 0.9 -1.5
 1.5 1.6 -1.5
 0.8 1.6 -1.5
+f 0.9 0.6 0.1 0.7 0.3 10 0 1
+c
+-2.2 0.1 -1.2 0.35
+-1.6 1.1 -1.8 0.35
+c -0.3 1.9 -1.0 0.4 0.1 1.3 -0.6 0
 """
 
 
@@ -64,6 +70,32 @@ def test_writer_round_trips_an_nff_scene():
     # NFF's angle ↔ fov goes through tan and atan: the same fov to rounding, not bit for bit
     assert b["camera"].pop("fov") == pytest.approx(a["camera"].pop("fov"), rel=1e-14)
     assert a == b  # every other number exact (repr), intensities by the colour that the rule scales back
+
+
+def test_writer_round_trips_cylinders_and_cones_exactly():
+    """``c`` entities: a cylinder (equal radii) and cones (one true, apex radius 0) with numbers that only ``repr``
+    keeps, written in NFF.TXT's layout (keyword, base line, apex line), read back to the same content hash."""
+    text = NFF + ("c\n-0.1 0.30000000000000004 -2.2 0.35\n-0.1 1.7 -2.2 0.35\n"
+                  "c 1.3 0 1.1 0.45\n1.2 0.9 0.7 0.0\nc -2.1 0.5 0.2 0.1 -1.9 1.3 0.4 0.6\n")
+    scene = parse_nff(text, "t.nff", default_name="t")
+    assert [o.type for o in scene.objects][-3:] == ["cylinder", "cone", "cone"]
+    written = scene_to_nff(scene)
+    assert "c\n-0.1 0.30000000000000004 -2.2 0.35\n-0.1 1.7 -2.2 0.35\n" in written
+    again = parse_nff(written, "w.nff", default_name="t")
+    assert again.objects == scene.objects
+    assert again.content_hash() == replace(scene, camera=again.camera).content_hash()  # the fov: to rounding
+    assert again.camera.fov == pytest.approx(scene.camera.fov, rel=1e-14)
+    for name in ("open-cylinders", "open-cones"):  # the canonical ones: only their materials stop NFF now
+        assert not any("does not know" in r for r in nff_reasons(load_scene(ROOT / "scenes" / f"{name}.toml")))
+
+
+def test_writer_refuses_a_cone_with_equal_radii():
+    """A cone whose radii are equal reads back from NFF as a cylinder (another object): said, not written."""
+    scene = parse_nff(NFF + "c 0 0 0 0.5 0 1 0 0.25\n", "t.nff", default_name="t")
+    cone = scene.objects[-1]
+    even = replace(scene, objects=(*scene.objects[:-1], replace(cone, apex_radius=cone.base_radius)))
+    with pytest.raises(NffInexpressible, match="a cone with equal radii"):
+        scene_to_nff(even)
 
 
 def test_writer_says_why_nff_cannot_say_a_scene():
