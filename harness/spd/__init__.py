@@ -10,8 +10,9 @@ original programs' NFF at several sizes). What lives where, one concept a module
 - arith.py       SPD's double arithmetic: row-vector 4 × 4 matrices, its summation order, the C library's
                  transcendentals — scalar or elementwise on numpy arrays
 - preorder.py    depth-first output of a complete k-ary recursion, vectorised a level at a time
-- tetra.py       one database a module (its docstring is its
+- balls.py gears.py mount.py rings.py teapot.py tetra.py tree.py   one database each (its docstring is its
                  definition: geometry, size factor, primitive count, range, which way is up)
+- teapot_data.py the teapot's Bézier control points and patches (data, with provenance)
 """
 
 from __future__ import annotations

@@ -14,9 +14,9 @@ from pathlib import Path
 from types import ModuleType
 from typing import TextIO
 
-from harness.spd import tetra
+from harness.spd import balls, gears, mount, rings, teapot, tetra, tree
 
-DATABASES: dict[str, ModuleType] = {m.NAME: m for m in (tetra,)}
+DATABASES: dict[str, ModuleType] = {m.NAME: m for m in (balls, gears, mount, rings, teapot, tetra, tree)}
 
 #: the SPD Readme's table: primitives at the default size factor
 TABLE_PRIMITIVES = {"balls": 7382, "gears": 9345, "mount": 8196, "rings": 8401, "teapot": 9264, "tetra": 4096,

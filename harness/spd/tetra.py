@@ -9,8 +9,9 @@ Faces of a leaf, corners 0..3: (0 1 2), (3 2 1), (2 3 0), (1 0 3) — counter-cl
 All coordinates are dyadic rationals: every sum is exact, so the vectorised levels equal the recursion.
 
 Primitives: 4ⁿ triangles (n = 6: 4 096, SPD's table). One red diffuse surface, one light, 81 % background.
-Up: the view's up vector is (−1, −1, 1)/√… in world space with the eye below the pyramid (z < 0): the
-picture (SPD docs/tetra.png) shows the pyramid apex-up; the orientation test checks where it lies.
+Orientation: the view's up is (−1, −1, 1) (a tilted world), the eye below (z < 0): projected, corner
+(−1, −1, +1) is the apex at the top of the picture, (−1, +1, −1) the lower left, (+1, −1, −1) the bottom
+front, (+1, +1, +1) the lower right — as SPD docs/tetra.png shows it (tests/harness/spd/test_spd_orientation).
 Range 1..12: 4¹² = 16.8 M triangles (≈ 1.2 GB of NFF) is where SPD's "size factor" stops being a scene.
 """
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from harness import spd
-from harness.spd import tetra
+from harness.spd import balls, rings, teapot, tetra, tree
 
 FIXTURES = Path(__file__).parent / "fixtures"
 FIXTURE_FILES = sorted(FIXTURES.glob("*.nff"))
@@ -63,7 +63,8 @@ def test_default_size_gives_the_spd_table_count(name: str) -> None:
 
 
 def test_defaults_are_the_tables_sizes() -> None:
-    assert {n: m.DEFAULT_SIZE for n, m in spd.DATABASES.items()} == {"tetra": 6}
+    assert {n: m.DEFAULT_SIZE for n, m in spd.DATABASES.items()} == {
+        "balls": 4, "gears": 4, "mount": 6, "rings": 7, "teapot": 12, "tetra": 6, "tree": 11}
 
 
 @pytest.mark.parametrize("name", list(spd.DATABASES))
@@ -74,8 +75,16 @@ def test_sizes_outside_the_range_are_refused_with_the_range(name: str) -> None:
             spd.generate(name, bad)
 
 
+def test_mount_stops_where_the_original_hash_is_undefined() -> None:
+    assert spd.database("mount").MAX_SIZE == 7  # shift by 7 - size bits
+
+
 @pytest.mark.parametrize(("module", "constant", "value", "name", "size"), [
+    (balls, "BLOCK_NODES", 7, "balls", 3),   # 820 spheres in blocks of ≤ 7 nodes: the recursion walks to leaves
+    (tree, "BLOCK_NODES", 3, "tree", 6),
     (tetra, "BLOCK_LEAVES", 4, "tetra", 5),
+    (teapot, "BLOCK_TRIANGLES", 40, "teapot", 3),
+    (rings, "BLOCK_OBJECTS", 2, "rings", 3),
 ])
 def test_streaming_blocks_change_nothing(monkeypatch: pytest.MonkeyPatch, module, constant: str, value: int,
                                          name: str, size: int) -> None:
