@@ -26,6 +26,7 @@ VERBS: dict[str, str] = {
     "trace": "the reference's ray tree for one pixel, term by term, beside every engine's value there",
     "schema": "print a published JSON Schema (scene: the JSON input of a command engine)",
     "scenes": "print where the canonical scenes are and list them (name, file, size, description)",
+    "spd": "write one of Haines's Standard Procedural Databases (balls, gears, ...) as NFF",
 }
 
 EXIT_OK = 0
