@@ -10,6 +10,7 @@ original programs' NFF at several sizes). What lives where, one concept a module
 - arith.py       SPD's double arithmetic: row-vector 4 × 4 matrices, its summation order, the C library's
                  transcendentals — scalar or elementwise on numpy arrays
 - preorder.py    depth-first output of a complete k-ary recursion, vectorised a level at a time
+- projection.py  the NFF camera as a pinhole projection (the orientation check against SPD's pictures)
 - balls.py gears.py mount.py rings.py teapot.py tetra.py tree.py   one database each (its docstring is its
                  definition: geometry, size factor, primitive count, range, which way is up)
 - teapot_data.py the teapot's Bézier control points and patches (data, with provenance)
