@@ -116,7 +116,8 @@ def cross(a: Vec, b: Vec) -> Vec:
 
 def normalized(v: Vec) -> Vec:
     """v / |v| component by component, |v| = sqrt of :func:`dot`; a zero vector is returned unchanged."""
-    d = libm(math.sqrt, dot(v, v)) if not isinstance(v[0], np.ndarray) else np.sqrt(dot(v, v))
+    sq = dot(v, v)
+    d = np.sqrt(sq) if isinstance(sq, np.ndarray) else math.sqrt(sq)  # sqrt is exactly rounded in both
     if isinstance(d, np.ndarray):
         safe = np.where(d > 0.0, d, 1.0)
         return [np.where(d > 0.0, c / safe, c) for c in v[:3]]

@@ -4,7 +4,7 @@ a beige square floor; three lights. SPD balls.c.
 Definition. A node is a sphere (centre c, radius r) and the direction d (unit, pointing away from its parent;
 +z for the root) with the ratio q = 1/3. The nine child *offsets* are fixed: three unit vectors (1, 1, 0)/√2,
 (1, 0, −1)/√2, (0, 1, −1)/√2 turned by asin(2/√6) about (1, −1, 0)/√2, each set of three turned again by 0°,
-120° and 240° about z (a crown of six around the equator and three up at 45°... as seen from +z). For a node
+120° and 240° about z: six on the equator 60° apart and three at 54.74° elevation. For a node
 they are turned from +z onto d (identity when d_z ≥ 0.9999, a half turn about y when d_z ≤ −0.9999, else a
 turn by acos(d_z) about (ẑ × d)/|ẑ × d|), scaled by s = r (1 + q) and added to c: child centre c + s·o,
 radius r·q, direction (child − c)/s (not renormalised: SPD's next level sees its rounding). Written in
@@ -19,7 +19,7 @@ Range 1..7: 9ⁿ grows tenfold a level; 7 is 5.4 M spheres (≈ 230 MB of NFF).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -62,6 +62,7 @@ def _to_direction(dx: np.ndarray, dy: np.ndarray, dz: np.ndarray) -> arith.Matri
     with np.errstate(invalid="ignore", divide="ignore"):
         axis = arith.normalized(arith.cross([np.zeros(n), np.zeros(n), np.ones(n)], [dx, dy, dz]))
         cos_angle = 0.0 * dx + 0.0 * dy + 1.0 * dz
+        # the clip only touches nodes the identity or the half turn takes (|d_z| ≥ 0.9999); acos is the C one
         general = arith.axis_rotation(axis, arith.libm(math.acos, np.clip(cos_angle, -1.0, 1.0)))
     flip = arith.rotation(1, math.pi)
     ident = arith.identity()
@@ -70,7 +71,7 @@ def _to_direction(dx: np.ndarray, dy: np.ndarray, dz: np.ndarray) -> arith.Matri
             for i in range(4)]
 
 
-def _expander(offsets: list[list[float]]):
+def _expander(offsets: list[list[float]]) -> Callable[[preorder.State], preorder.State]:
     def expand(state: preorder.State) -> preorder.State:
         cx, cy, cz, r, dx, dy, dz = state
         m = _to_direction(dx, dy, dz)

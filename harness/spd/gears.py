@@ -88,6 +88,7 @@ def gear(center: list[float], offset: float, outer: float, inner: float, thickne
     lower, nxt_lower = top.copy(), nxt.copy()
     lower[:, 2] -= thickness
     nxt_lower[:, 2] -= thickness
+    # the side rectangles skip nff.polygon's vertex removal: their edges are ≥ min(t, tooth spacing) ≫ 1e-6
     sides = np.stack([top, lower, nxt_lower, nxt], axis=1)  # (144, 4, 3)
     out.append(nff.rows_text("p 4\n" + "%g %g %g\n" * 4, sides.reshape(-1, 12)))
     out.append(nff.polygon(_face(center, offset, outer, inner, -thickness, -1.0).tolist()))

@@ -109,6 +109,7 @@ def _mountain(size: int) -> Iterator[str]:
     table = _gauss_table()
     out: list[str] = []
 
+    # a leaf's triangles are written directly: their xy extent (2/N) keeps them far from nff.polygon's 1e-6 removal
     def grow(width: int, x: int, y: int, ll: float, lr: float, ur: float, ul: float) -> None:
         if width == 1:
             lx = CORNER + x * WIDTH / fn

@@ -18,7 +18,7 @@ Range 1..22: 2²³ − 1 cones and spheres at 22 (≈ 1 GB of NFF).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -59,7 +59,7 @@ def branch_matrices() -> list[arith.Matrix]:
     return out
 
 
-def _expander(rs: list[arith.Matrix]):
+def _expander(rs: list[arith.Matrix]) -> Callable[[preorder.State], preorder.State]:
     def expand(state: preorder.State) -> preorder.State:
         *flat, scale = state
         m = [flat[4 * i:4 * i + 4] for i in range(4)]
