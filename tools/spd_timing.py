@@ -4,12 +4,12 @@
     .venv/bin/python tools/spd_timing.py tree:16 teapot:100
 
 Each case runs ``python -m harness.cli spd NAME --size N -o FILE`` in a fresh process and reports wall time,
-the child's peak resident memory (getrusage ru_maxrss), the file's size and its primitive count.
+the child's peak resident memory (its own ru_maxrss, from wait4), the file's size and its primitive count.
 """
 
 from __future__ import annotations
 
-import resource
+import os
 import subprocess
 import sys
 import tempfile
@@ -22,17 +22,20 @@ ROOT = Path(__file__).resolve().parents[1]
 def measure(name: str, size: int) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / f"{name}{size}.nff"
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "harness.cli", "spd", name, "--size", str(size), "-o", str(out)],
-                       check=True, cwd=ROOT)
+        child = subprocess.Popen([sys.executable, "-m", "harness.cli", "spd", name, "--size", str(size), "-o",
+                                  str(out)], cwd=ROOT)
+        _, status, usage = os.wait4(child.pid, 0)  # this child's own rusage (RUSAGE_CHILDREN is a running max)
         wall = time.perf_counter() - t0
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        text = out.read_text()
-        prims = sum(1 for line in text.splitlines() if line.split(" ", 1)[0] in ("s", "p", "pp", "c"))
-        rss = f"peak RSS {peak / 1024:.0f} MB" if peak > before else "peak RSS ≤ an earlier case's"
-        return (f"{name} --size {size}: {wall:.2f} s wall, {rss}, {len(text) / 1e6:.1f} MB of NFF, "
-                f"{prims} primitives")
+        child.returncode = os.waitstatus_to_exitcode(status)
+        if child.returncode:
+            raise SystemExit(f"{name} --size {size}: exit {child.returncode}")
+        nbytes, prims = out.stat().st_size, 0
+        with out.open() as f:
+            for line in f:
+                prims += line.split(" ", 1)[0].rstrip("\n") in ("s", "p", "pp", "c")
+        return (f"{name} --size {size}: {wall:.2f} s wall, peak RSS {usage.ru_maxrss / 1024:.0f} MB, "
+                f"{nbytes / 1e6:.1f} MB of NFF, {prims} primitives")
 
 
 def main(argv: list[str]) -> int:
