@@ -28,6 +28,7 @@ VERBS: dict[str, str] = {
     "schema": "print a published JSON Schema (scene: the JSON input of a command engine)",
     "scenes": "print where the canonical scenes are and list them (name, file, size, description)",
     "import": "convert a scene file of another format (nff) into an rtbench TOML scene",
+    "spd": "write one of Haines's Standard Procedural Databases (balls, gears, ...) as NFF",
 }
 
 EXIT_OK = 0
