@@ -16,7 +16,7 @@ from functools import partial
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 rt = pytest.importorskip("reference_tracer")
@@ -133,8 +133,15 @@ def test_float32_textbook_vs_robust_at_distance_1e4():
     foot=st.tuples(unit_f, unit_f, unit_f),
     dtype=st.sampled_from([np.float64, np.float32]),
 )
-def test_plane_within_4ulp(normal, toward, log_h, foot, dtype):
-    """Plane hit t within 4 ulp for |d·n| ≥ 0.1 (q within h of the foot point, so (q − o)·n is well posed)."""
+@example(normal=(0.0, -0.6132667759387992, -0.7367004010796627), toward=(0.3125, -0.625, 0.6640625), log_h=2.0,
+         foot=(0.0, 0.0, 0.0), dtype=np.float64)  # 5 ulp: over the old fixed 4-ulp "bound"
+def test_plane_t_within_its_rounding_bound(normal, toward, log_h, foot, dtype):
+    """Plane hit ``t = ((q − o)·n)/(d·n)`` (|d·n| ≥ 0.1; q within h of the foot point) within the rounding bound
+    of that formula on the cast inputs: the numerator (3 subtractions, 3 products, 2 sums) errs by at most
+    γ(4)·Σ|(q − o)_i n_i|, the denominator by γ(3)·Σ|d_i n_i|, the division by u; relative to t, with the
+    condition numbers κ = Σ|a_i b_i| / |Σ a_i b_i| of the two dot products, and γ(k)·|t| ≤ k ulp(t):
+    |Δt| ≤ (4 κ_num + 3 κ_den + 1) ulp(t) to first order (+1 ulp for the second-order terms). A fixed 4 ulp is
+    not a bound: at |d·n| = 0.1, κ_den reaches 10 (hypothesis found 5 ulp at κ_den ≈ 1.3)."""
     n = _norm(normal)
     h = 10.0**log_h
     o = tuple(h * k for k in foot)
@@ -148,7 +155,11 @@ def test_plane_within_4ulp(normal, toward, log_h, foot, dtype):
     assume(exact is not None)
     t = rt.ray_plane_t(o, d, q, n, dtype(0.0), dtype(np.inf))
     assert math.isfinite(t)
-    assert abs(float(t) - float(exact)) <= 4 * _ulp(float(exact), dtype)
+    qo = [float(q[i]) - float(o[i]) for i in range(3)]
+    k_num = sum(abs(qo[i] * float(n[i])) for i in range(3)) / abs(sum(qo[i] * float(n[i]) for i in range(3)))
+    k_den = sum(abs(float(d[i]) * float(n[i])) for i in range(3)) / abs(sum(float(d[i]) * float(n[i])
+                                                                              for i in range(3)))
+    assert abs(float(t) - float(exact)) <= (4 * k_num + 3 * k_den + 2) * _ulp(float(exact), dtype)
 
 
 @PROPS
