@@ -260,18 +260,25 @@ def _plane_rectangle(plane: Plane, centre: Vec, extent: float, bsdf: Node) -> No
                bsdf, comment=f"plane point={_vec(plane.point)} normal={_vec(n)}")
 
 
-def _polygons_ply(polys: list[Polygon]) -> str:
-    """One ASCII PLY holding the ear-clipped triangles of ``polys`` (vertices not shared between polygons)."""
+def _polygons_ply(polys: list[Polygon], smooth: bool = False) -> str:
+    """One ASCII PLY holding the ear-clipped triangles of ``polys`` (vertices not shared between polygons); with
+    ``smooth`` (polygons with normals) also each vertex's unit normal ``nx ny nz`` (Mitsuba then shades with their
+    interpolation: ``si.sh_frame.n``)."""
     verts: list[Any] = []
+    normals: list[Any] = []
     faces: list[tuple[int, int, int]] = []
     for poly in polys:
         base = len(verts)
         faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]
         verts += list(poly.vertices)
+        if smooth:
+            normals += unit_vertex_normals(poly.normals).tolist()
     lines = ["ply", "format ascii 1.0", f"element vertex {len(verts)}",
              "property float x", "property float y", "property float z",
+             *(["property float nx", "property float ny", "property float nz"] if smooth else []),
              f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"]
-    lines += [" ".join(repr(float(c)) for c in v) for v in verts]
+    rows = [(*v, *nv) for v, nv in zip(verts, normals, strict=True)] if smooth else verts
+    lines += [" ".join(repr(float(x)) for x in row) for row in rows]
     lines += [f"3 {a} {b_} {c}" for a, b_, c in faces]
     return "\n".join(lines) + "\n"
 
@@ -287,26 +294,6 @@ def unit_vertex_normals(normals: Any) -> np.ndarray:
     ``normalize(b0 n_a + b1 n_b + b2 n_c)``; normalising here keeps the file unit whatever loader reads it."""
     n = np.asarray(normals, np.float64).reshape(-1, 3)
     return n / np.linalg.norm(n, axis=1, keepdims=True)
-
-
-def _smooth_polygons_ply(polys: list[Polygon]) -> str:
-    """One ASCII PLY of the canonical triangles of ``polys`` (polygons with normals) with per-vertex unit
-    normals ``nx ny nz`` (Mitsuba then shades with their interpolation: ``si.sh_frame.n``)."""
-    verts: list[Any] = []
-    normals: list[Any] = []
-    faces: list[tuple[int, int, int]] = []
-    for poly in polys:
-        base = len(verts)
-        faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]
-        verts += list(poly.vertices)
-        normals += unit_vertex_normals(poly.normals).tolist()
-    lines = ["ply", "format ascii 1.0", f"element vertex {len(verts)}",
-             "property float x", "property float y", "property float z",
-             "property float nx", "property float ny", "property float nz",
-             f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"]
-    lines += [" ".join(repr(float(c)) for c in (*v, *nv)) for v, nv in zip(verts, normals, strict=True)]
-    lines += [f"3 {a} {b_} {c}" for a, b_, c in faces]
-    return "\n".join(lines) + "\n"
 
 
 def mesh_ply(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray | None = None) -> str:
@@ -374,7 +361,7 @@ def _geometry(scene: Scene, bsdf_ref: dict[str, Node]) -> tuple[list[Node], dict
             groups.setdefault(o.material, []).append((k, o))
     for mat, items in smooth.items():
         name = f"smooth_{_material_id(mat)[4:]}.ply"
-        files[name] = _smooth_polygons_ply([o for _, o in items])
+        files[name] = _polygons_ply([o for _, o in items], smooth=True)
         which = ", ".join(str(k) for k, _ in items)
         shapes.append(obj("shape", "ply", s("filename", name), b("face_normals", False), bsdf_ref[mat],
                           comment=f"object[{which}]: smooth polygons of material {mat}, ear-clipped, "

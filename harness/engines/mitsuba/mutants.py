@@ -50,27 +50,14 @@ MUTANTS: tuple[Mutant, ...] = (
            quick=True),
     Mutant("mitsuba-polygon-normal-flipped", "polygon normals flipped (triangle winding reversed)", "mitsuba",
            "total-internal-reflection",
-           # the flat polygons' PLY (from its docstring: the smooth patches' PLY has the same triangle line)
-           (Patch(_MI_DICT, "(vertices not shared between polygons).\"\"\"\n    verts: list[Any] = []\n"
-                            "    faces: list[tuple[int, int, int]] = []\n    for poly in polys:\n"
-                            "        base = len(verts)\n"
-                            "        faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]",
-                  "(vertices not shared between polygons).\"\"\"\n    verts: list[Any] = []\n"
-                  "    faces: list[tuple[int, int, int]] = []\n    for poly in polys:\n"
-                  "        base = len(verts)\n"
-                  "        faces += [(base + a, base + c, base + b_) for a, b_, c in triangulate(poly)]"),)),
+           (Patch(_MI_DICT, "faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]",
+                  "faces += [(base + a, base + c, base + b_) for a, b_, c in triangulate(poly)]"),)),
     # -- a concave polygon (issue 26): a fan from vertex 0 covers the gaps between concave-gear's teeth (a fan is
     # right only for a polygon star-shaped from that vertex, as every convex one is)
     Mutant("mitsuba-concave-polygon-fan", "a concave polygon fan-triangulated from vertex 0 for Mitsuba (not "
            "ear-clipped)", "mitsuba", "concave-gear",
-           (Patch(_MI_DICT, "(vertices not shared between polygons).\"\"\"\n    verts: list[Any] = []\n"
-                            "    faces: list[tuple[int, int, int]] = []\n    for poly in polys:\n"
-                            "        base = len(verts)\n"
-                            "        faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]",
-                  "(vertices not shared between polygons).\"\"\"\n    verts: list[Any] = []\n"
-                  "    faces: list[tuple[int, int, int]] = []\n    for poly in polys:\n"
-                  "        base = len(verts)\n"
-                  "        faces += [(base, base + i, base + i + 1) for i in range(1, len(poly.vertices) - 1)]"),)),
+           (Patch(_MI_DICT, "faces += [(base + a, base + b_, base + c) for a, b_, c in triangulate(poly)]",
+                  "faces += [(base, base + i, base + i + 1) for i in range(1, len(poly.vertices) - 1)]"),)),
     Mutant("mitsuba-refraction-eta-inverted", "Snell's ratio inverted (ior entering, 1/ior leaving)", "mitsuba",
            "glass-sphere",
            (Patch(_MI_INT, "eta = dr.select(entering, 1.0 / ior, ior)", "eta = dr.select(entering, ior, 1.0 / ior)"),)),
